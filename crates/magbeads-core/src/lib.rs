@@ -1,0 +1,17 @@
+//! Physics library of magbeads: the magnet's field, induced moments, dipolar interactions,
+//! fluid drag and the studies built from them. SI units everywhere (metre, second, kilogram,
+//! ampere, tesla); no I/O, no CLI, no plotting.
+//!
+//! The simulation is a pipeline of stages, each one module:
+//! [`field`] (sheets + bias → B, ∇B) → [`moment`] (B → m) → [`dipole`] (m → bead-bead B, F, τ)
+//! → [`fluid`] (drag) → [`study`] (analyses that combine them).
+#![warn(missing_docs)]
+
+pub mod constants;
+pub mod field;
+pub mod fluid;
+pub mod moment;
+pub mod scenario;
+pub mod study;
+
+pub use glam::DVec3;

@@ -1,0 +1,309 @@
+//! Scenario files: TOML tables mirrored by serde structs, validated, then built into the
+//! physics objects of the pipeline.
+//!
+//! Three steps: [`load`] parses (with `--set KEY=VALUE` overrides applied to the TOML tree first)
+//! and [`Scenario::validate`] checks every value; [`Scenario::magnet`], [`Scenario::moment_law`] and
+//! [`Scenario::flow`] build. Every key is optional and defaults to the canonical chip
+//! (`scenario.md`); [`DEFAULT_TOML`] is that default as a commented file.
+
+mod load;
+mod validate;
+
+pub use load::{load, ScenarioError};
+
+use crate::field::{cuboid_sheets, ChargeSheet, Magnet};
+use crate::fluid::{Flow, FlowProfile};
+use crate::moment::{MomentLaw, Saturation};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// The built-in canonical scenario as a commented TOML file.
+pub const DEFAULT_TOML: &str = include_str!("default.toml");
+
+/// A complete scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    /// Format version of the file (1).
+    pub version: u32,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// Channel geometry.
+    pub channel: Channel,
+    /// Magnet: charge sheets, cuboids, bias.
+    pub magnet: MagnetSpec,
+    /// Bead properties.
+    pub beads: Beads,
+    /// Fluid properties and flow.
+    pub fluid: FluidSpec,
+    /// Settings of the single-bead equilibrium study.
+    pub equilibrium: EquilibriumSpec,
+}
+
+/// Channel centred on the origin; walls at x = ±width/2 and z = ±height/2, open ends at y = ±length/2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Channel {
+    /// Extent along x, m.
+    pub width_m: f64,
+    /// Extent along y (flow), m.
+    pub length_m: f64,
+    /// Extent along z, m.
+    pub height_m: f64,
+}
+
+/// The magnet of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MagnetSpec {
+    /// Uniform bias flux density, T.
+    #[serde(rename = "bias_T")]
+    pub bias_t: [f64; 3],
+    /// Charge sheets.
+    pub sheets: Vec<SheetSpec>,
+    /// Cuboid magnets, each the sheets σ = J·n on its faces.
+    pub cuboids: Vec<CuboidSpec>,
+}
+
+/// One uniformly charged rectangle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SheetSpec {
+    /// Centre, m.
+    pub center_m: [f64; 3],
+    /// Full size, m; exactly one component zero (the normal).
+    pub size_m: [f64; 3],
+    /// Pole density σ = µ0·M·n, T.
+    #[serde(rename = "pole_density_T")]
+    pub pole_density_t: f64,
+}
+
+/// A uniformly polarised cuboid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CuboidSpec {
+    /// Centre, m.
+    pub center_m: [f64; 3],
+    /// Full size, m (all components positive).
+    pub size_m: [f64; 3],
+    /// Polarisation J = µ0·M, T.
+    #[serde(rename = "polarization_T")]
+    pub polarization_t: [f64; 3],
+}
+
+/// Bead species.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Beads {
+    /// Radius, m.
+    pub radius_m: f64,
+    /// Initial susceptibility χ.
+    pub susceptibility: f64,
+    /// Saturation polarisation µ0·Ms, T.
+    #[serde(rename = "saturation_T")]
+    pub saturation_t: f64,
+    /// Saturation model.
+    pub saturation_model: Saturation,
+    /// Demagnetisation-corrected sphere.
+    pub demagnetization: bool,
+    /// Material density, kg/m³.
+    pub density_kg_per_m3: f64,
+}
+
+/// Fluid and flow.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FluidSpec {
+    /// Dynamic viscosity, Pa·s.
+    #[serde(rename = "viscosity_Pa_s")]
+    pub viscosity_pa_s: f64,
+    /// Density, kg/m³.
+    pub density_kg_per_m3: f64,
+    /// Mean velocity along +y, m/s.
+    pub mean_velocity_m_per_s: f64,
+    /// Profile across the channel.
+    pub profile: FlowProfile,
+}
+
+/// Settings of the single-bead equilibrium study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EquilibriumSpec {
+    /// Susceptibilities to study.
+    pub susceptibilities: Vec<f64>,
+    /// Bias flux densities along +z, T.
+    #[serde(rename = "bias_T")]
+    pub bias_t: Vec<f64>,
+    /// Sampling step of the force curves along y, m.
+    pub step_m: f64,
+    /// Fraction of y0 that ends the drift-time integration.
+    pub drift_fraction: f64,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            version: 1,
+            seed: 20120101,
+            channel: Channel::default(),
+            magnet: MagnetSpec::default(),
+            beads: Beads::default(),
+            fluid: FluidSpec::default(),
+            equilibrium: EquilibriumSpec::default(),
+        }
+    }
+}
+
+impl Default for Channel {
+    fn default() -> Self {
+        Channel {
+            width_m: 50e-6,
+            length_m: 10e-3,
+            height_m: 20e-6,
+        }
+    }
+}
+
+impl Default for MagnetSpec {
+    fn default() -> Self {
+        let sheet = |z: f64, sigma: f64| SheetSpec {
+            center_m: [0.0, 0.0, z],
+            size_m: [10e-3, 10e-3, 0.0],
+            pole_density_t: sigma,
+        };
+        MagnetSpec {
+            bias_t: [0.0; 3],
+            sheets: vec![sheet(-2.01e-3, 1.6), sheet(2.01e-3, -1.6)],
+            cuboids: Vec::new(),
+        }
+    }
+}
+
+impl Default for Beads {
+    fn default() -> Self {
+        Beads {
+            radius_m: 1e-6,
+            susceptibility: 0.4,
+            saturation_t: 1.0,
+            saturation_model: Saturation::Clip,
+            demagnetization: false,
+            density_kg_per_m3: 1800.0,
+        }
+    }
+}
+
+impl Default for FluidSpec {
+    fn default() -> Self {
+        FluidSpec {
+            viscosity_pa_s: 0.015,
+            density_kg_per_m3: 1055.0,
+            mean_velocity_m_per_s: 460e-6,
+            profile: FlowProfile::Uniform,
+        }
+    }
+}
+
+impl Default for EquilibriumSpec {
+    fn default() -> Self {
+        EquilibriumSpec {
+            susceptibilities: vec![0.2, 0.4, 0.8],
+            bias_t: vec![0.0, 0.25, 0.5, 0.75, 1.0],
+            step_m: 10e-6,
+            drift_fraction: 0.95,
+        }
+    }
+}
+
+impl Scenario {
+    /// The magnet: all sheets and cuboid faces, and the bias.
+    pub fn magnet(&self) -> Magnet {
+        let v = DVec3::from_array;
+        let mut sheets: Vec<ChargeSheet> = self
+            .magnet
+            .sheets
+            .iter()
+            .filter_map(|s| ChargeSheet::from_size(v(s.center_m), v(s.size_m), s.pole_density_t))
+            .collect();
+        for c in &self.magnet.cuboids {
+            sheets.extend(cuboid_sheets(
+                v(c.center_m),
+                v(c.size_m),
+                v(c.polarization_t),
+            ));
+        }
+        Magnet {
+            sheets,
+            bias: v(self.magnet.bias_t),
+        }
+    }
+
+    /// The beads' moment law, with susceptibility `chi`.
+    pub fn moment_law_with_chi(&self, chi: f64) -> MomentLaw {
+        let b = &self.beads;
+        MomentLaw::sphere(
+            b.radius_m,
+            chi,
+            b.saturation_t,
+            b.saturation_model,
+            b.demagnetization,
+        )
+    }
+
+    /// The beads' moment law.
+    pub fn moment_law(&self) -> MomentLaw {
+        self.moment_law_with_chi(self.beads.susceptibility)
+    }
+
+    /// The flow through the channel.
+    pub fn flow(&self) -> Flow {
+        let f = &self.fluid;
+        Flow::new(
+            f.viscosity_pa_s,
+            f.density_kg_per_m3,
+            f.mean_velocity_m_per_s,
+            f.profile,
+            0.5 * self.channel.width_m,
+            0.5 * self.channel.height_m,
+        )
+    }
+
+    /// The resolved scenario as TOML (every key written out).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commented_default_file_is_the_built_in_default() {
+        let s = load(DEFAULT_TOML, "default.toml", &[]).unwrap();
+        assert_eq!(s, Scenario::default());
+    }
+
+    #[test]
+    fn an_empty_file_is_the_default() {
+        assert_eq!(load("", "empty.toml", &[]).unwrap(), Scenario::default());
+    }
+
+    #[test]
+    fn resolved_toml_round_trips() {
+        let mut s = Scenario::default();
+        s.magnet.cuboids.push(CuboidSpec {
+            center_m: [0.0, 0.0, -5e-3],
+            size_m: [1e-3, 1e-3, 1e-3],
+            polarization_t: [0.0, 0.0, 1.2],
+        });
+        let back = load(&s.to_toml(), "resolved.toml", &[]).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(back.magnet().sheets.len(), 4);
+    }
+
+    #[test]
+    fn canonical_centre_field() {
+        let b = Scenario::default().magnet().field(DVec3::ZERO).unwrap().b;
+        assert!((b.z - 1.056).abs() < 1e-3);
+    }
+}

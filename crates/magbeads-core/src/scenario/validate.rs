@@ -1,0 +1,170 @@
+//! Semantic checks of a parsed scenario: every value in range, with the dotted key that is wrong.
+
+use super::Scenario;
+
+type Check = Result<(), (String, String)>;
+
+fn fail(key: impl Into<String>, msg: impl Into<String>) -> Check {
+    Err((key.into(), msg.into()))
+}
+
+fn positive(key: &str, v: f64) -> Check {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        fail(key, format!("must be a finite number > 0, got {v}"))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Check {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        fail(key, format!("must be a finite number >= 0, got {v}"))
+    }
+}
+
+fn finite3(key: &str, v: &[f64; 3]) -> Check {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => fail(format!("{key}[{i}]"), "must be finite"),
+        None => Ok(()),
+    }
+}
+
+impl Scenario {
+    /// Checks every value; on failure returns the dotted key and what is wrong with it.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if self.version != 1 {
+            return fail(
+                "version",
+                format!(
+                    "unsupported format version {} (this magbeads reads 1)",
+                    self.version
+                ),
+            );
+        }
+        let c = &self.channel;
+        positive("channel.width_m", c.width_m)?;
+        positive("channel.length_m", c.length_m)?;
+        positive("channel.height_m", c.height_m)?;
+
+        let b = &self.beads;
+        positive("beads.radius_m", b.radius_m)?;
+        non_negative("beads.susceptibility", b.susceptibility)?;
+        positive("beads.saturation_T", b.saturation_t)?;
+        positive("beads.density_kg_per_m3", b.density_kg_per_m3)?;
+        let diameter = 2.0 * b.radius_m;
+        for (key, extent) in [
+            ("channel.width_m", c.width_m),
+            ("channel.height_m", c.height_m),
+            ("channel.length_m", c.length_m),
+        ] {
+            if extent <= diameter {
+                return fail(key, format!("the channel ({extent} m) must be larger than a bead (diameter {diameter} m)"));
+            }
+        }
+
+        let m = &self.magnet;
+        finite3("magnet.bias_T", &m.bias_t)?;
+        for (i, s) in m.sheets.iter().enumerate() {
+            let key = format!("magnet.sheets[{i}]");
+            finite3(&format!("{key}.center_m"), &s.center_m)?;
+            finite3(&format!("{key}.size_m"), &s.size_m)?;
+            let zeros = s.size_m.iter().filter(|v| **v == 0.0).count();
+            if zeros != 1 || s.size_m.iter().any(|v| *v < 0.0) {
+                return fail(
+                    format!("{key}.size_m"),
+                    format!("a sheet needs exactly one zero extent (its normal) and two positive ones, got {:?}", s.size_m),
+                );
+            }
+            if !s.pole_density_t.is_finite() {
+                return fail(format!("{key}.pole_density_T"), "must be finite");
+            }
+        }
+        for (i, cub) in m.cuboids.iter().enumerate() {
+            let key = format!("magnet.cuboids[{i}]");
+            finite3(&format!("{key}.center_m"), &cub.center_m)?;
+            finite3(&format!("{key}.polarization_T"), &cub.polarization_t)?;
+            for (k, v) in cub.size_m.iter().enumerate() {
+                positive(&format!("{key}.size_m[{k}]"), *v)?;
+            }
+        }
+
+        let f = &self.fluid;
+        positive("fluid.viscosity_Pa_s", f.viscosity_pa_s)?;
+        positive("fluid.density_kg_per_m3", f.density_kg_per_m3)?;
+        if !f.mean_velocity_m_per_s.is_finite() {
+            return fail("fluid.mean_velocity_m_per_s", "must be finite");
+        }
+
+        let e = &self.equilibrium;
+        for (i, chi) in e.susceptibilities.iter().enumerate() {
+            non_negative(&format!("equilibrium.susceptibilities[{i}]"), *chi)?;
+        }
+        for (i, v) in e.bias_t.iter().enumerate() {
+            if !v.is_finite() {
+                return fail(format!("equilibrium.bias_T[{i}]"), "must be finite");
+            }
+        }
+        positive("equilibrium.step_m", e.step_m)?;
+        if e.step_m > 0.05 * c.length_m {
+            return fail(
+                "equilibrium.step_m",
+                format!(
+                    "must be at most 5 % of channel.length_m ({} m)",
+                    0.05 * c.length_m
+                ),
+            );
+        }
+        if !(e.drift_fraction > 0.0 && e.drift_fraction < 1.0) {
+            return fail(
+                "equilibrium.drift_fraction",
+                format!(
+                    "must lie strictly between 0 and 1, got {}",
+                    e.drift_fraction
+                ),
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::Scenario;
+
+    fn key_of(edit: impl FnOnce(&mut Scenario)) -> String {
+        let mut s = Scenario::default();
+        edit(&mut s);
+        s.validate().unwrap_err().0
+    }
+
+    #[test]
+    fn each_bad_value_names_its_key() {
+        assert!(Scenario::default().validate().is_ok());
+        assert_eq!(key_of(|s| s.beads.radius_m = -1e-6), "beads.radius_m");
+        assert_eq!(
+            key_of(|s| s.beads.susceptibility = -0.1),
+            "beads.susceptibility"
+        );
+        assert_eq!(key_of(|s| s.beads.radius_m = 30e-6), "channel.width_m");
+        assert_eq!(key_of(|s| s.channel.height_m = 1.5e-6), "channel.height_m");
+        assert_eq!(
+            key_of(|s| s.magnet.sheets[1].size_m = [1e-3, 0.0, 0.0]),
+            "magnet.sheets[1].size_m"
+        );
+        assert_eq!(
+            key_of(|s| s.magnet.bias_t[2] = f64::NAN),
+            "magnet.bias_T[2]"
+        );
+        assert_eq!(
+            key_of(|s| s.fluid.viscosity_pa_s = 0.0),
+            "fluid.viscosity_Pa_s"
+        );
+        assert_eq!(
+            key_of(|s| s.equilibrium.drift_fraction = 1.0),
+            "equilibrium.drift_fraction"
+        );
+        assert_eq!(key_of(|s| s.version = 2), "version");
+    }
+}

@@ -1,0 +1,3 @@
+//! Studies: analyses that combine the pipeline's stages into the paper's results.
+
+pub mod equilibrium;
