@@ -1,1 +1,33 @@
-fn main() {}
+//! `magbeads`: design tool for lab-on-chip filters made of self-organising magnetic beads.
+
+mod cli;
+mod equilibrium_cmd;
+mod field_cmd;
+mod input;
+mod output;
+mod plot;
+mod scenario_cmd;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = cli::Cli::parse();
+    let result = match cli.command {
+        cli::Command::Equilibrium(a) => equilibrium_cmd::run(&a),
+        cli::Command::Field(a) => field_cmd::run(&a),
+        cli::Command::Scenario(a) => scenario_cmd::run(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let code = if e.downcast_ref::<input::InputError>().is_some() {
+                2
+            } else {
+                1
+            };
+            eprintln!("error: {e:#}");
+            ExitCode::from(code)
+        }
+    }
+}

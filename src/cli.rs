@@ -1,0 +1,112 @@
+//! Command-line interface: subcommands and their options.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Design tool for lab-on-chip filters made of self-organising magnetic beads (SI units throughout).
+#[derive(Parser, Debug)]
+#[command(name = "magbeads", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Single-bead equilibrium position y0 and drift time on the channel axis.
+    #[command(
+        after_help = "Example:\n  magbeads equilibrium --chi 0.2,0.4,0.8 --bias 0:1:0.25 --out eq\n  magbeads equilibrium --set fluid.profile=poiseuille --format json"
+    )]
+    Equilibrium(EquilibriumArgs),
+    /// Sample B and its gradient of the scenario's magnet and bias.
+    #[command(
+        after_help = "Example:\n  magbeads field --point 0,0.003,0\n  magbeads field --line 0,-0.006,0:0,0.006,0:121 --format csv > axis.csv"
+    )]
+    Field(FieldArgs),
+    /// Print the default scenario or check a scenario file.
+    #[command(
+        after_help = "Example:\n  magbeads scenario --print-default > chip.toml\n  magbeads scenario --check chip.toml --set beads.susceptibility=0.8"
+    )]
+    Scenario(ScenarioCmdArgs),
+}
+
+/// Where the scenario comes from.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ScenarioArgs {
+    /// Scenario TOML file (default: the built-in canonical chip).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Override one scenario key, dotted path, applied before validation (repeatable),
+    /// e.g. --set beads.susceptibility=0.8 --set magnet.sheets[1].pole_density_T=-1.2
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// Output format of results on standard output.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Format {
+    /// Aligned human-readable table.
+    #[default]
+    Table,
+    /// Comma-separated values with a header row.
+    Csv,
+    /// One JSON object.
+    Json,
+}
+
+/// Options of `magbeads equilibrium`.
+#[derive(Args, Debug)]
+pub struct EquilibriumArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Susceptibilities, comma-separated (default: equilibrium.susceptibilities of the scenario).
+    #[arg(long, value_name = "LIST")]
+    pub chi: Option<String>,
+    /// Bias values along +z in tesla: a list `0,0.5,1` or a range `START:STOP:STEP` (inclusive)
+    /// (default: equilibrium.bias_T of the scenario).
+    #[arg(long, value_name = "LIST|START:STOP:STEP")]
+    pub bias: Option<String>,
+    /// Write the force curves (CSV), the results and two PNG plots into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Format of the results printed on standard output.
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
+}
+
+/// Options of `magbeads field`.
+#[derive(Args, Debug)]
+#[group(id = "where", required = true, multiple = false, args = ["point", "line", "points"])]
+pub struct FieldArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// One point X,Y,Z in metres.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub point: Option<String>,
+    /// N points evenly spaced on a segment from X0,Y0,Z0 to X1,Y1,Z1 (metres), both ends included.
+    #[arg(long, value_name = "X0,Y0,Z0:X1,Y1,Z1:N", allow_hyphen_values = true)]
+    pub line: Option<String>,
+    /// CSV file of points with the header `x,y,z` (metres).
+    #[arg(long, value_name = "FILE.csv")]
+    pub points: Option<PathBuf>,
+    /// Output format (CSV columns x,y,z,bx,by,bz,dbx_dx,…,dbz_dz in SI units).
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
+}
+
+/// Options of `magbeads scenario`.
+#[derive(Args, Debug)]
+#[group(id = "action", required = true, multiple = false, args = ["print_default", "check"])]
+pub struct ScenarioCmdArgs {
+    /// Write the built-in default scenario as a commented TOML file to standard output.
+    #[arg(long)]
+    pub print_default: bool,
+    /// Validate a scenario file (with any --set overrides) and print its resolved form.
+    #[arg(long, value_name = "FILE")]
+    pub check: Option<PathBuf>,
+    /// Override one scenario key (repeatable), as for the other subcommands.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}

@@ -1,0 +1,105 @@
+//! Reading user input: scenarios, lists and ranges. Every failure is an [`InputError`]
+//! (exit code 2) whose message names the file or option, the key and the problem.
+
+use crate::cli::ScenarioArgs;
+use magbeads_core::scenario::{self, Scenario, DEFAULT_TOML};
+use std::path::Path;
+
+/// Bad user input: the program ends with exit code 2 and this one-line message.
+#[derive(Debug)]
+pub struct InputError(pub String);
+
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// Shorthand for an input error.
+pub fn bad(msg: impl Into<String>) -> anyhow::Error {
+    InputError(msg.into()).into()
+}
+
+/// Loads the scenario named by `args` (or the built-in default) with its `--set` overrides.
+pub fn load_scenario(args: &ScenarioArgs) -> anyhow::Result<Scenario> {
+    load_scenario_from(args.scenario.as_deref(), &args.set)
+}
+
+/// Loads a scenario file (or the built-in default when `None`) with `overrides`.
+pub fn load_scenario_from(path: Option<&Path>, overrides: &[String]) -> anyhow::Result<Scenario> {
+    let (text, origin) = match path {
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .map_err(|e| bad(format!("{}: cannot read: {e}", p.display())))?,
+            p.display().to_string(),
+        ),
+        None => (
+            DEFAULT_TOML.to_string(),
+            "built-in default scenario".to_string(),
+        ),
+    };
+    scenario::load(&text, &origin, overrides).map_err(|e| bad(e.to_string()))
+}
+
+/// Parses a comma-separated list of numbers; `what` names the option in errors.
+pub fn parse_list(s: &str, what: &str) -> anyhow::Result<Vec<f64>> {
+    s.split(',')
+        .map(|t| {
+            let t = t.trim();
+            t.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(format!("{what}: `{t}` is not a finite number")))
+        })
+        .collect()
+}
+
+/// Parses `START:STOP:STEP` (inclusive of STOP within 1e-9·STEP) or a comma list.
+pub fn parse_range_or_list(s: &str, what: &str) -> anyhow::Result<Vec<f64>> {
+    if !s.contains(':') {
+        return parse_list(s, what);
+    }
+    let parts: Vec<&str> = s.split(':').collect();
+    if parts.len() != 3 {
+        return Err(bad(format!("{what}: expected START:STOP:STEP, got `{s}`")));
+    }
+    let v = parse_list(&parts.join(","), what)?;
+    let (start, stop, step) = (v[0], v[1], v[2]);
+    if step <= 0.0 || stop < start {
+        return Err(bad(format!(
+            "{what}: need STEP > 0 and STOP >= START, got `{s}`"
+        )));
+    }
+    let n = ((stop - start) / step + 1e-9).floor() as usize;
+    if n > 100_000 {
+        return Err(bad(format!("{what}: `{s}` gives more than 100000 values")));
+    }
+    Ok((0..=n).map(|k| start + k as f64 * step).collect())
+}
+
+/// Parses `X,Y,Z` into three finite numbers.
+pub fn parse_point(s: &str, what: &str) -> anyhow::Result<[f64; 3]> {
+    let v = parse_list(s, what)?;
+    <[f64; 3]>::try_from(v).map_err(|_| bad(format!("{what}: expected X,Y,Z, got `{s}`")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_include_their_end() {
+        let v = parse_range_or_list("0:1:0.25", "--bias").unwrap();
+        assert_eq!(v, vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+        assert_eq!(parse_range_or_list("0:1:0.05", "--bias").unwrap().len(), 21);
+        assert_eq!(
+            parse_range_or_list("0.2, 0.4", "--chi").unwrap(),
+            vec![0.2, 0.4]
+        );
+        assert!(parse_range_or_list("1:0:0.1", "--bias").is_err());
+        assert!(parse_range_or_list("a,b", "--chi").is_err());
+        assert!(parse_point("1,2", "--point").is_err());
+    }
+}

@@ -1,0 +1,55 @@
+//! The output folder: created only after all input has been checked; files written atomically
+//! (temporary name, then rename) so that no half-written file is left behind.
+
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+/// An output folder that exists and can be written to.
+pub struct OutDir {
+    path: PathBuf,
+}
+
+impl OutDir {
+    /// Creates the folder (and its parents) if needed.
+    pub fn create(path: &Path) -> anyhow::Result<OutDir> {
+        std::fs::create_dir_all(path)
+            .with_context(|| format!("cannot create output folder {}", path.display()))?;
+        Ok(OutDir {
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Path of a file `name` in the folder.
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.path.join(name)
+    }
+
+    /// Writes `bytes` to `name` atomically.
+    pub fn write(&self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
+        let target = self.file(name);
+        let tmp = self.file(&format!(".{name}.tmp"));
+        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+        std::fs::rename(&tmp, &target)
+            .with_context(|| format!("cannot rename to {}", target.display()))?;
+        Ok(())
+    }
+
+    /// Renders a picture through `draw` into a temporary file, then renames it to `name`.
+    pub fn write_png(
+        &self,
+        name: &str,
+        draw: impl FnOnce(&Path) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        let target = self.file(name);
+        let tmp = self.file(&format!(".tmp.{name}"));
+        draw(&tmp).with_context(|| format!("cannot draw {}", target.display()))?;
+        std::fs::rename(&tmp, &target)
+            .with_context(|| format!("cannot rename to {}", target.display()))?;
+        Ok(())
+    }
+}
+
+/// Formats an optional number for CSV (empty when absent).
+pub fn csv_opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:e}")).unwrap_or_default()
+}

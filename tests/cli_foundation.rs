@@ -1,0 +1,221 @@
+//! End-to-end runs of the binary: scenarios, errors, field sampling, the equilibrium study.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn magbeads(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn equilibrium_is_the_same_on_the_default_and_on_the_default_written_to_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("chip.toml");
+    let printed = magbeads(&["scenario", "--print-default"]);
+    assert!(printed.status.success());
+    std::fs::write(&file, &printed.stdout).unwrap();
+    let a = magbeads(&["equilibrium", "--format", "json"]);
+    let b = magbeads(&[
+        "equilibrium",
+        "--format",
+        "json",
+        "--scenario",
+        file.to_str().unwrap(),
+    ]);
+    assert!(a.status.success() && b.status.success(), "{}", stderr(&b));
+    assert_eq!(stdout(&a), stdout(&b));
+}
+
+#[test]
+fn equilibrium_json_is_one_object_with_the_documented_keys() {
+    let o = magbeads(&[
+        "equilibrium",
+        "--chi",
+        "0.2,0.4",
+        "--bias",
+        "0:0.5:0.5",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(stdout(&o).trim()).expect("exactly one JSON object");
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 4);
+    let washed = &results[0];
+    assert_eq!(
+        (washed["chi"].as_f64(), washed["bias_T"].as_f64()),
+        (Some(0.2), Some(0.0))
+    );
+    assert_eq!(washed["washed_out"], true);
+    assert!(washed["y0_m"].is_null() && washed["drift_time_s"].is_null());
+    let held = &results[3];
+    assert_eq!(held["washed_out"], false);
+    assert!(held["y0_m"].as_f64().unwrap() > 0.0 && held["drift_time_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn equilibrium_out_writes_curves_results_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("eq");
+    let o = magbeads(&[
+        "equilibrium",
+        "--chi",
+        "0.4,0.8",
+        "--bias",
+        "0,1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "results.csv",
+        "curves.csv",
+        "summary.json",
+        "force_vs_position.png",
+        "y0_vs_bias.png",
+    ] {
+        let p = out.join(f);
+        assert!(p.metadata().map(|m| m.len() > 100).unwrap_or(false), "{f}");
+    }
+    let png = std::fs::read(out.join("y0_vs_bias.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
+    assert!(curves.starts_with("chi,bias_T,y_m,gradient_force_N,drag_N,net_force_N\n"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["seed"].is_u64() && summary["magbeads_version"].is_string());
+    assert!(summary["flow"]["particle_reynolds"].as_f64().unwrap() < 1e-3);
+}
+
+fn assert_bad_input(scenario_text: &str, key: &str, extra: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.toml");
+    std::fs::write(&file, scenario_text).unwrap();
+    let out = dir.path().join("never");
+    let mut args = vec![
+        "equilibrium",
+        "--scenario",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = magbeads(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.contains("bad.toml") || err.contains("--set"), "{err}");
+    assert!(err.contains(key), "{err}");
+    assert!(!Path::new(&out).exists(), "nothing written to --out");
+}
+
+#[test]
+fn bad_scenarios_end_with_exit_code_2_and_one_line() {
+    assert_bad_input("[beads]\nsusceptibilty = 0.4\n", "beads.susceptibilty", &[]);
+    assert_bad_input("[beads]\nradius_m = -1e-6\n", "beads.radius_m", &[]);
+    assert_bad_input(
+        "[fluid]\nviscosity_Pa_s = \"high\"\n",
+        "fluid.viscosity_Pa_s",
+        &[],
+    );
+    assert_bad_input(
+        "",
+        "beads.susceptibility",
+        &["--set", "beads.susceptibility=-1"],
+    );
+}
+
+#[test]
+fn scenario_check_accepts_the_default_and_rejects_a_typo() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.toml");
+    std::fs::write(&good, "[beads]\nsusceptibility = 0.8\n").unwrap();
+    let o = magbeads(&["scenario", "--check", good.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert!(stdout(&o).contains("susceptibility = 0.8"));
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "sed = 1\n").unwrap();
+    let o = magbeads(&["scenario", "--check", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("bad.toml:1: sed: unknown field"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn field_csv_has_the_documented_columns_and_matches_point_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let pts = dir.path().join("pts.csv");
+    std::fs::write(&pts, "x,y,z\n0,0.003,0\n2.5e-5,0.004,1e-5\n").unwrap();
+    let o = magbeads(&[
+        "field",
+        "--points",
+        pts.to_str().unwrap(),
+        "--format",
+        "csv",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "x,y,z,bx,by,bz,dbx_dx,dbx_dy,dbx_dz,dby_dx,dby_dy,dby_dz,dbz_dx,dbz_dy,dbz_dz"
+    );
+    let row: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert_eq!(row.len(), 15);
+    assert!(
+        row[5] > 0.9 && row[13] < 0.0,
+        "Bz > 0 and dBz/dy < 0 downstream"
+    );
+    assert!(
+        (row[11] - row[13]).abs() < 1e-9 * row[13].abs(),
+        "symmetric gradient"
+    );
+    let p = magbeads(&["field", "--point", "0,0.003,0", "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&p)).unwrap();
+    assert!((v["samples"][0]["bz"].as_f64().unwrap() - row[5]).abs() < 1e-15);
+    let l = magbeads(&[
+        "field",
+        "--line",
+        "0,-0.006,0:0,0.006,0:13",
+        "--format",
+        "csv",
+    ]);
+    assert_eq!(stdout(&l).lines().count(), 14);
+}
+
+#[test]
+fn field_on_a_sheet_edge_is_a_clear_error() {
+    let o = magbeads(&["field", "--point", "-0.005,0,-0.00201"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("edge"), "{}", stderr(&o));
+    let dir = tempfile::tempdir().unwrap();
+    let pts = dir.path().join("pts.csv");
+    std::fs::write(&pts, "x,y,z\n0,0,0\n1,abc,0\n").unwrap();
+    let o = magbeads(&["field", "--points", pts.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("pts.csv:3: column `y`"),
+        "{}",
+        stderr(&o)
+    );
+}
