@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod constants;
+pub mod dipole;
 pub mod field;
 pub mod fluid;
 pub mod moment;
