@@ -12,6 +12,7 @@ pub mod dipole;
 pub mod field;
 pub mod fluid;
 pub mod moment;
+pub mod mutual;
 pub mod scenario;
 pub mod study;
 
