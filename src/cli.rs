@@ -30,6 +30,69 @@ pub enum Command {
         after_help = "Example:\n  magbeads scenario --print-default > chip.toml\n  magbeads scenario --check chip.toml --set beads.susceptibility=0.8"
     )]
     Scenario(ScenarioCmdArgs),
+    /// Benchmarks that print a table.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+/// Benchmarks.
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// Time the dipolar solvers on an interchange CSV (header x,y,z,mx,my,mz).
+    #[command(after_help = "Example:\n  python3 ../shared/bench/gen_dipoles.py 10000 1 d.csv\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 45.6,45.6,18.2 --solver ewald")]
+    Dipoles(BenchDipolesArgs),
+}
+
+/// Unit system of a dipole file.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Units {
+    /// SI: metres, A·m², prefactor µ0/4π; forces in N, fields in T.
+    Si,
+    /// Reduced: prefactor 1 (LAMMPS `units lj`, dielectric 1).
+    Reduced,
+}
+
+/// Dipolar solver of the benchmark.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BenchSolver {
+    /// Exact open-boundary direct sum.
+    Direct,
+    /// Ewald sum (periodic).
+    Ewald,
+    /// Direct for open boundaries, Ewald for periodic ones.
+    Auto,
+}
+
+/// Options of `magbeads bench dipoles`.
+#[derive(Args, Debug)]
+pub struct BenchDipolesArgs {
+    /// Dipoles, CSV with header x,y,z,mx,my,mz.
+    #[arg(long, value_name = "FILE.csv")]
+    pub input: PathBuf,
+    /// Units of the file.
+    #[arg(long, value_enum, default_value = "si")]
+    pub units: Units,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub solver: BenchSolver,
+    /// Target rms force error relative to the rms force.
+    #[arg(long, default_value_t = 1e-4)]
+    pub accuracy: f64,
+    /// Periodic box [0,LX) x [0,LY) x [0,LZ) (default: open boundaries).
+    #[arg(long, value_name = "LX,LY,LZ")]
+    pub periodic: Option<String>,
+    /// Timed evaluations (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
+    /// Measure the rms force and torque errors against the exact reference.
+    #[arg(long)]
+    pub check: bool,
+    /// Write fx,fy,fz,tx,ty,tz,bx,by,bz in input order to this CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    pub dump: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
 }
 
 /// Where the scenario comes from.

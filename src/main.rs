@@ -1,5 +1,6 @@
 //! `magbeads`: design tool for lab-on-chip filters made of self-organising magnetic beads.
 
+mod bench_cmd;
 mod cli;
 mod equilibrium_cmd;
 mod field_cmd;
@@ -17,6 +18,7 @@ fn main() -> ExitCode {
         cli::Command::Equilibrium(a) => equilibrium_cmd::run(&a),
         cli::Command::Field(a) => field_cmd::run(&a),
         cli::Command::Scenario(a) => scenario_cmd::run(&a),
+        cli::Command::Bench(cli::BenchCommand::Dipoles(a)) => bench_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

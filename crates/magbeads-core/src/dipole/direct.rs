@@ -34,6 +34,21 @@ impl Soa {
             self.my.push(m.y);
             self.mz.push(m.z);
         }
+        // Pad to a multiple of LANES with far-away, moment-free sources: r² overflows to
+        // infinity, so every term they contribute is exactly zero.
+        while self.x.len() % LANES != 0 {
+            for v in [&mut self.x, &mut self.y, &mut self.z] {
+                v.push(1e200);
+            }
+            for v in [&mut self.mx, &mut self.my, &mut self.mz] {
+                v.push(0.0);
+            }
+        }
+    }
+
+    /// Number of (padded) sources.
+    fn len(&self) -> usize {
+        self.x.len()
     }
 }
 
@@ -45,6 +60,10 @@ pub struct DirectSum {
     soa: Soa,
 }
 
+/// Width of the per-lane accumulators: f64 sums cannot be reordered by the compiler, so the
+/// inner loop keeps `LANES` independent partial sums that map onto SIMD registers.
+const LANES: usize = 8;
+
 /// Accumulated field, force and pair energy at one target.
 #[derive(Clone, Copy, Default)]
 struct Acc {
@@ -53,72 +72,84 @@ struct Acc {
     u: f64,
 }
 
-/// Sums the sources `s[lo..hi]` onto the target at `p` with moment `m` (field, force, energy).
+/// Sums the sources `s[lo..hi]` (hi − lo a multiple of `LANES`) onto the target at `p` with
+/// moment `m` (field, force, energy).
 #[inline(always)]
 fn accumulate_all(s: &Soa, lo: usize, hi: usize, p: DVec3, m: DVec3, acc: &mut Acc) {
-    let (mut bx, mut by, mut bz, mut fx, mut fy, mut fz, mut u) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    let it = s.x[lo..hi]
-        .iter()
-        .zip(&s.y[lo..hi])
-        .zip(&s.z[lo..hi])
-        .zip(&s.mx[lo..hi])
-        .zip(&s.my[lo..hi])
-        .zip(&s.mz[lo..hi]);
-    for (((((xj, yj), zj), mxj), myj), mzj) in it {
-        let (dx, dy, dz) = (p.x - xj, p.y - yj, p.z - zj);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let inv_r2 = if r2 > 0.0 { 1.0 / r2 } else { 0.0 };
-        let inv_r = inv_r2.sqrt();
-        let inv_r3 = inv_r * inv_r2;
-        let inv_r5 = inv_r3 * inv_r2;
-        let mjr = mxj * dx + myj * dy + mzj * dz;
-        let mir = m.x * dx + m.y * dy + m.z * dz;
-        let mimj = m.x * mxj + m.y * myj + m.z * mzj;
-        let t = 3.0 * mjr * inv_r5;
-        bx += t * dx - mxj * inv_r3;
-        by += t * dy - myj * inv_r3;
-        bz += t * dz - mzj * inv_r3;
-        let a = 3.0 * inv_r5;
-        let c = mimj - 5.0 * mir * mjr * inv_r2;
-        fx += a * (mjr * m.x + mir * mxj + c * dx);
-        fy += a * (mjr * m.y + mir * myj + c * dy);
-        fz += a * (mjr * m.z + mir * mzj + c * dz);
-        u += mimj * inv_r3 - mir * t;
+    let mut bx = [0.0; LANES];
+    let mut by = [0.0; LANES];
+    let mut bz = [0.0; LANES];
+    let mut fx = [0.0; LANES];
+    let mut fy = [0.0; LANES];
+    let mut fz = [0.0; LANES];
+    let mut u = [0.0; LANES];
+    for c in (lo..hi).step_by(LANES) {
+        let xs = &s.x[c..c + LANES];
+        let ys = &s.y[c..c + LANES];
+        let zs = &s.z[c..c + LANES];
+        let mxs = &s.mx[c..c + LANES];
+        let mys = &s.my[c..c + LANES];
+        let mzs = &s.mz[c..c + LANES];
+        for l in 0..LANES {
+            let (dx, dy, dz) = (p.x - xs[l], p.y - ys[l], p.z - zs[l]);
+            let (mxj, myj, mzj) = (mxs[l], mys[l], mzs[l]);
+            let r2 = dx * dx + dy * dy + dz * dz;
+            let inv_r2 = if r2 > 0.0 { 1.0 / r2 } else { 0.0 };
+            let inv_r = inv_r2.sqrt();
+            let inv_r3 = inv_r * inv_r2;
+            let inv_r5 = inv_r3 * inv_r2;
+            let mjr = mxj * dx + myj * dy + mzj * dz;
+            let mir = m.x * dx + m.y * dy + m.z * dz;
+            let mimj = m.x * mxj + m.y * myj + m.z * mzj;
+            let t = 3.0 * mjr * inv_r5;
+            bx[l] += t * dx - mxj * inv_r3;
+            by[l] += t * dy - myj * inv_r3;
+            bz[l] += t * dz - mzj * inv_r3;
+            let a = 3.0 * inv_r5;
+            let cc = mimj - 5.0 * mir * mjr * inv_r2;
+            fx[l] += a * (mjr * m.x + mir * mxj + cc * dx);
+            fy[l] += a * (mjr * m.y + mir * myj + cc * dy);
+            fz[l] += a * (mjr * m.z + mir * mzj + cc * dz);
+            u[l] += mimj * inv_r3 - mir * t;
+        }
     }
-    acc.b[0] += bx;
-    acc.b[1] += by;
-    acc.b[2] += bz;
-    acc.f[0] += fx;
-    acc.f[1] += fy;
-    acc.f[2] += fz;
-    acc.u += u;
+    acc.b[0] += bx.iter().sum::<f64>();
+    acc.b[1] += by.iter().sum::<f64>();
+    acc.b[2] += bz.iter().sum::<f64>();
+    acc.f[0] += fx.iter().sum::<f64>();
+    acc.f[1] += fy.iter().sum::<f64>();
+    acc.f[2] += fz.iter().sum::<f64>();
+    acc.u += u.iter().sum::<f64>();
 }
 
-/// Sums only the field of the sources `s[lo..hi]` at `p`.
+/// Sums only the field of the sources `s[lo..hi]` (a multiple of `LANES`) at `p`.
 #[inline(always)]
 fn accumulate_field(s: &Soa, lo: usize, hi: usize, p: DVec3, b: &mut [f64; 3]) {
-    let (mut bx, mut by, mut bz) = (0.0, 0.0, 0.0);
-    let it = s.x[lo..hi]
-        .iter()
-        .zip(&s.y[lo..hi])
-        .zip(&s.z[lo..hi])
-        .zip(&s.mx[lo..hi])
-        .zip(&s.my[lo..hi])
-        .zip(&s.mz[lo..hi]);
-    for (((((xj, yj), zj), mxj), myj), mzj) in it {
-        let (dx, dy, dz) = (p.x - xj, p.y - yj, p.z - zj);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let inv_r2 = if r2 > 0.0 { 1.0 / r2 } else { 0.0 };
-        let inv_r = inv_r2.sqrt();
-        let inv_r3 = inv_r * inv_r2;
-        let t = 3.0 * (mxj * dx + myj * dy + mzj * dz) * inv_r3 * inv_r2;
-        bx += t * dx - mxj * inv_r3;
-        by += t * dy - myj * inv_r3;
-        bz += t * dz - mzj * inv_r3;
+    let mut bx = [0.0; LANES];
+    let mut by = [0.0; LANES];
+    let mut bz = [0.0; LANES];
+    for c in (lo..hi).step_by(LANES) {
+        let xs = &s.x[c..c + LANES];
+        let ys = &s.y[c..c + LANES];
+        let zs = &s.z[c..c + LANES];
+        let mxs = &s.mx[c..c + LANES];
+        let mys = &s.my[c..c + LANES];
+        let mzs = &s.mz[c..c + LANES];
+        for l in 0..LANES {
+            let (dx, dy, dz) = (p.x - xs[l], p.y - ys[l], p.z - zs[l]);
+            let r2 = dx * dx + dy * dy + dz * dz;
+            let inv_r2 = if r2 > 0.0 { 1.0 / r2 } else { 0.0 };
+            let inv_r = inv_r2.sqrt();
+            let inv_r3 = inv_r * inv_r2;
+            let t = 3.0 * (mxs[l] * dx + mys[l] * dy + mzs[l] * dz) * inv_r3 * inv_r2;
+            bx[l] += t * dx - mxs[l] * inv_r3;
+            by[l] += t * dy - mys[l] * inv_r3;
+            bz[l] += t * dz - mzs[l] * inv_r3;
+        }
     }
-    b[0] += bx;
-    b[1] += by;
-    b[2] += bz;
+    b[0] += bx.iter().sum::<f64>();
+    b[1] += by.iter().sum::<f64>();
+    b[2] += bz.iter().sum::<f64>();
 }
 
 impl DirectSum {
@@ -136,6 +167,7 @@ impl DirectSum {
         self.soa.load(pos, mom);
         out.reset(n);
         let (s, k) = (&self.soa, self.prefactor);
+        let ns = self.soa.len();
         let energy: f64 = out
             .field
             .par_chunks_mut(TARGET_CHUNK)
@@ -145,8 +177,8 @@ impl DirectSum {
             .map(|(c, ((fb, ff), ft))| {
                 let i0 = c * TARGET_CHUNK;
                 let mut acc = [Acc::default(); TARGET_CHUNK];
-                for lo in (0..n).step_by(SOURCE_BLOCK) {
-                    let hi = (lo + SOURCE_BLOCK).min(n);
+                for lo in (0..ns).step_by(SOURCE_BLOCK) {
+                    let hi = (lo + SOURCE_BLOCK).min(ns);
                     for (t, a) in acc.iter_mut().enumerate().take(fb.len()) {
                         accumulate_all(s, lo, hi, pos[i0 + t], mom[i0 + t], a);
                     }
@@ -171,12 +203,12 @@ impl DirectSum {
         self.soa.load(pos, mom);
         field.clear();
         field.resize(n, DVec3::ZERO);
-        let (s, k) = (&self.soa, self.prefactor);
+        let (s, k, ns) = (&self.soa, self.prefactor, self.soa.len());
         field.par_chunks_mut(TARGET_CHUNK).enumerate().for_each(|(c, fb)| {
             let i0 = c * TARGET_CHUNK;
             let mut acc = [[0.0; 3]; TARGET_CHUNK];
-            for lo in (0..n).step_by(SOURCE_BLOCK) {
-                let hi = (lo + SOURCE_BLOCK).min(n);
+            for lo in (0..ns).step_by(SOURCE_BLOCK) {
+                let hi = (lo + SOURCE_BLOCK).min(ns);
                 for (t, a) in acc.iter_mut().enumerate().take(fb.len()) {
                     accumulate_field(s, lo, hi, pos[i0 + t], a);
                 }

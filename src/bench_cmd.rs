@@ -1,0 +1,169 @@
+//! `magbeads bench dipoles`: time the dipolar solvers on an interchange CSV (`shared/bench/`).
+
+use crate::cli::{BenchDipolesArgs, BenchSolver, Format, Units};
+use crate::input::{bad, parse_point};
+use magbeads_core::constants::MU0_OVER_4PI;
+use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, Ewald};
+use magbeads_core::DVec3;
+use serde_json::json;
+use std::path::Path;
+use std::time::Instant;
+
+/// Reads `x,y,z,mx,my,mz` rows.
+fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
+    let name = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<String> = lines.next().map(|(_, h)| h.split(',').map(|c| c.trim().to_string()).collect()).unwrap_or_default();
+    let want = ["x", "y", "z", "mx", "my", "mz"];
+    let idx: Vec<usize> = want
+        .iter()
+        .map(|w| header.iter().position(|h| h == w).ok_or_else(|| bad(format!("{name}:1: missing column `{w}` (header x,y,z,mx,my,mz)"))))
+        .collect::<anyhow::Result<_>>()?;
+    let (mut pos, mut mom) = (Vec::new(), Vec::new());
+    for (n, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let mut v = [0.0; 6];
+        for (k, &i) in idx.iter().enumerate() {
+            let c = cells.get(i).copied().unwrap_or("");
+            v[k] = c
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(format!("{name}:{}: column `{}`: `{c}` is not a finite number", n + 1, want[k])))?;
+        }
+        pos.push(DVec3::new(v[0], v[1], v[2]));
+        mom.push(DVec3::new(v[3], v[4], v[5]));
+    }
+    if pos.len() < 2 {
+        return Err(bad(format!("{name}: need at least two dipoles")));
+    }
+    Ok((pos, mom))
+}
+
+/// Relative rms error √(Σ|a − b|²/Σ|b|²).
+fn rel_rms(a: &[DVec3], b: &[DVec3]) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| (*x - *y).length_squared()).sum();
+    let den: f64 = b.iter().map(|y| y.length_squared()).sum();
+    (num / den).sqrt()
+}
+
+/// Exponent of the Ewald truncation errors for a relative accuracy target.
+fn ewald_exponent(accuracy: f64) -> f64 {
+    (-accuracy.ln() + 2.0).max(4.0)
+}
+
+/// Runs the subcommand.
+pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
+    let (pos, mom) = read_dipoles(&a.input)?;
+    if !(a.accuracy > 0.0 && a.accuracy < 1.0) {
+        return Err(bad(format!("--accuracy must lie in (0, 1), got {}", a.accuracy)));
+    }
+    if a.repeat == 0 {
+        return Err(bad("--repeat must be at least 1"));
+    }
+    let prefactor = match a.units {
+        Units::Si => MU0_OVER_4PI,
+        Units::Reduced => 1.0,
+    };
+    let periodic = match &a.periodic {
+        Some(p) => {
+            let l = DVec3::from_array(parse_point(p, "--periodic")?);
+            if l.min_element() <= 0.0 {
+                return Err(bad("--periodic: box lengths must be > 0"));
+            }
+            if let Some(i) = pos.iter().position(|r| r.cmplt(DVec3::ZERO).any() || r.cmpge(l).any()) {
+                return Err(bad(format!("{}: dipole {} lies outside the periodic box [0, L)", a.input.display(), i + 1)));
+            }
+            Some(l)
+        }
+        None => None,
+    };
+    let solver_kind = match (a.solver, periodic) {
+        (BenchSolver::Auto, None) | (BenchSolver::Direct, None) => BenchSolver::Direct,
+        (BenchSolver::Auto, Some(_)) | (BenchSolver::Ewald, Some(_)) => BenchSolver::Ewald,
+        (BenchSolver::Direct, Some(_)) => return Err(bad("--solver direct is open-boundary only; drop --periodic or use ewald")),
+        (BenchSolver::Ewald, None) => return Err(bad("--solver ewald needs --periodic LX,LY,LZ")),
+    };
+    let tune_start = Instant::now();
+    let mut solver = match (solver_kind, periodic) {
+        (BenchSolver::Ewald, Some(l)) => DipoleSolver::Ewald(Ewald::with_exponent(prefactor, l, ewald_exponent(a.accuracy))),
+        _ => DipoleSolver::Direct(DirectSum::new(prefactor)),
+    };
+    let tuning = tune_start.elapsed().as_secs_f64();
+    let mut out = DipoleOutput::default();
+    let mut times = Vec::new();
+    for _ in 0..a.repeat {
+        let t = Instant::now();
+        solver.compute(&pos, &mom, &mut out);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    let estimated = match solver_kind {
+        BenchSolver::Direct => 0.0,
+        _ => (-ewald_exponent(a.accuracy)).exp(),
+    };
+    let measured = if a.check {
+        let mut reference = match periodic {
+            Some(l) => DipoleSolver::Ewald(Ewald::with_exponent(prefactor, l, 30.0)),
+            None => DipoleSolver::Direct(DirectSum::new(prefactor)),
+        };
+        let mut r = DipoleOutput::default();
+        reference.compute(&pos, &mom, &mut r);
+        Some((rel_rms(&out.force, &r.force), rel_rms(&out.torque, &r.torque)))
+    } else {
+        None
+    };
+    if let Some(dump) = &a.dump {
+        let mut s = String::from("fx,fy,fz,tx,ty,tz,bx,by,bz\n");
+        for i in 0..pos.len() {
+            let (f, t, b) = (out.force[i], out.torque[i], out.field[i]);
+            s.push_str(&format!("{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n", f.x, f.y, f.z, t.x, t.y, t.z, b.x, b.y, b.z));
+        }
+        std::fs::write(dump, s).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dump.display()))?;
+    }
+    let params: serde_json::Map<String, serde_json::Value> = solver.parameters().into_iter().map(|(k, v)| (k, v.into())).collect();
+    let n = pos.len();
+    match a.format {
+        Format::Json => {
+            let mut v = json!({
+                "n": n,
+                "solver": solver.name(),
+                "boundary": if periodic.is_some() { "periodic" } else { "open" },
+                "parameters": params,
+                "seconds_per_eval": median,
+                "tuning_seconds": tuning,
+                "estimated_rms_force_error": estimated,
+                "energy": out.energy,
+                "threads": rayon::current_num_threads(),
+                "pair_interactions_per_second": if solver_kind == BenchSolver::Direct { (n * (n - 1)) as f64 / median } else { 0.0 },
+            });
+            if let Some((f, t)) = measured {
+                v["measured_rms_force_error"] = f.into();
+                v["measured_rms_torque_error"] = t.into();
+            }
+            println!("{v}");
+        }
+        _ => {
+            println!("n                          {n}");
+            println!("solver                     {} ({})", solver.name(), if periodic.is_some() { "periodic" } else { "open" });
+            for (k, v) in solver.parameters() {
+                println!("  {k:<24} {v:.6e}");
+            }
+            println!("threads                    {}", rayon::current_num_threads());
+            println!("seconds per evaluation     {median:.6e} (median of {})", a.repeat);
+            println!("tuning seconds             {tuning:.3e}");
+            println!("estimated rms force error  {estimated:.3e}");
+            if solver_kind == BenchSolver::Direct {
+                println!("pair interactions / s      {:.3e}", (n * (n - 1)) as f64 / median);
+            }
+            if let Some((f, t)) = measured {
+                println!("measured rms force error   {f:.3e}");
+                println!("measured rms torque error  {t:.3e}");
+            }
+            println!("energy                     {:.12e}", out.energy);
+        }
+    }
+    Ok(())
+}
