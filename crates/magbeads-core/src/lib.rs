@@ -7,8 +7,10 @@
 //! → [`fluid`] (drag) → [`study`] (analyses that combine them).
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod constants;
 pub mod dipole;
+pub mod dynamics;
 pub mod field;
 pub mod fluid;
 pub mod moment;

@@ -11,7 +11,11 @@ mod validate;
 
 pub use load::{load, ScenarioError};
 
+use crate::dipole::{DipoleSolver, DirectSum};
+use crate::dynamics::near::Walls;
+use crate::dynamics::{placement, DynamicsSettings, Simulation};
 use crate::field::{cuboid_sheets, ChargeSheet, Magnet};
+use crate::mutual::InductionSettings;
 use crate::fluid::{Flow, FlowProfile};
 use crate::moment::{MomentLaw, Saturation};
 use glam::DVec3;
@@ -38,6 +42,44 @@ pub struct Scenario {
     pub fluid: FluidSpec,
     /// Settings of the single-bead equilibrium study.
     pub equilibrium: EquilibriumSpec,
+    /// The dynamic run: placement, phases, output cadence.
+    pub run: RunSpec,
+    /// Integrator and contact model.
+    pub dynamics: DynamicsSettings,
+    /// Mutual induction between beads.
+    pub induction: InductionSettings,
+}
+
+/// A dynamic run: initial beads, phases and output cadence.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunSpec {
+    /// Bead density N·V_bead/V_box of the random placement in the wrapping box.
+    pub bead_density: f64,
+    /// Number of beads; 0 derives it from `bead_density`.
+    pub bead_count: usize,
+    /// The wrapping box spans the channel cross-section and y in [box_y_m[0], box_y_m[1]], m.
+    pub box_y_m: [f64; 2],
+    /// CSV file with columns x,y,z (m) of the initial bead centres, instead of random placement
+    /// ("" = random).
+    pub positions_csv: String,
+    /// Simulated time between frames (observables, VTK files), s.
+    pub output_interval_s: f64,
+    /// Wall-clock time between checkpoints, s.
+    pub checkpoint_interval_s: f64,
+    /// Phases, run in order; each starts with a step of the bias to its value.
+    pub phases: Vec<PhaseSpec>,
+}
+
+/// One phase of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseSpec {
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Bias flux density during the phase, T (replaces magnet.bias_T).
+    #[serde(rename = "bias_T")]
+    pub bias_t: [f64; 3],
 }
 
 /// Channel centred on the origin; walls at x = ±width/2 and z = ±height/2, open ends at y = ±length/2.
@@ -150,6 +192,32 @@ impl Default for Scenario {
             beads: Beads::default(),
             fluid: FluidSpec::default(),
             equilibrium: EquilibriumSpec::default(),
+            run: RunSpec::default(),
+            dynamics: DynamicsSettings::default(),
+            induction: InductionSettings::default(),
+        }
+    }
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        RunSpec {
+            bead_density: 0.03,
+            bead_count: 0,
+            box_y_m: [-50e-6, 50e-6],
+            positions_csv: String::new(),
+            output_interval_s: 0.25,
+            checkpoint_interval_s: 60.0,
+            phases: vec![
+                PhaseSpec {
+                    duration_s: 20.0,
+                    bias_t: [0.0; 3],
+                },
+                PhaseSpec {
+                    duration_s: 0.5,
+                    bias_t: [0.0, 0.0, 0.5],
+                },
+            ],
         }
     }
 }
@@ -264,6 +332,62 @@ impl Scenario {
             f.profile,
             0.5 * self.channel.width_m,
             0.5 * self.channel.height_m,
+        )
+    }
+
+    /// The channel walls.
+    pub fn walls(&self) -> Walls {
+        Walls {
+            half_width: 0.5 * self.channel.width_m,
+            half_height: 0.5 * self.channel.height_m,
+        }
+    }
+
+    /// Corners of the wrapping box of the random placement, m.
+    pub fn wrapping_box(&self) -> (DVec3, DVec3) {
+        let (w, h) = (0.5 * self.channel.width_m, 0.5 * self.channel.height_m);
+        (DVec3::new(-w, self.run.box_y_m[0], -h), DVec3::new(w, self.run.box_y_m[1], h))
+    }
+
+    /// Number of beads of the random placement: `bead_count`, or the density times the box volume
+    /// over the bead volume, rounded.
+    pub fn bead_count(&self) -> usize {
+        if self.run.bead_count > 0 {
+            return self.run.bead_count;
+        }
+        let (lo, hi) = self.wrapping_box();
+        let v = (hi - lo).x * (hi - lo).y * (hi - lo).z;
+        (self.run.bead_density * v / crate::constants::sphere_volume(self.beads.radius_m)).round() as usize
+    }
+
+    /// Random non-overlapping initial positions from the scenario's seed.
+    pub fn random_positions(&self) -> Result<Vec<DVec3>, placement::PlacementError> {
+        let (lo, hi) = self.wrapping_box();
+        placement::random(self.bead_count(), lo, hi, self.beads.radius_m, self.seed)
+    }
+
+    /// A simulation of beads at `pos` (m), with the bias of the first phase.
+    pub fn simulation(&self, pos: Vec<DVec3>) -> Simulation {
+        let bias = self.run.phases.first().map(|p| DVec3::from_array(p.bias_t)).unwrap_or(DVec3::from_array(self.magnet.bias_t));
+        let b = &self.beads;
+        let weight = if self.dynamics.gravity {
+            let v = crate::constants::sphere_volume(b.radius_m);
+            DVec3::new(0.0, 0.0, -(b.density_kg_per_m3 - self.fluid.density_kg_per_m3) * v * crate::constants::G_STANDARD)
+        } else {
+            DVec3::ZERO
+        };
+        Simulation::new(
+            self.magnet().with_bias(bias),
+            self.moment_law(),
+            self.flow(),
+            self.walls(),
+            0.5 * self.channel.length_m,
+            b.radius_m,
+            weight,
+            DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
+            self.induction,
+            self.dynamics.clone(),
+            pos,
         )
     }
 

@@ -1,0 +1,168 @@
+//! Stage 5 — analysis of a configuration: chains (clusters of beads whose centres are within
+//! 2.1 radii, union–find), their axes, lengths, thickness, spanning, and the gaps between
+//! nearest-neighbour chains (scenario.md: gap = centre distance in the x-y plane minus the two
+//! chains' half widths; spacing = centre distance).
+
+use glam::DVec3;
+use serde::Serialize;
+
+/// Centre distance (in radii) below which two beads belong to one chain.
+pub const CHAIN_LINK_RADII: f64 = 2.1;
+
+/// One chain (a cluster of at least two beads).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Chain {
+    /// Indices of the member beads (into the analysed arrays).
+    pub members: Vec<usize>,
+    /// Axis position x, m (mean of the members).
+    pub x_m: f64,
+    /// Axis position y, m.
+    pub y_m: f64,
+    /// Extent along z including the bead radius at both ends, m.
+    pub length_m: f64,
+    /// Beads across the cross-section: members · 2a / length.
+    pub thickness: f64,
+    /// Half width in the x-y plane: largest member distance from the axis plus a, m.
+    pub half_width_m: f64,
+    /// Whether the chain touches both the bottom and the top wall (within 0.1 a).
+    pub spans_height: bool,
+}
+
+/// Summary of one configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ChainStats {
+    /// Chains (clusters of ≥ 2 beads).
+    pub chains: Vec<Chain>,
+    /// Beads belonging to no chain.
+    pub singles: usize,
+    /// Mean nearest-neighbour gap, m (NaN with fewer than two chains).
+    pub mean_gap_m: f64,
+    /// Mean nearest-neighbour centre spacing, m (NaN with fewer than two chains).
+    pub mean_spacing_m: f64,
+    /// Mean thickness of the chains (NaN without chains).
+    pub mean_thickness: f64,
+    /// Mean y of the chain axes, m (NaN without chains).
+    pub mean_chain_y_m: f64,
+    /// Chains that span the channel height.
+    pub spanning: usize,
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// Analyses beads of radius `a` (m) at `pos` in a channel of half-height `half_height` (m), given
+/// all pairs closer than at least 2.1 a (more pairs are fine).
+pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> ChainStats {
+    let n = pos.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    let link2 = (CHAIN_LINK_RADII * a).powi(2);
+    for &(i, j) in pairs {
+        let (i, j) = (i as usize, j as usize);
+        if (pos[i] - pos[j]).length_squared() < link2 {
+            let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+            if ri != rj {
+                parent[ri.max(rj)] = ri.min(rj);
+            }
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for i in 0..n {
+        let r = find(&mut parent, i);
+        groups[r].push(i);
+    }
+    let mut stats = ChainStats::default();
+    for g in groups.into_iter().filter(|g| !g.is_empty()) {
+        if g.len() < 2 {
+            stats.singles += 1;
+            continue;
+        }
+        let k = g.len() as f64;
+        let (x, y) = (g.iter().map(|&i| pos[i].x).sum::<f64>() / k, g.iter().map(|&i| pos[i].y).sum::<f64>() / k);
+        let zmin = g.iter().map(|&i| pos[i].z).fold(f64::INFINITY, f64::min);
+        let zmax = g.iter().map(|&i| pos[i].z).fold(f64::NEG_INFINITY, f64::max);
+        let length = zmax - zmin + 2.0 * a;
+        let half_width = g.iter().map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt()).fold(0.0, f64::max) + a;
+        stats.chains.push(Chain {
+            thickness: k * 2.0 * a / length,
+            members: g,
+            x_m: x,
+            y_m: y,
+            length_m: length,
+            half_width_m: half_width,
+            spans_height: zmin - a <= -half_height + 0.1 * a && zmax + a >= half_height - 0.1 * a,
+        });
+    }
+    let c = &stats.chains;
+    let nc = c.len();
+    stats.spanning = c.iter().filter(|ch| ch.spans_height).count();
+    stats.mean_thickness = if nc > 0 { c.iter().map(|ch| ch.thickness).sum::<f64>() / nc as f64 } else { f64::NAN };
+    stats.mean_chain_y_m = if nc > 0 { c.iter().map(|ch| ch.y_m).sum::<f64>() / nc as f64 } else { f64::NAN };
+    if nc >= 2 {
+        let (mut gap, mut spacing) = (0.0, 0.0);
+        for (i, ci) in c.iter().enumerate() {
+            let (mut best, mut best_j) = (f64::INFINITY, 0);
+            for (j, cj) in c.iter().enumerate() {
+                let d = ((ci.x_m - cj.x_m).powi(2) + (ci.y_m - cj.y_m).powi(2)).sqrt();
+                if j != i && d < best {
+                    best = d;
+                    best_j = j;
+                }
+            }
+            spacing += best;
+            gap += best - ci.half_width_m - c[best_j].half_width_m;
+        }
+        stats.mean_gap_m = gap / nc as f64;
+        stats.mean_spacing_m = spacing / nc as f64;
+    } else {
+        stats.mean_gap_m = f64::NAN;
+        stats.mean_spacing_m = f64::NAN;
+    }
+    stats
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn all_pairs(n: usize) -> Vec<(u32, u32)> {
+        (0..n as u32).flat_map(|i| (i + 1..n as u32).map(move |j| (i, j))).collect()
+    }
+
+    #[test]
+    fn two_spanning_chains_and_a_single() {
+        let a = 1e-6;
+        let mut pos = Vec::new();
+        for k in 0..10 {
+            pos.push(DVec3::new(0.0, 0.0, -9e-6 + 2e-6 * k as f64));
+            pos.push(DVec3::new(20e-6, 0.0, -9e-6 + 2e-6 * k as f64));
+        }
+        pos.push(DVec3::new(10e-6, 30e-6, 0.0));
+        let s = chains(&pos, a, 10e-6, &all_pairs(pos.len()));
+        assert_eq!((s.chains.len(), s.singles, s.spanning), (2, 1, 2));
+        assert!((s.mean_spacing_m - 20e-6).abs() < 1e-12);
+        assert!((s.mean_gap_m - 18e-6).abs() < 1e-12);
+        assert!((s.mean_thickness - 1.0).abs() < 1e-12);
+        assert!((s.chains[0].length_m - 20e-6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_double_chain_is_two_beads_thick_and_wider() {
+        let a = 1e-6;
+        let mut pos = Vec::new();
+        for k in 0..5 {
+            pos.push(DVec3::new(-1e-6, 0.0, 2e-6 * k as f64));
+            pos.push(DVec3::new(1e-6, 0.0, 2e-6 * k as f64));
+        }
+        let s = chains(&pos, a, 10e-6, &all_pairs(pos.len()));
+        assert_eq!(s.chains.len(), 1);
+        assert!((s.chains[0].thickness - 10.0 * 2e-6 / 10e-6).abs() < 1e-12);
+        assert!((s.chains[0].half_width_m - 2e-6).abs() < 1e-15);
+        assert!(!s.chains[0].spans_height);
+        assert!(s.mean_gap_m.is_nan());
+    }
+}

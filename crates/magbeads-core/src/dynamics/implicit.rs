@@ -1,0 +1,114 @@
+//! The linear system of a linearly implicit (Rosenbrock–Euler) overdamped step,
+//! (I − dt/ζ · J) Δ = dt · v, solved by Jacobi-preconditioned conjugate gradients.
+//! The matrix is symmetric; it is positive definite exactly when dt resolves every unstable
+//! mode of the near field (dt·λ/ζ < 1 for all eigenvalues λ > 0 of J). Negative curvature is
+//! reported, and the step controller then shrinks dt.
+
+use super::near::Jacobian;
+use glam::DVec3;
+
+/// The system matrix is not positive definite at this step size.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("implicit step matrix is not positive definite (dt too large for an unstable near-field mode)")]
+pub struct NotPositiveDefinite;
+
+/// Scratch vectors of the solver, allocated once.
+#[derive(Clone, Debug, Default)]
+pub struct CgWorkspace {
+    r: Vec<DVec3>,
+    z: Vec<DVec3>,
+    p: Vec<DVec3>,
+    ap: Vec<DVec3>,
+    jp: Vec<DVec3>,
+    diag: Vec<DVec3>,
+}
+
+fn dot(a: &[DVec3], b: &[DVec3]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x.dot(*y)).sum()
+}
+
+/// Solves (I − c·J) x = rhs for x, c = dt/ζ (m/N·…), to relative residual `tol`; returns the
+/// iterations used.
+pub fn solve(jac: &Jacobian, c: f64, rhs: &[DVec3], x: &mut Vec<DVec3>, ws: &mut CgWorkspace, tol: f64, max_iter: usize) -> Result<usize, NotPositiveDefinite> {
+    let n = rhs.len();
+    x.clear();
+    x.resize(n, DVec3::ZERO);
+    for v in [&mut ws.r, &mut ws.z, &mut ws.p, &mut ws.ap, &mut ws.jp] {
+        v.clear();
+        v.resize(n, DVec3::ZERO);
+    }
+    jac.diagonal_entries(&mut ws.diag);
+    for d in ws.diag.iter_mut() {
+        *d = DVec3::ONE - c * *d;
+        if d.min_element() <= 0.0 {
+            return Err(NotPositiveDefinite);
+        }
+    }
+    ws.r.copy_from_slice(rhs);
+    let norm0 = dot(rhs, rhs).sqrt();
+    if norm0 == 0.0 {
+        return Ok(0);
+    }
+    for i in 0..n {
+        ws.z[i] = ws.r[i] / ws.diag[i];
+    }
+    ws.p.copy_from_slice(&ws.z);
+    let mut rz = dot(&ws.r, &ws.z);
+    for it in 1..=max_iter {
+        jac.apply(&ws.p, &mut ws.jp);
+        for i in 0..n {
+            ws.ap[i] = ws.p[i] - c * ws.jp[i];
+        }
+        let pap = dot(&ws.p, &ws.ap);
+        if pap <= 0.0 {
+            return Err(NotPositiveDefinite);
+        }
+        let alpha = rz / pap;
+        for i in 0..n {
+            x[i] += alpha * ws.p[i];
+            ws.r[i] -= alpha * ws.ap[i];
+        }
+        if dot(&ws.r, &ws.r).sqrt() <= tol * norm0 {
+            return Ok(it);
+        }
+        for i in 0..n {
+            ws.z[i] = ws.r[i] / ws.diag[i];
+        }
+        let rz_new = dot(&ws.r, &ws.z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for i in 0..n {
+            ws.p[i] = ws.z[i] + beta * ws.p[i];
+        }
+    }
+    Ok(max_iter)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DMat3;
+
+    #[test]
+    fn solves_a_stiff_spring_chain_and_detects_indefiniteness() {
+        // Three beads joined by stiff springs along z: (I − cJ) x = b, checked by applying the matrix.
+        let mut jac = Jacobian::default();
+        jac.reset(3);
+        let k = DMat3::from_diagonal(DVec3::new(0.0, 0.0, -1e3));
+        jac.pairs.push((0, 1, k));
+        jac.pairs.push((1, 2, k));
+        jac.diagonal[0] = DMat3::from_diagonal(DVec3::splat(-5.0));
+        let rhs = vec![DVec3::new(1.0, 2.0, 3.0), DVec3::new(-1.0, 0.5, 0.0), DVec3::new(0.0, 0.0, -2.0)];
+        let (mut x, mut ws) = (Vec::new(), CgWorkspace::default());
+        let c = 0.1;
+        solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
+        let mut jx = vec![DVec3::ZERO; 3];
+        jac.apply(&x, &mut jx);
+        for i in 0..3 {
+            assert!((x[i] - c * jx[i] - rhs[i]).length() < 1e-9);
+        }
+        // An attractive (unstable) mode with c·λ > 1 makes the matrix indefinite.
+        jac.pairs[0].2 = DMat3::from_diagonal(DVec3::new(0.0, 0.0, 1e3));
+        assert_eq!(solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100), Err(NotPositiveDefinite));
+    }
+}

@@ -1,0 +1,436 @@
+//! Stage 4 — forces and integration: overdamped bead dynamics in physical time.
+//!
+//! Each step runs the stages in a fixed order, each with a timer: neighbours (cell list) →
+//! fields (magnet + bias at every bead) → moments (mutual induction) → forces (gradient,
+//! dipolar through the [`DipoleSolver`], contacts, walls, drag, optional gravity) → integrate.
+//!
+//! Integrator (design note in `docs/INTEGRATOR.md`): inertialess v = u + F/ζ, advanced by a
+//! linearly implicit (Rosenbrock–Euler) step (I − dt/ζ·J) Δ = dt·v, where J is the sparse Jacobian
+//! of the stiff near field (contact springs, walls and the dipolar forces of pairs closer than
+//! `near_cutoff` radii, at fixed moments); the far field is explicit. The step size is
+//! controlled by how fast the configuration changes — relative displacements of neighbours, the
+//! motion relative to the median bead, the overlap — never by the common drift of the array.
+
+pub mod implicit;
+pub mod near;
+pub mod neighbors;
+pub mod placement;
+#[cfg(test)]
+mod tests;
+
+use crate::dipole::{DipoleOutput, DipoleSolver};
+use crate::field::{FieldError, FieldSample, Magnet};
+use crate::fluid::Flow;
+use crate::moment::MomentLaw;
+use crate::mutual::{self, InductionError, InductionReport, InductionSettings};
+use glam::DVec3;
+use near::{Jacobian, Walls};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Settings of the integrator and the contact model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DynamicsSettings {
+    /// Largest change per step of the distance vector of two neighbours, in bead radii.
+    pub max_relative_displacement: f64,
+    /// Largest displacement per step of any bead relative to the median bead, in bead radii.
+    pub max_deviation: f64,
+    /// Largest absolute displacement per step, m (set by the mm scale of the magnet's field).
+    pub max_displacement_m: f64,
+    /// First step, s.
+    pub dt_initial_s: f64,
+    /// Smallest step before the run fails, s.
+    pub dt_min_s: f64,
+    /// Largest step, s.
+    pub dt_max_s: f64,
+    /// Normal stiffness of bead–bead and bead–wall contacts, N/m.
+    #[serde(rename = "contact_stiffness_N_per_m")]
+    pub contact_stiffness_n_per_m: f64,
+    /// Largest allowed overlap after a step, in bead radii (a larger one rejects the step).
+    pub max_overlap: f64,
+    /// Pairs closer than this many radii have their dipolar force treated implicitly.
+    pub near_cutoff: f64,
+    /// Pairs closer than this many radii are watched for collisions.
+    pub watch_cutoff: f64,
+    /// Gravity and buoyancy along −z.
+    pub gravity: bool,
+}
+
+impl Default for DynamicsSettings {
+    fn default() -> Self {
+        DynamicsSettings {
+            max_relative_displacement: 0.02,
+            max_deviation: 4.0,
+            max_displacement_m: 20e-6,
+            dt_initial_s: 1e-8,
+            dt_min_s: 1e-13,
+            dt_max_s: 0.02,
+            contact_stiffness_n_per_m: 100.0,
+            max_overlap: 0.01,
+            near_cutoff: 4.0,
+            watch_cutoff: 10.0,
+            gravity: false,
+        }
+    }
+}
+
+/// The dynamic state: everything a checkpoint must hold to continue bit for bit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Proposed next step, s.
+    pub dt_s: f64,
+    /// Stable bead ids (index at placement).
+    pub ids: Vec<u32>,
+    /// Bead centres, m.
+    pub pos: Vec<DVec3>,
+    /// Bead moments, A·m² (warm start of the next mutual-induction solve).
+    pub moment: Vec<DVec3>,
+    /// Beads that left through an open end.
+    pub washed_out: usize,
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected step attempts.
+    pub rejected: u64,
+    /// Smallest and largest accepted step, s.
+    pub dt_range_s: [f64; 2],
+    /// Total mutual-induction iterations.
+    pub induction_iterations: u64,
+    /// Total conjugate-gradient iterations.
+    pub cg_iterations: u64,
+}
+
+/// Wall-clock seconds spent in each stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StageTimes {
+    /// Cell list.
+    pub neighbors_s: f64,
+    /// Magnet field at the beads.
+    pub fields_s: f64,
+    /// Mutual induction.
+    pub moments_s: f64,
+    /// Dipolar and other forces, Jacobian.
+    pub forces_s: f64,
+    /// Linear solves and step control.
+    pub integrate_s: f64,
+}
+
+/// Why a run cannot go on.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DynamicsError {
+    /// A bead reached a singular point of the magnet's field.
+    #[error(transparent)]
+    Field(#[from] FieldError),
+    /// Mutual induction diverged.
+    #[error(transparent)]
+    Induction(#[from] InductionError),
+    /// The step size fell below its minimum.
+    #[error("the time step fell below dt_min_s = {dt_min:e} s at t = {time:e} s ({why})")]
+    StepTooSmall {
+        /// Minimum step, s.
+        dt_min: f64,
+        /// Time, s.
+        time: f64,
+        /// Which criterion kept failing.
+        why: &'static str,
+    },
+}
+
+/// Per-bead results of the last force evaluation.
+#[derive(Clone, Debug, Default)]
+pub struct Evaluation {
+    /// Magnet field samples.
+    pub samples: Vec<FieldSample>,
+    /// Applied field at each bead, T.
+    pub b_ext: Vec<DVec3>,
+    /// Beads' field at each bead, T.
+    pub b_beads: Vec<DVec3>,
+    /// Dipolar solver output.
+    pub dipoles: DipoleOutput,
+    /// Total force except drag, N.
+    pub force: Vec<DVec3>,
+    /// Velocity u + F/ζ, m/s.
+    pub velocity: Vec<DVec3>,
+    /// Last mutual-induction report.
+    pub induction: InductionReport,
+}
+
+/// Everything a step needs besides the state.
+pub struct Simulation {
+    /// Magnet with the current phase's bias.
+    pub magnet: Magnet,
+    /// Bead moment law.
+    pub law: MomentLaw,
+    /// Flow.
+    pub flow: Flow,
+    /// Channel walls.
+    pub walls: Walls,
+    /// Half length of the channel (open ends at y = ±half_length), m.
+    pub half_length: f64,
+    /// Bead radius, m.
+    pub radius: f64,
+    /// Buoyant weight along z, N (zero without gravity).
+    pub weight: DVec3,
+    /// Dipolar solver.
+    pub solver: DipoleSolver,
+    /// Mutual induction settings.
+    pub induction: InductionSettings,
+    /// Integrator settings.
+    pub settings: DynamicsSettings,
+    /// The dynamic state.
+    pub state: State,
+    /// Timers.
+    pub times: StageTimes,
+    /// Last evaluation.
+    pub eval: Evaluation,
+    /// Pairs within the watch cut-off of the last evaluation.
+    pub pairs: Vec<(u32, u32)>,
+    cells: neighbors::CellList,
+    jac: Jacobian,
+    rhs: Vec<DVec3>,
+    delta: Vec<DVec3>,
+    cg: implicit::CgWorkspace,
+    scratch: Vec<f64>,
+}
+
+impl Simulation {
+    /// A simulation of beads at `pos` (m) at time 0.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        magnet: Magnet,
+        law: MomentLaw,
+        flow: Flow,
+        walls: Walls,
+        half_length: f64,
+        radius: f64,
+        weight: DVec3,
+        solver: DipoleSolver,
+        induction: InductionSettings,
+        settings: DynamicsSettings,
+        pos: Vec<DVec3>,
+    ) -> Simulation {
+        let n = pos.len();
+        let state = State {
+            time_s: 0.0,
+            dt_s: settings.dt_initial_s,
+            ids: (0..n as u32).collect(),
+            pos,
+            moment: vec![DVec3::ZERO; n],
+            washed_out: 0,
+            steps: 0,
+            rejected: 0,
+            dt_range_s: [f64::INFINITY, 0.0],
+            induction_iterations: 0,
+            cg_iterations: 0,
+        };
+        Simulation {
+            magnet,
+            law,
+            flow,
+            walls,
+            half_length,
+            radius,
+            weight,
+            solver,
+            induction,
+            settings,
+            state,
+            times: StageTimes::default(),
+            eval: Evaluation::default(),
+            pairs: Vec::new(),
+            cells: neighbors::CellList::default(),
+            jac: Jacobian::default(),
+            rhs: Vec::new(),
+            delta: Vec::new(),
+            cg: implicit::CgWorkspace::default(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Friction coefficient ζ = 6πηa, N·s/m.
+    pub fn friction(&self) -> f64 {
+        self.flow.friction(self.radius)
+    }
+
+    /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current state.
+    pub fn evaluate(&mut self) -> Result<(), DynamicsError> {
+        let a = self.radius;
+        let s = &mut self.state;
+        let n = s.pos.len();
+        let t0 = Instant::now();
+        self.cells.pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
+        let t1 = Instant::now();
+        let e = &mut self.eval;
+        e.samples.clear();
+        for p in &s.pos {
+            e.samples.push(self.magnet.field(*p)?);
+        }
+        e.b_ext.clear();
+        e.b_ext.extend(e.samples.iter().map(|f| f.b));
+        let t2 = Instant::now();
+        e.induction = mutual::solve(&mut self.solver, &self.law, &self.induction, &s.pos, &e.b_ext, &mut s.moment, &mut e.b_beads)?;
+        s.induction_iterations += e.induction.iterations as u64;
+        let t3 = Instant::now();
+        self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
+        let k = self.settings.contact_stiffness_n_per_m;
+        let zeta = self.flow.friction(a);
+        e.force.clear();
+        e.velocity.clear();
+        self.jac.reset(n);
+        for i in 0..n {
+            let (fw, jw) = self.walls.force(k, a, s.pos[i]);
+            e.force.push(e.samples[i].gradient_force(s.moment[i]) + e.dipoles.force[i] + fw + self.weight);
+            self.jac.diagonal[i] = jw;
+        }
+        let near = (self.settings.near_cutoff * a).powi(2);
+        let prefactor = crate::constants::MU0_OVER_4PI;
+        for &(i, j) in &self.pairs {
+            let (iu, ju) = (i as usize, j as usize);
+            let r = s.pos[iu] - s.pos[ju];
+            let d2 = r.length_squared();
+            if d2 >= near {
+                continue;
+            }
+            let mut block = near::dipole_block(prefactor, r, s.moment[iu], s.moment[ju]);
+            if d2 < 4.0 * a * a {
+                let f = near::contact_force(k, r, 2.0 * a);
+                e.force[iu] += f;
+                e.force[ju] -= f;
+                block += near::contact_block(k, r);
+            }
+            self.jac.pairs.push((i, j, block));
+        }
+        for i in 0..n {
+            e.velocity.push(self.flow.velocity(s.pos[i]) + e.force[i] / zeta);
+        }
+        let t4 = Instant::now();
+        self.times.neighbors_s += (t1 - t0).as_secs_f64();
+        self.times.fields_s += (t2 - t1).as_secs_f64();
+        self.times.moments_s += (t3 - t2).as_secs_f64();
+        self.times.forces_s += (t4 - t3).as_secs_f64();
+        Ok(())
+    }
+
+    /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
+    /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
+    fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, &'static str) {
+        let a = self.radius;
+        let s = &self.state;
+        let set = &self.settings;
+        let mut worst = (0.0f64, "none");
+        let mut take = |r: f64, why: &'static str| {
+            if r > worst.0 {
+                worst = (r, why);
+            }
+        };
+        for &(i, j) in &self.pairs {
+            let (iu, ju) = (i as usize, j as usize);
+            let d = (s.pos[iu] - s.pos[ju]).length();
+            let limit = (0.5 * (d - 2.0 * a)).max(set.max_relative_displacement * a);
+            take((delta[iu] - delta[ju]).length() / limit, "neighbour approach");
+            // An overlap may not grow beyond the limit (or beyond what it already was).
+            let overlap = 2.0 * a - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
+            take(overlap / (set.max_overlap * a).max(2.0 * a - d), "bead overlap");
+        }
+        for (p, d) in s.pos.iter().zip(delta) {
+            take(d.length() / set.max_displacement_m, "absolute displacement");
+            let allowed = (set.max_overlap * a).max(self.walls.overlap(a, *p));
+            take(self.walls.overlap(a, *p + *d) / allowed, "wall overlap");
+        }
+        // Motion relative to the median bead (componentwise median of the displacements).
+        if !delta.is_empty() {
+            let mut median = DVec3::ZERO;
+            for c in 0..3 {
+                self.scratch.clear();
+                self.scratch.extend(delta.iter().map(|d| d[c]));
+                let mid = self.scratch.len() / 2;
+                median[c] = *self.scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
+            }
+            for d in delta {
+                take((*d - median).length() / (set.max_deviation * a), "deviation from the median bead");
+            }
+        }
+        worst
+    }
+
+    /// Advances by one accepted step of at most `t_limit − time` (s).
+    pub fn step(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
+        self.evaluate()?;
+        let t0 = Instant::now();
+        let zeta = self.friction();
+        let n = self.state.pos.len();
+        loop {
+            let remaining = t_limit - self.state.time_s;
+            let dt = self.state.dt_s.min(remaining);
+            let truncated = dt < self.state.dt_s;
+            self.rhs.clear();
+            self.rhs.extend(self.eval.velocity.iter().map(|v| *v * dt));
+            let mut delta = std::mem::take(&mut self.delta);
+            let solved = implicit::solve(&self.jac, dt / zeta, &self.rhs, &mut delta, &mut self.cg, 1e-10, 500);
+            let (ratio, why) = match solved {
+                Ok(it) => {
+                    self.state.cg_iterations += it as u64;
+                    self.step_ratio(&delta)
+                }
+                Err(_) => (4.0, "indefinite implicit matrix"),
+            };
+            if ratio <= 1.0 {
+                let s = &mut self.state;
+                for i in 0..n {
+                    s.pos[i] += delta[i];
+                }
+                s.time_s = if truncated { t_limit } else { s.time_s + dt };
+                s.steps += 1;
+                s.dt_range_s = [s.dt_range_s[0].min(dt), s.dt_range_s[1].max(dt)];
+                let grow = (0.8 / ratio.max(1e-3)).clamp(0.2, 2.0);
+                let proposal = (dt * grow).clamp(self.settings.dt_min_s, self.settings.dt_max_s);
+                s.dt_s = if truncated { s.dt_s.max(proposal) } else { proposal };
+                self.delta = delta;
+                break;
+            }
+            self.delta = delta;
+            self.state.rejected += 1;
+            self.state.dt_s = dt * (0.7 / ratio).clamp(0.05, 0.7);
+            if self.state.dt_s < self.settings.dt_min_s {
+                return Err(DynamicsError::StepTooSmall {
+                    dt_min: self.settings.dt_min_s,
+                    time: self.state.time_s,
+                    why,
+                });
+            }
+        }
+        self.remove_washed_out();
+        self.times.integrate_s += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Removes beads that left through an open end (|y| > half length), keeping the order.
+    fn remove_washed_out(&mut self) {
+        let h = self.half_length;
+        let s = &mut self.state;
+        if s.pos.iter().all(|p| p.y.abs() <= h) {
+            return;
+        }
+        let keep: Vec<bool> = s.pos.iter().map(|p| p.y.abs() <= h).collect();
+        let before = s.pos.len();
+        let mut it = keep.iter();
+        s.pos.retain(|_| *it.next().unwrap());
+        let mut it = keep.iter();
+        s.moment.retain(|_| *it.next().unwrap());
+        let mut it = keep.iter();
+        s.ids.retain(|_| *it.next().unwrap());
+        s.washed_out += before - s.pos.len();
+    }
+
+    /// Largest bead–bead or bead–wall overlap of the current state, m.
+    pub fn max_overlap(&self) -> f64 {
+        let (s, a) = (&self.state, self.radius);
+        let mut worst = s.pos.iter().map(|p| self.walls.overlap(a, *p)).fold(0.0, f64::max);
+        for &(i, j) in &self.pairs {
+            worst = worst.max(2.0 * a - (s.pos[i as usize] - s.pos[j as usize]).length());
+        }
+        worst
+    }
+}

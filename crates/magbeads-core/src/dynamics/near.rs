@@ -1,0 +1,147 @@
+//! Near-field terms of a step: bead–bead and bead–wall contacts (linear repulsive springs) and
+//! the sparse Jacobian ∂F/∂r of the stiff near-field forces (contacts and the dipolar forces of
+//! close pairs at fixed moments), used by the implicit integrator.
+
+use crate::dipole::dipole_force;
+use glam::{DMat3, DVec3};
+
+/// Channel walls: planes x = ±half_width and z = ±half_height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Walls {
+    /// Half-width of the channel (x), m.
+    pub half_width: f64,
+    /// Half-height of the channel (z), m.
+    pub half_height: f64,
+}
+
+/// The sparse Jacobian J = ∂F/∂r: one symmetric 3×3 block per pair (∂F_i/∂r_i of the pair
+/// force, so that ∂F_i/∂r_j = −K and ∂F_j/∂r_j = K) plus one diagonal block per bead (walls).
+#[derive(Clone, Debug, Default)]
+pub struct Jacobian {
+    /// (i, j, K) per pair, N/m.
+    pub pairs: Vec<(u32, u32, DMat3)>,
+    /// Per-bead diagonal blocks, N/m.
+    pub diagonal: Vec<DMat3>,
+}
+
+impl Jacobian {
+    /// Clears to `n` beads and no pairs.
+    pub fn reset(&mut self, n: usize) {
+        self.pairs.clear();
+        self.diagonal.clear();
+        self.diagonal.resize(n, DMat3::ZERO);
+    }
+
+    /// y = J·w.
+    pub fn apply(&self, w: &[DVec3], y: &mut [DVec3]) {
+        for (i, (yi, d)) in y.iter_mut().zip(&self.diagonal).enumerate() {
+            *yi = *d * w[i];
+        }
+        for &(i, j, k) in &self.pairs {
+            let d = k * (w[i as usize] - w[j as usize]);
+            y[i as usize] += d;
+            y[j as usize] -= d;
+        }
+    }
+
+    /// Diagonal of J, per bead (sum of the blocks' diagonals).
+    pub fn diagonal_entries(&self, out: &mut Vec<DVec3>) {
+        out.clear();
+        out.extend(self.diagonal.iter().map(|d| DVec3::new(d.x_axis.x, d.y_axis.y, d.z_axis.z)));
+        for &(i, j, k) in &self.pairs {
+            let dk = DVec3::new(k.x_axis.x, k.y_axis.y, k.z_axis.z);
+            out[i as usize] += dk;
+            out[j as usize] += dk;
+        }
+    }
+}
+
+/// Contact spring force on bead i from bead j (r = r_i − r_j, contact distance `d0`), N.
+pub fn contact_force(k: f64, r: DVec3, d0: f64) -> DVec3 {
+    let d = r.length();
+    if d >= d0 || d == 0.0 {
+        return DVec3::ZERO;
+    }
+    k * (d0 - d) * r / d
+}
+
+/// Jacobian block ∂F_i/∂r_i of the normal contact spring (tangential geometric term left out), N/m.
+pub fn contact_block(k: f64, r: DVec3) -> DMat3 {
+    let n = r.normalize();
+    -k * DMat3::from_cols(n * n.x, n * n.y, n * n.z)
+}
+
+/// Jacobian block ∂F_i/∂r_i of the dipolar pair force at fixed moments, by central differences
+/// of the closed-form pair force, symmetrised, N/m.
+pub fn dipole_block(prefactor: f64, r: DVec3, mi: DVec3, mj: DVec3) -> DMat3 {
+    let h = 1e-5 * r.length();
+    let mut cols = [DVec3::ZERO; 3];
+    for (a, col) in cols.iter_mut().enumerate() {
+        let mut e = DVec3::ZERO;
+        e[a] = h;
+        *col = (dipole_force(prefactor, r + e, mi, mj) - dipole_force(prefactor, r - e, mi, mj)) / (2.0 * h);
+    }
+    let m = DMat3::from_cols(cols[0], cols[1], cols[2]);
+    0.5 * (m + m.transpose())
+}
+
+impl Walls {
+    /// Wall force on a bead of radius `a` at `r`, and its (diagonal) Jacobian block.
+    pub fn force(&self, k: f64, a: f64, r: DVec3) -> (DVec3, DMat3) {
+        let mut f = DVec3::ZERO;
+        let mut jac = DVec3::ZERO;
+        for (axis, half) in [(0usize, self.half_width), (2usize, self.half_height)] {
+            let over_hi = r[axis] + a - half;
+            let over_lo = -half - (r[axis] - a);
+            if over_hi > 0.0 {
+                f[axis] -= k * over_hi;
+                jac[axis] -= k;
+            }
+            if over_lo > 0.0 {
+                f[axis] += k * over_lo;
+                jac[axis] -= k;
+            }
+        }
+        (f, DMat3::from_diagonal(jac))
+    }
+
+    /// Largest penetration of a bead of radius `a` at `r` into a wall, m (0 if none).
+    pub fn overlap(&self, a: f64, r: DVec3) -> f64 {
+        let ox = (r.x.abs() + a - self.half_width).max(0.0);
+        let oz = (r.z.abs() + a - self.half_height).max(0.0);
+        ox.max(oz)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_match_finite_differences_of_the_forces() {
+        let (mi, mj) = (DVec3::new(0.1, 0.0, 1.2e-12), DVec3::new(0.0, 0.2e-12, 1.1e-12));
+        let r = DVec3::new(0.4e-6, -0.3e-6, 2.1e-6);
+        let k = dipole_block(1e-7, r, mi, mj);
+        let h = 1e-11;
+        for a in 0..3 {
+            let mut e = DVec3::ZERO;
+            e[a] = h;
+            let fd = (dipole_force(1e-7, r + e, mi, mj) - dipole_force(1e-7, r - e, mi, mj)) / (2.0 * h);
+            assert!((fd - k.col(a)).length() < 1e-5 * k.col(a).length().max(1e-3));
+        }
+        let rc = DVec3::new(0.0, 0.0, 1.99e-6);
+        let kc = contact_block(100.0, rc);
+        let fd = (contact_force(100.0, rc + DVec3::new(0.0, 0.0, 1e-10), 2e-6) - contact_force(100.0, rc - DVec3::new(0.0, 0.0, 1e-10), 2e-6)) / 2e-10;
+        assert!((fd.z - kc.z_axis.z).abs() < 1e-6);
+    }
+
+    #[test]
+    fn walls_push_beads_back_inside() {
+        let w = Walls { half_width: 25e-6, half_height: 10e-6 };
+        let (f, j) = w.force(10.0, 1e-6, DVec3::new(24.5e-6, 0.0, -9.2e-6));
+        assert!(f.x < 0.0 && f.z > 0.0 && f.y == 0.0);
+        assert!(j.x_axis.x < 0.0 && j.z_axis.z < 0.0);
+        assert!((w.overlap(1e-6, DVec3::new(24.5e-6, 0.0, 0.0)) - 0.5e-6).abs() < 1e-15);
+        assert_eq!(w.force(10.0, 1e-6, DVec3::ZERO).0, DVec3::ZERO);
+    }
+}

@@ -1,0 +1,119 @@
+//! Tests of the dynamics against closed forms, conservation laws and the equilibrium study.
+
+use super::*;
+use crate::scenario::Scenario;
+
+/// A scenario with a uniform field along z (no sheets), no flow.
+fn uniform_field(bias: f64) -> Scenario {
+    let mut s = Scenario::default();
+    s.magnet.sheets.clear();
+    s.fluid.mean_velocity_m_per_s = 0.0;
+    s.run.phases = vec![crate::scenario::PhaseSpec {
+        duration_s: 1.0,
+        bias_t: [0.0, 0.0, bias],
+    }];
+    s
+}
+
+fn run_until(sim: &mut Simulation, t: f64) {
+    while sim.state.time_s < t {
+        sim.step(t).unwrap();
+    }
+}
+
+#[test]
+fn two_beads_along_the_field_attract_and_touch() {
+    let s = uniform_field(0.5);
+    let mut sim = s.simulation(vec![DVec3::new(0.0, 0.0, -2.5e-6), DVec3::new(0.0, 0.0, 2.5e-6)]);
+    run_until(&mut sim, 0.01);
+    let d = (sim.state.pos[1] - sim.state.pos[0]).length();
+    assert!((d - 2e-6).abs() < 0.01e-6, "distance {d}");
+    assert!(sim.max_overlap() < 0.01e-6);
+    // Symmetric: the centre of mass stays put.
+    assert!((sim.state.pos[0] + sim.state.pos[1]).length() < 1e-12);
+}
+
+#[test]
+fn two_beads_side_by_side_repel() {
+    let s = uniform_field(0.5);
+    let mut sim = s.simulation(vec![DVec3::new(-1.5e-6, 0.0, 0.0), DVec3::new(1.5e-6, 0.0, 0.0)]);
+    run_until(&mut sim, 0.01);
+    let d = (sim.state.pos[1] - sim.state.pos[0]).length();
+    assert!(d > 4e-6, "distance {d}");
+}
+
+#[test]
+fn a_row_along_z_becomes_a_chain_spanning_the_channel() {
+    let s = uniform_field(1.0);
+    let pos: Vec<DVec3> = (0..10).map(|k| DVec3::new(0.3e-6 * ((k % 3) as f64 - 1.0), 0.0, -9e-6 + 2e-6 * k as f64)).collect();
+    let mut sim = s.simulation(pos);
+    run_until(&mut sim, 0.05);
+    sim.evaluate().unwrap();
+    let stats = crate::analysis::chains(&sim.state.pos, 1e-6, 10e-6, &sim.pairs);
+    assert_eq!(stats.chains.len(), 1);
+    assert!(stats.chains[0].spans_height);
+    assert!(sim.state.pos.iter().all(|p| p.x.abs() < 0.05e-6), "straightened: {:?}", sim.state.pos);
+}
+
+#[test]
+fn pair_forces_obey_newtons_third_law_and_no_bead_passes_a_wall() {
+    let mut s = uniform_field(0.8);
+    s.run.bead_count = 60;
+    s.run.box_y_m = [-10e-6, 10e-6];
+    let pos = s.random_positions().unwrap();
+    let mut sim = s.simulation(pos);
+    for _ in 0..200 {
+        sim.step(1.0).unwrap();
+        let a = sim.radius;
+        for p in &sim.state.pos {
+            assert!(p.x.abs() + a <= 25e-6 + 0.01 * a && p.z.abs() + a <= 10e-6 + 0.01 * a, "{p}");
+        }
+    }
+    sim.evaluate().unwrap();
+    // Without walls and gradient the internal forces (dipolar + contact) sum to zero.
+    let walls = sim.state.pos.iter().map(|p| sim.walls.force(100.0, 1e-6, *p).0).sum::<DVec3>();
+    let total: DVec3 = sim.eval.force.iter().sum::<DVec3>() - walls;
+    let scale: f64 = sim.eval.force.iter().map(|f| f.length()).sum();
+    assert!(total.length() < 1e-9 * scale, "{total} vs {scale}");
+}
+
+#[test]
+fn a_single_bead_drifts_like_the_equilibrium_study_says() {
+    let s = Scenario::default();
+    let study = crate::study::equilibrium::solve(&s, 0.4, 0.0).unwrap();
+    let target = 0.95 * study.y0_m.unwrap();
+    let mut sim = s.simulation(vec![DVec3::ZERO]);
+    let (mut t_prev, mut y_prev) = (0.0, 0.0);
+    while sim.state.pos[0].y < target {
+        t_prev = sim.state.time_s;
+        y_prev = sim.state.pos[0].y;
+        sim.step(100.0).unwrap();
+    }
+    let (t, y) = (sim.state.time_s, sim.state.pos[0].y);
+    let crossing = t_prev + (target - y_prev) / (y - y_prev) * (t - t_prev);
+    let expected = study.drift_time_s.unwrap();
+    assert!((crossing - expected).abs() < 0.01 * expected, "{crossing} vs {expected}");
+}
+
+#[test]
+fn determinism_and_resume_equal_an_uninterrupted_run() {
+    let mut s = Scenario::default();
+    s.run.bead_count = 40;
+    s.run.box_y_m = [-10e-6, 10e-6];
+    let make = || s.simulation(s.random_positions().unwrap());
+    let mut whole = make();
+    run_until(&mut whole, 2e-4);
+    let mut first = make();
+    run_until(&mut first, 1e-4);
+    let saved = serde_json::to_string(&first.state).unwrap();
+    let mut resumed = make();
+    resumed.state = serde_json::from_str(&saved).unwrap();
+    run_until(&mut resumed, 2e-4);
+    let mut again = make();
+    run_until(&mut again, 1e-4);
+    run_until(&mut again, 2e-4);
+    assert_eq!(again.state, resumed.state);
+    // An uninterrupted run that does not stop at 1e-4 s takes other steps: compare physically.
+    let dev = whole.state.pos.iter().zip(&resumed.state.pos).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
+    assert!(dev < 0.05e-6, "{dev}");
+}
