@@ -15,6 +15,9 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Dynamic simulation: beads chain up and drift; frames, observables, chains, summary, pictures.
+    #[command(after_help = "Example:\n  magbeads run --out chip1\n  magbeads run --out dense --set run.bead_density=0.07 --set beads.susceptibility=0.8\n  magbeads run --out chip1 --resume   # continue a stopped run")]
+    Run(RunArgs),
     /// Single-bead equilibrium position y0 and drift time on the channel axis.
     #[command(
         after_help = "Example:\n  magbeads equilibrium --chi 0.2,0.4,0.8 --bias 0:1:0.25 --out eq\n  magbeads equilibrium --set fluid.profile=poiseuille --format json"
@@ -137,6 +140,26 @@ pub struct EquilibriumArgs {
     /// Format of the results printed on standard output.
     #[arg(long, value_enum, default_value_t)]
     pub format: Format,
+}
+
+/// Options of `magbeads run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output folder (default: runs/run-<unix time>); must be empty unless --resume.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue the stopped run in --out DIR from its checkpoint.
+    #[arg(long, requires = "out")]
+    pub resume: bool,
+    /// No progress bar and no closing line.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Stop after this many steps of this session, write a checkpoint and exit with code 130,
+    /// as Ctrl-C does (for tests and for splitting long jobs).
+    #[arg(long, value_name = "N")]
+    pub stop_after_steps: Option<u64>,
 }
 
 /// Options of `magbeads field`.

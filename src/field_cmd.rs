@@ -1,10 +1,9 @@
 //! `magbeads field`: B and ∇B of the scenario's magnet and bias at points, on a line, or from CSV.
 
 use crate::cli::{FieldArgs, Format};
-use crate::input::{bad, load_scenario, parse_point};
+use crate::input::{bad, load_scenario, parse_point, read_xyz_csv};
 use magbeads_core::field::FieldSample;
 use magbeads_core::DVec3;
-use std::path::Path;
 
 /// CSV/JSON column names of one sample, in SI units (m, T, T/m).
 const COLUMNS: [&str; 15] = [
@@ -23,54 +22,6 @@ fn row(r: DVec3, f: &FieldSample) -> [f64; 15] {
         }
     }
     v
-}
-
-/// Reads points from a CSV file with header `x,y,z`.
-fn read_points(path: &Path) -> anyhow::Result<Vec<DVec3>> {
-    let name = path.display();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let header: Vec<String> = match lines.next() {
-        Some((_, h)) => h.split(',').map(|c| c.trim().to_lowercase()).collect(),
-        None => {
-            return Err(bad(format!(
-                "{name}: empty file, expected a header `x,y,z`"
-            )))
-        }
-    };
-    let col = |c: &str| {
-        header.iter().position(|h| h == c).ok_or_else(|| {
-            bad(format!(
-                "{name}:1: missing column `{c}` (header must contain x,y,z)"
-            ))
-        })
-    };
-    let idx = [col("x")?, col("y")?, col("z")?];
-    let mut out = Vec::new();
-    for (n, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let mut p = [0.0; 3];
-        for (k, &i) in idx.iter().enumerate() {
-            let cell = cells.get(i).copied().unwrap_or("");
-            p[k] = cell
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    bad(format!(
-                        "{name}:{}: column `{}`: `{cell}` is not a finite number",
-                        n + 1,
-                        COLUMNS[k]
-                    ))
-                })?;
-        }
-        out.push(DVec3::from_array(p));
-    }
-    Ok(out)
 }
 
 /// Parses `X0,Y0,Z0:X1,Y1,Z1:N` into N points.
@@ -113,7 +64,7 @@ pub fn run(a: &FieldArgs) -> anyhow::Result<()> {
     } else if let Some(l) = &a.line {
         line_points(l)?
     } else if let Some(f) = &a.points {
-        read_points(f)?
+        read_xyz_csv(f)?
     } else {
         return Err(bad("give one of --point, --line or --points"));
     };

@@ -3,6 +3,7 @@
 
 use crate::cli::ScenarioArgs;
 use magbeads_core::scenario::{self, Scenario, DEFAULT_TOML};
+use magbeads_core::DVec3;
 use std::path::Path;
 
 /// Bad user input: the program ends with exit code 2 and this one-line message.
@@ -83,6 +84,54 @@ pub fn parse_range_or_list(s: &str, what: &str) -> anyhow::Result<Vec<f64>> {
 pub fn parse_point(s: &str, what: &str) -> anyhow::Result<[f64; 3]> {
     let v = parse_list(s, what)?;
     <[f64; 3]>::try_from(v).map_err(|_| bad(format!("{what}: expected X,Y,Z, got `{s}`")))
+}
+
+/// Reads points (m) from a CSV file whose header has the columns `x,y,z`.
+pub fn read_xyz_csv(path: &Path) -> anyhow::Result<Vec<DVec3>> {
+    let name = path.display();
+    let text =
+        std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<String> = match lines.next() {
+        Some((_, h)) => h.split(',').map(|c| c.trim().to_lowercase()).collect(),
+        None => {
+            return Err(bad(format!(
+                "{name}: empty file, expected a header `x,y,z`"
+            )))
+        }
+    };
+    let col = |c: &str| {
+        header.iter().position(|h| h == c).ok_or_else(|| {
+            bad(format!(
+                "{name}:1: missing column `{c}` (header must contain x,y,z)"
+            ))
+        })
+    };
+    let idx = [col("x")?, col("y")?, col("z")?];
+    let mut out = Vec::new();
+    for (n, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let mut p = [0.0; 3];
+        for (k, &i) in idx.iter().enumerate() {
+            let cell = cells.get(i).copied().unwrap_or("");
+            p[k] = cell
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    bad(format!(
+                        "{name}:{}: column `{}`: `{cell}` is not a finite number",
+                        n + 1,
+                        ["x", "y", "z"][k]
+                    ))
+                })?;
+        }
+        out.push(DVec3::from_array(p));
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -7,7 +7,9 @@ mod field_cmd;
 mod input;
 mod output;
 mod plot;
+mod run_cmd;
 mod scenario_cmd;
+mod vtk;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -15,6 +17,7 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
     let result = match cli.command {
+        cli::Command::Run(a) => run_cmd::run(&a),
         cli::Command::Equilibrium(a) => equilibrium_cmd::run(&a),
         cli::Command::Field(a) => field_cmd::run(&a),
         cli::Command::Scenario(a) => scenario_cmd::run(&a),

@@ -27,7 +27,7 @@ impl OutDir {
     /// Writes `bytes` to `name` atomically.
     pub fn write(&self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
         let target = self.file(name);
-        let tmp = self.file(&format!(".{name}.tmp"));
+        let tmp = temporary(&target);
         std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &target)
             .with_context(|| format!("cannot rename to {}", target.display()))?;
@@ -41,12 +41,19 @@ impl OutDir {
         draw: impl FnOnce(&Path) -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
         let target = self.file(name);
-        let tmp = self.file(&format!(".tmp.{name}"));
+        let tmp = temporary(&target);
+        let tmp = tmp.with_extension("tmp.png");
         draw(&tmp).with_context(|| format!("cannot draw {}", target.display()))?;
         std::fs::rename(&tmp, &target)
             .with_context(|| format!("cannot rename to {}", target.display()))?;
         Ok(())
     }
+}
+
+/// A hidden temporary name beside `target`.
+fn temporary(target: &Path) -> PathBuf {
+    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    target.with_file_name(format!(".{name}.tmp"))
 }
 
 /// Formats an optional number for CSV (empty when absent).

@@ -111,3 +111,55 @@ pub fn draw_panels(path: &Path, panels: &[Panel], width: u32, height: u32) -> an
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
+
+/// A scatter view of beads: points (x, y) in the view's units with a colour index each
+/// (negative: grey), drawn as discs of `radius` (view units) in the given ranges.
+pub struct Scatter {
+    /// Caption.
+    pub title: String,
+    /// Horizontal axis label with unit.
+    pub x_label: String,
+    /// Vertical axis label with unit.
+    pub y_label: String,
+    /// Horizontal range.
+    pub x_range: (f64, f64),
+    /// Vertical range.
+    pub y_range: (f64, f64),
+    /// Points and colour indices.
+    pub points: Vec<(f64, f64, i64)>,
+}
+
+/// Draws a scatter view into a PNG of `width` × `height` pixels.
+pub fn draw_scatter(path: &Path, view: &Scatter, width: u32, height: u32) -> anyhow::Result<()> {
+    register_font();
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&view.title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(view.x_range.0..view.x_range.1, view.y_range.0..view.y_range.1)
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc(&view.x_label)
+        .y_desc(&view.y_label)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    let px = (height as f64 / 150.0).clamp(2.0, 6.0) as i32;
+    chart
+        .draw_series(view.points.iter().map(|&(x, y, c)| {
+            let colour = if c < 0 {
+                RGBColor(150, 150, 150)
+            } else {
+                let (r, g, b) = Palette99::pick(c as usize).to_rgba().rgb();
+                RGBColor(r, g, b)
+            };
+            Circle::new((x, y), px, colour.filled())
+        }))
+        .map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}

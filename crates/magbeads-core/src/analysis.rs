@@ -166,3 +166,90 @@ mod tests {
         assert!(s.mean_gap_m.is_nan());
     }
 }
+
+/// One row of a run's time series (the columns of `observables.csv`).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct Observables {
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Current step size, s.
+    pub dt_s: f64,
+    /// Beads in the channel.
+    pub beads: usize,
+    /// Beads washed out so far.
+    pub washed_out: usize,
+    /// Chains (clusters of ≥ 2 beads).
+    pub chains: usize,
+    /// Mean nearest-neighbour gap between chains, m.
+    pub mean_gap_m: f64,
+    /// Mean nearest-neighbour centre spacing of chains, m.
+    pub mean_spacing_m: f64,
+    /// Mean chain thickness (beads across the cross-section).
+    pub mean_thickness: f64,
+    /// Mean y of the chain axes, m.
+    pub mean_chain_y_m: f64,
+    /// Mean bead speed, m/s.
+    pub mean_speed_m_per_s: f64,
+    /// Largest bead–bead or bead–wall overlap, m.
+    pub max_overlap_m: f64,
+    /// Chains spanning the channel height.
+    pub spanning_chains: usize,
+    /// Beads in no chain.
+    pub singles: usize,
+    /// Mutual-induction iterations of the last solve.
+    pub induction_iterations: usize,
+    /// Bias field along z, T.
+    #[serde(rename = "bias_z_T")]
+    pub bias_z_t: f64,
+}
+
+impl Observables {
+    /// CSV header, in field order.
+    pub const HEADER: &'static str = "time_s,dt_s,beads,washed_out,chains,mean_gap_m,mean_spacing_m,mean_thickness,mean_chain_y_m,mean_speed_m_per_s,max_overlap_m,spanning_chains,singles,induction_iterations,bias_z_T";
+
+    /// One CSV line (no newline); NaN is written as an empty cell.
+    pub fn csv_row(&self) -> String {
+        let f = |v: f64| if v.is_finite() { format!("{v:e}") } else { String::new() };
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            f(self.time_s),
+            f(self.dt_s),
+            self.beads,
+            self.washed_out,
+            self.chains,
+            f(self.mean_gap_m),
+            f(self.mean_spacing_m),
+            f(self.mean_thickness),
+            f(self.mean_chain_y_m),
+            f(self.mean_speed_m_per_s),
+            f(self.max_overlap_m),
+            self.spanning_chains,
+            self.singles,
+            self.induction_iterations,
+            f(self.bias_z_t)
+        )
+    }
+
+    /// Observables of a simulation right after [`crate::dynamics::Simulation::evaluate`], with its chains.
+    pub fn of(sim: &crate::dynamics::Simulation, stats: &ChainStats) -> Observables {
+        let n = sim.state.pos.len();
+        let speed = if n > 0 { sim.eval.velocity.iter().map(|v| v.length()).sum::<f64>() / n as f64 } else { 0.0 };
+        Observables {
+            time_s: sim.state.time_s,
+            dt_s: sim.state.dt_s,
+            beads: n,
+            washed_out: sim.state.washed_out,
+            chains: stats.chains.len(),
+            mean_gap_m: stats.mean_gap_m,
+            mean_spacing_m: stats.mean_spacing_m,
+            mean_thickness: stats.mean_thickness,
+            mean_chain_y_m: stats.mean_chain_y_m,
+            mean_speed_m_per_s: speed,
+            max_overlap_m: sim.max_overlap(),
+            spanning_chains: stats.spanning,
+            singles: stats.singles,
+            induction_iterations: sim.eval.induction.iterations,
+            bias_z_t: sim.magnet.bias.z,
+        }
+    }
+}

@@ -26,7 +26,7 @@ impl Default for InductionSettings {
     fn default() -> Self {
         InductionSettings {
             enabled: true,
-            tolerance: 1e-10,
+            tolerance: 1e-8,
             max_iterations: 200,
             relaxation: 1.0,
         }

@@ -1,5 +1,8 @@
 //! The linear system of a linearly implicit (Rosenbrock–Euler) overdamped step,
-//! (I − dt/ζ · J) Δ = dt · v, solved by Jacobi-preconditioned conjugate gradients.
+//! (I − dt/ζ · J) Δ = dt · v. J couples only beads closer than the near cut-off, so the system
+//! splits into independent blocks, one per connected cluster (chains): each is solved by a
+//! dense Cholesky factorisation (nalgebra); clusters larger than [`DENSE_LIMIT`] beads by
+//! Jacobi-preconditioned conjugate gradients.
 //! The matrix is symmetric; it is positive definite exactly when dt resolves every unstable
 //! mode of the near field (dt·λ/ζ < 1 for all eigenvalues λ > 0 of J). Negative curvature is
 //! reported, and the step controller then shrinks dt.
@@ -12,6 +15,9 @@ use glam::DVec3;
 #[error("implicit step matrix is not positive definite (dt too large for an unstable near-field mode)")]
 pub struct NotPositiveDefinite;
 
+/// Largest cluster (beads) solved densely.
+pub const DENSE_LIMIT: usize = 150;
+
 /// Scratch vectors of the solver, allocated once.
 #[derive(Clone, Debug, Default)]
 pub struct CgWorkspace {
@@ -21,6 +27,98 @@ pub struct CgWorkspace {
     ap: Vec<DVec3>,
     jp: Vec<DVec3>,
     diag: Vec<DVec3>,
+    parent: Vec<usize>,
+    members: Vec<Vec<u32>>,
+    local: Vec<usize>,
+    block_pairs: Vec<Vec<usize>>,
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// Solves (I − c·J) x = rhs cluster by cluster: dense Cholesky for clusters up to
+/// [`DENSE_LIMIT`] beads, conjugate gradients (on the whole system) if any cluster is larger.
+/// Returns the CG iterations used (0 for dense solves).
+pub fn solve_blocks(jac: &Jacobian, c: f64, rhs: &[DVec3], x: &mut Vec<DVec3>, ws: &mut CgWorkspace, tol: f64, max_iter: usize) -> Result<usize, NotPositiveDefinite> {
+    let n = rhs.len();
+    ws.parent.clear();
+    ws.parent.extend(0..n);
+    for &(i, j, _) in &jac.pairs {
+        let (ri, rj) = (find(&mut ws.parent, i as usize), find(&mut ws.parent, j as usize));
+        if ri != rj {
+            ws.parent[ri.max(rj)] = ri.min(rj);
+        }
+    }
+    for m in ws.members.iter_mut() {
+        m.clear();
+    }
+    ws.members.resize(n, Vec::new());
+    ws.local.clear();
+    ws.local.resize(n, 0);
+    for i in 0..n {
+        let r = find(&mut ws.parent, i);
+        ws.local[i] = ws.members[r].len();
+        ws.members[r].push(i as u32);
+    }
+    if ws.members.iter().any(|m| m.len() > DENSE_LIMIT) {
+        return solve(jac, c, rhs, x, ws, tol, max_iter);
+    }
+    for b in ws.block_pairs.iter_mut() {
+        b.clear();
+    }
+    ws.block_pairs.resize(n, Vec::new());
+    for (p, &(i, _, _)) in jac.pairs.iter().enumerate() {
+        let r = find(&mut ws.parent, i as usize);
+        ws.block_pairs[r].push(p);
+    }
+    x.clear();
+    x.resize(n, DVec3::ZERO);
+    for root in 0..n {
+        let members = &ws.members[root];
+        let k = members.len();
+        if k == 0 {
+            continue;
+        }
+        let mut a = nalgebra::DMatrix::<f64>::identity(3 * k, 3 * k);
+        for (li, &i) in members.iter().enumerate() {
+            let d = jac.diagonal[i as usize];
+            for (col, axis) in [d.x_axis, d.y_axis, d.z_axis].iter().enumerate() {
+                for row in 0..3 {
+                    a[(3 * li + row, 3 * li + col)] -= c * axis[row];
+                }
+            }
+        }
+        for &p in &ws.block_pairs[root] {
+            let (i, j, kb) = jac.pairs[p];
+            let (li, lj) = (ws.local[i as usize], ws.local[j as usize]);
+            for (col, axis) in [kb.x_axis, kb.y_axis, kb.z_axis].iter().enumerate() {
+                for row in 0..3 {
+                    let v = c * axis[row];
+                    a[(3 * li + row, 3 * li + col)] -= v;
+                    a[(3 * lj + row, 3 * lj + col)] -= v;
+                    a[(3 * li + row, 3 * lj + col)] += v;
+                    a[(3 * lj + row, 3 * li + col)] += v;
+                }
+            }
+        }
+        let mut b = nalgebra::DVector::<f64>::zeros(3 * k);
+        for (li, &i) in members.iter().enumerate() {
+            for row in 0..3 {
+                b[3 * li + row] = rhs[i as usize][row];
+            }
+        }
+        let chol = nalgebra::linalg::Cholesky::new(a).ok_or(NotPositiveDefinite)?;
+        let sol = chol.solve(&b);
+        for (li, &i) in members.iter().enumerate() {
+            x[i as usize] = DVec3::new(sol[3 * li], sol[3 * li + 1], sol[3 * li + 2]);
+        }
+    }
+    Ok(0)
 }
 
 fn dot(a: &[DVec3], b: &[DVec3]) -> f64 {
@@ -107,8 +205,15 @@ mod tests {
         for i in 0..3 {
             assert!((x[i] - c * jx[i] - rhs[i]).length() < 1e-9);
         }
+        // The dense cluster solve gives the same answer.
+        let mut xd = Vec::new();
+        solve_blocks(&jac, c, &rhs, &mut xd, &mut ws, 1e-12, 100).unwrap();
+        for i in 0..3 {
+            assert!((xd[i] - x[i]).length() < 1e-9 * x[i].length().max(1.0));
+        }
         // An attractive (unstable) mode with c·λ > 1 makes the matrix indefinite.
         jac.pairs[0].2 = DMat3::from_diagonal(DVec3::new(0.0, 0.0, 1e3));
         assert_eq!(solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100), Err(NotPositiveDefinite));
+        assert_eq!(solve_blocks(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100), Err(NotPositiveDefinite));
     }
 }

@@ -368,7 +368,7 @@ impl Simulation {
             self.rhs.clear();
             self.rhs.extend(self.eval.velocity.iter().map(|v| *v * dt));
             let mut delta = std::mem::take(&mut self.delta);
-            let solved = implicit::solve(&self.jac, dt / zeta, &self.rhs, &mut delta, &mut self.cg, 1e-10, 500);
+            let solved = implicit::solve_blocks(&self.jac, dt / zeta, &self.rhs, &mut delta, &mut self.cg, 1e-10, 500);
             let (ratio, why) = match solved {
                 Ok(it) => {
                     self.state.cg_iterations += it as u64;

@@ -1,0 +1,74 @@
+//! ParaView output: one VTK XML unstructured-grid file (`.vtu`, ASCII) per frame with the beads as
+//! vertices and their data as point arrays, and a `.pvd` collection that lists the frames.
+
+use std::fmt::Write as _;
+
+/// One per-bead array of a frame.
+pub enum PointArray<'a> {
+    /// Scalars (Float64).
+    Scalar(&'a str, Vec<f64>),
+    /// 3-vectors (Float64).
+    Vector(&'a str, Vec<[f64; 3]>),
+    /// Integers (Int32).
+    Int(&'a str, Vec<i32>),
+}
+
+/// The `.vtu` text of beads at `points` (m) with `arrays`.
+pub fn vtu(points: &[[f64; 3]], arrays: &[PointArray<'_>]) -> String {
+    let n = points.len();
+    let mut s = String::with_capacity(200 * n + 1000);
+    s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
+    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
+    s.push_str("<PointData>\n");
+    for a in arrays {
+        match a {
+            PointArray::Scalar(name, v) => {
+                let _ = writeln!(s, "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">");
+                for x in v {
+                    let _ = write!(s, "{x:e} ");
+                }
+            }
+            PointArray::Vector(name, v) => {
+                let _ = writeln!(s, "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">");
+                for x in v {
+                    let _ = write!(s, "{:e} {:e} {:e} ", x[0], x[1], x[2]);
+                }
+            }
+            PointArray::Int(name, v) => {
+                let _ = writeln!(s, "<DataArray type=\"Int32\" Name=\"{name}\" format=\"ascii\">");
+                for x in v {
+                    let _ = write!(s, "{x} ");
+                }
+            }
+        }
+        s.push_str("\n</DataArray>\n");
+    }
+    s.push_str("</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    for p in points {
+        let _ = write!(s, "{:e} {:e} {:e} ", p[0], p[1], p[2]);
+    }
+    s.push_str("\n</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n");
+    for i in 0..n {
+        let _ = write!(s, "{i} ");
+    }
+    s.push_str("\n</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n");
+    for i in 0..n {
+        let _ = write!(s, "{} ", i + 1);
+    }
+    s.push_str("\n</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+    for _ in 0..n {
+        s.push_str("1 ");
+    }
+    s.push_str("\n</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
+    s
+}
+
+/// The `.pvd` collection text for frames (time in s, file name relative to the `.pvd`).
+pub fn pvd(frames: &[(f64, String)]) -> String {
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n<Collection>\n");
+    for (t, f) in frames {
+        let _ = writeln!(s, "<DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>");
+    }
+    s.push_str("</Collection>\n</VTKFile>\n");
+    s
+}
