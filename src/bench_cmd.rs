@@ -12,13 +12,26 @@ use std::time::Instant;
 /// Reads `x,y,z,mx,my,mz` rows.
 fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
     let name = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let header: Vec<String> = lines.next().map(|(_, h)| h.split(',').map(|c| c.trim().to_string()).collect()).unwrap_or_default();
+    let text =
+        std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<String> = lines
+        .next()
+        .map(|(_, h)| h.split(',').map(|c| c.trim().to_string()).collect())
+        .unwrap_or_default();
     let want = ["x", "y", "z", "mx", "my", "mz"];
     let idx: Vec<usize> = want
         .iter()
-        .map(|w| header.iter().position(|h| h == w).ok_or_else(|| bad(format!("{name}:1: missing column `{w}` (header x,y,z,mx,my,mz)"))))
+        .map(|w| {
+            header.iter().position(|h| h == w).ok_or_else(|| {
+                bad(format!(
+                    "{name}:1: missing column `{w}` (header x,y,z,mx,my,mz)"
+                ))
+            })
+        })
         .collect::<anyhow::Result<_>>()?;
     let (mut pos, mut mom) = (Vec::new(), Vec::new());
     for (n, line) in lines {
@@ -30,7 +43,13 @@ fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
                 .parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| bad(format!("{name}:{}: column `{}`: `{c}` is not a finite number", n + 1, want[k])))?;
+                .ok_or_else(|| {
+                    bad(format!(
+                        "{name}:{}: column `{}`: `{c}` is not a finite number",
+                        n + 1,
+                        want[k]
+                    ))
+                })?;
         }
         pos.push(DVec3::new(v[0], v[1], v[2]));
         mom.push(DVec3::new(v[3], v[4], v[5]));
@@ -43,7 +62,11 @@ fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
 
 /// Relative rms error √(Σ|a − b|²/Σ|b|²).
 fn rel_rms(a: &[DVec3], b: &[DVec3]) -> f64 {
-    let num: f64 = a.iter().zip(b).map(|(x, y)| (*x - *y).length_squared()).sum();
+    let num: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).length_squared())
+        .sum();
     let den: f64 = b.iter().map(|y| y.length_squared()).sum();
     (num / den).sqrt()
 }
@@ -57,7 +80,10 @@ fn ewald_exponent(accuracy: f64) -> f64 {
 pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
     let (pos, mom) = read_dipoles(&a.input)?;
     if !(a.accuracy > 0.0 && a.accuracy < 1.0) {
-        return Err(bad(format!("--accuracy must lie in (0, 1), got {}", a.accuracy)));
+        return Err(bad(format!(
+            "--accuracy must lie in (0, 1), got {}",
+            a.accuracy
+        )));
     }
     if a.repeat == 0 {
         return Err(bad("--repeat must be at least 1"));
@@ -72,8 +98,15 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
             if l.min_element() <= 0.0 {
                 return Err(bad("--periodic: box lengths must be > 0"));
             }
-            if let Some(i) = pos.iter().position(|r| r.cmplt(DVec3::ZERO).any() || r.cmpge(l).any()) {
-                return Err(bad(format!("{}: dipole {} lies outside the periodic box [0, L)", a.input.display(), i + 1)));
+            if let Some(i) = pos
+                .iter()
+                .position(|r| r.cmplt(DVec3::ZERO).any() || r.cmpge(l).any())
+            {
+                return Err(bad(format!(
+                    "{}: dipole {} lies outside the periodic box [0, L)",
+                    a.input.display(),
+                    i + 1
+                )));
             }
             Some(l)
         }
@@ -82,12 +115,20 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
     let solver_kind = match (a.solver, periodic) {
         (BenchSolver::Auto, None) | (BenchSolver::Direct, None) => BenchSolver::Direct,
         (BenchSolver::Auto, Some(_)) | (BenchSolver::Ewald, Some(_)) => BenchSolver::Ewald,
-        (BenchSolver::Direct, Some(_)) => return Err(bad("--solver direct is open-boundary only; drop --periodic or use ewald")),
+        (BenchSolver::Direct, Some(_)) => {
+            return Err(bad(
+                "--solver direct is open-boundary only; drop --periodic or use ewald",
+            ))
+        }
         (BenchSolver::Ewald, None) => return Err(bad("--solver ewald needs --periodic LX,LY,LZ")),
     };
     let tune_start = Instant::now();
     let mut solver = match (solver_kind, periodic) {
-        (BenchSolver::Ewald, Some(l)) => DipoleSolver::Ewald(Ewald::with_exponent(prefactor, l, ewald_exponent(a.accuracy))),
+        (BenchSolver::Ewald, Some(l)) => DipoleSolver::Ewald(Ewald::with_exponent(
+            prefactor,
+            l,
+            ewald_exponent(a.accuracy),
+        )),
         _ => DipoleSolver::Direct(DirectSum::new(prefactor)),
     };
     let tuning = tune_start.elapsed().as_secs_f64();
@@ -111,7 +152,10 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         };
         let mut r = DipoleOutput::default();
         reference.compute(&pos, &mom, &mut r);
-        Some((rel_rms(&out.force, &r.force), rel_rms(&out.torque, &r.torque)))
+        Some((
+            rel_rms(&out.force, &r.force),
+            rel_rms(&out.torque, &r.torque),
+        ))
     } else {
         None
     };
@@ -119,11 +163,19 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         let mut s = String::from("fx,fy,fz,tx,ty,tz,bx,by,bz\n");
         for i in 0..pos.len() {
             let (f, t, b) = (out.force[i], out.torque[i], out.field[i]);
-            s.push_str(&format!("{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n", f.x, f.y, f.z, t.x, t.y, t.z, b.x, b.y, b.z));
+            s.push_str(&format!(
+                "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+                f.x, f.y, f.z, t.x, t.y, t.z, b.x, b.y, b.z
+            ));
         }
-        std::fs::write(dump, s).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dump.display()))?;
+        std::fs::write(dump, s)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dump.display()))?;
     }
-    let params: serde_json::Map<String, serde_json::Value> = solver.parameters().into_iter().map(|(k, v)| (k, v.into())).collect();
+    let params: serde_json::Map<String, serde_json::Value> = solver
+        .parameters()
+        .into_iter()
+        .map(|(k, v)| (k, v.into()))
+        .collect();
     let n = pos.len();
     match a.format {
         Format::Json => {
@@ -147,16 +199,33 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         }
         _ => {
             println!("n                          {n}");
-            println!("solver                     {} ({})", solver.name(), if periodic.is_some() { "periodic" } else { "open" });
+            println!(
+                "solver                     {} ({})",
+                solver.name(),
+                if periodic.is_some() {
+                    "periodic"
+                } else {
+                    "open"
+                }
+            );
             for (k, v) in solver.parameters() {
                 println!("  {k:<24} {v:.6e}");
             }
-            println!("threads                    {}", rayon::current_num_threads());
-            println!("seconds per evaluation     {median:.6e} (median of {})", a.repeat);
+            println!(
+                "threads                    {}",
+                rayon::current_num_threads()
+            );
+            println!(
+                "seconds per evaluation     {median:.6e} (median of {})",
+                a.repeat
+            );
             println!("tuning seconds             {tuning:.3e}");
             println!("estimated rms force error  {estimated:.3e}");
             if solver_kind == BenchSolver::Direct {
-                println!("pair interactions / s      {:.3e}", (n * (n - 1)) as f64 / median);
+                println!(
+                    "pair interactions / s      {:.3e}",
+                    (n * (n - 1)) as f64 / median
+                );
             }
             if let Some((f, t)) = measured {
                 println!("measured rms force error   {f:.3e}");

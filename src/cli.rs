@@ -16,7 +16,9 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Dynamic simulation: beads chain up and drift; frames, observables, chains, summary, pictures.
-    #[command(after_help = "Example:\n  magbeads run --out chip1\n  magbeads run --out dense --set run.bead_density=0.07 --set beads.susceptibility=0.8\n  magbeads run --out chip1 --resume   # continue a stopped run")]
+    #[command(
+        after_help = "Example:\n  magbeads run --out chip1\n  magbeads run --out dense --set run.bead_density=0.07 --set beads.susceptibility=0.8\n  magbeads run --out chip1 --resume   # continue a stopped run"
+    )]
     Run(RunArgs),
     /// Single-bead equilibrium position y0 and drift time on the channel axis.
     #[command(
@@ -42,7 +44,9 @@ pub enum Command {
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
     /// Time the dipolar solvers on an interchange CSV (header x,y,z,mx,my,mz).
-    #[command(after_help = "Example:\n  python3 ../shared/bench/gen_dipoles.py 10000 1 d.csv\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 45.6,45.6,18.2 --solver ewald")]
+    #[command(
+        after_help = "Example:\n  python3 ../shared/bench/gen_dipoles.py 10000 1 d.csv\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 45.6,45.6,18.2 --solver ewald"
+    )]
     Dipoles(BenchDipolesArgs),
 }
 

@@ -52,7 +52,10 @@ impl OutDir {
 
 /// A hidden temporary name beside `target`.
 fn temporary(target: &Path) -> PathBuf {
-    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     target.with_file_name(format!(".{name}.tmp"))
 }
 

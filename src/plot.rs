@@ -139,7 +139,10 @@ pub fn draw_scatter(path: &Path, view: &Scatter, width: u32, height: u32) -> any
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(60)
-        .build_cartesian_2d(view.x_range.0..view.x_range.1, view.y_range.0..view.y_range.1)
+        .build_cartesian_2d(
+            view.x_range.0..view.x_range.1,
+            view.y_range.0..view.y_range.1,
+        )
         .map_err(|e| anyhow!("{e}"))?;
     chart
         .configure_mesh()

@@ -40,27 +40,42 @@ struct Checkpoint {
 const CHECKPOINT: &str = "checkpoint.json";
 
 fn default_out() -> PathBuf {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
     PathBuf::from("runs").join(format!("run-{secs}"))
 }
 
 fn is_nonempty_dir(p: &Path) -> bool {
-    std::fs::read_dir(p).map(|mut d| d.next().is_some()).unwrap_or(false)
+    std::fs::read_dir(p)
+        .map(|mut d| d.next().is_some())
+        .unwrap_or(false)
 }
 
 /// Initial positions from the scenario: a CSV file or random placement; all inside the channel.
 fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
     let pos = if s.run.positions_csv.is_empty() {
-        s.random_positions().map_err(|e| bad(format!("run.bead_density: {e}")))?
+        s.random_positions()
+            .map_err(|e| bad(format!("run.bead_density: {e}")))?
     } else {
         read_xyz_csv(Path::new(&s.run.positions_csv))?
     };
     let (walls, a, half_len) = (s.walls(), s.beads.radius_m, 0.5 * s.channel.length_m);
-    if let Some(i) = pos.iter().position(|p| walls.overlap(a, *p) > 0.0 || p.y.abs() > half_len) {
-        return Err(bad(format!("run.positions_csv: bead {} at {:?} m is not inside the channel", i + 1, pos[i].to_array())));
+    if let Some(i) = pos
+        .iter()
+        .position(|p| walls.overlap(a, *p) > 0.0 || p.y.abs() > half_len)
+    {
+        return Err(bad(format!(
+            "run.positions_csv: bead {} at {:?} m is not inside the channel",
+            i + 1,
+            pos[i].to_array()
+        )));
     }
     if pos.is_empty() {
-        return Err(bad("run: no beads to simulate (bead_density or bead_count gives 0)"));
+        return Err(bad(
+            "run: no beads to simulate (bead_density or bead_count gives 0)",
+        ));
     }
     Ok(pos)
 }
@@ -73,9 +88,20 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             return Err(bad("--resume continues with the scenario stored in the checkpoint: drop --scenario and --set"));
         }
         let file = out_path.join(CHECKPOINT);
-        let text = std::fs::read_to_string(&file).map_err(|e| bad(format!("{}: cannot read the checkpoint to resume: {e}", file.display())))?;
-        let cp: Checkpoint = serde_json::from_str(&text).map_err(|e| bad(format!("{}: not a magbeads checkpoint: {e}", file.display())))?;
-        let s = scenario::load(&cp.scenario_toml, &file.display().to_string(), &[]).map_err(|e| bad(e.to_string()))?;
+        let text = std::fs::read_to_string(&file).map_err(|e| {
+            bad(format!(
+                "{}: cannot read the checkpoint to resume: {e}",
+                file.display()
+            ))
+        })?;
+        let cp: Checkpoint = serde_json::from_str(&text).map_err(|e| {
+            bad(format!(
+                "{}: not a magbeads checkpoint: {e}",
+                file.display()
+            ))
+        })?;
+        let s = scenario::load(&cp.scenario_toml, &file.display().to_string(), &[])
+            .map_err(|e| bad(e.to_string()))?;
         (s, Some(cp))
     } else {
         if is_nonempty_dir(&out_path) {
@@ -116,12 +142,23 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
     let frame_time = |k: usize| (k as f64 * interval).min(total);
     let eps = 1e-12 * total;
 
-    let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(4)) };
-    bar.set_style(ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}, ETA {eta}]").expect("valid template"));
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(4))
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}, ETA {eta}]")
+            .expect("valid template"),
+    );
     let start = Instant::now();
     let mut last_checkpoint = Instant::now();
     let mut steps_this_session = 0u64;
-    let save = |sim: &Simulation, frames: &Vec<(f64, String)>, rows: &Vec<String>, next_frame: usize| -> anyhow::Result<()> {
+    let save = |sim: &Simulation,
+                frames: &Vec<(f64, String)>,
+                rows: &Vec<String>,
+                next_frame: usize|
+     -> anyhow::Result<()> {
         let cp = Checkpoint {
             magbeads_version: env!("CARGO_PKG_VERSION").into(),
             scenario_toml: s.to_toml(),
@@ -136,11 +173,18 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
     let mut last: Option<(Observables, ChainStats)> = None;
     loop {
         let time = sim.state.time_s;
-        let phase = phase_ends.iter().position(|end| time < end - eps).unwrap_or(phase_ends.len() - 1);
+        let phase = phase_ends
+            .iter()
+            .position(|end| time < end - eps)
+            .unwrap_or(phase_ends.len() - 1);
         sim.magnet.bias = DVec3::from_array(s.run.phases[phase].bias_t);
         let at_end = time >= total - eps;
-        if next_frame < usize::MAX && (time >= frame_time(next_frame) - eps || at_end) && frames.last().map(|f| f.0 < time - eps).unwrap_or(true) {
-            sim.evaluate().map_err(|e| anyhow::anyhow!("at t = {time:e} s: {e}"))?;
+        if next_frame < usize::MAX
+            && (time >= frame_time(next_frame) - eps || at_end)
+            && frames.last().map(|f| f.0 < time - eps).unwrap_or(true)
+        {
+            sim.evaluate()
+                .map_err(|e| anyhow::anyhow!("at t = {time:e} s: {e}"))?;
             let (obs, stats) = write_frame(&out, &sim, &s, &mut frames, &mut rows)?;
             last = Some((obs, stats));
             while frame_time(next_frame) <= time + eps && frame_time(next_frame) < total {
@@ -151,13 +195,15 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             break;
         }
         let t_limit = frame_time(next_frame).min(phase_ends[phase]).min(total);
-        sim.step(t_limit).map_err(|e| anyhow::anyhow!("at t = {:e} s: {e}", sim.state.time_s))?;
+        sim.step(t_limit)
+            .map_err(|e| anyhow::anyhow!("at t = {:e} s: {e}", sim.state.time_s))?;
         steps_this_session += 1;
         bar.set_position((1000.0 * sim.state.time_s / total) as u64);
         bar.set_message(format!(
-            "t = {:.4} s, dt = {:.2e} s, {} beads, {:.0} steps/s",
+            "t = {:.4} s, dt = {:.2e} s ({}), {} beads, {:.0} steps/s",
             sim.state.time_s,
             sim.state.dt_s,
+            sim.limiter,
             sim.state.pos.len(),
             steps_this_session as f64 / start.elapsed().as_secs_f64().max(1e-9)
         ));
@@ -184,11 +230,23 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
         Some(l) => l,
         None => {
             sim.evaluate()?;
-            let stats = chains(&sim.state.pos, sim.radius, sim.walls.half_height, &sim.pairs);
+            let stats = chains(
+                &sim.state.pos,
+                sim.radius,
+                sim.walls.half_height,
+                &sim.pairs,
+            );
             (Observables::of(&sim, &stats), stats)
         }
     };
-    write_final(&out, &sim, &s, &obs, &stats, wall_before + start.elapsed().as_secs_f64())?;
+    write_final(
+        &out,
+        &sim,
+        &s,
+        &obs,
+        &stats,
+        wall_before + start.elapsed().as_secs_f64(),
+    )?;
     if !a.quiet {
         eprintln!(
             "done: t = {:.3} s in {} steps; {} chains (mean gap {:.2} µm, thickness {:.2}), {} beads, {} washed out; results in {}",
@@ -207,8 +265,19 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
 
 /// Analyses the current (evaluated) state, writes its VTU file, updates the collection and the
 /// observables CSV.
-fn write_frame(out: &OutDir, sim: &Simulation, s: &Scenario, frames: &mut Vec<(f64, String)>, rows: &mut Vec<String>) -> anyhow::Result<(Observables, ChainStats)> {
-    let stats = chains(&sim.state.pos, sim.radius, 0.5 * s.channel.height_m, &sim.pairs);
+fn write_frame(
+    out: &OutDir,
+    sim: &Simulation,
+    s: &Scenario,
+    frames: &mut Vec<(f64, String)>,
+    rows: &mut Vec<String>,
+) -> anyhow::Result<(Observables, ChainStats)> {
+    let stats = chains(
+        &sim.state.pos,
+        sim.radius,
+        0.5 * s.channel.height_m,
+        &sim.pairs,
+    );
     let obs = Observables::of(sim, &stats);
     let n = sim.state.pos.len();
     let mut chain_id = vec![-1i32; n];
@@ -219,7 +288,9 @@ fn write_frame(out: &OutDir, sim: &Simulation, s: &Scenario, frames: &mut Vec<(f
     }
     let v3 = |v: &[DVec3]| v.iter().map(|x| x.to_array()).collect::<Vec<_>>();
     let e = &sim.eval;
-    let drag: Vec<DVec3> = (0..n).map(|i| (sim.flow.velocity(sim.state.pos[i]) - e.velocity[i]) * sim.friction()).collect();
+    let drag: Vec<DVec3> = (0..n)
+        .map(|i| (sim.flow.velocity(sim.state.pos[i]) - e.velocity[i]) * sim.friction())
+        .collect();
     let name = format!("frames/frame_{:06}.vtu", frames.len());
     let text = vtu(
         &v3(&sim.state.pos),
@@ -248,8 +319,16 @@ fn write_frame(out: &OutDir, sim: &Simulation, s: &Scenario, frames: &mut Vec<(f
 }
 
 /// Chain table, summary and pictures of the final frame.
-fn write_final(out: &OutDir, sim: &Simulation, s: &Scenario, obs: &Observables, stats: &ChainStats, wall: f64) -> anyhow::Result<()> {
-    let mut csv = String::from("chain,x_m,y_m,length_m,thickness,half_width_m,spans_height,beads\n");
+fn write_final(
+    out: &OutDir,
+    sim: &Simulation,
+    s: &Scenario,
+    obs: &Observables,
+    stats: &ChainStats,
+    wall: f64,
+) -> anyhow::Result<()> {
+    let mut csv =
+        String::from("chain,x_m,y_m,length_m,thickness,half_width_m,spans_height,beads\n");
     for (c, ch) in stats.chains.iter().enumerate() {
         csv.push_str(&format!(
             "{c},{:e},{:e},{:e},{},{:e},{},{}\n",
@@ -285,25 +364,49 @@ fn write_final(out: &OutDir, sim: &Simulation, s: &Scenario, obs: &Observables, 
         "final": obs,
         "scenario_toml": s.to_toml(),
     });
-    out.write("summary.json", serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    out.write(
+        "summary.json",
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
     let mut colour = vec![-1i64; st.pos.len()];
     for (c, ch) in stats.chains.iter().enumerate() {
         for &i in &ch.members {
             colour[i] = c as i64;
         }
     }
-    let (w, h) = (0.5 * s.channel.width_m * 1e6, 0.5 * s.channel.height_m * 1e6);
+    let (w, h) = (
+        0.5 * s.channel.width_m * 1e6,
+        0.5 * s.channel.height_m * 1e6,
+    );
     let ys: Vec<f64> = st.pos.iter().map(|p| p.y * 1e6).collect();
-    let (y0, y1) = ys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(*y), b.max(*y)));
-    let (y0, y1) = if y0.is_finite() { (y0 - 10.0, y1 + 10.0) } else { (-50.0, 50.0) };
-    let title = format!("t = {:.3} s: {} chains, mean gap {:.1} µm", obs.time_s, obs.chains, obs.mean_gap_m * 1e6);
+    let (y0, y1) = ys
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+            (a.min(*y), b.max(*y))
+        });
+    let (y0, y1) = if y0.is_finite() {
+        (y0 - 10.0, y1 + 10.0)
+    } else {
+        (-50.0, 50.0)
+    };
+    let title = format!(
+        "t = {:.3} s: {} chains, mean gap {:.1} µm",
+        obs.time_s,
+        obs.chains,
+        obs.mean_gap_m * 1e6
+    );
     let top = Scatter {
         title: format!("top view (x-y), {title}"),
         x_label: "y along the channel (µm)".into(),
         y_label: "x across (µm)".into(),
         x_range: (y0, y1),
         y_range: (-w, w),
-        points: st.pos.iter().zip(&colour).map(|(p, c)| (p.y * 1e6, p.x * 1e6, *c)).collect(),
+        points: st
+            .pos
+            .iter()
+            .zip(&colour)
+            .map(|(p, c)| (p.y * 1e6, p.x * 1e6, *c))
+            .collect(),
     };
     let side = Scatter {
         title: format!("side view (y-z), {title}"),
@@ -311,7 +414,12 @@ fn write_final(out: &OutDir, sim: &Simulation, s: &Scenario, obs: &Observables, 
         y_label: "z height (µm)".into(),
         x_range: (y0, y1),
         y_range: (-h, h),
-        points: st.pos.iter().zip(&colour).map(|(p, c)| (p.y * 1e6, p.z * 1e6, *c)).collect(),
+        points: st
+            .pos
+            .iter()
+            .zip(&colour)
+            .map(|(p, c)| (p.y * 1e6, p.z * 1e6, *c))
+            .collect(),
     };
     let width = ((y1 - y0) / (2.0 * w) * 300.0).clamp(700.0, 2400.0) as u32;
     out.write_png("top_view.png", |p| draw_scatter(p, &top, width, 420))?;

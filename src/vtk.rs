@@ -23,7 +23,10 @@ pub fn vtu(points: &[[f64; 3]], arrays: &[PointArray<'_>]) -> String {
     for a in arrays {
         match a {
             PointArray::Scalar(name, v) => {
-                let _ = writeln!(s, "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">");
+                let _ = writeln!(
+                    s,
+                    "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
+                );
                 for x in v {
                     let _ = write!(s, "{x:e} ");
                 }
@@ -35,7 +38,10 @@ pub fn vtu(points: &[[f64; 3]], arrays: &[PointArray<'_>]) -> String {
                 }
             }
             PointArray::Int(name, v) => {
-                let _ = writeln!(s, "<DataArray type=\"Int32\" Name=\"{name}\" format=\"ascii\">");
+                let _ = writeln!(
+                    s,
+                    "<DataArray type=\"Int32\" Name=\"{name}\" format=\"ascii\">"
+                );
                 for x in v {
                     let _ = write!(s, "{x} ");
                 }
@@ -67,7 +73,10 @@ pub fn vtu(points: &[[f64; 3]], arrays: &[PointArray<'_>]) -> String {
 pub fn pvd(frames: &[(f64, String)]) -> String {
     let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n<Collection>\n");
     for (t, f) in frames {
-        let _ = writeln!(s, "<DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>");
+        let _ = writeln!(
+            s,
+            "<DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+        );
     }
     s.push_str("</Collection>\n</VTKFile>\n");
     s

@@ -82,11 +82,21 @@ pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> 
             continue;
         }
         let k = g.len() as f64;
-        let (x, y) = (g.iter().map(|&i| pos[i].x).sum::<f64>() / k, g.iter().map(|&i| pos[i].y).sum::<f64>() / k);
+        let (x, y) = (
+            g.iter().map(|&i| pos[i].x).sum::<f64>() / k,
+            g.iter().map(|&i| pos[i].y).sum::<f64>() / k,
+        );
         let zmin = g.iter().map(|&i| pos[i].z).fold(f64::INFINITY, f64::min);
-        let zmax = g.iter().map(|&i| pos[i].z).fold(f64::NEG_INFINITY, f64::max);
+        let zmax = g
+            .iter()
+            .map(|&i| pos[i].z)
+            .fold(f64::NEG_INFINITY, f64::max);
         let length = zmax - zmin + 2.0 * a;
-        let half_width = g.iter().map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt()).fold(0.0, f64::max) + a;
+        let half_width = g
+            .iter()
+            .map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt())
+            .fold(0.0, f64::max)
+            + a;
         stats.chains.push(Chain {
             thickness: k * 2.0 * a / length,
             members: g,
@@ -100,8 +110,16 @@ pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> 
     let c = &stats.chains;
     let nc = c.len();
     stats.spanning = c.iter().filter(|ch| ch.spans_height).count();
-    stats.mean_thickness = if nc > 0 { c.iter().map(|ch| ch.thickness).sum::<f64>() / nc as f64 } else { f64::NAN };
-    stats.mean_chain_y_m = if nc > 0 { c.iter().map(|ch| ch.y_m).sum::<f64>() / nc as f64 } else { f64::NAN };
+    stats.mean_thickness = if nc > 0 {
+        c.iter().map(|ch| ch.thickness).sum::<f64>() / nc as f64
+    } else {
+        f64::NAN
+    };
+    stats.mean_chain_y_m = if nc > 0 {
+        c.iter().map(|ch| ch.y_m).sum::<f64>() / nc as f64
+    } else {
+        f64::NAN
+    };
     if nc >= 2 {
         let (mut gap, mut spacing) = (0.0, 0.0);
         for (i, ci) in c.iter().enumerate() {
@@ -130,7 +148,9 @@ mod tests {
     use super::*;
 
     fn all_pairs(n: usize) -> Vec<(u32, u32)> {
-        (0..n as u32).flat_map(|i| (i + 1..n as u32).map(move |j| (i, j))).collect()
+        (0..n as u32)
+            .flat_map(|i| (i + 1..n as u32).map(move |j| (i, j)))
+            .collect()
     }
 
     #[test]
@@ -209,7 +229,13 @@ impl Observables {
 
     /// One CSV line (no newline); NaN is written as an empty cell.
     pub fn csv_row(&self) -> String {
-        let f = |v: f64| if v.is_finite() { format!("{v:e}") } else { String::new() };
+        let f = |v: f64| {
+            if v.is_finite() {
+                format!("{v:e}")
+            } else {
+                String::new()
+            }
+        };
         format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             f(self.time_s),
@@ -233,7 +259,11 @@ impl Observables {
     /// Observables of a simulation right after [`crate::dynamics::Simulation::evaluate`], with its chains.
     pub fn of(sim: &crate::dynamics::Simulation, stats: &ChainStats) -> Observables {
         let n = sim.state.pos.len();
-        let speed = if n > 0 { sim.eval.velocity.iter().map(|v| v.length()).sum::<f64>() / n as f64 } else { 0.0 };
+        let speed = if n > 0 {
+            sim.eval.velocity.iter().map(|v| v.length()).sum::<f64>() / n as f64
+        } else {
+            0.0
+        };
         Observables {
             time_s: sim.state.time_s,
             dt_s: sim.state.dt_s,

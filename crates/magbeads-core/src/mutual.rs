@@ -88,14 +88,29 @@ pub fn solve(
         }
         let residual = if mmax > 0.0 { dmax / mmax } else { 0.0 };
         if !residual.is_finite() {
-            return Err(InductionError { iterations: it, residual, reason: "non-finite moments" });
+            return Err(InductionError {
+                iterations: it,
+                residual,
+                reason: "non-finite moments",
+            });
         }
         if residual <= settings.tolerance {
-            return Ok(InductionReport { iterations: it, residual });
+            return Ok(InductionReport {
+                iterations: it,
+                residual,
+            });
         }
-        growing = if residual > 0.99 * last { growing + 1 } else { 0 };
+        growing = if residual > 0.99 * last {
+            growing + 1
+        } else {
+            0
+        };
         if growing >= 5 {
-            return Err(InductionError { iterations: it, residual, reason: "the change stopped shrinking for 5 iterations in a row" });
+            return Err(InductionError {
+                iterations: it,
+                residual,
+                reason: "the change stopped shrinking for 5 iterations in a row",
+            });
         }
         last = residual;
     }
@@ -113,12 +128,25 @@ mod tests {
     use crate::dipole::DirectSum;
     use crate::moment::Saturation;
 
-    fn run(chi: f64, demag: bool, pos: &[DVec3], b0: DVec3) -> Result<(Vec<DVec3>, InductionReport), InductionError> {
+    fn run(
+        chi: f64,
+        demag: bool,
+        pos: &[DVec3],
+        b0: DVec3,
+    ) -> Result<(Vec<DVec3>, InductionReport), InductionError> {
         let law = MomentLaw::sphere(1e-6, chi, f64::MAX, Saturation::Clip, demag);
         let mut solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
         let b_ext = vec![b0; pos.len()];
         let (mut m, mut f) = (Vec::new(), Vec::new());
-        let r = solve(&mut solver, &law, &InductionSettings::default(), pos, &b_ext, &mut m, &mut f)?;
+        let r = solve(
+            &mut solver,
+            &law,
+            &InductionSettings::default(),
+            pos,
+            &b_ext,
+            &mut m,
+            &mut f,
+        )?;
         Ok((m, r))
     }
 
@@ -131,7 +159,11 @@ mod tests {
         let chi_e = 3.0 * 0.4 / 3.4;
         let single = crate::constants::sphere_volume(1e-6) * chi_e / crate::constants::MU0;
         let expected = single / (1.0 - chi_e / 12.0);
-        assert!((m[0].z - expected).abs() < 1e-9 * expected, "{} vs {expected}", m[0].z);
+        assert!(
+            (m[0].z - expected).abs() < 1e-9 * expected,
+            "{} vs {expected}",
+            m[0].z
+        );
         assert!(rep.iterations >= 3 && rep.iterations < 20, "{rep:?}");
         // Side by side, perpendicular to B0: m = m_single/(1 + χ_e/24).
         let pos = [DVec3::ZERO, DVec3::new(2e-6, 0.0, 0.0)];
@@ -142,7 +174,15 @@ mod tests {
 
     #[test]
     fn moments_are_parallel_to_the_local_field_so_torques_vanish() {
-        let pos: Vec<DVec3> = (0..6).map(|k| DVec3::new(0.3e-6 * k as f64, 0.7e-6 * (k % 2) as f64, 2.1e-6 * k as f64)).collect();
+        let pos: Vec<DVec3> = (0..6)
+            .map(|k| {
+                DVec3::new(
+                    0.3e-6 * k as f64,
+                    0.7e-6 * (k % 2) as f64,
+                    2.1e-6 * k as f64,
+                )
+            })
+            .collect();
         let (m, _) = run(0.8, false, &pos, DVec3::new(0.1, 0.0, 1.0)).unwrap();
         let mut solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
         let mut out = crate::dipole::DipoleOutput::default();
@@ -156,7 +196,9 @@ mod tests {
     #[test]
     fn a_polarisation_catastrophe_is_reported() {
         // Raw χ = 100 on a touching chain of 10: ρ(αT) ≈ 18, the point-dipole iteration diverges.
-        let pos: Vec<DVec3> = (0..10).map(|k| DVec3::new(0.0, 0.0, 2e-6 * k as f64)).collect();
+        let pos: Vec<DVec3> = (0..10)
+            .map(|k| DVec3::new(0.0, 0.0, 2e-6 * k as f64))
+            .collect();
         let e = run(100.0, false, &pos, DVec3::new(0.0, 0.0, 1e-3)).unwrap_err();
         assert!(e.iterations < 50, "{e}");
         assert!(e.to_string().contains("demagnetization"));

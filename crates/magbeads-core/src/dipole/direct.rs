@@ -23,7 +23,14 @@ struct Soa {
 
 impl Soa {
     fn load(&mut self, pos: &[DVec3], mom: &[DVec3]) {
-        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.mx, &mut self.my, &mut self.mz] {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.mx,
+            &mut self.my,
+            &mut self.mz,
+        ] {
             v.clear();
         }
         for (p, m) in pos.iter().zip(mom) {
@@ -204,24 +211,27 @@ impl DirectSum {
         field.clear();
         field.resize(n, DVec3::ZERO);
         let (s, k, ns) = (&self.soa, self.prefactor, self.soa.len());
-        field.par_chunks_mut(TARGET_CHUNK).enumerate().for_each(|(c, fb)| {
-            let i0 = c * TARGET_CHUNK;
-            let mut acc = [[0.0; 3]; TARGET_CHUNK];
-            for lo in (0..ns).step_by(SOURCE_BLOCK) {
-                let hi = (lo + SOURCE_BLOCK).min(ns);
-                for (t, a) in acc.iter_mut().enumerate().take(fb.len()) {
-                    accumulate_field(s, lo, hi, pos[i0 + t], a);
+        field
+            .par_chunks_mut(TARGET_CHUNK)
+            .enumerate()
+            .for_each(|(c, fb)| {
+                let i0 = c * TARGET_CHUNK;
+                let mut acc = [[0.0; 3]; TARGET_CHUNK];
+                for lo in (0..ns).step_by(SOURCE_BLOCK) {
+                    let hi = (lo + SOURCE_BLOCK).min(ns);
+                    for (t, a) in acc.iter_mut().enumerate().take(fb.len()) {
+                        accumulate_field(s, lo, hi, pos[i0 + t], a);
+                    }
                 }
-            }
-            for t in 0..fb.len() {
-                fb[t] = k * DVec3::from_array(acc[t]);
-            }
-        });
+                for t in 0..fb.len() {
+                    fb[t] = k * DVec3::from_array(acc[t]);
+                }
+            });
     }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::super::{dipole_energy, dipole_field, dipole_force};
     use super::*;
 
@@ -238,7 +248,9 @@ mod tests {
         let mut s = seed;
         let mut r = || uniform(&mut s);
         let pos = (0..n).map(|_| DVec3::new(r(), r(), r()) * 10.0).collect();
-        let mom = (0..n).map(|_| DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5)).collect();
+        let mom = (0..n)
+            .map(|_| DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5))
+            .collect();
         (pos, mom)
     }
 
@@ -272,7 +284,10 @@ mod tests {
         assert!((u - out.energy).abs() < 1e-10 * u.abs());
         let mut field = Vec::new();
         d.field(&pos, &mom, &mut field);
-        assert!(field.iter().zip(&out.field).all(|(a, b)| (*a - *b).length() <= 1e-14 * b.length()));
+        assert!(field
+            .iter()
+            .zip(&out.field)
+            .all(|(a, b)| (*a - *b).length() <= 1e-14 * b.length()));
     }
 
     #[test]
@@ -281,7 +296,9 @@ mod tests {
         let (pos, mom) = random_config(300, 11);
         let mut out = DipoleOutput::default();
         DirectSum::new(1.0).compute(&pos, &mom, &mut out);
-        let l: DVec3 = (0..pos.len()).map(|i| pos[i].cross(out.force[i]) + out.torque[i]).sum();
+        let l: DVec3 = (0..pos.len())
+            .map(|i| pos[i].cross(out.force[i]) + out.torque[i])
+            .sum();
         let scale: f64 = (0..pos.len()).map(|i| out.torque[i].length()).sum();
         assert!(l.length() < 1e-11 * scale, "{l}");
     }

@@ -54,7 +54,11 @@ impl Ewald {
 
     /// Parameters for reports.
     pub fn parameters(&self) -> Vec<(String, f64)> {
-        vec![("alpha".into(), self.alpha), ("r_cut".into(), self.r_cut), ("k_cut".into(), self.k_cut)]
+        vec![
+            ("alpha".into(), self.alpha),
+            ("r_cut".into(), self.r_cut),
+            ("k_cut".into(), self.k_cut),
+        ]
     }
 
     /// Field, force, torque and energy in the periodic box.
@@ -62,7 +66,11 @@ impl Ewald {
         let n = pos.len();
         out.reset(n);
         let (alpha, rc, l) = (self.alpha, self.r_cut, self.lengths);
-        let shells = [(rc / l.x).ceil() as i64, (rc / l.y).ceil() as i64, (rc / l.z).ceil() as i64];
+        let shells = [
+            (rc / l.x).ceil() as i64,
+            (rc / l.y).ceil() as i64,
+            (rc / l.z).ceil() as i64,
+        ];
         // Real space.
         let real: Vec<(DVec3, DVec3, f64)> = (0..n)
             .into_par_iter()
@@ -84,7 +92,8 @@ impl Ewald {
                                 let (b1, b2, b3) = real_kernels(alpha, d);
                                 let (mir, mjr) = (mi.dot(r), mj.dot(r));
                                 b += -mj * b1 + r * (mjr * b2);
-                                f += (mi.dot(mj) * r + mi * mjr + mj * mir) * b2 - r * (mir * mjr * b3);
+                                f += (mi.dot(mj) * r + mi * mjr + mj * mir) * b2
+                                    - r * (mir * mjr * b3);
                                 u += mi.dot(mj) * b1 - mir * mjr * b2;
                             }
                         }
@@ -119,9 +128,20 @@ impl Ewald {
         let volume = l.x * l.y * l.z;
         let structure: Vec<Complex64> = kvecs
             .par_iter()
-            .map(|(k, _)| (0..n).map(|j| Complex64::from_polar(mom[j].dot(*k), k.dot(pos[j]))).sum())
+            .map(|(k, _)| {
+                (0..n)
+                    .map(|j| Complex64::from_polar(mom[j].dot(*k), k.dot(pos[j])))
+                    .sum()
+            })
             .collect();
-        let u_k: f64 = kvecs.iter().zip(&structure).map(|((_, g), s)| 2.0 * g * s.norm_sqr()).sum::<f64>() * 2.0 * PI / volume;
+        let u_k: f64 = kvecs
+            .iter()
+            .zip(&structure)
+            .map(|((_, g), s)| 2.0 * g * s.norm_sqr())
+            .sum::<f64>()
+            * 2.0
+            * PI
+            / volume;
         let self_coef = 4.0 * alpha.powi(3) / (3.0 * PI.sqrt());
         let recip: Vec<(DVec3, DVec3)> = (0..n)
             .into_par_iter()
@@ -132,7 +152,10 @@ impl Ewald {
                     b -= *k * (2.0 * g * phase.re);
                     f += *k * (2.0 * g * mom[i].dot(*k) * phase.im);
                 }
-                (b * (4.0 * PI / volume) + self_coef * mom[i], f * (4.0 * PI / volume))
+                (
+                    b * (4.0 * PI / volume) + self_coef * mom[i],
+                    f * (4.0 * PI / volume),
+                )
             })
             .collect();
         let k = self.prefactor;

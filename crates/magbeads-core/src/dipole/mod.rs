@@ -11,11 +11,14 @@
 
 mod direct;
 mod ewald;
+mod p3m;
 #[cfg(test)]
 pub(crate) mod testdata;
+pub mod tune;
 
 pub use direct::DirectSum;
 pub use ewald::Ewald;
+pub use p3m::{P3m, P3mParams};
 
 use glam::DVec3;
 
@@ -62,6 +65,8 @@ pub enum DipoleSolver {
     Direct(DirectSum),
     /// Classic Ewald sum, periodic (a reference for small N).
     Ewald(Ewald),
+    /// Particle-particle particle-mesh, periodic.
+    P3m(Box<P3m>),
 }
 
 impl DipoleSolver {
@@ -70,6 +75,7 @@ impl DipoleSolver {
         match self {
             DipoleSolver::Direct(s) => s.compute(pos, mom, out),
             DipoleSolver::Ewald(s) => s.compute(pos, mom, out),
+            DipoleSolver::P3m(s) => s.compute(pos, mom, out),
         }
     }
 
@@ -82,6 +88,11 @@ impl DipoleSolver {
                 s.compute(pos, mom, &mut out);
                 *field = out.field;
             }
+            DipoleSolver::P3m(s) => {
+                let mut out = DipoleOutput::default();
+                s.compute(pos, mom, &mut out);
+                *field = out.field;
+            }
         }
     }
 
@@ -90,6 +101,7 @@ impl DipoleSolver {
         match self {
             DipoleSolver::Direct(_) => "direct",
             DipoleSolver::Ewald(_) => "ewald",
+            DipoleSolver::P3m(_) => "p3m",
         }
     }
 
@@ -98,6 +110,7 @@ impl DipoleSolver {
         match self {
             DipoleSolver::Direct(_) => Vec::new(),
             DipoleSolver::Ewald(e) => e.parameters(),
+            DipoleSolver::P3m(p) => p.parameters(),
         }
     }
 }
@@ -147,7 +160,10 @@ mod tests {
         assert!((lateral.x - 3.0 * 1e-7 * mm * mm / d.powi(4)).abs() < 1e-20);
         // Energy of the aligned pair: −2k m²/d³ = −m·B.
         let u = dipole_energy(MU0_OVER_4PI, DVec3::new(0.0, 0.0, d), mz, mz);
-        assert!((u + mz.dot(dipole_field(MU0_OVER_4PI, DVec3::new(0.0, 0.0, d), mz))).abs() < 1e-12 * u.abs());
+        assert!(
+            (u + mz.dot(dipole_field(MU0_OVER_4PI, DVec3::new(0.0, 0.0, d), mz))).abs()
+                < 1e-12 * u.abs()
+        );
         assert!((u + 2.0 * 1e-7 * mm * mm / d.powi(3)).abs() < 1e-12 * u.abs());
     }
 
@@ -160,7 +176,8 @@ mod tests {
         for a in 0..3 {
             let mut e = DVec3::ZERO;
             e[a] = h;
-            let fd = -(dipole_energy(1.0, r + e, mi, mj) - dipole_energy(1.0, r - e, mi, mj)) / (2.0 * h);
+            let fd = -(dipole_energy(1.0, r + e, mi, mj) - dipole_energy(1.0, r - e, mi, mj))
+                / (2.0 * h);
             assert!((fd - f[a]).abs() < 1e-8 * f.length(), "{a}: {fd} {}", f[a]);
         }
         let back = dipole_force(1.0, -r, mj, mi);
@@ -170,7 +187,8 @@ mod tests {
         for a in 0..3 {
             let mut e = DVec3::ZERO;
             e[a] = h;
-            let fd = -(dipole_energy(1.0, r, mi + e, mj) - dipole_energy(1.0, r, mi - e, mj)) / (2.0 * h);
+            let fd = -(dipole_energy(1.0, r, mi + e, mj) - dipole_energy(1.0, r, mi - e, mj))
+                / (2.0 * h);
             assert!((fd - b[a]).abs() < 1e-8);
         }
     }
@@ -193,9 +211,16 @@ mod tests {
             ew.compute(&pos, &mom, &mut out);
             let (f, t) = forces_torques(&format!("{name}_ewald.csv"));
             let (ef, et) = (rel_rms(&out.force, &f), rel_rms(&out.torque, &t));
-            assert!(ef < 1e-10 && et < 1e-10, "{name}: force {ef:e} torque {et:e}");
+            assert!(
+                ef < 1e-10 && et < 1e-10,
+                "{name}: force {ef:e} torque {et:e}"
+            );
             let e = json_number(&format!("{name}_ewald.csv.json"), "E_total");
-            assert!((out.energy - e).abs() < 1e-10 * e.abs().max(1.0), "{name}: {} vs {e}", out.energy);
+            assert!(
+                (out.energy - e).abs() < 1e-10 * e.abs().max(1.0),
+                "{name}: {} vs {e}",
+                out.energy
+            );
         }
     }
 

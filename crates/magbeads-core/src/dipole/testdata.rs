@@ -4,7 +4,9 @@ use glam::DVec3;
 use std::path::PathBuf;
 
 fn path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn rows(name: &str) -> Vec<Vec<f64>> {
@@ -49,13 +51,20 @@ pub fn box_lengths(name: &str) -> DVec3 {
     let rest = &text[at..];
     let open = rest.find('[').unwrap();
     let close = rest.find(']').unwrap();
-    let v: Vec<f64> = rest[open + 1..close].split(',').map(|c| c.trim().parse().unwrap()).collect();
+    let v: Vec<f64> = rest[open + 1..close]
+        .split(',')
+        .map(|c| c.trim().parse().unwrap())
+        .collect();
     DVec3::new(v[0], v[1], v[2])
 }
 
 /// Relative rms difference of two vector lists, √(Σ|a − b|²/Σ|b|²).
 pub fn rel_rms(a: &[DVec3], b: &[DVec3]) -> f64 {
-    let num: f64 = a.iter().zip(b).map(|(x, y)| (*x - *y).length_squared()).sum();
+    let num: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).length_squared())
+        .sum();
     let den: f64 = b.iter().map(|y| y.length_squared()).sum();
     (num / den).sqrt()
 }

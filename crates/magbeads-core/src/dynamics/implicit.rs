@@ -12,7 +12,9 @@ use glam::DVec3;
 
 /// The system matrix is not positive definite at this step size.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error("implicit step matrix is not positive definite (dt too large for an unstable near-field mode)")]
+#[error(
+    "implicit step matrix is not positive definite (dt too large for an unstable near-field mode)"
+)]
 pub struct NotPositiveDefinite;
 
 /// Largest cluster (beads) solved densely.
@@ -44,12 +46,23 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
 /// Solves (I − c·J) x = rhs cluster by cluster: dense Cholesky for clusters up to
 /// [`DENSE_LIMIT`] beads, conjugate gradients (on the whole system) if any cluster is larger.
 /// Returns the CG iterations used (0 for dense solves).
-pub fn solve_blocks(jac: &Jacobian, c: f64, rhs: &[DVec3], x: &mut Vec<DVec3>, ws: &mut CgWorkspace, tol: f64, max_iter: usize) -> Result<usize, NotPositiveDefinite> {
+pub fn solve_blocks(
+    jac: &Jacobian,
+    c: f64,
+    rhs: &[DVec3],
+    x: &mut Vec<DVec3>,
+    ws: &mut CgWorkspace,
+    tol: f64,
+    max_iter: usize,
+) -> Result<usize, NotPositiveDefinite> {
     let n = rhs.len();
     ws.parent.clear();
     ws.parent.extend(0..n);
     for &(i, j, _) in &jac.pairs {
-        let (ri, rj) = (find(&mut ws.parent, i as usize), find(&mut ws.parent, j as usize));
+        let (ri, rj) = (
+            find(&mut ws.parent, i as usize),
+            find(&mut ws.parent, j as usize),
+        );
         if ri != rj {
             ws.parent[ri.max(rj)] = ri.min(rj);
         }
@@ -127,7 +140,15 @@ fn dot(a: &[DVec3], b: &[DVec3]) -> f64 {
 
 /// Solves (I − c·J) x = rhs for x, c = dt/ζ (m/N·…), to relative residual `tol`; returns the
 /// iterations used.
-pub fn solve(jac: &Jacobian, c: f64, rhs: &[DVec3], x: &mut Vec<DVec3>, ws: &mut CgWorkspace, tol: f64, max_iter: usize) -> Result<usize, NotPositiveDefinite> {
+pub fn solve(
+    jac: &Jacobian,
+    c: f64,
+    rhs: &[DVec3],
+    x: &mut Vec<DVec3>,
+    ws: &mut CgWorkspace,
+    tol: f64,
+    max_iter: usize,
+) -> Result<usize, NotPositiveDefinite> {
     let n = rhs.len();
     x.clear();
     x.resize(n, DVec3::ZERO);
@@ -196,7 +217,11 @@ mod tests {
         jac.pairs.push((0, 1, k));
         jac.pairs.push((1, 2, k));
         jac.diagonal[0] = DMat3::from_diagonal(DVec3::splat(-5.0));
-        let rhs = vec![DVec3::new(1.0, 2.0, 3.0), DVec3::new(-1.0, 0.5, 0.0), DVec3::new(0.0, 0.0, -2.0)];
+        let rhs = vec![
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(-1.0, 0.5, 0.0),
+            DVec3::new(0.0, 0.0, -2.0),
+        ];
         let (mut x, mut ws) = (Vec::new(), CgWorkspace::default());
         let c = 0.1;
         solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
@@ -213,7 +238,13 @@ mod tests {
         }
         // An attractive (unstable) mode with c·λ > 1 makes the matrix indefinite.
         jac.pairs[0].2 = DMat3::from_diagonal(DVec3::new(0.0, 0.0, 1e3));
-        assert_eq!(solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100), Err(NotPositiveDefinite));
-        assert_eq!(solve_blocks(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100), Err(NotPositiveDefinite));
+        assert_eq!(
+            solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100),
+            Err(NotPositiveDefinite)
+        );
+        assert_eq!(
+            solve_blocks(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100),
+            Err(NotPositiveDefinite)
+        );
     }
 }

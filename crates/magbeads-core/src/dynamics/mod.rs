@@ -187,6 +187,8 @@ pub struct Simulation {
     pub eval: Evaluation,
     /// Pairs within the watch cut-off of the last evaluation.
     pub pairs: Vec<(u32, u32)>,
+    /// The step criterion that limited the last accepted step.
+    pub limiter: &'static str,
     cells: neighbors::CellList,
     jac: Jacobian,
     rhs: Vec<DVec3>,
@@ -240,6 +242,7 @@ impl Simulation {
             times: StageTimes::default(),
             eval: Evaluation::default(),
             pairs: Vec::new(),
+            limiter: "none",
             cells: neighbors::CellList::default(),
             jac: Jacobian::default(),
             rhs: Vec::new(),
@@ -260,7 +263,8 @@ impl Simulation {
         let s = &mut self.state;
         let n = s.pos.len();
         let t0 = Instant::now();
-        self.cells.pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
+        self.cells
+            .pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
         let t1 = Instant::now();
         let e = &mut self.eval;
         e.samples.clear();
@@ -270,7 +274,15 @@ impl Simulation {
         e.b_ext.clear();
         e.b_ext.extend(e.samples.iter().map(|f| f.b));
         let t2 = Instant::now();
-        e.induction = mutual::solve(&mut self.solver, &self.law, &self.induction, &s.pos, &e.b_ext, &mut s.moment, &mut e.b_beads)?;
+        e.induction = mutual::solve(
+            &mut self.solver,
+            &self.law,
+            &self.induction,
+            &s.pos,
+            &e.b_ext,
+            &mut s.moment,
+            &mut e.b_beads,
+        )?;
         s.induction_iterations += e.induction.iterations as u64;
         let t3 = Instant::now();
         self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
@@ -281,7 +293,9 @@ impl Simulation {
         self.jac.reset(n);
         for i in 0..n {
             let (fw, jw) = self.walls.force(k, a, s.pos[i]);
-            e.force.push(e.samples[i].gradient_force(s.moment[i]) + e.dipoles.force[i] + fw + self.weight);
+            e.force.push(
+                e.samples[i].gradient_force(s.moment[i]) + e.dipoles.force[i] + fw + self.weight,
+            );
             self.jac.diagonal[i] = jw;
         }
         let near = (self.settings.near_cutoff * a).powi(2);
@@ -303,7 +317,8 @@ impl Simulation {
             self.jac.pairs.push((i, j, block));
         }
         for i in 0..n {
-            e.velocity.push(self.flow.velocity(s.pos[i]) + e.force[i] / zeta);
+            e.velocity
+                .push(self.flow.velocity(s.pos[i]) + e.force[i] / zeta);
         }
         let t4 = Instant::now();
         self.times.neighbors_s += (t1 - t0).as_secs_f64();
@@ -329,10 +344,16 @@ impl Simulation {
             let (iu, ju) = (i as usize, j as usize);
             let d = (s.pos[iu] - s.pos[ju]).length();
             let limit = (0.5 * (d - 2.0 * a)).max(set.max_relative_displacement * a);
-            take((delta[iu] - delta[ju]).length() / limit, "neighbour approach");
+            take(
+                (delta[iu] - delta[ju]).length() / limit,
+                "neighbour approach",
+            );
             // An overlap may not grow beyond the limit (or beyond what it already was).
             let overlap = 2.0 * a - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
-            take(overlap / (set.max_overlap * a).max(2.0 * a - d), "bead overlap");
+            take(
+                overlap / (set.max_overlap * a).max(2.0 * a - d),
+                "bead overlap",
+            );
         }
         for (p, d) in s.pos.iter().zip(delta) {
             take(d.length() / set.max_displacement_m, "absolute displacement");
@@ -349,7 +370,10 @@ impl Simulation {
                 median[c] = *self.scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
             }
             for d in delta {
-                take((*d - median).length() / (set.max_deviation * a), "deviation from the median bead");
+                take(
+                    (*d - median).length() / (set.max_deviation * a),
+                    "deviation from the median bead",
+                );
             }
         }
         worst
@@ -368,7 +392,15 @@ impl Simulation {
             self.rhs.clear();
             self.rhs.extend(self.eval.velocity.iter().map(|v| *v * dt));
             let mut delta = std::mem::take(&mut self.delta);
-            let solved = implicit::solve_blocks(&self.jac, dt / zeta, &self.rhs, &mut delta, &mut self.cg, 1e-10, 500);
+            let solved = implicit::solve_blocks(
+                &self.jac,
+                dt / zeta,
+                &self.rhs,
+                &mut delta,
+                &mut self.cg,
+                1e-10,
+                500,
+            );
             let (ratio, why) = match solved {
                 Ok(it) => {
                     self.state.cg_iterations += it as u64;
@@ -386,7 +418,16 @@ impl Simulation {
                 s.dt_range_s = [s.dt_range_s[0].min(dt), s.dt_range_s[1].max(dt)];
                 let grow = (0.8 / ratio.max(1e-3)).clamp(0.2, 2.0);
                 let proposal = (dt * grow).clamp(self.settings.dt_min_s, self.settings.dt_max_s);
-                s.dt_s = if truncated { s.dt_s.max(proposal) } else { proposal };
+                s.dt_s = if truncated {
+                    s.dt_s.max(proposal)
+                } else {
+                    proposal
+                };
+                self.limiter = if s.dt_s >= self.settings.dt_max_s {
+                    "dt_max_s"
+                } else {
+                    why
+                };
                 self.delta = delta;
                 break;
             }
@@ -427,7 +468,11 @@ impl Simulation {
     /// Largest bead–bead or bead–wall overlap of the current state, m.
     pub fn max_overlap(&self) -> f64 {
         let (s, a) = (&self.state, self.radius);
-        let mut worst = s.pos.iter().map(|p| self.walls.overlap(a, *p)).fold(0.0, f64::max);
+        let mut worst = s
+            .pos
+            .iter()
+            .map(|p| self.walls.overlap(a, *p))
+            .fold(0.0, f64::max);
         for &(i, j) in &self.pairs {
             worst = worst.max(2.0 * a - (s.pos[i as usize] - s.pos[j as usize]).length());
         }

@@ -47,7 +47,11 @@ impl Jacobian {
     /// Diagonal of J, per bead (sum of the blocks' diagonals).
     pub fn diagonal_entries(&self, out: &mut Vec<DVec3>) {
         out.clear();
-        out.extend(self.diagonal.iter().map(|d| DVec3::new(d.x_axis.x, d.y_axis.y, d.z_axis.z)));
+        out.extend(
+            self.diagonal
+                .iter()
+                .map(|d| DVec3::new(d.x_axis.x, d.y_axis.y, d.z_axis.z)),
+        );
         for &(i, j, k) in &self.pairs {
             let dk = DVec3::new(k.x_axis.x, k.y_axis.y, k.z_axis.z);
             out[i as usize] += dk;
@@ -79,7 +83,8 @@ pub fn dipole_block(prefactor: f64, r: DVec3, mi: DVec3, mj: DVec3) -> DMat3 {
     for (a, col) in cols.iter_mut().enumerate() {
         let mut e = DVec3::ZERO;
         e[a] = h;
-        *col = (dipole_force(prefactor, r + e, mi, mj) - dipole_force(prefactor, r - e, mi, mj)) / (2.0 * h);
+        *col = (dipole_force(prefactor, r + e, mi, mj) - dipole_force(prefactor, r - e, mi, mj))
+            / (2.0 * h);
     }
     let m = DMat3::from_cols(cols[0], cols[1], cols[2]);
     0.5 * (m + m.transpose())
@@ -119,25 +124,34 @@ mod tests {
 
     #[test]
     fn blocks_match_finite_differences_of_the_forces() {
-        let (mi, mj) = (DVec3::new(0.1, 0.0, 1.2e-12), DVec3::new(0.0, 0.2e-12, 1.1e-12));
+        let (mi, mj) = (
+            DVec3::new(0.1, 0.0, 1.2e-12),
+            DVec3::new(0.0, 0.2e-12, 1.1e-12),
+        );
         let r = DVec3::new(0.4e-6, -0.3e-6, 2.1e-6);
         let k = dipole_block(1e-7, r, mi, mj);
         let h = 1e-11;
         for a in 0..3 {
             let mut e = DVec3::ZERO;
             e[a] = h;
-            let fd = (dipole_force(1e-7, r + e, mi, mj) - dipole_force(1e-7, r - e, mi, mj)) / (2.0 * h);
+            let fd =
+                (dipole_force(1e-7, r + e, mi, mj) - dipole_force(1e-7, r - e, mi, mj)) / (2.0 * h);
             assert!((fd - k.col(a)).length() < 1e-5 * k.col(a).length().max(1e-3));
         }
         let rc = DVec3::new(0.0, 0.0, 1.99e-6);
         let kc = contact_block(100.0, rc);
-        let fd = (contact_force(100.0, rc + DVec3::new(0.0, 0.0, 1e-10), 2e-6) - contact_force(100.0, rc - DVec3::new(0.0, 0.0, 1e-10), 2e-6)) / 2e-10;
+        let fd = (contact_force(100.0, rc + DVec3::new(0.0, 0.0, 1e-10), 2e-6)
+            - contact_force(100.0, rc - DVec3::new(0.0, 0.0, 1e-10), 2e-6))
+            / 2e-10;
         assert!((fd.z - kc.z_axis.z).abs() < 1e-6);
     }
 
     #[test]
     fn walls_push_beads_back_inside() {
-        let w = Walls { half_width: 25e-6, half_height: 10e-6 };
+        let w = Walls {
+            half_width: 25e-6,
+            half_height: 10e-6,
+        };
         let (f, j) = w.force(10.0, 1e-6, DVec3::new(24.5e-6, 0.0, -9.2e-6));
         assert!(f.x < 0.0 && f.z > 0.0 && f.y == 0.0);
         assert!(j.x_axis.x < 0.0 && j.z_axis.z < 0.0);

@@ -36,7 +36,11 @@ impl CellList {
         }
         let index = |p: DVec3| -> [usize; 3] {
             let q = (p - lo) / cell;
-            [(q.x as usize).min(d[0] - 1), (q.y as usize).min(d[1] - 1), (q.z as usize).min(d[2] - 1)]
+            [
+                (q.x as usize).min(d[0] - 1),
+                (q.y as usize).min(d[1] - 1),
+                (q.z as usize).min(d[2] - 1),
+            ]
         };
         let ncell = d[0] * d[1] * d[2];
         self.cell_of.clear();
@@ -66,7 +70,8 @@ impl CellList {
                     for dc in c.saturating_sub(1)..=(c + 1).min(d[2] - 1) {
                         let id = (da * d[1] + db) * d[2] + dc;
                         for &j in &self.order[self.start[id]..self.start[id + 1]] {
-                            if (j as usize) > i && (pos[i] - pos[j as usize]).length_squared() < c2 {
+                            if (j as usize) > i && (pos[i] - pos[j as usize]).length_squared() < c2
+                            {
                                 pairs.push((i as u32, j));
                             }
                         }
@@ -87,7 +92,13 @@ mod tests {
     fn finds_exactly_the_brute_force_pairs() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
         let pos: Vec<DVec3> = (0..700)
-            .map(|_| DVec3::new(rng.gen_range(-25e-6..25e-6), rng.gen_range(-3e-3..3e-3), rng.gen_range(-10e-6..10e-6)))
+            .map(|_| {
+                DVec3::new(
+                    rng.gen_range(-25e-6..25e-6),
+                    rng.gen_range(-3e-3..3e-3),
+                    rng.gen_range(-10e-6..10e-6),
+                )
+            })
             .collect();
         let mut got = Vec::new();
         CellList::default().pairs(&pos, 30e-6, &mut got);

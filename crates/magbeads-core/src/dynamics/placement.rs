@@ -15,7 +15,13 @@ pub struct PlacementError {
 
 /// `n` centres uniformly at random in [lo + a, hi − a] (so that beads of radius `a` (m) lie
 /// inside the box), pairwise at least 2a apart; reproducible from `seed`.
-pub fn random(n: usize, lo: DVec3, hi: DVec3, a: f64, seed: u64) -> Result<Vec<DVec3>, PlacementError> {
+pub fn random(
+    n: usize,
+    lo: DVec3,
+    hi: DVec3,
+    a: f64,
+    seed: u64,
+) -> Result<Vec<DVec3>, PlacementError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (lo, hi) = (lo + DVec3::splat(a), hi - DVec3::splat(a));
     let cell = 2.0 * a;
@@ -24,16 +30,27 @@ pub fn random(n: usize, lo: DVec3, hi: DVec3, a: f64, seed: u64) -> Result<Vec<D
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
     let index = |p: DVec3| {
         let q = (p - lo) / cell;
-        [(q.x as usize).min(nx - 1), (q.y as usize).min(ny - 1), (q.z as usize).min(nz - 1)]
+        [
+            (q.x as usize).min(nx - 1),
+            (q.y as usize).min(ny - 1),
+            (q.z as usize).min(nz - 1),
+        ]
     };
     let mut out: Vec<DVec3> = Vec::with_capacity(n);
     let mut attempts = 0usize;
     while out.len() < n {
         attempts += 1;
         if attempts > 2000 * n + 10_000 {
-            return Err(PlacementError { placed: out.len(), wanted: n });
+            return Err(PlacementError {
+                placed: out.len(),
+                wanted: n,
+            });
         }
-        let p = DVec3::new(rng.gen_range(lo.x..=hi.x), rng.gen_range(lo.y..=hi.y), rng.gen_range(lo.z..=hi.z));
+        let p = DVec3::new(
+            rng.gen_range(lo.x..=hi.x),
+            rng.gen_range(lo.y..=hi.y),
+            rng.gen_range(lo.z..=hi.z),
+        );
         let [i, j, k] = index(p);
         let mut free = true;
         'scan: for a_ in i.saturating_sub(1)..=(i + 1).min(nx - 1) {
@@ -62,12 +79,17 @@ mod tests {
 
     #[test]
     fn no_overlaps_inside_the_box_and_reproducible() {
-        let (lo, hi) = (DVec3::new(-25e-6, -50e-6, -10e-6), DVec3::new(25e-6, 50e-6, 10e-6));
+        let (lo, hi) = (
+            DVec3::new(-25e-6, -50e-6, -10e-6),
+            DVec3::new(25e-6, 50e-6, 10e-6),
+        );
         let a = random(700, lo, hi, 1e-6, 7).unwrap();
         assert_eq!(a, random(700, lo, hi, 1e-6, 7).unwrap());
         assert_ne!(a, random(700, lo, hi, 1e-6, 8).unwrap());
         for (i, p) in a.iter().enumerate() {
-            assert!(p.cmpge(lo + DVec3::splat(1e-6)).all() && p.cmple(hi - DVec3::splat(1e-6)).all());
+            assert!(
+                p.cmpge(lo + DVec3::splat(1e-6)).all() && p.cmple(hi - DVec3::splat(1e-6)).all()
+            );
             for q in &a[..i] {
                 assert!((*p - *q).length() >= 2e-6);
             }

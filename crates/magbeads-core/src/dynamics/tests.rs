@@ -24,7 +24,10 @@ fn run_until(sim: &mut Simulation, t: f64) {
 #[test]
 fn two_beads_along_the_field_attract_and_touch() {
     let s = uniform_field(0.5);
-    let mut sim = s.simulation(vec![DVec3::new(0.0, 0.0, -2.5e-6), DVec3::new(0.0, 0.0, 2.5e-6)]);
+    let mut sim = s.simulation(vec![
+        DVec3::new(0.0, 0.0, -2.5e-6),
+        DVec3::new(0.0, 0.0, 2.5e-6),
+    ]);
     run_until(&mut sim, 0.01);
     let d = (sim.state.pos[1] - sim.state.pos[0]).length();
     assert!((d - 2e-6).abs() < 0.01e-6, "distance {d}");
@@ -36,7 +39,10 @@ fn two_beads_along_the_field_attract_and_touch() {
 #[test]
 fn two_beads_side_by_side_repel() {
     let s = uniform_field(0.5);
-    let mut sim = s.simulation(vec![DVec3::new(-1.5e-6, 0.0, 0.0), DVec3::new(1.5e-6, 0.0, 0.0)]);
+    let mut sim = s.simulation(vec![
+        DVec3::new(-1.5e-6, 0.0, 0.0),
+        DVec3::new(1.5e-6, 0.0, 0.0),
+    ]);
     run_until(&mut sim, 0.01);
     let d = (sim.state.pos[1] - sim.state.pos[0]).length();
     assert!(d > 4e-6, "distance {d}");
@@ -45,14 +51,26 @@ fn two_beads_side_by_side_repel() {
 #[test]
 fn a_row_along_z_becomes_a_chain_spanning_the_channel() {
     let s = uniform_field(1.0);
-    let pos: Vec<DVec3> = (0..10).map(|k| DVec3::new(0.3e-6 * ((k % 3) as f64 - 1.0), 0.0, -9e-6 + 2e-6 * k as f64)).collect();
+    let pos: Vec<DVec3> = (0..10)
+        .map(|k| {
+            DVec3::new(
+                0.3e-6 * ((k % 3) as f64 - 1.0),
+                0.0,
+                -9e-6 + 2e-6 * k as f64,
+            )
+        })
+        .collect();
     let mut sim = s.simulation(pos);
     run_until(&mut sim, 0.05);
     sim.evaluate().unwrap();
     let stats = crate::analysis::chains(&sim.state.pos, 1e-6, 10e-6, &sim.pairs);
     assert_eq!(stats.chains.len(), 1);
     assert!(stats.chains[0].spans_height);
-    assert!(sim.state.pos.iter().all(|p| p.x.abs() < 0.05e-6), "straightened: {:?}", sim.state.pos);
+    assert!(
+        sim.state.pos.iter().all(|p| p.x.abs() < 0.05e-6),
+        "straightened: {:?}",
+        sim.state.pos
+    );
 }
 
 #[test]
@@ -66,12 +84,20 @@ fn pair_forces_obey_newtons_third_law_and_no_bead_passes_a_wall() {
         sim.step(1.0).unwrap();
         let a = sim.radius;
         for p in &sim.state.pos {
-            assert!(p.x.abs() + a <= 25e-6 + 0.01 * a && p.z.abs() + a <= 10e-6 + 0.01 * a, "{p}");
+            assert!(
+                p.x.abs() + a <= 25e-6 + 0.01 * a && p.z.abs() + a <= 10e-6 + 0.01 * a,
+                "{p}"
+            );
         }
     }
     sim.evaluate().unwrap();
     // Without walls and gradient the internal forces (dipolar + contact) sum to zero.
-    let walls = sim.state.pos.iter().map(|p| sim.walls.force(100.0, 1e-6, *p).0).sum::<DVec3>();
+    let walls = sim
+        .state
+        .pos
+        .iter()
+        .map(|p| sim.walls.force(100.0, 1e-6, *p).0)
+        .sum::<DVec3>();
     let total: DVec3 = sim.eval.force.iter().sum::<DVec3>() - walls;
     let scale: f64 = sim.eval.force.iter().map(|f| f.length()).sum();
     assert!(total.length() < 1e-9 * scale, "{total} vs {scale}");
@@ -92,7 +118,10 @@ fn a_single_bead_drifts_like_the_equilibrium_study_says() {
     let (t, y) = (sim.state.time_s, sim.state.pos[0].y);
     let crossing = t_prev + (target - y_prev) / (y - y_prev) * (t - t_prev);
     let expected = study.drift_time_s.unwrap();
-    assert!((crossing - expected).abs() < 0.01 * expected, "{crossing} vs {expected}");
+    assert!(
+        (crossing - expected).abs() < 0.01 * expected,
+        "{crossing} vs {expected}"
+    );
 }
 
 #[test]
@@ -114,6 +143,101 @@ fn determinism_and_resume_equal_an_uninterrupted_run() {
     run_until(&mut again, 2e-4);
     assert_eq!(again.state, resumed.state);
     // An uninterrupted run that does not stop at 1e-4 s takes other steps: compare physically.
-    let dev = whole.state.pos.iter().zip(&resumed.state.pos).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
+    let dev = whole
+        .state
+        .pos
+        .iter()
+        .zip(&resumed.state.pos)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, f64::max);
     assert!(dev < 0.05e-6, "{dev}");
+}
+
+/// Three loose columns of beads in the canonical chip: they chain up and drift downstream.
+fn three_columns() -> (Scenario, Vec<DVec3>) {
+    let s = Scenario::default();
+    let mut seed = 17u64;
+    let mut jitter = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.6e-6
+    };
+    let mut pos = Vec::new();
+    for x in [-15e-6, 0.0, 15e-6] {
+        for k in 0..8 {
+            pos.push(DVec3::new(
+                x + jitter(),
+                2e-6 + jitter(),
+                -8.05e-6 + 2.3e-6 * k as f64,
+            ));
+        }
+    }
+    (s, pos)
+}
+
+fn chain_summary(sim: &mut Simulation) -> crate::analysis::ChainStats {
+    sim.evaluate().unwrap();
+    crate::analysis::chains(
+        &sim.state.pos,
+        sim.radius,
+        sim.walls.half_height,
+        &sim.pairs,
+    )
+}
+
+#[test]
+fn default_step_control_matches_tiny_fixed_steps() {
+    let t_end = 0.1;
+    let (s, pos) = three_columns();
+    let mut adaptive = s.simulation(pos.clone());
+    run_until(&mut adaptive, t_end);
+    let mut fixed_s = s.clone();
+    let d = &mut fixed_s.dynamics;
+    (d.dt_initial_s, d.dt_min_s, d.dt_max_s) = (5e-7, 5e-7, 5e-7);
+    (
+        d.max_relative_displacement,
+        d.max_deviation,
+        d.max_displacement_m,
+        d.max_overlap,
+    ) = (1e9, 1e9, 1e9, 1e9);
+    let mut fixed = fixed_s.simulation(pos);
+    run_until(&mut fixed, t_end);
+    assert_eq!(fixed.state.rejected, 0);
+    assert!(
+        adaptive.state.steps * 20 < fixed.state.steps,
+        "{} vs {}",
+        adaptive.state.steps,
+        fixed.state.steps
+    );
+    let (a, f) = (chain_summary(&mut adaptive), chain_summary(&mut fixed));
+    assert_eq!(a.chains.len(), 3);
+    assert_eq!(f.chains.len(), 3);
+    let key = |c: &crate::analysis::Chain| c.x_m;
+    let (mut ca, mut cf) = (a.chains.clone(), f.chains.clone());
+    ca.sort_by(|p, q| key(p).total_cmp(&key(q)));
+    cf.sort_by(|p, q| key(p).total_cmp(&key(q)));
+    for (p, q) in ca.iter().zip(&cf) {
+        let d = ((p.x_m - q.x_m).powi(2) + (p.y_m - q.y_m).powi(2)).sqrt();
+        println!(
+            "chain at x = {:.3e} m: adaptive vs fixed differ by {d:.3e} m",
+            q.x_m
+        );
+        assert!(d < 1e-6, "chain positions differ by {d} m");
+    }
+    assert!(
+        ca[0].y_m > 2e-6 + 20e-6,
+        "the chains drifted downstream: {}",
+        ca[0].y_m
+    );
+    println!(
+        "mean gap adaptive {:.4e} m, fixed {:.4e} m; steps {} vs {}",
+        a.mean_gap_m, f.mean_gap_m, adaptive.state.steps, fixed.state.steps
+    );
+    assert!(
+        (a.mean_gap_m - f.mean_gap_m).abs() < 0.05 * f.mean_gap_m,
+        "{} vs {}",
+        a.mean_gap_m,
+        f.mean_gap_m
+    );
 }

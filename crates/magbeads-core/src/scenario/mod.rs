@@ -15,9 +15,9 @@ use crate::dipole::{DipoleSolver, DirectSum};
 use crate::dynamics::near::Walls;
 use crate::dynamics::{placement, DynamicsSettings, Simulation};
 use crate::field::{cuboid_sheets, ChargeSheet, Magnet};
-use crate::mutual::InductionSettings;
 use crate::fluid::{Flow, FlowProfile};
 use crate::moment::{MomentLaw, Saturation};
+use crate::mutual::InductionSettings;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -346,7 +346,10 @@ impl Scenario {
     /// Corners of the wrapping box of the random placement, m.
     pub fn wrapping_box(&self) -> (DVec3, DVec3) {
         let (w, h) = (0.5 * self.channel.width_m, 0.5 * self.channel.height_m);
-        (DVec3::new(-w, self.run.box_y_m[0], -h), DVec3::new(w, self.run.box_y_m[1], h))
+        (
+            DVec3::new(-w, self.run.box_y_m[0], -h),
+            DVec3::new(w, self.run.box_y_m[1], h),
+        )
     }
 
     /// Number of beads of the random placement: `bead_count`, or the density times the box volume
@@ -357,7 +360,8 @@ impl Scenario {
         }
         let (lo, hi) = self.wrapping_box();
         let v = (hi - lo).x * (hi - lo).y * (hi - lo).z;
-        (self.run.bead_density * v / crate::constants::sphere_volume(self.beads.radius_m)).round() as usize
+        (self.run.bead_density * v / crate::constants::sphere_volume(self.beads.radius_m)).round()
+            as usize
     }
 
     /// Random non-overlapping initial positions from the scenario's seed.
@@ -368,11 +372,22 @@ impl Scenario {
 
     /// A simulation of beads at `pos` (m), with the bias of the first phase.
     pub fn simulation(&self, pos: Vec<DVec3>) -> Simulation {
-        let bias = self.run.phases.first().map(|p| DVec3::from_array(p.bias_t)).unwrap_or(DVec3::from_array(self.magnet.bias_t));
+        let bias = self
+            .run
+            .phases
+            .first()
+            .map(|p| DVec3::from_array(p.bias_t))
+            .unwrap_or(DVec3::from_array(self.magnet.bias_t));
         let b = &self.beads;
         let weight = if self.dynamics.gravity {
             let v = crate::constants::sphere_volume(b.radius_m);
-            DVec3::new(0.0, 0.0, -(b.density_kg_per_m3 - self.fluid.density_kg_per_m3) * v * crate::constants::G_STANDARD)
+            DVec3::new(
+                0.0,
+                0.0,
+                -(b.density_kg_per_m3 - self.fluid.density_kg_per_m3)
+                    * v
+                    * crate::constants::G_STANDARD,
+            )
         } else {
             DVec3::ZERO
         };

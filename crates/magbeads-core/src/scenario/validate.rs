@@ -127,13 +127,25 @@ impl Scenario {
         }
         let r = &self.run;
         if !(r.bead_density >= 0.0 && r.bead_density < 0.5) {
-            return fail("run.bead_density", format!("must lie in [0, 0.5), got {}", r.bead_density));
+            return fail(
+                "run.bead_density",
+                format!("must lie in [0, 0.5), got {}", r.bead_density),
+            );
         }
         if !(r.box_y_m[0] < r.box_y_m[1]) || r.box_y_m.iter().any(|y| !y.is_finite()) {
-            return fail("run.box_y_m", format!("needs finite [low, high] with low < high, got {:?}", r.box_y_m));
+            return fail(
+                "run.box_y_m",
+                format!(
+                    "needs finite [low, high] with low < high, got {:?}",
+                    r.box_y_m
+                ),
+            );
         }
         if r.box_y_m[0] < -0.5 * c.length_m || r.box_y_m[1] > 0.5 * c.length_m {
-            return fail("run.box_y_m", "the wrapping box must lie inside the channel");
+            return fail(
+                "run.box_y_m",
+                "the wrapping box must lie inside the channel",
+            );
         }
         if r.box_y_m[1] - r.box_y_m[0] <= 2.0 * b.radius_m {
             return fail("run.box_y_m", "the wrapping box must be longer than a bead");
@@ -148,22 +160,37 @@ impl Scenario {
             finite3(&format!("run.phases[{i}].bias_T"), &p.bias_t)?;
         }
         let d = &self.dynamics;
-        positive("dynamics.max_relative_displacement", d.max_relative_displacement)?;
+        positive(
+            "dynamics.max_relative_displacement",
+            d.max_relative_displacement,
+        )?;
         positive("dynamics.max_deviation", d.max_deviation)?;
         positive("dynamics.max_displacement_m", d.max_displacement_m)?;
         positive("dynamics.dt_min_s", d.dt_min_s)?;
         positive("dynamics.dt_initial_s", d.dt_initial_s)?;
         positive("dynamics.dt_max_s", d.dt_max_s)?;
         if !(d.dt_min_s <= d.dt_initial_s && d.dt_initial_s <= d.dt_max_s) {
-            return fail("dynamics.dt_initial_s", "need dt_min_s <= dt_initial_s <= dt_max_s");
+            return fail(
+                "dynamics.dt_initial_s",
+                "need dt_min_s <= dt_initial_s <= dt_max_s",
+            );
         }
-        positive("dynamics.contact_stiffness_N_per_m", d.contact_stiffness_n_per_m)?;
+        positive(
+            "dynamics.contact_stiffness_N_per_m",
+            d.contact_stiffness_n_per_m,
+        )?;
         positive("dynamics.max_overlap", d.max_overlap)?;
         if !(d.near_cutoff >= 2.0) {
-            return fail("dynamics.near_cutoff", format!("must be at least 2 radii (contact), got {}", d.near_cutoff));
+            return fail(
+                "dynamics.near_cutoff",
+                format!("must be at least 2 radii (contact), got {}", d.near_cutoff),
+            );
         }
         if !(d.watch_cutoff >= d.near_cutoff) {
-            return fail("dynamics.watch_cutoff", "must be at least dynamics.near_cutoff");
+            return fail(
+                "dynamics.watch_cutoff",
+                "must be at least dynamics.near_cutoff",
+            );
         }
         let ind = &self.induction;
         positive("induction.tolerance", ind.tolerance)?;
@@ -171,7 +198,10 @@ impl Scenario {
             return fail("induction.max_iterations", "must be at least 1");
         }
         if !(ind.relaxation > 0.0 && ind.relaxation <= 1.0) {
-            return fail("induction.relaxation", format!("must lie in (0, 1], got {}", ind.relaxation));
+            return fail(
+                "induction.relaxation",
+                format!("must lie in (0, 1], got {}", ind.relaxation),
+            );
         }
         Ok(())
     }

@@ -1,0 +1,193 @@
+//! Accuracy, not knobs: a priori rms force error estimates of dipolar P3M and the choice of
+//! mesh, assignment order, splitting and cut-off for the least time at a target accuracy.
+//!
+//! Estimates (physics.md §4.3; ESPResSo `dp3m.cpp`, Wang & Holm 2001 and Cerdà et al. 2008),
+//! written for a box of volume V, N dipoles and M² = Σ m_i² (prefactor 1):
+//! real space ΔF_r = M² e^{−α²r_c²}/√(N V α⁴ r_c⁹) · √(13/6 C² + 2/15 D² − 13/15 C D),
+//! C = 4α⁴r_c⁴ + 6α²r_c² + 3, D = 8α⁶r_c⁶ + 20α⁴r_c⁴ + 30α²r_c² + 15;
+//! k space ΔF_k = 4π M²/(3V) · √(Σ_{k≠0} k² e^{−k²/2α²} [1 − (Ũ²(k)/Σ_m Ũ²(k_m))²] / N),
+//! the sum over the central Brillouin zone of the mesh. Both assume a homogeneous system: the
+//! spot check against the exact sum is how the run knows.
+
+use super::p3m::P3mParams;
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// Real-space rms force error estimate (absolute, prefactor 1).
+pub fn real_space_error(m2: f64, n: usize, volume: f64, alpha: f64, rc: f64) -> f64 {
+    let (a2r2, ar) = (alpha * alpha * rc * rc, alpha * rc);
+    let c = 4.0 * ar.powi(4) + 6.0 * a2r2 + 3.0;
+    let d = 8.0 * ar.powi(6) + 20.0 * ar.powi(4) + 30.0 * a2r2 + 15.0;
+    let root = (13.0 / 6.0 * c * c + 2.0 / 15.0 * d * d - 13.0 / 15.0 * c * d)
+        .max(0.0)
+        .sqrt();
+    m2 * (-a2r2).exp() / (n as f64 * volume * alpha.powi(4) * rc.powi(9)).sqrt() * root
+}
+
+/// Per-axis tables for the k-space sum: wave number k, e^{−k²/2α²}, and Ũ²/ΣŨ² (ratio).
+fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let h = l / m as f64;
+    let sinc = |x: f64| if x.abs() < 1e-12 { 1.0 } else { x.sin() / x };
+    let (mut k, mut e, mut r) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..m {
+        let n = if i <= m / 2 {
+            i as f64
+        } else {
+            i as f64 - m as f64
+        };
+        let kk = 2.0 * PI * n / l;
+        let u2 = sinc(0.5 * kk * h).powi(2 * p as i32);
+        let alias: f64 = (-12i32..=12)
+            .map(|a| sinc(0.5 * (kk + 2.0 * PI * a as f64 / h) * h).powi(2 * p as i32))
+            .sum();
+        k.push(kk);
+        e.push((-kk * kk / (2.0 * alpha * alpha)).exp());
+        r.push(u2 / alias);
+    }
+    (k, e, r)
+}
+
+/// k-space rms force error estimate (absolute, prefactor 1).
+pub fn kspace_error(
+    m2: f64,
+    n: usize,
+    lengths: DVec3,
+    mesh: [usize; 3],
+    order: usize,
+    alpha: f64,
+) -> f64 {
+    let t: Vec<_> = (0..3)
+        .map(|d| axis_tables(mesh[d], lengths[d], order, alpha))
+        .collect();
+    // Σ k² E (1 − Π r²) over all modes, with the k = 0 mode (which contributes 0) included.
+    let sum = |f: &dyn Fn(usize, usize) -> f64| -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (d, o) in out.iter_mut().enumerate() {
+            *o = (0..mesh[d]).map(|i| f(d, i)).sum();
+        }
+        out
+    };
+    let e = sum(&|d, i| t[d].1[i]);
+    let k2e = sum(&|d, i| t[d].0[i].powi(2) * t[d].1[i]);
+    let er2 = sum(&|d, i| t[d].1[i] * t[d].2[i].powi(2));
+    let k2er2 = sum(&|d, i| t[d].0[i].powi(2) * t[d].1[i] * t[d].2[i].powi(2));
+    let full = k2e[0] * e[1] * e[2] + e[0] * k2e[1] * e[2] + e[0] * e[1] * k2e[2];
+    let aliased =
+        k2er2[0] * er2[1] * er2[2] + er2[0] * k2er2[1] * er2[2] + er2[0] * er2[1] * k2er2[2];
+    let volume = lengths.x * lengths.y * lengths.z;
+    4.0 * PI * m2 / (3.0 * volume) * ((full - aliased).max(0.0) / n as f64).sqrt()
+}
+
+/// The splitting α at which the real-space error equals `target` for cut-off `rc` (bisection).
+pub fn alpha_for(target: f64, m2: f64, n: usize, volume: f64, rc: f64) -> f64 {
+    let (mut lo, mut hi) = (1e-3 / rc, 20.0 / rc);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if real_space_error(m2, n, volume, mid, rc) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+/// Smallest FFT-friendly size (2^a 3^b 5^c) ≥ `n`.
+pub fn fft_size(n: usize) -> usize {
+    let mut m = n.max(4);
+    loop {
+        let mut r = m;
+        for f in [2, 3, 5] {
+            while r % f == 0 {
+                r /= f;
+            }
+        }
+        if r == 1 && m % 2 == 0 {
+            return m;
+        }
+        m += 1;
+    }
+}
+
+/// A tuned parameter set with its estimates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tuned {
+    /// Parameters.
+    pub params: P3mParams,
+    /// Estimated absolute rms force error (prefactor 1).
+    pub estimated_error: f64,
+    /// Model cost of one evaluation (arbitrary units, for ranking).
+    pub cost: f64,
+}
+
+/// Candidates (best first) for an absolute rms force error `target` (prefactor 1) of `n`
+/// dipoles with Σ m² = `m2` in a periodic box.
+pub fn candidates(target: f64, m2: f64, n: usize, lengths: DVec3) -> Vec<Tuned> {
+    let volume = lengths.x * lengths.y * lengths.z;
+    let spacing = (volume / n as f64).cbrt();
+    let density = n as f64 / volume;
+    let mut out = Vec::new();
+    let rc_max = 0.5 * lengths.min_element();
+    let mut cutoffs: Vec<f64> = [1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0]
+        .iter()
+        .map(|f| f * spacing)
+        .filter(|rc| *rc < rc_max)
+        .collect();
+    cutoffs.push(rc_max);
+    for rc in cutoffs {
+        let alpha = alpha_for(target / 2f64.sqrt(), m2, n, volume, rc);
+        let er = real_space_error(m2, n, volume, alpha, rc);
+        for order in 3..=7usize {
+            // Mesh spacing from coarse to fine until the total error is met.
+            let mut h = 4.0 / alpha;
+            for _ in 0..60 {
+                let mesh = [0, 1, 2].map(|d| fft_size((lengths[d] / h).ceil() as usize));
+                let ek = kspace_error(m2, n, lengths, mesh, order, alpha);
+                let total = (er * er + ek * ek).sqrt();
+                let cells = (mesh[0] * mesh[1] * mesh[2]) as f64;
+                if total <= target {
+                    let pairs = density * 4.0 / 3.0 * PI * rc.powi(3);
+                    let cost = 40.0 * n as f64 * pairs
+                        + 12.0 * n as f64 * (order * order * order) as f64
+                        + 12.0 * 5.0 * cells * cells.log2();
+                    out.push(Tuned {
+                        params: P3mParams {
+                            mesh,
+                            order,
+                            alpha,
+                            r_cut: rc,
+                        },
+                        estimated_error: total,
+                        cost,
+                    });
+                    break;
+                }
+                if cells > 3e7 {
+                    break;
+                }
+                h *= 0.93;
+            }
+        }
+    }
+    out.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reproduces_the_published_parameter_trends() {
+        // physics.md §4.4 (N = 1000 unit dipoles, L = 10): target 1e-4 with r_c = 3 needs α ≈ 1.2.
+        let a = alpha_for(1e-4 / 2f64.sqrt(), 1000.0, 1000, 1000.0, 3.0);
+        assert!((a - 1.207).abs() < 0.1, "{a}");
+        // Higher order needs a coarser mesh at the same α.
+        let l = DVec3::splat(10.0);
+        let e4 = kspace_error(1000.0, 1000, l, [40, 40, 40], 4, 1.073);
+        let e7 = kspace_error(1000.0, 1000, l, [40, 40, 40], 7, 1.073);
+        assert!(e7 < e4);
+        assert_eq!(fft_size(49), 50);
+        assert_eq!(fft_size(97), 100);
+    }
+}

@@ -1,0 +1,121 @@
+//! End-to-end runs of `magbeads run`: outputs, refusal to overwrite, resume = uninterrupted.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+const SMALL: [&str; 10] = [
+    "--set",
+    "run.bead_count=30",
+    "--set",
+    "run.phases[0].duration_s=0.002",
+    "--set",
+    "run.phases[1].duration_s=0.001",
+    "--set",
+    "run.output_interval_s=0.0005",
+    "--set",
+    "run.box_y_m=[-15e-6, 15e-6]",
+];
+
+fn run(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", "--quiet", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(&SMALL);
+    args.extend_from_slice(extra);
+    Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(&args)
+        .output()
+        .unwrap()
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn a_small_run_writes_every_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = run(&out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let obs = read(&out.join("observables.csv"));
+    let header = obs.lines().next().unwrap();
+    for col in "time_s,dt_s,beads,washed_out,chains,mean_gap_m,mean_spacing_m,mean_thickness,mean_chain_y_m,mean_speed_m_per_s,max_overlap_m".split(',') {
+        assert!(header.split(',').any(|h| h == col), "missing column {col}");
+    }
+    assert_eq!(obs.lines().count(), 1 + 7, "frames at 0, 0.5, …, 3 ms");
+    let last: Vec<&str> = obs.lines().last().unwrap().split(',').collect();
+    assert_eq!(last[0].parse::<f64>().unwrap(), 3e-3);
+    assert_eq!(last[2], "30");
+    let pvd = read(&out.join("beads.pvd"));
+    assert_eq!(pvd.matches("<DataSet").count(), 7);
+    let vtu = read(&out.join("frames/frame_000006.vtu"));
+    assert!(vtu.contains("NumberOfPoints=\"30\""));
+    for name in [
+        "radius_m",
+        "moment_A_m2",
+        "force_N",
+        "velocity_m_per_s",
+        "chain_id",
+    ] {
+        assert!(vtu.contains(&format!("Name=\"{name}\"")), "{name}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert!(summary["steps"].as_u64().unwrap() > 10);
+    assert_eq!(summary["final"]["beads"], 30);
+    assert_eq!(summary["final"]["time_s"].as_f64(), Some(3e-3));
+    assert!(summary["scenario_toml"]
+        .as_str()
+        .unwrap()
+        .contains("bead_count = 30"));
+    assert!(summary["stage_times_s"]["moments_s"].as_f64().unwrap() >= 0.0);
+    assert!(read(&out.join("chains.csv")).starts_with("chain,x_m,y_m,length_m,thickness"));
+    for png in ["top_view.png", "side_view.png"] {
+        assert_eq!(&std::fs::read(out.join(png)).unwrap()[1..4], b"PNG");
+    }
+    // A second run into the same folder is refused without --resume.
+    let again = run(&out, &[]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+}
+
+#[test]
+fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    assert!(run(&whole, &[]).status.success());
+    let stopped = run(&parts, &["--stop-after-steps", "40"]);
+    assert_eq!(
+        stopped.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&stopped.stderr)
+    );
+    assert!(parts.join("checkpoint.json").exists());
+    let resumed = Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args([
+            "run",
+            "--quiet",
+            "--resume",
+            "--out",
+            parts.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    assert_eq!(
+        read(&whole.join("observables.csv")),
+        read(&parts.join("observables.csv"))
+    );
+    assert_eq!(
+        read(&whole.join("frames/frame_000006.vtu")),
+        read(&parts.join("frames/frame_000006.vtu"))
+    );
+    assert_eq!(
+        read(&whole.join("chains.csv")),
+        read(&parts.join("chains.csv"))
+    );
+}
