@@ -3,7 +3,7 @@
 use crate::cli::{BenchDipolesArgs, BenchSolver, Format, Units};
 use crate::input::{bad, parse_point};
 use magbeads_core::constants::MU0_OVER_4PI;
-use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, Ewald};
+use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, Ewald, P3m};
 use magbeads_core::DVec3;
 use serde_json::json;
 use std::path::Path;
@@ -71,6 +71,15 @@ fn rel_rms(a: &[DVec3], b: &[DVec3]) -> f64 {
     (num / den).sqrt()
 }
 
+/// What `--check` compares with.
+fn reference_name(periodic: Option<DVec3>, n: usize) -> &'static str {
+    match periodic {
+        None => "exact direct sum",
+        Some(_) if n <= 20_000 => "Ewald sum to ~1e-13",
+        Some(_) => "P3M tuned 100x tighter (Ewald too slow above 20000 dipoles)",
+    }
+}
+
 /// Exponent of the Ewald truncation errors for a relative accuracy target.
 fn ewald_exponent(accuracy: f64) -> f64 {
     (-accuracy.ln() + 2.0).max(4.0)
@@ -114,22 +123,30 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
     };
     let solver_kind = match (a.solver, periodic) {
         (BenchSolver::Auto, None) | (BenchSolver::Direct, None) => BenchSolver::Direct,
-        (BenchSolver::Auto, Some(_)) | (BenchSolver::Ewald, Some(_)) => BenchSolver::Ewald,
-        (BenchSolver::Direct, Some(_)) => {
-            return Err(bad(
-                "--solver direct is open-boundary only; drop --periodic or use ewald",
-            ))
-        }
+        (BenchSolver::Auto, Some(_)) if pos.len() < 500 => BenchSolver::Ewald,
+        (BenchSolver::Auto, Some(_)) => BenchSolver::P3m,
+        (k @ (BenchSolver::Ewald | BenchSolver::P3m), Some(_)) => k,
+        (BenchSolver::Direct, Some(_)) => return Err(bad("--solver direct is open-boundary only; drop --periodic or use ewald or p3m")),
         (BenchSolver::Ewald, None) => return Err(bad("--solver ewald needs --periodic LX,LY,LZ")),
+        (BenchSolver::P3m, None) => return Err(bad("--solver p3m: open-boundary P3M is not implemented yet; give --periodic LX,LY,LZ or use --solver direct")),
     };
     let tune_start = Instant::now();
-    let mut solver = match (solver_kind, periodic) {
-        (BenchSolver::Ewald, Some(l)) => DipoleSolver::Ewald(Ewald::with_exponent(
-            prefactor,
-            l,
-            ewald_exponent(a.accuracy),
-        )),
-        _ => DipoleSolver::Direct(DirectSum::new(prefactor)),
+    let mut self_check = None;
+    let (mut solver, estimated) = match (solver_kind, periodic) {
+        (BenchSolver::Ewald, Some(l)) => (
+            DipoleSolver::Ewald(Ewald::with_exponent(
+                prefactor,
+                l,
+                ewald_exponent(a.accuracy),
+            )),
+            (-ewald_exponent(a.accuracy)).exp(),
+        ),
+        (BenchSolver::P3m, Some(l)) => {
+            let (p, estimate, measured) = P3m::tuned_checked(prefactor, l, &pos, &mom, a.accuracy);
+            self_check = Some(measured);
+            (DipoleSolver::P3m(Box::new(p)), estimate)
+        }
+        _ => (DipoleSolver::Direct(DirectSum::new(prefactor)), 0.0),
     };
     let tuning = tune_start.elapsed().as_secs_f64();
     let mut out = DipoleOutput::default();
@@ -141,13 +158,14 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    let estimated = match solver_kind {
-        BenchSolver::Direct => 0.0,
-        _ => (-ewald_exponent(a.accuracy)).exp(),
-    };
     let measured = if a.check {
         let mut reference = match periodic {
-            Some(l) => DipoleSolver::Ewald(Ewald::with_exponent(prefactor, l, 30.0)),
+            Some(l) if pos.len() <= 20_000 => {
+                DipoleSolver::Ewald(Ewald::with_exponent(prefactor, l, 30.0))
+            }
+            Some(l) => DipoleSolver::P3m(Box::new(
+                P3m::tuned(prefactor, l, &pos, &mom, a.accuracy / 100.0).0,
+            )),
             None => DipoleSolver::Direct(DirectSum::new(prefactor)),
         };
         let mut r = DipoleOutput::default();
@@ -194,6 +212,10 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
             if let Some((f, t)) = measured {
                 v["measured_rms_force_error"] = f.into();
                 v["measured_rms_torque_error"] = t.into();
+                v["check_reference"] = reference_name(periodic, n).into();
+            }
+            if let Some(sc) = self_check {
+                v["tuning_self_check_rms_force_error"] = sc.into();
             }
             println!("{v}");
         }
@@ -227,7 +249,11 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                     (n * (n - 1)) as f64 / median
                 );
             }
+            if let Some(sc) = self_check {
+                println!("tuning self-check error    {sc:.3e} (against a P3M tuned 30x tighter)");
+            }
             if let Some((f, t)) = measured {
+                println!("check reference            {}", reference_name(periodic, n));
                 println!("measured rms force error   {f:.3e}");
                 println!("measured rms torque error  {t:.3e}");
             }

@@ -64,9 +64,11 @@ pub enum Units {
 pub enum BenchSolver {
     /// Exact open-boundary direct sum.
     Direct,
-    /// Ewald sum (periodic).
+    /// Ewald sum (periodic; the reference).
     Ewald,
-    /// Direct for open boundaries, Ewald for periodic ones.
+    /// Particle-particle particle-mesh, tuned to --accuracy (periodic).
+    P3m,
+    /// Direct for open boundaries; periodic: Ewald below 500 dipoles, P3M above.
     Auto,
 }
 

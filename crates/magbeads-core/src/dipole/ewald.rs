@@ -26,17 +26,6 @@ pub struct Ewald {
     pub k_cut: f64,
 }
 
-/// Real-space kernels B_1, B_2, B_3 at distance r.
-fn real_kernels(alpha: f64, r: f64) -> (f64, f64, f64) {
-    let (r2, ar) = (r * r, alpha * r);
-    let e = (-ar * ar).exp();
-    let c = 2.0 / PI.sqrt();
-    let b1 = (libm::erfc(ar) + c * ar * e) / (r2 * r);
-    let b2 = (3.0 * libm::erfc(ar) + c * ar * (3.0 + 2.0 * ar * ar) * e) / (r2 * r2 * r);
-    let b3 = (5.0 * b2 + 4.0 * c * alpha.powi(5) * e) / r2;
-    (b1, b2, b3)
-}
-
 impl Ewald {
     /// Parameters for truncation errors of about e^{−`eps`} in both sums (eps = 30 → ~1e-13),
     /// with the real-space cut-off at half the shortest box side.
@@ -89,7 +78,7 @@ impl Ewald {
                                 if d >= rc || d == 0.0 {
                                     continue;
                                 }
-                                let (b1, b2, b3) = real_kernels(alpha, d);
+                                let (b1, b2, b3) = super::p3m::screened(alpha, d, false);
                                 let (mir, mjr) = (mi.dot(r), mj.dot(r));
                                 b += -mj * b1 + r * (mjr * b2);
                                 f += (mi.dot(mj) * r + mi * mjr + mj * mir) * b2

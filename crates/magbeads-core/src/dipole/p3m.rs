@@ -53,6 +53,8 @@ pub struct P3m {
     pub lengths: DVec3,
     /// Parameters.
     pub params: P3mParams,
+    /// Use the Abramowitz–Stegun erfc in real space (set for accuracy targets above 5e-6).
+    pub fast_erfc: bool,
     influence: Vec<f64>,
     kx: Vec<f64>,
     ky: Vec<f64>,
@@ -61,6 +63,8 @@ pub struct P3m {
     real: Vec<Vec<f64>>,
     spec: Vec<Vec<Complex64>>,
     scalar: Vec<Complex64>,
+    partial: Vec<Vec<[f64; 3]>>,
+    packed: Vec<[f64; 9]>,
 }
 
 impl std::fmt::Debug for P3m {
@@ -151,16 +155,63 @@ fn axis_factors(k: &[f64], h: f64, p: usize) -> (Vec<f64>, Vec<f64>) {
     (u2, alias)
 }
 
-/// Real-space kernels B_1, B_2, B_3 of the erfc-screened dipole interaction at distance r.
+/// e^x for x in [−700, 0], written with arithmetic only so that the compiler vectorises the
+/// real-space lane loop (a libm call would keep it scalar): x = n ln 2 + r (Cody–Waite split),
+/// e^r by its Taylor polynomial of degree 13 on |r| ≤ ln2/2 (relative error < 1e-15), 2^n by
+/// the exponent bits.
+#[inline(always)]
+fn exp_neg(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    let x = x.max(-700.0);
+    let n = (x * std::f64::consts::LOG2_E).round();
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    for k in (1..13).rev() {
+        p = p * r + INV_FACT[k];
+    }
+    p = p * r + 1.0;
+    p * f64::from_bits(((n as i64 + 1023) as u64) << 52)
+}
+
+/// 1/k! for k = 0..12.
+const INV_FACT: [f64; 13] = [
+    1.0,
+    1.0,
+    0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+    1.0 / 40320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+];
+
+/// erfc(x) for x ≥ 0 by Abramowitz & Stegun 7.1.26 (absolute error ≤ 1.5e-7), given e^{−x²}.
 #[inline]
-pub(crate) fn screened(alpha: f64, r: f64) -> (f64, f64, f64) {
+fn erfc_as(x: f64, exp_mx2: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    t * (0.254_829_592
+        + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))))
+        * exp_mx2
+}
+
+/// Real-space kernels B_1, B_2, B_3 of the erfc-screened dipole interaction at distance r;
+/// `fast` uses the Abramowitz–Stegun erfc (for accuracy targets above 5e-6, as ESPResSo does).
+#[inline]
+pub(crate) fn screened(alpha: f64, r: f64, fast: bool) -> (f64, f64, f64) {
     let (r2, ar) = (r * r, alpha * r);
     let e = (-ar * ar).exp();
     let c = 2.0 / PI.sqrt();
-    let erfc = libm::erfc(ar);
-    let b1 = (erfc + c * ar * e) / (r2 * r);
-    let b2 = (3.0 * erfc + c * ar * (3.0 + 2.0 * ar * ar) * e) / (r2 * r2 * r);
-    let b3 = (5.0 * b2 + 4.0 * c * alpha.powi(5) * e) / r2;
+    let erfc = if fast { erfc_as(ar, e) } else { libm::erfc(ar) };
+    let inv_r2 = 1.0 / r2;
+    let b1 = (erfc + c * ar * e) * inv_r2 / r;
+    let b2 = (3.0 * b1 + 2.0 * c * alpha * alpha * alpha * e) * inv_r2;
+    let b3 = (5.0 * b2 + 4.0 * c * alpha.powi(5) * e) * inv_r2;
     (b1, b2, b3)
 }
 
@@ -222,6 +273,7 @@ impl P3m {
             prefactor,
             lengths,
             params,
+            fast_erfc: false,
             influence,
             kx,
             ky,
@@ -230,6 +282,8 @@ impl P3m {
             real: vec![vec![0.0; mx * my * mz]; 9],
             spec: vec![vec![Complex64::new(0.0, 0.0); mx * my * mzh]; 9],
             scalar: Vec::new(),
+            partial: Vec::new(),
+            packed: Vec::new(),
         }
     }
 
@@ -260,7 +314,26 @@ impl P3m {
             None => crude,
         };
         let target = accuracy * f_rms;
-        let best = super::tune::candidates(target, m2, n, lengths);
+        let mut best = super::tune::candidates(target, m2, n, lengths);
+        // Time the cheapest candidate of each cut-off (at most 5) and keep the fastest.
+        if n >= 2000 && best.len() > 1 {
+            let mut seen: Vec<f64> = Vec::new();
+            let mut timed: Vec<(f64, super::tune::Tuned)> = Vec::new();
+            let mut out = DipoleOutput::default();
+            for t in &best {
+                if seen.iter().any(|rc| (rc - t.params.r_cut).abs() < 1e-12) || seen.len() >= 5 {
+                    continue;
+                }
+                seen.push(t.params.r_cut);
+                let mut solver = P3m::new(1.0, lengths, t.params);
+                solver.fast_erfc = accuracy > 5e-6;
+                let start = std::time::Instant::now();
+                solver.compute(pos, mom, &mut out);
+                timed.push((start.elapsed().as_secs_f64(), *t));
+            }
+            timed.sort_by(|a, b| a.0.total_cmp(&b.0));
+            best = timed.into_iter().map(|(_, t)| t).collect();
+        }
         let t = best.first().copied().unwrap_or(super::tune::Tuned {
             params: P3mParams {
                 mesh: [64, 64, 64],
@@ -298,6 +371,7 @@ impl P3m {
         for _ in 0..4 {
             let (mut solver, estimate) = P3m::tuned(1.0, lengths, pos, mom, target);
             solver.compute(pos, mom, &mut out);
+            let _ = &solver;
             let num: f64 = out
                 .force
                 .iter()
@@ -314,7 +388,9 @@ impl P3m {
             target *= accuracy / measured / 1.3;
         }
         let (params, estimate, measured) = last.expect("at least one round");
-        (P3m::new(prefactor, lengths, params), estimate, measured)
+        let mut solver = P3m::new(prefactor, lengths, params);
+        solver.fast_erfc = target > 5e-6;
+        (solver, estimate, measured)
     }
 
     /// Parameters for reports.
@@ -332,7 +408,7 @@ impl P3m {
 
     /// Forward 3-D FFT of `real` into `spec` (r2c along z, then y, then x).
     fn forward(plans: &Plans, mesh: [usize; 3], real: &mut [f64], spec: &mut [Complex64]) {
-        let [mx, my, mz] = mesh;
+        let mz = mesh[2];
         let mzh = mz / 2 + 1;
         real.par_chunks_mut(mz)
             .zip(spec.par_chunks_mut(mzh))
@@ -418,35 +494,66 @@ impl P3m {
         let p = self.params.order;
         let l = self.lengths;
         let inv_h = DVec3::new(mx as f64 / l.x, my as f64 / l.y, mz as f64 / l.z);
-        // Assignment (serial: scattered writes).
-        for r in self.real.iter_mut().take(3) {
-            r.iter_mut().for_each(|v| *v = 0.0);
-        }
-        let (mut wx, mut wy, mut wz) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+        let t0 = std::time::Instant::now();
         let wrap = |i: i64, m: usize| i.rem_euclid(m as i64) as usize;
-        for (r, m) in pos.iter().zip(mom) {
-            let u = *r * inv_h;
-            let (bx, by, bz) = (
-                weights(u.x, p, &mut wx),
-                weights(u.y, p, &mut wy),
-                weights(u.z, p, &mut wz),
-            );
-            for a in 0..p {
-                let ia = wrap(bx + a as i64, mx);
-                for b in 0..p {
-                    let jb = wrap(by + b as i64, my);
-                    let wab = wx[a] * wy[b];
-                    let row = (ia * my + jb) * mz;
-                    for c in 0..p {
-                        let kc = wrap(bz + c as i64, mz);
-                        let w = wab * wz[c];
-                        self.real[0][row + kc] += w * m.x;
-                        self.real[1][row + kc] += w * m.y;
-                        self.real[2][row + kc] += w * m.z;
+        // Assignment, in parallel into one interleaved (mx, my, mz) mesh per task, then summed.
+        let cells = mx * my * mz;
+        let tasks = rayon::current_num_threads().clamp(1, 16);
+        self.partial.resize(tasks, Vec::new());
+        let chunk = n.div_ceil(tasks).max(1);
+        self.partial
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(t, mesh_t)| {
+                mesh_t.clear();
+                mesh_t.resize(cells, [0.0; 3]);
+                let (mut wx, mut wy, mut wz) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+                let lo = (t * chunk).min(n);
+                let hi = ((t + 1) * chunk).min(n);
+                for (r, m) in pos[lo..hi].iter().zip(&mom[lo..hi]) {
+                    let u = *r * inv_h;
+                    let (bx, by, bz) = (
+                        weights(u.x, p, &mut wx),
+                        weights(u.y, p, &mut wy),
+                        weights(u.z, p, &mut wz),
+                    );
+                    let kz: [usize; 8] = std::array::from_fn(|c| wrap(bz + c as i64, mz));
+                    for a in 0..p {
+                        let ia = wrap(bx + a as i64, mx);
+                        for b in 0..p {
+                            let row = (ia * my + wrap(by + b as i64, my)) * mz;
+                            let wab = wx[a] * wy[b];
+                            for c in 0..p {
+                                let w = wab * wz[c];
+                                let cell = &mut mesh_t[row + kz[c]];
+                                cell[0] += w * m.x;
+                                cell[1] += w * m.y;
+                                cell[2] += w * m.z;
+                            }
+                        }
                     }
                 }
-            }
+            });
+        {
+            let (r0, rest) = self.real.split_at_mut(1);
+            let (r1, rest) = rest.split_at_mut(1);
+            let partial = &self.partial;
+            r0[0]
+                .par_iter_mut()
+                .zip(r1[0].par_iter_mut())
+                .zip(rest[0].par_iter_mut())
+                .enumerate()
+                .for_each(|(idx, ((a, b), c))| {
+                    let mut v = [0.0; 3];
+                    for mesh_t in partial {
+                        for d in 0..3 {
+                            v[d] += mesh_t[idx][d];
+                        }
+                    }
+                    (*a, *b, *c) = (v[0], v[1], v[2]);
+                });
         }
+        let t1 = std::time::Instant::now();
         for a in 0..3 {
             let (real, spec) = (&mut self.real[a], &mut self.spec[a]);
             Self::forward(&self.plans, mesh, real, spec);
@@ -487,8 +594,19 @@ impl P3m {
         for (real, spec) in self.real.iter_mut().zip(self.spec.iter_mut()) {
             Self::inverse(&self.plans, mesh, spec, real);
         }
-        // Back-interpolation of 9 channels; the inverse FFT's 1/N is inside the influence function.
-        let real = &self.real;
+        // Back-interpolation of 9 channels, interleaved per mesh point for locality; the inverse
+        // FFT's 1/N is inside the influence function.
+        let t2 = std::time::Instant::now();
+        self.packed.resize(cells, [0.0; 9]);
+        {
+            let real = &self.real;
+            self.packed.par_iter_mut().enumerate().for_each(|(idx, v)| {
+                for ch in 0..9 {
+                    v[ch] = real[ch][idx];
+                }
+            });
+        }
+        let packed = &self.packed;
         let alpha = self.params.alpha;
         let self_coef = 4.0 * alpha.powi(3) / (3.0 * PI.sqrt()) * self.prefactor;
         out.field
@@ -503,18 +621,18 @@ impl P3m {
                     weights(u.y, p, &mut wy),
                     weights(u.z, p, &mut wz),
                 );
+                let kz: [usize; 8] = std::array::from_fn(|c| wrap(bz + c as i64, mz));
                 let mut acc = [0.0; 9];
                 for a in 0..p {
                     let ia = wrap(bx + a as i64, mx);
                     for bb in 0..p {
-                        let jb = wrap(by + bb as i64, my);
+                        let row = (ia * my + wrap(by + bb as i64, my)) * mz;
                         let wab = wx[a] * wy[bb];
-                        let row = (ia * my + jb) * mz;
                         for c in 0..p {
-                            let idx = row + wrap(bz + c as i64, mz);
                             let w = wab * wz[c];
-                            for (ch, acc_ch) in acc.iter_mut().enumerate() {
-                                *acc_ch += w * real[ch][idx];
+                            let v = &packed[row + kz[c]];
+                            for ch in 0..9 {
+                                acc[ch] += w * v[ch];
                             }
                         }
                     }
@@ -529,7 +647,19 @@ impl P3m {
                     gxz * m.x + gyz * m.y + gzz * m.z,
                 );
             });
+        let t3 = std::time::Instant::now();
         self.real_space(pos, mom, out);
+        let t4 = std::time::Instant::now();
+        if std::env::var("P3M_PROFILE").is_ok() {
+            eprintln!(
+                "assign {:?} fft+k {:?} interp {:?} real {:?} params {:?}",
+                t1 - t0,
+                t2 - t1,
+                t3 - t2,
+                t4 - t3,
+                self.params
+            );
+        }
         let mut energy = 0.0;
         for i in 0..n {
             out.torque[i] = mom[i].cross(out.field[i]);
@@ -538,109 +668,259 @@ impl P3m {
         out.energy = energy;
     }
 
-    /// Adds the erfc-screened pair terms within the cut-off (minimum image, periodic cell list).
+    /// Adds the erfc-screened pair terms within the cut-off (periodic cell list).
     fn real_space(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
-        let (l, rc, alpha, k) = (
+        let (l, rc) = (self.lengths, self.params.r_cut);
+        // Cells of at least r_c / reach, visited within ±reach cells; both reaches need
+        // 2·reach + 1 cells per direction so that every neighbour cell is one image.
+        for reach in [2usize, 1] {
+            let cells = [0, 1, 2].map(|d| (l[d] * reach as f64 / rc).floor().max(1.0) as usize);
+            if cells.iter().all(|&c| c > 2 * reach) {
+                self.real_space_cells(pos, mom, out, cells, reach as i64);
+                return;
+            }
+        }
+        {
+            self.real_space_small(pos, mom, out);
+        }
+    }
+
+    /// Real space for boxes of fewer than three cut-offs in some direction: all pairs, minimum image.
+    fn real_space_small(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
+        let (l, rc, alpha, k, fast) = (
             self.lengths,
             self.params.r_cut,
             self.params.alpha,
             self.prefactor,
+            self.fast_erfc,
         );
-        let cells = [
-            (l.x / rc).floor().max(1.0) as usize,
-            (l.y / rc).floor().max(1.0) as usize,
-            (l.z / rc).floor().max(1.0) as usize,
-        ];
-        let ncell = cells[0] * cells[1] * cells[2];
-        let cell_of = |r: DVec3| -> [usize; 3] {
-            let q = (r / l).fract_gl();
-            [
-                ((q.x * cells[0] as f64) as usize).min(cells[0] - 1),
-                ((q.y * cells[1] as f64) as usize).min(cells[1] - 1),
-                ((q.z * cells[2] as f64) as usize).min(cells[2] - 1),
-            ]
-        };
-        let mut start = vec![0usize; ncell + 1];
-        let ids: Vec<usize> = pos
-            .iter()
-            .map(|r| {
-                let c = cell_of(*r);
-                (c[0] * cells[1] + c[1]) * cells[2] + c[2]
-            })
-            .collect();
-        for &c in &ids {
-            start[c + 1] += 1;
-        }
-        for c in 0..ncell {
-            start[c + 1] += start[c];
-        }
-        let mut fill = start.clone();
-        let mut order = vec![0u32; pos.len()];
-        for (i, &c) in ids.iter().enumerate() {
-            order[fill[c]] = i as u32;
-            fill[c] += 1;
-        }
-        // Neighbour cell offsets, without duplicates when a direction has fewer than 3 cells.
-        let offsets = |nc: usize| -> Vec<i64> {
-            if nc >= 3 {
-                vec![-1, 0, 1]
-            } else {
-                (0..nc as i64).collect()
-            }
-        };
-        let (ox, oy, oz) = (offsets(cells[0]), offsets(cells[1]), offsets(cells[2]));
-        let rc2 = rc * rc;
         out.field
             .par_iter_mut()
             .zip(out.force.par_iter_mut())
             .enumerate()
             .for_each(|(i, (bi, fi))| {
-                let c = cell_of(pos[i]);
                 let (mi, ri) = (mom[i], pos[i]);
                 let (mut b, mut f) = (DVec3::ZERO, DVec3::ZERO);
-                for &dx in &ox {
-                    for &dy in &oy {
-                        for &dz in &oz {
-                            let cx = if cells[0] >= 3 {
-                                (c[0] as i64 + dx).rem_euclid(cells[0] as i64) as usize
-                            } else {
-                                dx as usize
-                            };
-                            let cy = if cells[1] >= 3 {
-                                (c[1] as i64 + dy).rem_euclid(cells[1] as i64) as usize
-                            } else {
-                                dy as usize
-                            };
-                            let cz = if cells[2] >= 3 {
-                                (c[2] as i64 + dz).rem_euclid(cells[2] as i64) as usize
-                            } else {
-                                dz as usize
-                            };
-                            let id = (cx * cells[1] + cy) * cells[2] + cz;
-                            for &j in &order[start[id]..start[id + 1]] {
-                                let j = j as usize;
-                                if j == i {
-                                    continue;
-                                }
-                                let mut r = ri - pos[j];
-                                r -= l * (r / l).round();
-                                let d2 = r.length_squared();
-                                if d2 >= rc2 {
-                                    continue;
-                                }
-                                let (b1, b2, b3) = screened(alpha, d2.sqrt());
-                                let mj = mom[j];
-                                let (mir, mjr) = (mi.dot(r), mj.dot(r));
-                                b += -mj * b1 + r * (mjr * b2);
-                                f += (mi.dot(mj) * r + mi * mjr + mj * mir) * b2
-                                    - r * (mir * mjr * b3);
-                            }
-                        }
+                for j in 0..pos.len() {
+                    let mut r = ri - pos[j];
+                    r -= l * (r / l).round();
+                    let d2 = r.length_squared();
+                    if j == i || d2 >= rc * rc {
+                        continue;
                     }
+                    let (b1, b2, b3) = screened(alpha, d2.sqrt(), fast);
+                    let mj = mom[j];
+                    let (mir, mjr) = (mi.dot(r), mj.dot(r));
+                    b += -mj * b1 + r * (mjr * b2);
+                    f += (mi.dot(mj) * r + mi * mjr + mj * mir) * b2 - r * (mir * mjr * b3);
                 }
                 *bi += k * b;
                 *fi += k * f;
             });
+    }
+
+    /// Real space with a periodic cell list of at least 3 cells per direction: particles sorted
+    /// by cell into structure-of-arrays blocks, each neighbour cell visited once with its image
+    /// shift; the sources within the cut-off are gathered and the kernel runs over them in lanes.
+    fn real_space_cells(
+        &self,
+        pos: &[DVec3],
+        mom: &[DVec3],
+        out: &mut DipoleOutput,
+        cells: [usize; 3],
+        reach: i64,
+    ) {
+        const LANES: usize = 8;
+        let (l, rc, alpha, k, fast) = (
+            self.lengths,
+            self.params.r_cut,
+            self.params.alpha,
+            self.prefactor,
+            self.fast_erfc,
+        );
+        let ncell = cells[0] * cells[1] * cells[2];
+        let cell3 = |r: DVec3| -> [usize; 3] {
+            let q = (r / l).fract_gl();
+            [0, 1, 2].map(|d| ((q[d] * cells[d] as f64) as usize).min(cells[d] - 1))
+        };
+        let lin = |c: [usize; 3]| (c[0] * cells[1] + c[1]) * cells[2] + c[2];
+        let mut count = vec![0usize; ncell];
+        let ids: Vec<usize> = pos.iter().map(|r| lin(cell3(*r))).collect();
+        for &c in &ids {
+            count[c] += 1;
+        }
+        // Block offsets of the cells.
+        let mut start = vec![0usize; ncell + 1];
+        for c in 0..ncell {
+            start[c + 1] = start[c] + count[c];
+        }
+        let total = start[ncell];
+        let (mut x, mut y, mut z) = (vec![0.0; total], vec![0.0; total], vec![0.0; total]);
+        let (mut mx, mut my, mut mz) = (vec![0.0; total], vec![0.0; total], vec![0.0; total]);
+        let mut slot_of = vec![0usize; pos.len()];
+        let mut fill = start.clone();
+        for (i, &c) in ids.iter().enumerate() {
+            let s = fill[c];
+            fill[c] += 1;
+            // Positions folded into the box so that image shifts are whole box lengths.
+            let p = pos[i] - l * (pos[i] / l).floor();
+            (x[s], y[s], z[s]) = (p.x, p.y, p.z);
+            (mx[s], my[s], mz[s]) = (mom[i].x, mom[i].y, mom[i].z);
+            slot_of[i] = s;
+        }
+        let rc2 = rc * rc;
+        let side = [
+            l.x / cells[0] as f64,
+            l.y / cells[1] as f64,
+            l.z / cells[2] as f64,
+        ];
+        let c2 = 2.0 / PI.sqrt();
+        let (a3, a5) = (2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5));
+        // Per target: gather the sources inside the cut-off (cheap distance test), then run the
+        // kernel over the compact list in lanes.
+        // Targets in cell order, so that neighbouring targets share their source cells in cache.
+        let mut sorted: Vec<(DVec3, DVec3)> = vec![(DVec3::ZERO, DVec3::ZERO); total];
+        sorted
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(64)
+            .for_each_init(
+                || [(); 6].map(|_| vec![0.0f64; 1024]),
+                |buf, (s, (bi, fi))| {
+                    let (px, py, pz) = (x[s], y[s], z[s]);
+                    let (mix, miy, miz) = (mx[s], my[s], mz[s]);
+                    let c = cell3(DVec3::new(px, py, pz));
+                    let mut cnt = 0usize;
+                    // Offset of the particle inside its cell, per direction, for culling cells.
+                    let f = [
+                        px - c[0] as f64 * side[0],
+                        py - c[1] as f64 * side[1],
+                        pz - c[2] as f64 * side[2],
+                    ];
+                    let gap = |d: i64, axis: usize| -> f64 {
+                        match d {
+                            0 => 0.0,
+                            d if d > 0 => (d - 1) as f64 * side[axis] + side[axis] - f[axis],
+                            d => (-d - 1) as f64 * side[axis] + f[axis],
+                        }
+                    };
+                    for dx in -reach..=reach {
+                        let (cx, sx) = wrap_cell(c[0] as i64 + dx, cells[0], l.x);
+                        let gx = gap(dx, 0).powi(2);
+                        for dy in -reach..=reach {
+                            let (cy, sy) = wrap_cell(c[1] as i64 + dy, cells[1], l.y);
+                            let gxy = gx + gap(dy, 1).powi(2);
+                            if gxy >= rc2 {
+                                continue;
+                            }
+                            for dz in -reach..=reach {
+                                if gxy + gap(dz, 2).powi(2) >= rc2 {
+                                    continue;
+                                }
+                                let (cz, sz) = wrap_cell(c[2] as i64 + dz, cells[2], l.z);
+                                let id = (cx * cells[1] + cy) * cells[2] + cz;
+                                let (qx, qy, qz) = (px - sx, py - sy, pz - sz);
+                                let (lo, hi) = (start[id], start[id + 1]);
+                                if buf[0].len() < cnt + (hi - lo) + LANES {
+                                    for v in buf.iter_mut() {
+                                        v.resize(2 * (cnt + (hi - lo) + LANES), 0.0);
+                                    }
+                                }
+                                // Branch-free compaction: always write, advance when inside.
+                                for j in lo..hi {
+                                    let (rx, ry, rz) = (qx - x[j], qy - y[j], qz - z[j]);
+                                    let r2 = rx * rx + ry * ry + rz * rz;
+                                    buf[0][cnt] = rx;
+                                    buf[1][cnt] = ry;
+                                    buf[2][cnt] = rz;
+                                    buf[3][cnt] = mx[j];
+                                    buf[4][cnt] = my[j];
+                                    buf[5][cnt] = mz[j];
+                                    cnt += (r2 < rc2 && r2 > 0.0) as usize;
+                                }
+                            }
+                        }
+                    }
+                    // Pad with harmless entries (unit distance, zero moment: contribute 0).
+                    while cnt % LANES != 0 {
+                        for (v, pad) in buf.iter_mut().zip([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]) {
+                            v[cnt] = pad;
+                        }
+                        cnt += 1;
+                    }
+                    let acc = if fast {
+                        lane_kernel::<true>(buf, cnt, [mix, miy, miz], alpha, [c2, a3, a5])
+                    } else {
+                        lane_kernel::<false>(buf, cnt, [mix, miy, miz], alpha, [c2, a3, a5])
+                    };
+                    let sum = |a: &[f64; LANES]| a.iter().sum::<f64>();
+                    *bi = k * DVec3::new(sum(&acc[0]), sum(&acc[1]), sum(&acc[2]));
+                    *fi = k * DVec3::new(sum(&acc[3]), sum(&acc[4]), sum(&acc[5]));
+                },
+            );
+        for (i, &s) in slot_of.iter().enumerate() {
+            out.field[i] += sorted[s].0;
+            out.force[i] += sorted[s].1;
+        }
+    }
+}
+
+/// The screened pair kernel over `cnt` gathered sources (a multiple of `LANES`) in `buf`
+/// (rx, ry, rz, mx, my, mz): per-lane sums of field (0–2) and force (3–5). `FAST` selects the
+/// Abramowitz–Stegun erfc, which keeps the loop free of calls so that it vectorises.
+#[inline(always)]
+fn lane_kernel<const FAST: bool>(
+    buf: &[Vec<f64>; 6],
+    cnt: usize,
+    mi: [f64; 3],
+    alpha: f64,
+    consts: [f64; 3],
+) -> [[f64; 8]; 6] {
+    const LANES: usize = 8;
+    let [c2, a3, a5] = consts;
+    let [mix, miy, miz] = mi;
+    let mut acc = [[0.0f64; LANES]; 6];
+    let (bx, by, bz) = (&buf[0][..cnt], &buf[1][..cnt], &buf[2][..cnt]);
+    let (bmx, bmy, bmz) = (&buf[3][..cnt], &buf[4][..cnt], &buf[5][..cnt]);
+    for b in (0..cnt).step_by(LANES) {
+        for lane in 0..LANES {
+            let j = b + lane;
+            let (rx, ry, rz) = (bx[j], by[j], bz[j]);
+            let (mjx, mjy, mjz) = (bmx[j], bmy[j], bmz[j]);
+            let r2 = rx * rx + ry * ry + rz * rz;
+            let d = r2.sqrt();
+            let ar = alpha * d;
+            let e = exp_neg(-ar * ar);
+            let erfc = if FAST { erfc_as(ar, e) } else { libm::erfc(ar) };
+            let inv_r2 = 1.0 / r2;
+            let b1 = (erfc + c2 * ar * e) * inv_r2 / d;
+            let b2 = (3.0 * b1 + a3 * e) * inv_r2;
+            let b3 = (5.0 * b2 + a5 * e) * inv_r2;
+            let mjr = mjx * rx + mjy * ry + mjz * rz;
+            let mir = mix * rx + miy * ry + miz * rz;
+            let mimj = mix * mjx + miy * mjy + miz * mjz;
+            acc[0][lane] += -mjx * b1 + rx * (mjr * b2);
+            acc[1][lane] += -mjy * b1 + ry * (mjr * b2);
+            acc[2][lane] += -mjz * b1 + rz * (mjr * b2);
+            let t = mir * mjr * b3;
+            acc[3][lane] += (mimj * rx + mix * mjr + mjx * mir) * b2 - rx * t;
+            acc[4][lane] += (mimj * ry + miy * mjr + mjy * mir) * b2 - ry * t;
+            acc[5][lane] += (mimj * rz + miz * mjr + mjz * mir) * b2 - rz * t;
+        }
+    }
+    acc
+}
+
+/// Cell index `c` wrapped into [0, n) and the shift (a multiple of the box length `l`) that
+/// brings that cell's particles next to the unwrapped cell.
+#[inline]
+fn wrap_cell(c: i64, n: usize, l: f64) -> (usize, f64) {
+    if c < 0 {
+        ((c + n as i64) as usize, -l)
+    } else if c >= n as i64 {
+        ((c - n as i64) as usize, l)
+    } else {
+        (c as usize, 0.0)
     }
 }
 
@@ -669,6 +949,15 @@ mod tests {
     use super::super::testdata::*;
     use super::super::{DipoleOutput, Ewald};
     use super::*;
+
+    #[test]
+    fn vectorisable_exp_is_accurate() {
+        for k in 0..2000 {
+            let x = -40.0 * k as f64 / 2000.0;
+            let (a, b) = (exp_neg(x), x.exp());
+            assert!((a - b).abs() <= 2e-15 * b, "{x}: {a} vs {b}");
+        }
+    }
 
     #[test]
     fn spline_weights_sum_to_one_and_are_centred() {

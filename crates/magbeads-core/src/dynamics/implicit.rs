@@ -183,9 +183,13 @@ pub fn solve(
             return Err(NotPositiveDefinite);
         }
         let alpha = rz / pap;
-        for i in 0..n {
-            x[i] += alpha * ws.p[i];
-            ws.r[i] -= alpha * ws.ap[i];
+        for ((xi, ri), (pi, api)) in x
+            .iter_mut()
+            .zip(ws.r.iter_mut())
+            .zip(ws.p.iter().zip(&ws.ap))
+        {
+            *xi += alpha * *pi;
+            *ri -= alpha * *api;
         }
         if dot(&ws.r, &ws.r).sqrt() <= tol * norm0 {
             return Ok(it);

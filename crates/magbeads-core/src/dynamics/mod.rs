@@ -384,7 +384,6 @@ impl Simulation {
         self.evaluate()?;
         let t0 = Instant::now();
         let zeta = self.friction();
-        let n = self.state.pos.len();
         loop {
             let remaining = t_limit - self.state.time_s;
             let dt = self.state.dt_s.min(remaining);
@@ -410,8 +409,8 @@ impl Simulation {
             };
             if ratio <= 1.0 {
                 let s = &mut self.state;
-                for i in 0..n {
-                    s.pos[i] += delta[i];
+                for (p, d) in s.pos.iter_mut().zip(&delta) {
+                    *p += *d;
                 }
                 s.time_s = if truncated { t_limit } else { s.time_s + dt };
                 s.steps += 1;

@@ -132,7 +132,7 @@ impl Scenario {
                 format!("must lie in [0, 0.5), got {}", r.bead_density),
             );
         }
-        if !(r.box_y_m[0] < r.box_y_m[1]) || r.box_y_m.iter().any(|y| !y.is_finite()) {
+        if r.box_y_m[0] >= r.box_y_m[1] || r.box_y_m.iter().any(|y| !y.is_finite()) {
             return fail(
                 "run.box_y_m",
                 format!(
@@ -180,13 +180,13 @@ impl Scenario {
             d.contact_stiffness_n_per_m,
         )?;
         positive("dynamics.max_overlap", d.max_overlap)?;
-        if !(d.near_cutoff >= 2.0) {
+        if d.near_cutoff.is_nan() || d.near_cutoff < 2.0 {
             return fail(
                 "dynamics.near_cutoff",
                 format!("must be at least 2 radii (contact), got {}", d.near_cutoff),
             );
         }
-        if !(d.watch_cutoff >= d.near_cutoff) {
+        if d.watch_cutoff.is_nan() || d.watch_cutoff < d.near_cutoff {
             return fail(
                 "dynamics.watch_cutoff",
                 "must be at least dynamics.near_cutoff",
