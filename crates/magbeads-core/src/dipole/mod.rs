@@ -12,6 +12,7 @@
 mod direct;
 mod ewald;
 mod p3m;
+mod p3m_open;
 #[cfg(test)]
 pub(crate) mod testdata;
 pub mod tune;
@@ -19,6 +20,7 @@ pub mod tune;
 pub use direct::DirectSum;
 pub use ewald::Ewald;
 pub use p3m::{P3m, P3mParams};
+pub use p3m_open::OpenP3m;
 
 use glam::DVec3;
 

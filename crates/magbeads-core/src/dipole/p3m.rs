@@ -36,13 +36,30 @@ pub struct P3mParams {
 }
 
 /// FFT plans for the three axes.
-struct Plans {
+pub(crate) struct Plans {
     r2c: Arc<dyn RealToComplex<f64>>,
     c2r: Arc<dyn ComplexToReal<f64>>,
     fy: Arc<dyn Fft<f64>>,
     iy: Arc<dyn Fft<f64>>,
     fx: Arc<dyn Fft<f64>>,
     ix: Arc<dyn Fft<f64>>,
+}
+
+impl Plans {
+    /// Plans for a mesh of `mesh` points.
+    pub(crate) fn new(mesh: [usize; 3]) -> Plans {
+        let [mx, my, mz] = mesh;
+        let mut rp = RealFftPlanner::<f64>::new();
+        let mut cp = FftPlanner::<f64>::new();
+        Plans {
+            r2c: rp.plan_fft_forward(mz),
+            c2r: rp.plan_fft_inverse(mz),
+            fy: cp.plan_fft_forward(my),
+            iy: cp.plan_fft_inverse(my),
+            fx: cp.plan_fft_forward(mx),
+            ix: cp.plan_fft_inverse(mx),
+        }
+    }
 }
 
 /// A planned periodic dipolar P3M solver.
@@ -200,6 +217,57 @@ fn erfc_as(x: f64, exp_mx2: f64) -> f64 {
         * exp_mx2
 }
 
+/// Real DFT of erf(α r)/r sampled at the mesh nodes with minimum-image distances (value
+/// 2α/√π at r = 0), in the r2c layout of the mesh. Beyond `used[d]` (the largest separation
+/// any two particles can have along d) the kernel is tapered to zero by a C^∞ window that ends at
+/// the half box, so that the periodic continuation is smooth and ik-differentiation stays
+/// spectrally accurate where the kernel is used.
+fn sampled_kernel_spectrum(lengths: DVec3, params: P3mParams, used: DVec3) -> Vec<f64> {
+    let [mx, my, mz] = params.mesh;
+    let h = DVec3::new(
+        lengths.x / mx as f64,
+        lengths.y / my as f64,
+        lengths.z / mz as f64,
+    );
+    let alpha = params.alpha;
+    let img = |i: usize, m: usize| {
+        if i <= m / 2 {
+            i as f64
+        } else {
+            i as f64 - m as f64
+        }
+    };
+    let bump = |u: f64| if u > 0.0 { (-1.0 / u).exp() } else { 0.0 };
+    let window = |x: f64, a: f64, b: f64| {
+        let t = ((x.abs() - a) / (b - a)).clamp(0.0, 1.0);
+        bump(1.0 - t) / (bump(1.0 - t) + bump(t))
+    };
+    let half = 0.5 * lengths;
+    let mut real = vec![0.0; mx * my * mz];
+    real.par_chunks_mut(my * mz)
+        .enumerate()
+        .for_each(|(i, plane)| {
+            for j in 0..my {
+                for k in 0..mz {
+                    let x = DVec3::new(img(i, mx), img(j, my), img(k, mz)) * h;
+                    let r = x.length();
+                    let g = if r == 0.0 {
+                        2.0 * alpha / PI.sqrt()
+                    } else {
+                        libm::erf(alpha * r) / r
+                    };
+                    let w = window(x.x, used.x, half.x)
+                        * window(x.y, used.y, half.y)
+                        * window(x.z, used.z, half.z);
+                    plane[j * mz + k] = g * w;
+                }
+            }
+        });
+    let mut spec = vec![Complex64::new(0.0, 0.0); mx * my * (mz / 2 + 1)];
+    P3m::forward(&Plans::new(params.mesh), params.mesh, &mut real, &mut spec);
+    spec.iter().map(|c| c.re).collect()
+}
+
 /// Real-space kernels B_1, B_2, B_3 of the erfc-screened dipole interaction at distance r;
 /// `fast` uses the Abramowitz–Stegun erfc (for accuracy targets above 5e-6, as ESPResSo does).
 #[inline]
@@ -218,6 +286,20 @@ pub(crate) fn screened(alpha: f64, r: f64, fast: bool) -> (f64, f64, f64) {
 impl P3m {
     /// Plans a solver for box `lengths` with `params`.
     pub fn new(prefactor: f64, lengths: DVec3, params: P3mParams) -> P3m {
+        Self::plan_inner(prefactor, lengths, params, None)
+    }
+
+    /// Plans the mesh machinery in the box `lengths` with `params`; `open` (the largest particle
+    /// separation per direction) replaces the periodic Ewald kernel by the DFT of the tapered
+    /// long-range kernel erf(αr)/r sampled on the mesh (Hockney–Eastwood zero-padded
+    /// convolution: the box is then the enlarged box of [`super::OpenP3m`]).
+    /// The open-boundary plan of [`super::OpenP3m`] on its doubled box; `used` is the largest
+    /// particle separation per direction.
+    pub(crate) fn plan_open(prefactor: f64, lengths: DVec3, params: P3mParams, used: DVec3) -> P3m {
+        P3m::plan_inner(prefactor, lengths, params, Some(used))
+    }
+
+    fn plan_inner(prefactor: f64, lengths: DVec3, params: P3mParams, open: Option<DVec3>) -> P3m {
         let [mx, my, mz] = params.mesh;
         let kx = wave_numbers(mx, lengths.x, false);
         let ky = wave_numbers(my, lengths.y, false);
@@ -235,6 +317,8 @@ impl P3m {
         let volume = lengths.x * lengths.y * lengths.z;
         let a2 = params.alpha * params.alpha;
         let mut influence = vec![0.0; mx * my * mzh];
+        let sampled = open.map(|used| sampled_kernel_spectrum(lengths, params, used));
+        let nmesh = (mx * my * mz) as f64;
         for i in 0..mx {
             for j in 0..my {
                 for l in 0..mzh {
@@ -242,23 +326,18 @@ impl P3m {
                     if k2 == 0.0 {
                         continue;
                     }
-                    let g = 4.0 * PI * (-k2 / (4.0 * a2)).exp() / k2;
+                    let g = match &sampled {
+                        // h³·DFT approximates the continuous transform; V = N h³.
+                        Some(spec) => spec[(i * my + j) * mzh + l] * volume / nmesh,
+                        None => 4.0 * PI * (-k2 / (4.0 * a2)).exp() / k2,
+                    };
                     let num = ux[i] * uy[j] * uz[l];
                     let den = ax[i] * ay[j] * az[l];
                     influence[(i * my + j) * mzh + l] = prefactor / volume * g * num / (den * den);
                 }
             }
         }
-        let mut rp = RealFftPlanner::<f64>::new();
-        let mut cp = FftPlanner::<f64>::new();
-        let plans = Plans {
-            r2c: rp.plan_fft_forward(mz),
-            c2r: rp.plan_fft_inverse(mz),
-            fy: cp.plan_fft_forward(my),
-            iy: cp.plan_fft_inverse(my),
-            fx: cp.plan_fft_forward(mx),
-            ix: cp.plan_fft_inverse(mx),
-        };
+        let plans = Plans::new(params.mesh);
         // Nyquist modes carry no derivative.
         let zero_nyquist = |k: &mut Vec<f64>, m: usize| {
             if m % 2 == 0 && m / 2 < k.len() {
@@ -407,7 +486,12 @@ impl P3m {
     }
 
     /// Forward 3-D FFT of `real` into `spec` (r2c along z, then y, then x).
-    fn forward(plans: &Plans, mesh: [usize; 3], real: &mut [f64], spec: &mut [Complex64]) {
+    pub(crate) fn forward(
+        plans: &Plans,
+        mesh: [usize; 3],
+        real: &mut [f64],
+        spec: &mut [Complex64],
+    ) {
         let mz = mesh[2];
         let mzh = mz / 2 + 1;
         real.par_chunks_mut(mz)
@@ -468,7 +552,12 @@ impl P3m {
     }
 
     /// Inverse 3-D FFT of `spec` into `real` (unnormalised).
-    fn inverse(plans: &Plans, mesh: [usize; 3], spec: &mut [Complex64], real: &mut [f64]) {
+    pub(crate) fn inverse(
+        plans: &Plans,
+        mesh: [usize; 3],
+        spec: &mut [Complex64],
+        real: &mut [f64],
+    ) {
         let mz = mesh[2];
         let mzh = mz / 2 + 1;
         Self::complex_passes(plans, mesh, spec, false);
@@ -648,7 +737,7 @@ impl P3m {
                 );
             });
         let t3 = std::time::Instant::now();
-        self.real_space(pos, mom, out);
+        self.real_space().compute(pos, mom, out);
         let t4 = std::time::Instant::now();
         if std::env::var("P3M_PROFILE").is_ok() {
             eprintln!(
@@ -668,9 +757,36 @@ impl P3m {
         out.energy = energy;
     }
 
+    /// The real-space part of this solver.
+    pub(crate) fn real_space(&self) -> RealSpace {
+        RealSpace {
+            lengths: self.lengths,
+            r_cut: self.params.r_cut,
+            alpha: self.params.alpha,
+            prefactor: self.prefactor,
+            fast: self.fast_erfc,
+        }
+    }
+}
+
+/// The erfc-screened real-space part of a P3M evaluation in a periodic box.
+pub(crate) struct RealSpace {
+    /// Box lengths.
+    pub lengths: DVec3,
+    /// Cut-off.
+    pub r_cut: f64,
+    /// Splitting parameter.
+    pub alpha: f64,
+    /// Prefactor.
+    pub prefactor: f64,
+    /// Abramowitz–Stegun erfc.
+    pub fast: bool,
+}
+
+impl RealSpace {
     /// Adds the erfc-screened pair terms within the cut-off (periodic cell list).
-    fn real_space(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
-        let (l, rc) = (self.lengths, self.params.r_cut);
+    pub(crate) fn compute(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
+        let (l, rc) = (self.lengths, self.r_cut);
         // Cells of at least r_c / reach, visited within ±reach cells; both reaches need
         // 2·reach + 1 cells per direction so that every neighbour cell is one image.
         for reach in [2usize, 1] {
@@ -689,10 +805,10 @@ impl P3m {
     fn real_space_small(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
         let (l, rc, alpha, k, fast) = (
             self.lengths,
-            self.params.r_cut,
-            self.params.alpha,
+            self.r_cut,
+            self.alpha,
             self.prefactor,
-            self.fast_erfc,
+            self.fast,
         );
         out.field
             .par_iter_mut()
@@ -733,10 +849,10 @@ impl P3m {
         const LANES: usize = 8;
         let (l, rc, alpha, k, fast) = (
             self.lengths,
-            self.params.r_cut,
-            self.params.alpha,
+            self.r_cut,
+            self.alpha,
             self.prefactor,
-            self.fast_erfc,
+            self.fast,
         );
         let ncell = cells[0] * cells[1] * cells[2];
         let cell3 = |r: DVec3| -> [usize; 3] {

@@ -123,11 +123,16 @@ pub struct Tuned {
 /// Candidates (best first) for an absolute rms force error `target` (prefactor 1) of `n`
 /// dipoles with Σ m² = `m2` in a periodic box.
 pub fn candidates(target: f64, m2: f64, n: usize, lengths: DVec3) -> Vec<Tuned> {
+    candidates_up_to(target, m2, n, lengths, 0.5 * lengths.min_element())
+}
+
+/// As [`candidates`], with real-space cut-offs up to `rc_max` (open boundaries have no images,
+/// so the cut-off is not bounded by the box).
+pub fn candidates_up_to(target: f64, m2: f64, n: usize, lengths: DVec3, rc_max: f64) -> Vec<Tuned> {
     let volume = lengths.x * lengths.y * lengths.z;
     let spacing = (volume / n as f64).cbrt();
     let density = n as f64 / volume;
     let mut out = Vec::new();
-    let rc_max = 0.5 * lengths.min_element();
     let mut cutoffs: Vec<f64> = [1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0]
         .iter()
         .map(|f| f * spacing)

@@ -1,0 +1,248 @@
+//! Open-boundary (free-space) dipolar P3M: the mesh covers the particles' bounding box plus
+//! padding, is doubled in every direction and filled with zeros, and the long-range kernel
+//! erf(αr)/r is sampled on it with minimum-image distances, so that the FFT convolution is the
+//! exact aperiodic discrete convolution (Hockney & Eastwood ch. 6). The same splitting, assignment,
+//! ik-differentiation and real-space sum as the periodic [`P3m`]; the doubled box is large enough
+//! that no periodic image comes within the real-space cut-off.
+
+use super::direct::DirectSum;
+use super::p3m::{P3m, P3mParams};
+use super::tune::{candidates_up_to, fft_size};
+use super::{dipole_field, dipole_force, DipoleOutput};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// A planned open-boundary P3M solver for particles inside a given region.
+#[derive(Clone, Debug)]
+pub struct OpenP3m {
+    /// Prefactor µ0/4π (SI) or 1 (reduced).
+    pub prefactor: f64,
+    /// Physical parameters: mesh over the bounding box, order, α, cut-off.
+    pub params: P3mParams,
+    /// Mesh spacing per direction.
+    spacing: DVec3,
+    /// Lower corner of the meshed region (bounding box minus padding).
+    origin: DVec3,
+    /// Upper corner of the meshed region.
+    top: DVec3,
+    inner: P3m,
+}
+
+impl OpenP3m {
+    /// Plans for particles in the box [lo, hi] with `params` (whose mesh spans hi − lo).
+    pub fn new(prefactor: f64, lo: DVec3, hi: DVec3, params: P3mParams) -> OpenP3m {
+        let extent = (hi - lo).max(DVec3::splat(1e-300));
+        let spacing = DVec3::new(
+            extent.x / params.mesh[0] as f64,
+            extent.y / params.mesh[1] as f64,
+            extent.z / params.mesh[2] as f64,
+        );
+        // Padding: the assignment stencil plus one node, and 5 % for particles that move.
+        let pad = spacing * (0.5 * params.order as f64 + 1.0) + 0.05 * extent;
+        let (origin, top) = (lo - pad, hi + pad);
+        let region = top - origin;
+        // Box: twice the region plus a taper margin of TAPER nodes on each side (kernel window),
+        // and at least region + cut-off so that no image enters the real-space sum.
+        const TAPER: usize = 24;
+        let mut mesh = [0usize; 3];
+        for d in 0..3 {
+            let m = (region[d] / spacing[d]).ceil() as usize;
+            let min_images = ((region[d] + params.r_cut) / spacing[d]).ceil() as usize;
+            mesh[d] = fft_size((2 * m + 2 * TAPER).max(min_images));
+        }
+        let lengths = DVec3::new(
+            mesh[0] as f64 * spacing.x,
+            mesh[1] as f64 * spacing.y,
+            mesh[2] as f64 * spacing.z,
+        );
+        let inner = P3m::plan_open(prefactor, lengths, P3mParams { mesh, ..params }, region);
+        OpenP3m {
+            prefactor,
+            params,
+            spacing,
+            origin,
+            top,
+            inner,
+        }
+    }
+
+    /// The doubled mesh actually transformed.
+    pub fn fft_mesh(&self) -> [usize; 3] {
+        self.inner.params.mesh
+    }
+
+    /// Parameters for reports.
+    pub fn parameters(&self) -> Vec<(String, f64)> {
+        let mut v = self.inner.parameters();
+        v.extend([
+            ("spacing_x".into(), self.spacing.x),
+            ("spacing_y".into(), self.spacing.y),
+            ("spacing_z".into(), self.spacing.z),
+        ]);
+        v
+    }
+
+    /// Field, force, torque and energy in free space. Particles outside the planned region
+    /// trigger a new plan with the same spacing, order, α and cut-off.
+    pub fn compute(&mut self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
+        let (lo, hi) = bounds(pos);
+        if lo.cmplt(self.origin).any() || hi.cmpgt(self.top).any() {
+            let extent = hi - lo;
+            let mesh = [0, 1, 2].map(|d| ((extent[d] / self.spacing[d]).ceil() as usize).max(1));
+            *self = OpenP3m::new(
+                self.prefactor,
+                lo,
+                hi,
+                P3mParams {
+                    mesh,
+                    ..self.params
+                },
+            );
+        }
+        let shifted: Vec<DVec3> = pos.iter().map(|p| *p - self.origin).collect();
+        self.inner.compute(&shifted, mom, out);
+    }
+
+    /// Tunes for a target rms force error `accuracy` relative to the rms force and checks it
+    /// against the exact direct sum (all particles up to 20 000, else a seeded sample of 400):
+    /// while the measured error exceeds the target, the target is tightened by the excess and the
+    /// solver re-tuned (at most 4 rounds). Returns the solver, its a priori estimate and the
+    /// measured error (both relative).
+    pub fn tuned_checked(
+        prefactor: f64,
+        pos: &[DVec3],
+        mom: &[DVec3],
+        accuracy: f64,
+    ) -> (OpenP3m, f64, f64) {
+        let n = pos.len();
+        let (lo, hi) = bounds(pos);
+        let m2: f64 = mom.iter().map(|m| m.length_squared()).sum();
+        let spacing = ((hi - lo).x * (hi - lo).y * (hi - lo).z / n as f64)
+            .cbrt()
+            .max(1e-300);
+        let lengths = (hi - lo).max(DVec3::splat(spacing));
+        let sample = check_sample(n);
+        let (f_ref, _) = exact_at(pos, mom, &sample);
+        let f_rms =
+            (f_ref.iter().map(|f| f.length_squared()).sum::<f64>() / sample.len() as f64).sqrt();
+        let rc_max = 8.0 * spacing;
+        let mut target = accuracy;
+        let mut out = DipoleOutput::default();
+        let mut last = None;
+        for _ in 0..4 {
+            let cands = candidates_up_to(target * f_rms, m2, n, lengths, rc_max);
+            let Some(best) = cands.first() else { break };
+            let mut solver = OpenP3m::new(1.0, lo, hi, best.params);
+            solver.inner.fast_erfc = target > 5e-6;
+            solver.compute(pos, mom, &mut out);
+            let num: f64 = sample
+                .iter()
+                .zip(&f_ref)
+                .map(|(&i, r)| (out.force[i] - *r).length_squared())
+                .sum();
+            let den: f64 = f_ref.iter().map(|r| r.length_squared()).sum();
+            let measured = (num / den).sqrt();
+            last = Some((best.params, best.estimated_error / f_rms, measured));
+            if measured <= accuracy {
+                break;
+            }
+            target *= accuracy / measured / 1.3;
+        }
+        let (params, estimate, measured) = last.unwrap_or((
+            P3mParams {
+                mesh: [16, 16, 16],
+                order: 5,
+                alpha: 3.0 / rc_max,
+                r_cut: rc_max,
+            },
+            f64::NAN,
+            f64::NAN,
+        ));
+        let mut solver = OpenP3m::new(prefactor, lo, hi, params);
+        solver.inner.fast_erfc = target > 5e-6;
+        (solver, estimate, measured)
+    }
+}
+
+/// Bounding box of the positions.
+fn bounds(pos: &[DVec3]) -> (DVec3, DVec3) {
+    pos.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(a, b), p| (a.min(*p), b.max(*p)),
+    )
+}
+
+/// Indices checked against the exact sum: all up to 20 000 particles, else 400 spread evenly.
+fn check_sample(n: usize) -> Vec<usize> {
+    if n <= 20_000 {
+        (0..n).collect()
+    } else {
+        (0..400)
+            .map(|k| (k * n) / 400 + (k * 7919) % (n / 400).max(1))
+            .map(|i| i.min(n - 1))
+            .collect()
+    }
+}
+
+/// Exact forces and fields (prefactor 1) at the particles `sample`, by the direct sum.
+fn exact_at(pos: &[DVec3], mom: &[DVec3], sample: &[usize]) -> (Vec<DVec3>, Vec<DVec3>) {
+    if sample.len() == pos.len() {
+        let mut out = DipoleOutput::default();
+        DirectSum::new(1.0).compute(pos, mom, &mut out);
+        return (out.force, out.field);
+    }
+    sample
+        .par_iter()
+        .map(|&i| {
+            let (mut f, mut b) = (DVec3::ZERO, DVec3::ZERO);
+            for j in 0..pos.len() {
+                if j != i {
+                    let r = pos[i] - pos[j];
+                    f += dipole_force(1.0, r, mom[i], mom[j]);
+                    b += dipole_field(1.0, r, mom[j]);
+                }
+            }
+            (f, b)
+        })
+        .unzip()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testdata::*;
+    use super::*;
+
+    #[test]
+    fn open_p3m_matches_the_direct_sum_at_three_targets() {
+        let (pos, mom) = config("slab80.csv");
+        // A chain-like inhomogeneous set too: columns of touching dipoles.
+        let mut cpos = Vec::new();
+        let mut cmom = Vec::new();
+        for c in 0..12 {
+            for k in 0..8 {
+                cpos.push(DVec3::new(
+                    3.0 * (c % 4) as f64 + 0.1 * k as f64 % 0.3,
+                    4.0 * (c / 4) as f64,
+                    k as f64,
+                ));
+                cmom.push(DVec3::new(0.02 * c as f64, 0.0, 1.0));
+            }
+        }
+        for (name, p, m) in [("random", &pos, &mom), ("chains", &cpos, &cmom)] {
+            let mut exact = DipoleOutput::default();
+            DirectSum::new(1.0).compute(p, m, &mut exact);
+            for acc in [1e-3, 1e-4, 1e-5] {
+                let (mut s, estimate, self_measured) = OpenP3m::tuned_checked(1.0, p, m, acc);
+                let mut out = DipoleOutput::default();
+                s.compute(p, m, &mut out);
+                let measured = rel_rms(&out.force, &exact.force);
+                let tor = rel_rms(&out.torque, &exact.torque);
+                println!("{name} {acc:e}: measured {measured:.3e} (self {self_measured:.3e}) estimate {estimate:.3e} torque {tor:.3e} params {:?}", s.parameters());
+                assert!(
+                    measured < acc,
+                    "{name}: target {acc:e} measured {measured:e}"
+                );
+            }
+        }
+    }
+}
