@@ -3,7 +3,7 @@
 use crate::cli::{BenchDipolesArgs, BenchSolver, Format, Units};
 use crate::input::{bad, parse_point};
 use magbeads_core::constants::MU0_OVER_4PI;
-use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, Ewald, P3m};
+use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, Ewald, OpenP3m, P3m};
 use magbeads_core::DVec3;
 use serde_json::json;
 use std::path::Path;
@@ -126,9 +126,13 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         (BenchSolver::Auto, Some(_)) if pos.len() < 500 => BenchSolver::Ewald,
         (BenchSolver::Auto, Some(_)) => BenchSolver::P3m,
         (k @ (BenchSolver::Ewald | BenchSolver::P3m), Some(_)) => k,
-        (BenchSolver::Direct, Some(_)) => return Err(bad("--solver direct is open-boundary only; drop --periodic or use ewald or p3m")),
+        (BenchSolver::Direct, Some(_)) => {
+            return Err(bad(
+                "--solver direct is open-boundary only; drop --periodic or use ewald or p3m",
+            ))
+        }
         (BenchSolver::Ewald, None) => return Err(bad("--solver ewald needs --periodic LX,LY,LZ")),
-        (BenchSolver::P3m, None) => return Err(bad("--solver p3m: open-boundary P3M is not implemented yet; give --periodic LX,LY,LZ or use --solver direct")),
+        (BenchSolver::P3m, None) => BenchSolver::P3m,
     };
     let tune_start = Instant::now();
     let mut self_check = None;
@@ -145,6 +149,11 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
             let (p, estimate, measured) = P3m::tuned_checked(prefactor, l, &pos, &mom, a.accuracy);
             self_check = Some(measured);
             (DipoleSolver::P3m(Box::new(p)), estimate)
+        }
+        (BenchSolver::P3m, None) => {
+            let (p, estimate, measured) = OpenP3m::tuned_checked(prefactor, &pos, &mom, a.accuracy);
+            self_check = Some(measured);
+            (DipoleSolver::OpenP3m(Box::new(p)), estimate)
         }
         _ => (DipoleSolver::Direct(DirectSum::new(prefactor)), 0.0),
     };
@@ -250,7 +259,12 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                 );
             }
             if let Some(sc) = self_check {
-                println!("tuning self-check error    {sc:.3e} (against a P3M tuned 30x tighter)");
+                let against = if periodic.is_some() {
+                    "a P3M tuned 30x tighter"
+                } else {
+                    "the exact direct sum"
+                };
+                println!("tuning self-check error    {sc:.3e} (against {against})");
             }
             if let Some((f, t)) = measured {
                 println!("check reference            {}", reference_name(periodic, n));

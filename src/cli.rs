@@ -66,7 +66,7 @@ pub enum BenchSolver {
     Direct,
     /// Ewald sum (periodic; the reference).
     Ewald,
-    /// Particle-particle particle-mesh, tuned to --accuracy (periodic).
+    /// Particle-particle particle-mesh tuned to --accuracy (periodic with --periodic, else open).
     P3m,
     /// Direct for open boundaries; periodic: Ewald below 500 dipoles, P3M above.
     Auto,

@@ -355,7 +355,14 @@ fn write_final(
         "induction_iterations": st.induction_iterations,
         "cg_iterations": st.cg_iterations,
         "stage_times_s": sim.times,
-        "dipole_solver": {"name": sim.solver.name(), "parameters": {}, "spot_check": "exact direct sum: no approximation error"},
+        "dipole_solver": {
+            "name": sim.solver_report.name,
+            "parameters": sim.solver_report.parameters.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+            "estimated_rms_force_error": sim.solver_report.estimated_rms_force_error,
+            "measured_rms_force_error": sim.solver_report.measured_rms_force_error,
+            "spot_check": if sim.solver_report.name == "direct" { "exact direct sum: no approximation error" } else { "measured against the exact direct sum at each tuning" },
+            "tunings": sim.solver_report.tunings,
+        },
         "flow": {
             "particle_reynolds": flow.particle_reynolds(s.beads.radius_m),
             "channel_reynolds": flow.channel_reynolds(),

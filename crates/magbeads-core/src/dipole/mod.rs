@@ -69,6 +69,8 @@ pub enum DipoleSolver {
     Ewald(Ewald),
     /// Particle-particle particle-mesh, periodic.
     P3m(Box<P3m>),
+    /// Particle-particle particle-mesh, open boundaries (zero-padded mesh).
+    OpenP3m(Box<OpenP3m>),
 }
 
 impl DipoleSolver {
@@ -78,6 +80,7 @@ impl DipoleSolver {
             DipoleSolver::Direct(s) => s.compute(pos, mom, out),
             DipoleSolver::Ewald(s) => s.compute(pos, mom, out),
             DipoleSolver::P3m(s) => s.compute(pos, mom, out),
+            DipoleSolver::OpenP3m(s) => s.compute(pos, mom, out),
         }
     }
 
@@ -95,6 +98,11 @@ impl DipoleSolver {
                 s.compute(pos, mom, &mut out);
                 *field = out.field;
             }
+            DipoleSolver::OpenP3m(s) => {
+                let mut out = DipoleOutput::default();
+                s.compute(pos, mom, &mut out);
+                *field = out.field;
+            }
         }
     }
 
@@ -104,6 +112,7 @@ impl DipoleSolver {
             DipoleSolver::Direct(_) => "direct",
             DipoleSolver::Ewald(_) => "ewald",
             DipoleSolver::P3m(_) => "p3m",
+            DipoleSolver::OpenP3m(_) => "p3m-open",
         }
     }
 
@@ -113,6 +122,7 @@ impl DipoleSolver {
             DipoleSolver::Direct(_) => Vec::new(),
             DipoleSolver::Ewald(e) => e.parameters(),
             DipoleSolver::P3m(p) => p.parameters(),
+            DipoleSolver::OpenP3m(p) => p.parameters(),
         }
     }
 }

@@ -37,8 +37,8 @@ impl OpenP3m {
             extent.y / params.mesh[1] as f64,
             extent.z / params.mesh[2] as f64,
         );
-        // Padding: the assignment stencil plus one node, and 5 % for particles that move.
-        let pad = spacing * (0.5 * params.order as f64 + 1.0) + 0.05 * extent;
+        // Padding: the assignment stencil plus one node, and 1 % for particles that move.
+        let pad = spacing * (0.5 * params.order as f64 + 1.0) + 0.01 * extent;
         let (origin, top) = (lo - pad, hi + pad);
         let region = top - origin;
         // Box: twice the region plus a taper margin of TAPER nodes on each side (kernel window),

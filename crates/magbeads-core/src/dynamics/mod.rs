@@ -138,6 +138,33 @@ pub enum DynamicsError {
     },
 }
 
+/// What the dipolar solver of a run is and how accurate it was found to be.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SolverReport {
+    /// Solver name.
+    pub name: String,
+    /// Its parameters.
+    pub parameters: Vec<(String, f64)>,
+    /// A priori relative rms force error (0 for the exact direct sum).
+    pub estimated_rms_force_error: f64,
+    /// Relative rms force error measured against the direct sum at the last tuning (0 for direct).
+    pub measured_rms_force_error: f64,
+    /// Times the solver was (re-)tuned.
+    pub tunings: u32,
+    /// Bead count and bounding-box extent (m) of the last tuning.
+    #[serde(skip)]
+    tuned_for: (usize, DVec3),
+}
+
+/// Bounding-box extent of positions, m.
+fn extent(pos: &[DVec3]) -> DVec3 {
+    let (lo, hi) = pos.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(a, b), p| (a.min(*p), b.max(*p)),
+    );
+    (hi - lo).max(DVec3::ZERO)
+}
+
 /// Per-bead results of the last force evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct Evaluation {
@@ -175,6 +202,11 @@ pub struct Simulation {
     pub weight: DVec3,
     /// Dipolar solver.
     pub solver: DipoleSolver,
+    /// How the dipolar solver is chosen and tuned.
+    pub dipoles: crate::scenario::DipolesSpec,
+    /// The tuned solver: bead count and bounding-box extent it was tuned for, its estimated and
+    /// measured (against the direct sum) relative rms force errors.
+    pub solver_report: SolverReport,
     /// Mutual induction settings.
     pub induction: InductionSettings,
     /// Integrator settings.
@@ -209,6 +241,7 @@ impl Simulation {
         radius: f64,
         weight: DVec3,
         solver: DipoleSolver,
+        dipoles: crate::scenario::DipolesSpec,
         induction: InductionSettings,
         settings: DynamicsSettings,
         pos: Vec<DVec3>,
@@ -236,6 +269,8 @@ impl Simulation {
             radius,
             weight,
             solver,
+            dipoles,
+            solver_report: SolverReport::default(),
             induction,
             settings,
             state,
@@ -257,8 +292,77 @@ impl Simulation {
         self.flow.friction(self.radius)
     }
 
+    /// Chooses (and re-tunes when the system changed by more than `dipoles.retune`) the dipolar
+    /// solver: the direct sum, or open-boundary P3M tuned on the current positions with the
+    /// moments of the applied field and checked against the direct sum.
+    fn choose_solver(&mut self) {
+        use crate::scenario::SolverChoice;
+        let n = self.state.pos.len();
+        let want_p3m = match self.dipoles.solver {
+            SolverChoice::Direct => false,
+            SolverChoice::P3m => n >= 2,
+            SolverChoice::Auto => n >= 20_000,
+        };
+        let r = &self.solver_report;
+        if !want_p3m {
+            if r.tunings == 0 || r.name != "direct" {
+                self.solver = DipoleSolver::Direct(crate::dipole::DirectSum::new(
+                    crate::constants::MU0_OVER_4PI,
+                ));
+                self.solver_report = SolverReport {
+                    name: "direct".into(),
+                    tunings: r.tunings + 1,
+                    ..SolverReport::default()
+                };
+            }
+            return;
+        }
+        let ext = extent(&self.state.pos);
+        let (n0, e0) = r.tuned_for;
+        let changed = r.name != "p3m-open"
+            || (n as f64 - n0 as f64).abs() > self.dipoles.retune * n0 as f64
+            || (0..3).any(|d| {
+                (ext[d] - e0[d]).abs() > self.dipoles.retune * e0[d].max(2.0 * self.radius)
+            });
+        if !changed {
+            return;
+        }
+        let mom: Vec<DVec3> = self
+            .state
+            .pos
+            .iter()
+            .map(|p| {
+                self.magnet
+                    .field(*p)
+                    .map(|f| self.law.moment(f.b))
+                    .unwrap_or(DVec3::ZERO)
+            })
+            .collect();
+        let mom = if mom.iter().all(|m| *m == DVec3::ZERO) {
+            vec![DVec3::new(0.0, 0.0, 1.0); n]
+        } else {
+            mom
+        };
+        let (solver, estimate, measured) = crate::dipole::OpenP3m::tuned_checked(
+            crate::constants::MU0_OVER_4PI,
+            &self.state.pos,
+            &mom,
+            self.dipoles.accuracy,
+        );
+        self.solver_report = SolverReport {
+            name: "p3m-open".into(),
+            parameters: solver.parameters(),
+            estimated_rms_force_error: estimate,
+            measured_rms_force_error: measured,
+            tunings: r.tunings + 1,
+            tuned_for: (n, ext),
+        };
+        self.solver = DipoleSolver::OpenP3m(Box::new(solver));
+    }
+
     /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current state.
     pub fn evaluate(&mut self) -> Result<(), DynamicsError> {
+        self.choose_solver();
         let a = self.radius;
         let s = &mut self.state;
         let n = s.pos.len();

@@ -241,3 +241,31 @@ fn default_step_control_matches_tiny_fixed_steps() {
         f.mean_gap_m
     );
 }
+
+#[test]
+fn p3m_and_direct_runs_end_with_the_same_chains() {
+    use crate::scenario::SolverChoice;
+    let (s, pos) = three_columns();
+    let run = |choice: SolverChoice| {
+        let mut sc = s.clone();
+        sc.dipoles.solver = choice;
+        let mut sim = sc.simulation(pos.clone());
+        run_until(&mut sim, 0.02);
+        let stats = chain_summary(&mut sim);
+        (stats, sim.solver_report.clone())
+    };
+    let (d, dr) = run(SolverChoice::Direct);
+    let (p, pr) = run(SolverChoice::P3m);
+    assert_eq!(dr.name, "direct");
+    assert_eq!(pr.name, "p3m-open");
+    assert!(pr.measured_rms_force_error < 1e-4, "{pr:?}");
+    println!(
+        "chains {} vs {}, gap {:.4e} vs {:.4e}",
+        d.chains.len(),
+        p.chains.len(),
+        d.mean_gap_m,
+        p.mean_gap_m
+    );
+    assert_eq!(d.chains.len(), p.chains.len());
+    assert!((d.mean_gap_m - p.mean_gap_m).abs() < 0.02 * d.mean_gap_m);
+}

@@ -48,6 +48,43 @@ pub struct Scenario {
     pub dynamics: DynamicsSettings,
     /// Mutual induction between beads.
     pub induction: InductionSettings,
+    /// Dipolar solver of dynamic runs.
+    pub dipoles: DipolesSpec,
+}
+
+/// Which dipolar solver a dynamic run uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverChoice {
+    /// Exact direct sum below 20 000 beads, open-boundary P3M above.
+    #[default]
+    Auto,
+    /// Exact O(N²) direct sum.
+    Direct,
+    /// Open-boundary P3M tuned to `dipoles.accuracy`.
+    P3m,
+}
+
+/// Dipolar solver settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DipolesSpec {
+    /// Solver.
+    pub solver: SolverChoice,
+    /// Target rms force error of P3M relative to the rms dipolar force.
+    pub accuracy: f64,
+    /// Re-tune P3M when the bead count or an extent of the bounding box changes by this fraction.
+    pub retune: f64,
+}
+
+impl Default for DipolesSpec {
+    fn default() -> Self {
+        DipolesSpec {
+            solver: SolverChoice::Auto,
+            accuracy: 1e-4,
+            retune: 0.2,
+        }
+    }
 }
 
 /// A dynamic run: initial beads, phases and output cadence.
@@ -195,6 +232,7 @@ impl Default for Scenario {
             run: RunSpec::default(),
             dynamics: DynamicsSettings::default(),
             induction: InductionSettings::default(),
+            dipoles: DipolesSpec::default(),
         }
     }
 }
@@ -400,6 +438,7 @@ impl Scenario {
             b.radius_m,
             weight,
             DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
+            self.dipoles.clone(),
             self.induction,
             self.dynamics.clone(),
             pos,

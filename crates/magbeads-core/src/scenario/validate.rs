@@ -192,6 +192,14 @@ impl Scenario {
                 "must be at least dynamics.near_cutoff",
             );
         }
+        let dp = &self.dipoles;
+        if !(dp.accuracy > 0.0 && dp.accuracy < 0.1) {
+            return fail(
+                "dipoles.accuracy",
+                format!("must lie in (0, 0.1), got {}", dp.accuracy),
+            );
+        }
+        positive("dipoles.retune", dp.retune)?;
         let ind = &self.induction;
         positive("induction.tolerance", ind.tolerance)?;
         if ind.max_iterations == 0 {
