@@ -1,9 +1,9 @@
 //! `magbeads bench dipoles`: time the dipolar solvers on an interchange CSV (`shared/bench/`).
 
 use crate::cli::{BenchDipolesArgs, BenchSolver, Format, Units};
-use crate::input::{bad, parse_point};
+use crate::input::{bad, parse_point, read_csv_columns};
 use magbeads_core::constants::MU0_OVER_4PI;
-use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, Ewald, OpenP3m, P3m};
+use magbeads_core::dipole::{rel_rms, DipoleOutput, DipoleSolver, DirectSum, Ewald, OpenP3m, P3m};
 use magbeads_core::DVec3;
 use serde_json::json;
 use std::path::Path;
@@ -11,64 +11,17 @@ use std::time::Instant;
 
 /// Reads `x,y,z,mx,my,mz` rows.
 fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
-    let name = path.display();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let header: Vec<String> = lines
-        .next()
-        .map(|(_, h)| h.split(',').map(|c| c.trim().to_string()).collect())
-        .unwrap_or_default();
-    let want = ["x", "y", "z", "mx", "my", "mz"];
-    let idx: Vec<usize> = want
-        .iter()
-        .map(|w| {
-            header.iter().position(|h| h == w).ok_or_else(|| {
-                bad(format!(
-                    "{name}:1: missing column `{w}` (header x,y,z,mx,my,mz)"
-                ))
-            })
-        })
-        .collect::<anyhow::Result<_>>()?;
-    let (mut pos, mut mom) = (Vec::new(), Vec::new());
-    for (n, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let mut v = [0.0; 6];
-        for (k, &i) in idx.iter().enumerate() {
-            let c = cells.get(i).copied().unwrap_or("");
-            v[k] = c
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    bad(format!(
-                        "{name}:{}: column `{}`: `{c}` is not a finite number",
-                        n + 1,
-                        want[k]
-                    ))
-                })?;
-        }
-        pos.push(DVec3::new(v[0], v[1], v[2]));
-        mom.push(DVec3::new(v[3], v[4], v[5]));
+    let rows = read_csv_columns(path, &["x", "y", "z", "mx", "my", "mz"])?;
+    if rows.len() < 2 {
+        return Err(bad(format!(
+            "{}: need at least two dipoles",
+            path.display()
+        )));
     }
-    if pos.len() < 2 {
-        return Err(bad(format!("{name}: need at least two dipoles")));
-    }
-    Ok((pos, mom))
-}
-
-/// Relative rms error √(Σ|a − b|²/Σ|b|²).
-fn rel_rms(a: &[DVec3], b: &[DVec3]) -> f64 {
-    let num: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (*x - *y).length_squared())
-        .sum();
-    let den: f64 = b.iter().map(|y| y.length_squared()).sum();
-    (num / den).sqrt()
+    Ok(rows
+        .into_iter()
+        .map(|r| (DVec3::new(r[0], r[1], r[2]), DVec3::new(r[3], r[4], r[5])))
+        .unzip())
 }
 
 /// What `--check` compares with.

@@ -86,8 +86,9 @@ pub fn parse_point(s: &str, what: &str) -> anyhow::Result<[f64; 3]> {
     <[f64; 3]>::try_from(v).map_err(|_| bad(format!("{what}: expected X,Y,Z, got `{s}`")))
 }
 
-/// Reads points (m) from a CSV file whose header has the columns `x,y,z`.
-pub fn read_xyz_csv(path: &Path) -> anyhow::Result<Vec<DVec3>> {
+/// Reads the numeric columns `names` (in that order) of a CSV file with a header row; other
+/// columns are ignored. Every failure names the file, the line and the column.
+pub fn read_csv_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<f64>>> {
     let name = path.display();
     let text =
         std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
@@ -99,39 +100,52 @@ pub fn read_xyz_csv(path: &Path) -> anyhow::Result<Vec<DVec3>> {
         Some((_, h)) => h.split(',').map(|c| c.trim().to_lowercase()).collect(),
         None => {
             return Err(bad(format!(
-                "{name}: empty file, expected a header `x,y,z`"
+                "{name}: empty file, expected a header `{}`",
+                names.join(",")
             )))
         }
     };
-    let col = |c: &str| {
-        header.iter().position(|h| h == c).ok_or_else(|| {
-            bad(format!(
-                "{name}:1: missing column `{c}` (header must contain x,y,z)"
-            ))
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|c| {
+            header.iter().position(|h| h == c).ok_or_else(|| {
+                bad(format!(
+                    "{name}:1: missing column `{c}` (header must contain {})",
+                    names.join(",")
+                ))
+            })
         })
-    };
-    let idx = [col("x")?, col("y")?, col("z")?];
-    let mut out = Vec::new();
+        .collect::<anyhow::Result<_>>()?;
+    let mut rows = Vec::new();
     for (n, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let mut p = [0.0; 3];
-        for (k, &i) in idx.iter().enumerate() {
-            let cell = cells.get(i).copied().unwrap_or("");
-            p[k] = cell
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    bad(format!(
-                        "{name}:{}: column `{}`: `{cell}` is not a finite number",
-                        n + 1,
-                        ["x", "y", "z"][k]
-                    ))
-                })?;
-        }
-        out.push(DVec3::from_array(p));
+        let row = idx
+            .iter()
+            .zip(names)
+            .map(|(&i, col)| {
+                let cell = cells.get(i).copied().unwrap_or("");
+                cell.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "{name}:{}: column `{col}`: `{cell}` is not a finite number",
+                            n + 1
+                        ))
+                    })
+            })
+            .collect::<anyhow::Result<Vec<f64>>>()?;
+        rows.push(row);
     }
-    Ok(out)
+    Ok(rows)
+}
+
+/// Reads points (m) from a CSV file whose header has the columns `x,y,z`.
+pub fn read_xyz_csv(path: &Path) -> anyhow::Result<Vec<DVec3>> {
+    Ok(read_csv_columns(path, &["x", "y", "z"])?
+        .into_iter()
+        .map(|r| DVec3::new(r[0], r[1], r[2]))
+        .collect())
 }
 
 #[cfg(test)]

@@ -127,6 +127,17 @@ impl DipoleSolver {
     }
 }
 
+/// Relative rms difference √(Σ|a_i − b_i|²/Σ|b_i|²) of two vector lists (b the reference).
+pub fn rel_rms(a: &[DVec3], b: &[DVec3]) -> f64 {
+    let num: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).length_squared())
+        .sum();
+    let den: f64 = b.iter().map(|y| y.length_squared()).sum();
+    (num / den).sqrt()
+}
+
 /// Field at `r` (relative to the dipole) of a point dipole `m`, with prefactor `k`.
 pub fn dipole_field(k: f64, r: DVec3, m: DVec3) -> DVec3 {
     let r2 = r.length_squared();

@@ -450,15 +450,7 @@ impl P3m {
         for _ in 0..4 {
             let (mut solver, estimate) = P3m::tuned(1.0, lengths, pos, mom, target);
             solver.compute(pos, mom, &mut out);
-            let _ = &solver;
-            let num: f64 = out
-                .force
-                .iter()
-                .zip(&reference_out.force)
-                .map(|(a, b)| (*a - *b).length_squared())
-                .sum();
-            let den: f64 = reference_out.force.iter().map(|b| b.length_squared()).sum();
-            let measured = (num / den).sqrt();
+            let measured = super::rel_rms(&out.force, &reference_out.force);
             let done = measured <= accuracy;
             last = Some((solver.params, estimate, measured));
             if done {

@@ -58,13 +58,4 @@ pub fn box_lengths(name: &str) -> DVec3 {
     DVec3::new(v[0], v[1], v[2])
 }
 
-/// Relative rms difference of two vector lists, √(Σ|a − b|²/Σ|b|²).
-pub fn rel_rms(a: &[DVec3], b: &[DVec3]) -> f64 {
-    let num: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (*x - *y).length_squared())
-        .sum();
-    let den: f64 = b.iter().map(|y| y.length_squared()).sum();
-    (num / den).sqrt()
-}
+pub use super::rel_rms;
