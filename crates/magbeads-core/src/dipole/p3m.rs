@@ -575,7 +575,6 @@ impl P3m {
         let p = self.params.order;
         let l = self.lengths;
         let inv_h = DVec3::new(mx as f64 / l.x, my as f64 / l.y, mz as f64 / l.z);
-        let t0 = std::time::Instant::now();
         let wrap = |i: i64, m: usize| i.rem_euclid(m as i64) as usize;
         // Assignment, in parallel into one interleaved (mx, my, mz) mesh per task, then summed.
         let cells = mx * my * mz;
@@ -634,7 +633,6 @@ impl P3m {
                     (*a, *b, *c) = (v[0], v[1], v[2]);
                 });
         }
-        let t1 = std::time::Instant::now();
         for a in 0..3 {
             let (real, spec) = (&mut self.real[a], &mut self.spec[a]);
             Self::forward(&self.plans, mesh, real, spec);
@@ -677,7 +675,6 @@ impl P3m {
         }
         // Back-interpolation of 9 channels, interleaved per mesh point for locality; the inverse
         // FFT's 1/N is inside the influence function.
-        let t2 = std::time::Instant::now();
         self.packed.resize(cells, [0.0; 9]);
         {
             let real = &self.real;
@@ -728,19 +725,7 @@ impl P3m {
                     gxz * m.x + gyz * m.y + gzz * m.z,
                 );
             });
-        let t3 = std::time::Instant::now();
         self.real_space().compute(pos, mom, out);
-        let t4 = std::time::Instant::now();
-        if std::env::var("P3M_PROFILE").is_ok() {
-            eprintln!(
-                "assign {:?} fft+k {:?} interp {:?} real {:?} params {:?}",
-                t1 - t0,
-                t2 - t1,
-                t3 - t2,
-                t4 - t3,
-                self.params
-            );
-        }
         let mut energy = 0.0;
         for i in 0..n {
             out.torque[i] = mom[i].cross(out.field[i]);
