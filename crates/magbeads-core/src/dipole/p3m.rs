@@ -976,10 +976,12 @@ fn lane_kernel<const FAST: bool>(
     let (bx, by, bz) = (&buf[0][..cnt], &buf[1][..cnt], &buf[2][..cnt]);
     let (bmx, bmy, bmz) = (&buf[3][..cnt], &buf[4][..cnt], &buf[5][..cnt]);
     for b in (0..cnt).step_by(LANES) {
+        // Fixed-size windows: no bounds checks inside the lane loop, so it vectorises.
+        let (wx, wy, wz) = (&bx[b..b + LANES], &by[b..b + LANES], &bz[b..b + LANES]);
+        let (wmx, wmy, wmz) = (&bmx[b..b + LANES], &bmy[b..b + LANES], &bmz[b..b + LANES]);
         for lane in 0..LANES {
-            let j = b + lane;
-            let (rx, ry, rz) = (bx[j], by[j], bz[j]);
-            let (mjx, mjy, mjz) = (bmx[j], bmy[j], bmz[j]);
+            let (rx, ry, rz) = (wx[lane], wy[lane], wz[lane]);
+            let (mjx, mjy, mjz) = (wmx[lane], wmy[lane], wmz[lane]);
             let r2 = rx * rx + ry * ry + rz * rz;
             let d = r2.sqrt();
             let ar = alpha * d;
