@@ -3,6 +3,7 @@
 //! nearest-neighbour chains (scenario.md: gap = centre distance in the x-y plane minus the two
 //! chains' half widths; spacing = centre distance).
 
+use crate::union_find::{find, union};
 use glam::DVec3;
 use serde::Serialize;
 
@@ -47,14 +48,6 @@ pub struct ChainStats {
     pub spanning: usize,
 }
 
-fn find(parent: &mut [usize], mut i: usize) -> usize {
-    while parent[i] != i {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
-    }
-    i
-}
-
 /// Analyses beads of radius `a` (m) at `pos` in a channel of half-height `half_height` (m), given
 /// all pairs closer than at least 2.1 a (more pairs are fine).
 pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> ChainStats {
@@ -64,10 +57,7 @@ pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> 
     for &(i, j) in pairs {
         let (i, j) = (i as usize, j as usize);
         if (pos[i] - pos[j]).length_squared() < link2 {
-            let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
-            if ri != rj {
-                parent[ri.max(rj)] = ri.min(rj);
-            }
+            union(&mut parent, i, j);
         }
     }
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); n];

@@ -17,5 +17,6 @@ pub mod moment;
 pub mod mutual;
 pub mod scenario;
 pub mod study;
+mod union_find;
 
 pub use glam::DVec3;

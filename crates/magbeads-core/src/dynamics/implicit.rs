@@ -8,6 +8,7 @@
 //! reported, and the step controller then shrinks dt.
 
 use super::near::Jacobian;
+use crate::union_find::{find, union};
 use glam::DVec3;
 
 /// The system matrix is not positive definite at this step size.
@@ -35,14 +36,6 @@ pub struct CgWorkspace {
     block_pairs: Vec<Vec<usize>>,
 }
 
-fn find(parent: &mut [usize], mut i: usize) -> usize {
-    while parent[i] != i {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
-    }
-    i
-}
-
 /// Solves (I − c·J) x = rhs cluster by cluster: dense Cholesky for clusters up to
 /// [`DENSE_LIMIT`] beads, conjugate gradients (on the whole system) if any cluster is larger.
 /// Returns the CG iterations used (0 for dense solves).
@@ -59,13 +52,7 @@ pub fn solve_blocks(
     ws.parent.clear();
     ws.parent.extend(0..n);
     for &(i, j, _) in &jac.pairs {
-        let (ri, rj) = (
-            find(&mut ws.parent, i as usize),
-            find(&mut ws.parent, j as usize),
-        );
-        if ri != rj {
-            ws.parent[ri.max(rj)] = ri.min(rj);
-        }
+        union(&mut ws.parent, i as usize, j as usize);
     }
     for m in ws.members.iter_mut() {
         m.clear();
