@@ -179,8 +179,8 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             .unwrap_or(phase_ends.len() - 1);
         sim.magnet.bias = DVec3::from_array(s.run.phases[phase].bias_t);
         let at_end = time >= total - eps;
-        if next_frame < usize::MAX
-            && (time >= frame_time(next_frame) - eps || at_end)
+        // A frame at each output time and at the end, never twice at the same time.
+        if (time >= frame_time(next_frame) - eps || at_end)
             && frames.last().map(|f| f.0 < time - eps).unwrap_or(true)
         {
             sim.evaluate()
