@@ -1,14 +1,22 @@
-//! Exact O(N²) dipolar sum, open boundaries: parallel over particles (rayon), cache-blocked over
-//! sources, structure-of-arrays inner loop without branches so that it vectorises.
+//! Exact O(N²) dipolar sum, open boundaries. Every unordered pair is computed once (Newton's
+//! third law): the particles are cut into blocks, the upper triangle of block pairs is shared
+//! among parallel tasks (rayon), each task adds the partner's share into its own accumulator
+//! arrays, and the arrays are summed at the end. The inner loop runs over `LANES` sources at a
+//! time without branches, so that it vectorises.
 
 use super::DipoleOutput;
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Targets per parallel task.
-const TARGET_CHUNK: usize = 64;
-/// Sources per cache block (6 arrays × 1024 × 8 B = 48 KiB).
-const SOURCE_BLOCK: usize = 1024;
+/// Particles per block; a block's 12 arrays (positions, moments, partner accumulators) take
+/// 24 KiB and stay in L1 while a target block sweeps over it.
+const BLOCK: usize = 256;
+/// Parallel tasks per thread, for load balance on a noisy machine.
+const TASKS_PER_THREAD: usize = 4;
+
+/// Width of the per-lane accumulators: f64 sums cannot be reordered by the compiler, so the
+/// inner loop keeps `LANES` independent partial sums that map onto SIMD registers.
+const LANES: usize = 8;
 
 /// Positions and moments as separate coordinate arrays.
 #[derive(Clone, Debug, Default)]
@@ -57,6 +65,36 @@ impl Soa {
     fn len(&self) -> usize {
         self.x.len()
     }
+
+    /// Position and moment of particle `i`.
+    fn get(&self, i: usize) -> (DVec3, DVec3) {
+        (
+            DVec3::new(self.x[i], self.y[i], self.z[i]),
+            DVec3::new(self.mx[i], self.my[i], self.mz[i]),
+        )
+    }
+}
+
+/// Per-task accumulators of field (and force) for every particle, summed after the sweep.
+#[derive(Clone, Debug, Default)]
+struct Partial {
+    b: [Vec<f64>; 3],
+    f: [Vec<f64>; 3],
+    u: f64,
+}
+
+impl Partial {
+    fn reset(&mut self, n: usize, with_force: bool) {
+        for v in self
+            .b
+            .iter_mut()
+            .chain(self.f.iter_mut().take(if with_force { 3 } else { 0 }))
+        {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        self.u = 0.0;
+    }
 }
 
 /// The exact direct sum (the reference solver), with prefactor k (µ0/4π in SI).
@@ -65,98 +103,207 @@ pub struct DirectSum {
     /// Prefactor of every kernel: µ0/4π (SI) or 1 (reduced units).
     pub prefactor: f64,
     soa: Soa,
+    partials: Vec<Partial>,
 }
 
-/// Width of the per-lane accumulators: f64 sums cannot be reordered by the compiler, so the
-/// inner loop keeps `LANES` independent partial sums that map onto SIMD registers.
-const LANES: usize = 8;
-
-/// Accumulated field, force and pair energy at one target.
+/// Sums of one target over a source range, one partial sum per lane.
 #[derive(Clone, Copy, Default)]
-struct Acc {
-    b: [f64; 3],
-    f: [f64; 3],
-    u: f64,
+struct Lanes {
+    b: [[f64; LANES]; 3],
+    f: [[f64; LANES]; 3],
+    u: [f64; LANES],
 }
 
-/// Sums the sources `s[lo..hi]` (hi − lo a multiple of `LANES`) onto the target at `p` with
-/// moment `m` (field, force, energy).
+impl Lanes {
+    fn total(v: &[f64; LANES]) -> f64 {
+        v.iter().sum()
+    }
+}
+
+/// Field, force and energy of the pairs (target at `p` with moment `m`) × (sources
+/// `s[lo..hi]`, a multiple of `LANES`). With `SYM` the sources' share (their field from the
+/// target, minus the force) goes into `part[lo..hi]`; without it a source at the target's own
+/// position contributes nothing (the diagonal block).
 #[inline(always)]
-fn accumulate_all(s: &Soa, lo: usize, hi: usize, p: DVec3, m: DVec3, acc: &mut Acc) {
-    let mut bx = [0.0; LANES];
-    let mut by = [0.0; LANES];
-    let mut bz = [0.0; LANES];
-    let mut fx = [0.0; LANES];
-    let mut fy = [0.0; LANES];
-    let mut fz = [0.0; LANES];
+fn pairs_all<const SYM: bool>(
+    s: &Soa,
+    lo: usize,
+    hi: usize,
+    (p, m): (DVec3, DVec3),
+    acc: &mut Lanes,
+    part: &mut Partial,
+) {
+    let [pbx, pby, pbz] = &mut part.b;
+    let [pfx, pfy, pfz] = &mut part.f;
+    let (mut bx, mut by, mut bz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    let (mut fx_, mut fy_, mut fz_) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
     let mut u = [0.0; LANES];
     for c in (lo..hi).step_by(LANES) {
-        let xs = &s.x[c..c + LANES];
-        let ys = &s.y[c..c + LANES];
-        let zs = &s.z[c..c + LANES];
-        let mxs = &s.mx[c..c + LANES];
-        let mys = &s.my[c..c + LANES];
-        let mzs = &s.mz[c..c + LANES];
+        let r = c..c + LANES;
+        let (xs, ys, zs) = (&s.x[r.clone()], &s.y[r.clone()], &s.z[r.clone()]);
+        let (mxs, mys, mzs) = (&s.mx[r.clone()], &s.my[r.clone()], &s.mz[r.clone()]);
+        // The partners' shares go to locals first: stores into `part` inside the lane loop
+        // could alias the source arrays as far as the compiler knows, and would block SIMD.
+        let mut jb = [[0.0; LANES]; 3];
+        let mut jf = [[0.0; LANES]; 3];
         for l in 0..LANES {
             let (dx, dy, dz) = (p.x - xs[l], p.y - ys[l], p.z - zs[l]);
             let (mxj, myj, mzj) = (mxs[l], mys[l], mzs[l]);
             let r2 = dx * dx + dy * dy + dz * dz;
-            let inv_r2 = if r2 > 0.0 { 1.0 / r2 } else { 0.0 };
+            let inv_r2 = if SYM || r2 > 0.0 { 1.0 / r2 } else { 0.0 };
             let inv_r = inv_r2.sqrt();
             let inv_r3 = inv_r * inv_r2;
-            let inv_r5 = inv_r3 * inv_r2;
+            let a = 3.0 * inv_r3 * inv_r2;
             let mjr = mxj * dx + myj * dy + mzj * dz;
             let mir = m.x * dx + m.y * dy + m.z * dz;
             let mimj = m.x * mxj + m.y * myj + m.z * mzj;
-            let t = 3.0 * mjr * inv_r5;
+            let t = a * mjr;
             bx[l] += t * dx - mxj * inv_r3;
             by[l] += t * dy - myj * inv_r3;
             bz[l] += t * dz - mzj * inv_r3;
-            let a = 3.0 * inv_r5;
             let cc = mimj - 5.0 * mir * mjr * inv_r2;
-            fx[l] += a * (mjr * m.x + mir * mxj + cc * dx);
-            fy[l] += a * (mjr * m.y + mir * myj + cc * dy);
-            fz[l] += a * (mjr * m.z + mir * mzj + cc * dz);
+            let fx = a * (mjr * m.x + mir * mxj + cc * dx);
+            let fy = a * (mjr * m.y + mir * myj + cc * dy);
+            let fz = a * (mjr * m.z + mir * mzj + cc * dz);
+            fx_[l] += fx;
+            fy_[l] += fy;
+            fz_[l] += fz;
             u[l] += mimj * inv_r3 - mir * t;
+            let ti = a * mir;
+            jb[0][l] = ti * dx - m.x * inv_r3;
+            jb[1][l] = ti * dy - m.y * inv_r3;
+            jb[2][l] = ti * dz - m.z * inv_r3;
+            jf[0][l] = -fx;
+            jf[1][l] = -fy;
+            jf[2][l] = -fz;
+        }
+        if SYM {
+            for (dst, src) in [
+                &mut *pbx, &mut *pby, &mut *pbz, &mut *pfx, &mut *pfy, &mut *pfz,
+            ]
+            .into_iter()
+            .zip(jb.iter().chain(&jf))
+            {
+                for (d, v) in dst[c..c + LANES].iter_mut().zip(src) {
+                    *d += v;
+                }
+            }
         }
     }
-    acc.b[0] += bx.iter().sum::<f64>();
-    acc.b[1] += by.iter().sum::<f64>();
-    acc.b[2] += bz.iter().sum::<f64>();
-    acc.f[0] += fx.iter().sum::<f64>();
-    acc.f[1] += fy.iter().sum::<f64>();
-    acc.f[2] += fz.iter().sum::<f64>();
-    acc.u += u.iter().sum::<f64>();
+    for l in 0..LANES {
+        acc.b[0][l] += bx[l];
+        acc.b[1][l] += by[l];
+        acc.b[2][l] += bz[l];
+        acc.f[0][l] += fx_[l];
+        acc.f[1][l] += fy_[l];
+        acc.f[2][l] += fz_[l];
+        acc.u[l] += u[l];
+    }
 }
 
-/// Sums only the field of the sources `s[lo..hi]` (a multiple of `LANES`) at `p`.
+/// Only the field of the pairs (target at `p` with moment `m`) × (sources `s[lo..hi]`); with
+/// `SYM` the sources' field from the target goes into `part`.
 #[inline(always)]
-fn accumulate_field(s: &Soa, lo: usize, hi: usize, p: DVec3, b: &mut [f64; 3]) {
-    let mut bx = [0.0; LANES];
-    let mut by = [0.0; LANES];
-    let mut bz = [0.0; LANES];
+fn pairs_field<const SYM: bool>(
+    s: &Soa,
+    lo: usize,
+    hi: usize,
+    (p, m): (DVec3, DVec3),
+    acc: &mut Lanes,
+    part: &mut Partial,
+) {
+    let [pbx, pby, pbz] = &mut part.b;
+    let (mut bx, mut by, mut bz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
     for c in (lo..hi).step_by(LANES) {
-        let xs = &s.x[c..c + LANES];
-        let ys = &s.y[c..c + LANES];
-        let zs = &s.z[c..c + LANES];
-        let mxs = &s.mx[c..c + LANES];
-        let mys = &s.my[c..c + LANES];
-        let mzs = &s.mz[c..c + LANES];
+        let r = c..c + LANES;
+        let (xs, ys, zs) = (&s.x[r.clone()], &s.y[r.clone()], &s.z[r.clone()]);
+        let (mxs, mys, mzs) = (&s.mx[r.clone()], &s.my[r.clone()], &s.mz[r.clone()]);
+        let mut jb = [[0.0; LANES]; 3];
         for l in 0..LANES {
             let (dx, dy, dz) = (p.x - xs[l], p.y - ys[l], p.z - zs[l]);
             let r2 = dx * dx + dy * dy + dz * dz;
-            let inv_r2 = if r2 > 0.0 { 1.0 / r2 } else { 0.0 };
+            let inv_r2 = if SYM || r2 > 0.0 { 1.0 / r2 } else { 0.0 };
             let inv_r = inv_r2.sqrt();
             let inv_r3 = inv_r * inv_r2;
-            let t = 3.0 * (mxs[l] * dx + mys[l] * dy + mzs[l] * dz) * inv_r3 * inv_r2;
+            let a = 3.0 * inv_r3 * inv_r2;
+            let t = a * (mxs[l] * dx + mys[l] * dy + mzs[l] * dz);
             bx[l] += t * dx - mxs[l] * inv_r3;
             by[l] += t * dy - mys[l] * inv_r3;
             bz[l] += t * dz - mzs[l] * inv_r3;
+            let ti = a * (m.x * dx + m.y * dy + m.z * dz);
+            jb[0][l] = ti * dx - m.x * inv_r3;
+            jb[1][l] = ti * dy - m.y * inv_r3;
+            jb[2][l] = ti * dz - m.z * inv_r3;
+        }
+        if SYM {
+            for (dst, src) in [&mut *pbx, &mut *pby, &mut *pbz].into_iter().zip(&jb) {
+                for (d, v) in dst[c..c + LANES].iter_mut().zip(src) {
+                    *d += v;
+                }
+            }
         }
     }
-    b[0] += bx.iter().sum::<f64>();
-    b[1] += by.iter().sum::<f64>();
-    b[2] += bz.iter().sum::<f64>();
+    for l in 0..LANES {
+        acc.b[0][l] += bx[l];
+        acc.b[1][l] += by[l];
+        acc.b[2][l] += bz[l];
+    }
+}
+
+/// The rows of blocks `[first, last)` of `nb` blocks: each target block against itself (ordered
+/// pairs) and against every later block (each pair once), into `part`.
+fn sweep_rows(s: &Soa, rows: (usize, usize), with_force: bool, part: &mut Partial) {
+    let ns = s.len();
+    let block = |b: usize| (b * BLOCK, ((b + 1) * BLOCK).min(ns));
+    let nb = ns.div_ceil(BLOCK);
+    let mut energy = 0.0;
+    for bi in rows.0..rows.1 {
+        let (ilo, ihi) = block(bi);
+        for i in ilo..ihi {
+            let target = s.get(i);
+            let mut acc = Lanes::default();
+            if with_force {
+                pairs_all::<false>(s, ilo, ihi, target, &mut acc, part);
+                let mut own = Lanes::default();
+                for bj in bi + 1..nb {
+                    let (jlo, jhi) = block(bj);
+                    pairs_all::<true>(s, jlo, jhi, target, &mut own, part);
+                }
+                // Ordered pairs of the diagonal block count half, each unordered pair once.
+                energy += 0.5 * Lanes::total(&acc.u) + Lanes::total(&own.u);
+                for a in 0..3 {
+                    part.f[a][i] += Lanes::total(&acc.f[a]) + Lanes::total(&own.f[a]);
+                    part.b[a][i] += Lanes::total(&acc.b[a]) + Lanes::total(&own.b[a]);
+                }
+            } else {
+                pairs_field::<false>(s, ilo, ihi, target, &mut acc, part);
+                for bj in bi + 1..nb {
+                    let (jlo, jhi) = block(bj);
+                    pairs_field::<true>(s, jlo, jhi, target, &mut acc, part);
+                }
+                for a in 0..3 {
+                    part.b[a][i] += Lanes::total(&acc.b[a]);
+                }
+            }
+        }
+    }
+    part.u = energy;
+}
+
+/// Splits the `nb` block rows into at most `tasks` ranges of about equal pair counts (row b
+/// holds nb − b block pairs).
+fn balanced_rows(nb: usize, tasks: usize) -> Vec<(usize, usize)> {
+    let total = nb * (nb + 1) / 2;
+    let mut ranges = Vec::with_capacity(tasks);
+    let (mut first, mut done) = (0, 0);
+    for b in 0..nb {
+        done += nb - b;
+        if done * tasks >= total * (ranges.len() + 1) || b + 1 == nb {
+            ranges.push((first, b + 1));
+            first = b + 1;
+        }
+    }
+    ranges
 }
 
 impl DirectSum {
@@ -165,68 +312,68 @@ impl DirectSum {
         DirectSum {
             prefactor,
             soa: Soa::default(),
+            partials: Vec::new(),
         }
+    }
+
+    /// Sweeps all pairs into the per-task partials; returns how many partials were used.
+    fn sweep(&mut self, pos: &[DVec3], mom: &[DVec3], with_force: bool) -> usize {
+        self.soa.load(pos, mom);
+        let ns = self.soa.len();
+        let tasks = rayon::current_num_threads() * TASKS_PER_THREAD;
+        let rows = balanced_rows(ns.div_ceil(BLOCK), tasks);
+        if self.partials.len() < rows.len() {
+            self.partials.resize(rows.len(), Partial::default());
+        }
+        let s = &self.soa;
+        self.partials[..rows.len()]
+            .par_iter_mut()
+            .zip(&rows)
+            .for_each(|(part, &r)| {
+                part.reset(ns, with_force);
+                sweep_rows(s, r, with_force, part);
+            });
+        rows.len()
+    }
+
+    /// Σ over the used partials of component `a` of `pick` at particle `i`.
+    fn total(parts: &[Partial], i: usize, pick: impl Fn(&Partial) -> &[Vec<f64>; 3]) -> DVec3 {
+        let mut v = DVec3::ZERO;
+        for p in parts {
+            let c = pick(p);
+            v += DVec3::new(c[0][i], c[1][i], c[2][i]);
+        }
+        v
     }
 
     /// Field, force, torque and energy of all pairs.
     pub fn compute(&mut self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
-        let n = pos.len();
-        self.soa.load(pos, mom);
-        out.reset(n);
-        let (s, k) = (&self.soa, self.prefactor);
-        let ns = self.soa.len();
-        let energy: f64 = out
-            .field
-            .par_chunks_mut(TARGET_CHUNK)
-            .zip(out.force.par_chunks_mut(TARGET_CHUNK))
-            .zip(out.torque.par_chunks_mut(TARGET_CHUNK))
+        let used = self.sweep(pos, mom, true);
+        let (parts, k) = (&self.partials[..used], self.prefactor);
+        out.reset(pos.len());
+        out.field
+            .par_iter_mut()
+            .zip(&mut out.force)
+            .zip(&mut out.torque)
             .enumerate()
-            .map(|(c, ((fb, ff), ft))| {
-                let i0 = c * TARGET_CHUNK;
-                let mut acc = [Acc::default(); TARGET_CHUNK];
-                for lo in (0..ns).step_by(SOURCE_BLOCK) {
-                    let hi = (lo + SOURCE_BLOCK).min(ns);
-                    for (t, a) in acc.iter_mut().enumerate().take(fb.len()) {
-                        accumulate_all(s, lo, hi, pos[i0 + t], mom[i0 + t], a);
-                    }
-                }
-                let mut u = 0.0;
-                for t in 0..fb.len() {
-                    let a = &acc[t];
-                    fb[t] = k * DVec3::from_array(a.b);
-                    ff[t] = k * DVec3::from_array(a.f);
-                    ft[t] = mom[i0 + t].cross(fb[t]);
-                    u += a.u;
-                }
-                u
-            })
-            .sum();
-        out.energy = 0.5 * k * energy;
+            .for_each(|(i, ((b, f), t))| {
+                *b = k * Self::total(parts, i, |p| &p.b);
+                *f = k * Self::total(parts, i, |p| &p.f);
+                *t = mom[i].cross(*b);
+            });
+        out.energy = k * parts.iter().map(|p| p.u).sum::<f64>();
     }
 
     /// Only the field of the other dipoles at each particle, T.
     pub fn field(&mut self, pos: &[DVec3], mom: &[DVec3], field: &mut Vec<DVec3>) {
-        let n = pos.len();
-        self.soa.load(pos, mom);
+        let used = self.sweep(pos, mom, false);
+        let (parts, k) = (&self.partials[..used], self.prefactor);
         field.clear();
-        field.resize(n, DVec3::ZERO);
-        let (s, k, ns) = (&self.soa, self.prefactor, self.soa.len());
+        field.resize(pos.len(), DVec3::ZERO);
         field
-            .par_chunks_mut(TARGET_CHUNK)
+            .par_iter_mut()
             .enumerate()
-            .for_each(|(c, fb)| {
-                let i0 = c * TARGET_CHUNK;
-                let mut acc = [[0.0; 3]; TARGET_CHUNK];
-                for lo in (0..ns).step_by(SOURCE_BLOCK) {
-                    let hi = (lo + SOURCE_BLOCK).min(ns);
-                    for (t, a) in acc.iter_mut().enumerate().take(fb.len()) {
-                        accumulate_field(s, lo, hi, pos[i0 + t], a);
-                    }
-                }
-                for t in 0..fb.len() {
-                    fb[t] = k * DVec3::from_array(acc[t]);
-                }
-            });
+            .for_each(|(i, b)| *b = k * Self::total(parts, i, |p| &p.b));
     }
 }
 
@@ -288,6 +435,42 @@ pub(crate) mod tests {
             .iter()
             .zip(&out.field)
             .all(|(a, b)| (*a - *b).length() <= 1e-14 * b.length()));
+    }
+
+    #[test]
+    fn every_pair_is_counted_once_for_any_size() {
+        for n in [2usize, 3, 9, 257, 700] {
+            let (pos, mom) = random_config(n, n as u64);
+            let mut out = DipoleOutput::default();
+            let mut d = DirectSum::new(1.0);
+            d.compute(&pos, &mom, &mut out);
+            let mut field = Vec::new();
+            d.field(&pos, &mom, &mut field);
+            let mut u = 0.0;
+            for i in 0..n {
+                let (mut b, mut f) = (DVec3::ZERO, DVec3::ZERO);
+                for j in (0..n).filter(|&j| j != i) {
+                    b += dipole_field(1.0, pos[i] - pos[j], mom[j]);
+                    f += dipole_force(1.0, pos[i] - pos[j], mom[i], mom[j]);
+                    if j < i {
+                        u += dipole_energy(1.0, pos[i] - pos[j], mom[i], mom[j]);
+                    }
+                }
+                assert!((b - out.field[i]).length() < 1e-10 * b.length(), "{n} {i}");
+                assert!((b - field[i]).length() < 1e-10 * b.length(), "{n} {i}");
+                assert!((f - out.force[i]).length() < 1e-10 * f.length(), "{n} {i}");
+            }
+            assert!((u - out.energy).abs() < 1e-10 * u.abs(), "{n}");
+        }
+    }
+
+    #[test]
+    fn balanced_rows_cover_every_block_row_once() {
+        for (nb, tasks) in [(1, 8), (7, 8), (40, 8), (40, 3), (391, 8)] {
+            let r = balanced_rows(nb, tasks);
+            assert!(r.len() <= tasks && r[0].0 == 0 && r.last().unwrap().1 == nb);
+            assert!(r.windows(2).all(|w| w[0].1 == w[1].0 && w[0].0 < w[0].1));
+        }
     }
 
     #[test]
