@@ -212,6 +212,10 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             save(&sim, &frames, &rows, next_frame)?;
             bar.abandon();
             eprintln!(
+                "steps limited by: {:?}; rejected by: {:?}",
+                sim.state.step_limiters, sim.state.step_rejections
+            );
+            eprintln!(
                 "stopped at t = {:.6e} s after {} steps; checkpoint written: continue with `magbeads run --out {} --resume`",
                 sim.state.time_s,
                 sim.state.steps,
@@ -354,6 +358,8 @@ fn write_final(
         "dt_max_s": st.dt_range_s[1],
         "induction_iterations": st.induction_iterations,
         "cg_iterations": st.cg_iterations,
+        "step_limiters": st.step_limiters,
+        "step_rejections": st.step_rejections,
         "stage_times_s": sim.times,
         "dipole_solver": {
             "name": sim.solver_report.name,

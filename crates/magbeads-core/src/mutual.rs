@@ -2,6 +2,13 @@
 //! other beads at bead i (physics.md §3). Solved by a relaxed fixed-point (Picard) iteration,
 //! warm-started from the previous moments, with divergence detection: touching high-χ point
 //! dipoles can have a spectral radius ρ(αT) > 1 (the "polarisation catastrophe").
+//!
+//! Near/far splitting: the strong coupling is between close beads (a chain), the far field
+//! changes little from one iteration to the next. Each outer iteration evaluates the full field
+//! once through the dipolar solver, keeps its far part (full minus the exact sum over the given
+//! near pairs) fixed and iterates the near part alone, a cheap sparse sum, to convergence. The
+//! fixed point is the same; the full evaluations (the expensive part) drop from the ~6 of plain
+//! Picard to 2–3 per solve.
 
 use crate::dipole::DipoleSolver;
 use crate::moment::MomentLaw;
@@ -26,7 +33,7 @@ impl Default for InductionSettings {
     fn default() -> Self {
         InductionSettings {
             enabled: true,
-            tolerance: 1e-8,
+            tolerance: 1e-6,
             max_iterations: 200,
             relaxation: 1.0,
         }
@@ -36,8 +43,10 @@ impl Default for InductionSettings {
 /// Outcome of a converged solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct InductionReport {
-    /// Iterations used (field evaluations).
+    /// Iterations used (full field evaluations).
     pub iterations: usize,
+    /// Iterations of the near part alone between full evaluations.
+    pub near_iterations: usize,
     /// Final relative change max |Δm| / max |m|.
     pub residual: f64,
 }
@@ -54,16 +63,103 @@ pub struct InductionError {
     pub reason: &'static str,
 }
 
+/// Watches a sequence of relative changes for divergence.
+struct Divergence {
+    growing: usize,
+    last: f64,
+}
+
+impl Divergence {
+    fn new() -> Divergence {
+        Divergence {
+            growing: 0,
+            last: f64::INFINITY,
+        }
+    }
+
+    /// Records the change of iteration `it`; an error if it is not finite or stopped shrinking.
+    fn check(&mut self, it: usize, residual: f64) -> Result<(), InductionError> {
+        if !residual.is_finite() {
+            return Err(InductionError {
+                iterations: it,
+                residual,
+                reason: "non-finite moments",
+            });
+        }
+        self.growing = if residual > 0.99 * self.last {
+            self.growing + 1
+        } else {
+            0
+        };
+        if self.growing >= 5 {
+            return Err(InductionError {
+                iterations: it,
+                residual,
+                reason: "the change stopped shrinking for 5 iterations in a row",
+            });
+        }
+        self.last = residual;
+        Ok(())
+    }
+}
+
+/// One relaxed Picard update m ← m + ω(M(B_ext + B) − m) with `field(i)` the beads' field at
+/// bead i; returns the relative change max |Δm| / max |m|.
+fn update(
+    law: &MomentLaw,
+    omega: f64,
+    b_ext: &[DVec3],
+    field: impl Fn(usize) -> DVec3,
+    moments: &mut [DVec3],
+) -> f64 {
+    let (mut dmax, mut mmax) = (0.0f64, 0.0f64);
+    for i in 0..moments.len() {
+        let target = law.moment(b_ext[i] + field(i));
+        let new = moments[i] + omega * (target - moments[i]);
+        dmax = dmax.max((new - moments[i]).length());
+        mmax = mmax.max(new.length());
+        moments[i] = new;
+    }
+    if mmax > 0.0 {
+        dmax / mmax
+    } else {
+        0.0
+    }
+}
+
+/// Scratch arrays of the near/far split, allocated once.
+#[derive(Clone, Debug, Default)]
+pub struct InductionWorkspace {
+    far: Vec<DVec3>,
+    near: Vec<DVec3>,
+}
+
+/// Exact field of the near pairs with moments `m`, into `out` (T).
+fn near_field(prefactor: f64, pos: &[DVec3], m: &[DVec3], pairs: &[(u32, u32)], out: &mut [DVec3]) {
+    out.fill(DVec3::ZERO);
+    for &(i, j) in pairs {
+        let (i, j) = (i as usize, j as usize);
+        let r = pos[i] - pos[j];
+        out[i] += crate::dipole::dipole_field(prefactor, r, m[j]);
+        out[j] += crate::dipole::dipole_field(prefactor, -r, m[i]);
+    }
+}
+
 /// Solves the moments in place. `b_ext` is the applied field at each bead (T); `moments` holds
-/// the starting guess (A·m²) and receives the solution; `field` is scratch for the beads' field.
+/// the starting guess (A·m²) and receives the solution; `field` receives the beads' field at
+/// the solution's last full evaluation; `near_pairs` (each pair once, may be empty) are the
+/// pairs iterated between full evaluations, `ws` their scratch.
+#[allow(clippy::too_many_arguments)]
 pub fn solve(
     solver: &mut DipoleSolver,
     law: &MomentLaw,
     settings: &InductionSettings,
     pos: &[DVec3],
     b_ext: &[DVec3],
+    near_pairs: &[(u32, u32)],
     moments: &mut Vec<DVec3>,
     field: &mut Vec<DVec3>,
+    ws: &mut InductionWorkspace,
 ) -> Result<InductionReport, InductionError> {
     let n = pos.len();
     moments.resize(n, DVec3::ZERO);
@@ -73,50 +169,47 @@ pub fn solve(
         }
         return Ok(InductionReport::default());
     }
-    let omega = settings.relaxation;
-    let mut growing = 0;
-    let mut last = f64::INFINITY;
+    let (omega, tol, k) = (settings.relaxation, settings.tolerance, solver.prefactor());
+    let mut outer = Divergence::new();
+    let mut inner_total = 0;
+    ws.far.resize(n, DVec3::ZERO);
+    ws.near.resize(n, DVec3::ZERO);
     for it in 1..=settings.max_iterations {
         solver.field(pos, moments, field);
-        let (mut dmax, mut mmax) = (0.0f64, 0.0f64);
-        for i in 0..n {
-            let target = law.moment(b_ext[i] + field[i]);
-            let new = moments[i] + omega * (target - moments[i]);
-            dmax = dmax.max((new - moments[i]).length());
-            mmax = mmax.max(new.length());
-            moments[i] = new;
+        if !near_pairs.is_empty() {
+            // The far part at these moments, held fixed while the near part is iterated.
+            near_field(k, pos, moments, near_pairs, &mut ws.near);
+            for ((f, b), nb) in ws.far.iter_mut().zip(field.iter()).zip(&ws.near) {
+                *f = *b - *nb;
+            }
         }
-        let residual = if mmax > 0.0 { dmax / mmax } else { 0.0 };
-        if !residual.is_finite() {
-            return Err(InductionError {
-                iterations: it,
-                residual,
-                reason: "non-finite moments",
-            });
-        }
-        if residual <= settings.tolerance {
+        let residual = update(law, omega, b_ext, |i| field[i], moments);
+        outer.check(it, residual)?;
+        if residual <= tol {
             return Ok(InductionReport {
                 iterations: it,
+                near_iterations: inner_total,
                 residual,
             });
         }
-        growing = if residual > 0.99 * last {
-            growing + 1
-        } else {
-            0
-        };
-        if growing >= 5 {
-            return Err(InductionError {
-                iterations: it,
-                residual,
-                reason: "the change stopped shrinking for 5 iterations in a row",
-            });
+        if near_pairs.is_empty() {
+            continue;
         }
-        last = residual;
+        let mut inner = Divergence::new();
+        for _ in 0..settings.max_iterations {
+            inner_total += 1;
+            near_field(k, pos, moments, near_pairs, &mut ws.near);
+            let (far, near) = (&ws.far, &ws.near);
+            let change = update(law, omega, b_ext, |i| far[i] + near[i], moments);
+            inner.check(inner_total, change)?;
+            if change <= 0.1 * tol {
+                break;
+            }
+        }
     }
     Err(InductionError {
         iterations: settings.max_iterations,
-        residual: last,
+        residual: outer.last,
         reason: "iteration limit reached",
     })
 }
@@ -138,14 +231,20 @@ mod tests {
         let mut solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
         let b_ext = vec![b0; pos.len()];
         let (mut m, mut f) = (Vec::new(), Vec::new());
+        let settings = InductionSettings {
+            tolerance: 1e-10,
+            ..InductionSettings::default()
+        };
         let r = solve(
             &mut solver,
             &law,
-            &InductionSettings::default(),
+            &settings,
             pos,
             &b_ext,
+            &[],
             &mut m,
             &mut f,
+            &mut InductionWorkspace::default(),
         )?;
         Ok((m, r))
     }
@@ -191,6 +290,61 @@ mod tests {
             let b_loc = DVec3::new(0.1, 0.0, 1.0) + out.field[i];
             assert!(m[i].cross(b_loc).length() < 1e-9 * m[i].length() * b_loc.length());
         }
+    }
+
+    #[test]
+    fn the_near_far_split_reaches_the_same_moments_with_fewer_full_evaluations() {
+        // Five touching chains of 8 beads, 5 µm apart, tilted field.
+        let mut pos = Vec::new();
+        for c in 0..5 {
+            for k in 0..8 {
+                pos.push(DVec3::new(
+                    5e-6 * c as f64,
+                    0.3e-6 * c as f64,
+                    2.0e-6 * k as f64,
+                ));
+            }
+        }
+        let law = MomentLaw::sphere(1e-6, 0.8, f64::MAX, Saturation::Clip, true);
+        let b_ext = vec![DVec3::new(0.05, 0.0, 0.3); pos.len()];
+        let mut pairs = Vec::new();
+        for i in 0..pos.len() {
+            for j in 0..i {
+                if (pos[i] - pos[j]).length() < 4e-6 {
+                    pairs.push((j as u32, i as u32));
+                }
+            }
+        }
+        let solve_with = |near: &[(u32, u32)]| {
+            let mut solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
+            let (mut m, mut f) = (Vec::new(), Vec::new());
+            let settings = InductionSettings::default();
+            let r = solve(
+                &mut solver,
+                &law,
+                &settings,
+                &pos,
+                &b_ext,
+                near,
+                &mut m,
+                &mut f,
+                &mut InductionWorkspace::default(),
+            )
+            .unwrap();
+            (m, r)
+        };
+        let (plain, rp) = solve_with(&[]);
+        let (split, rs) = solve_with(&pairs);
+        let scale = plain.iter().map(|m| m.length()).fold(0.0, f64::max);
+        let diff = plain
+            .iter()
+            .zip(&split)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-7 * scale, "{diff:e} of {scale:e}");
+        println!("plain Picard {rp:?}; split {rs:?}");
+        assert!(rs.iterations < rp.iterations, "{rs:?} vs {rp:?}");
+        assert!(rs.near_iterations > 0 && rp.near_iterations == 0);
     }
 
     #[test]

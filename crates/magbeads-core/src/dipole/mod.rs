@@ -106,6 +106,16 @@ impl DipoleSolver {
         }
     }
 
+    /// Prefactor of the kernels: µ0/4π (SI) or 1 (reduced units).
+    pub fn prefactor(&self) -> f64 {
+        match self {
+            DipoleSolver::Direct(s) => s.prefactor,
+            DipoleSolver::Ewald(s) => s.prefactor,
+            DipoleSolver::P3m(s) => s.prefactor,
+            DipoleSolver::OpenP3m(s) => s.prefactor,
+        }
+    }
+
     /// Short name for reports.
     pub fn name(&self) -> &'static str {
         match self {

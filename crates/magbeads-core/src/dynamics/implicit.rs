@@ -2,7 +2,8 @@
 //! (I − dt/ζ · J) Δ = dt · v. J couples only beads closer than the near cut-off, so the system
 //! splits into independent blocks, one per connected cluster (chains): each is solved by a
 //! dense Cholesky factorisation (nalgebra); clusters larger than [`DENSE_LIMIT`] beads by
-//! Jacobi-preconditioned conjugate gradients.
+//! conjugate gradients preconditioned with the inverse 3×3 diagonal blocks (block Jacobi),
+//! started from the caller's guess.
 //! The matrix is symmetric; it is positive definite exactly when dt resolves every unstable
 //! mode of the near field (dt·λ/ζ < 1 for all eigenvalues λ > 0 of J). Negative curvature is
 //! reported, and the step controller then shrinks dt.
@@ -29,7 +30,7 @@ pub struct CgWorkspace {
     p: Vec<DVec3>,
     ap: Vec<DVec3>,
     jp: Vec<DVec3>,
-    diag: Vec<DVec3>,
+    diag: Vec<glam::DMat3>,
     parent: Vec<usize>,
     members: Vec<Vec<u32>>,
     local: Vec<usize>,
@@ -125,8 +126,8 @@ fn dot(a: &[DVec3], b: &[DVec3]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x.dot(*y)).sum()
 }
 
-/// Solves (I − c·J) x = rhs for x, c = dt/ζ (m/N·…), to relative residual `tol`; returns the
-/// iterations used.
+/// Solves (I − c·J) x = rhs for x, c = dt/ζ (m/N·…), to relative residual `tol`, starting
+/// from `x` when it has one entry per bead (from zero otherwise); returns the iterations used.
 pub fn solve(
     jac: &Jacobian,
     c: f64,
@@ -137,26 +138,38 @@ pub fn solve(
     max_iter: usize,
 ) -> Result<usize, NotPositiveDefinite> {
     let n = rhs.len();
-    x.clear();
-    x.resize(n, DVec3::ZERO);
+    if x.len() != n || x.iter().any(|v| !v.is_finite()) {
+        x.clear();
+        x.resize(n, DVec3::ZERO);
+    }
     for v in [&mut ws.r, &mut ws.z, &mut ws.p, &mut ws.ap, &mut ws.jp] {
         v.clear();
         v.resize(n, DVec3::ZERO);
     }
-    jac.diagonal_entries(&mut ws.diag);
+    jac.diagonal_blocks(&mut ws.diag);
     for d in ws.diag.iter_mut() {
-        *d = DVec3::ONE - c * *d;
-        if d.min_element() <= 0.0 {
+        let a = glam::DMat3::IDENTITY - c * *d;
+        // A diagonal block of a positive definite matrix is positive definite.
+        let minor2 = a.x_axis.x * a.y_axis.y - a.y_axis.x * a.x_axis.y;
+        if a.x_axis.x <= 0.0 || minor2 <= 0.0 || a.determinant() <= 0.0 {
             return Err(NotPositiveDefinite);
         }
+        *d = a.inverse();
     }
-    ws.r.copy_from_slice(rhs);
     let norm0 = dot(rhs, rhs).sqrt();
     if norm0 == 0.0 {
+        x.fill(DVec3::ZERO);
+        return Ok(0);
+    }
+    jac.apply(x, &mut ws.jp);
+    for i in 0..n {
+        ws.r[i] = rhs[i] - (x[i] - c * ws.jp[i]);
+    }
+    if dot(&ws.r, &ws.r).sqrt() <= tol * norm0 {
         return Ok(0);
     }
     for i in 0..n {
-        ws.z[i] = ws.r[i] / ws.diag[i];
+        ws.z[i] = ws.diag[i] * ws.r[i];
     }
     ws.p.copy_from_slice(&ws.z);
     let mut rz = dot(&ws.r, &ws.z);
@@ -182,7 +195,7 @@ pub fn solve(
             return Ok(it);
         }
         for i in 0..n {
-            ws.z[i] = ws.r[i] / ws.diag[i];
+            ws.z[i] = ws.diag[i] * ws.r[i];
         }
         let rz_new = dot(&ws.r, &ws.z);
         let beta = rz_new / rz;

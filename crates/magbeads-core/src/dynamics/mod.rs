@@ -11,6 +11,7 @@
 //! controlled by how fast the configuration changes — relative displacements of neighbours, the
 //! motion relative to the median bead, the overlap — never by the common drift of the array.
 
+pub mod closing;
 pub mod implicit;
 pub mod near;
 pub mod neighbors;
@@ -100,6 +101,18 @@ pub struct State {
     pub induction_iterations: u64,
     /// Total conjugate-gradient iterations.
     pub cg_iterations: u64,
+    /// How many accepted steps each step criterion limited.
+    #[serde(default)]
+    pub step_limiters: std::collections::BTreeMap<String, u64>,
+    /// How many rejected step attempts each criterion caused.
+    #[serde(default)]
+    pub step_rejections: std::collections::BTreeMap<String, u64>,
+    /// Displacements of the last step attempt, m (the iterative solver's starting guess).
+    #[serde(default)]
+    pub last_delta: Vec<DVec3>,
+    /// Step size of `last_delta`, s.
+    #[serde(default)]
+    pub last_delta_dt_s: f64,
 }
 
 /// Wall-clock seconds spent in each stage.
@@ -226,6 +239,9 @@ pub struct Simulation {
     rhs: Vec<DVec3>,
     delta: Vec<DVec3>,
     cg: implicit::CgWorkspace,
+    closing: closing::ClosingSet,
+    near_pairs: Vec<(u32, u32)>,
+    induction_ws: mutual::InductionWorkspace,
     scratch: Vec<f64>,
 }
 
@@ -259,6 +275,10 @@ impl Simulation {
             dt_range_s: [f64::INFINITY, 0.0],
             induction_iterations: 0,
             cg_iterations: 0,
+            step_limiters: Default::default(),
+            step_rejections: Default::default(),
+            last_delta: Vec::new(),
+            last_delta_dt_s: 0.0,
         };
         Simulation {
             magnet,
@@ -283,6 +303,9 @@ impl Simulation {
             rhs: Vec::new(),
             delta: Vec::new(),
             cg: implicit::CgWorkspace::default(),
+            closing: closing::ClosingSet::default(),
+            near_pairs: Vec::new(),
+            induction_ws: mutual::InductionWorkspace::default(),
             scratch: Vec::new(),
         }
     }
@@ -378,14 +401,23 @@ impl Simulation {
         e.b_ext.clear();
         e.b_ext.extend(e.samples.iter().map(|f| f.b));
         let t2 = Instant::now();
+        let near = (self.settings.near_cutoff * a).powi(2);
+        self.near_pairs.clear();
+        self.near_pairs.extend(
+            self.pairs
+                .iter()
+                .filter(|&&(i, j)| (s.pos[i as usize] - s.pos[j as usize]).length_squared() < near),
+        );
         e.induction = mutual::solve(
             &mut self.solver,
             &self.law,
             &self.induction,
             &s.pos,
             &e.b_ext,
+            &self.near_pairs,
             &mut s.moment,
             &mut e.b_beads,
+            &mut self.induction_ws,
         )?;
         s.induction_iterations += e.induction.iterations as u64;
         let t3 = Instant::now();
@@ -402,7 +434,6 @@ impl Simulation {
             );
             self.jac.diagonal[i] = jw;
         }
-        let near = (self.settings.near_cutoff * a).powi(2);
         let prefactor = crate::constants::MU0_OVER_4PI;
         for &(i, j) in &self.pairs {
             let (iu, ju) = (i as usize, j as usize);
@@ -418,7 +449,7 @@ impl Simulation {
                 e.force[ju] -= f;
                 block += near::contact_block(k, r);
             }
-            self.jac.pairs.push((i, j, block));
+            self.jac.pairs.push((i, j, near::stable_part(block)));
         }
         for i in 0..n {
             e.velocity
@@ -444,10 +475,18 @@ impl Simulation {
                 worst = (r, why);
             }
         };
+        let closing = self.closing.closing_pairs();
         for &(i, j) in &self.pairs {
             let (iu, ju) = (i as usize, j as usize);
             let d = (s.pos[iu] - s.pos[ju]).length();
-            let limit = (0.5 * (d - 2.0 * a)).max(set.max_relative_displacement * a);
+            // A pair whose contact closes in this step (solved with its spring) may close the
+            // whole gap; others at most half of it, so that a collision is approached and seen.
+            let limit = if closing.contains(&(i, j)) {
+                d - 2.0 * a + set.max_overlap * a
+            } else {
+                0.5 * (d - 2.0 * a)
+            }
+            .max(set.max_relative_displacement * a);
             take(
                 (delta[iu] - delta[ju]).length() / limit,
                 "neighbour approach",
@@ -487,23 +526,12 @@ impl Simulation {
     pub fn step(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
         self.evaluate()?;
         let t0 = Instant::now();
-        let zeta = self.friction();
         loop {
             let remaining = t_limit - self.state.time_s;
             let dt = self.state.dt_s.min(remaining);
             let truncated = dt < self.state.dt_s;
-            self.rhs.clear();
-            self.rhs.extend(self.eval.velocity.iter().map(|v| *v * dt));
             let mut delta = std::mem::take(&mut self.delta);
-            let solved = implicit::solve_blocks(
-                &self.jac,
-                dt / zeta,
-                &self.rhs,
-                &mut delta,
-                &mut self.cg,
-                1e-10,
-                500,
-            );
+            let solved = self.solve_with_closing_contacts(dt, &mut delta);
             let (ratio, why) = match solved {
                 Ok(it) => {
                     self.state.cg_iterations += it as u64;
@@ -531,11 +559,17 @@ impl Simulation {
                 } else {
                     why
                 };
+                *s.step_limiters.entry(self.limiter.to_string()).or_default() += 1;
                 self.delta = delta;
                 break;
             }
             self.delta = delta;
             self.state.rejected += 1;
+            *self
+                .state
+                .step_rejections
+                .entry(why.to_string())
+                .or_default() += 1;
             self.state.dt_s = dt * (0.7 / ratio).clamp(0.05, 0.7);
             if self.state.dt_s < self.settings.dt_min_s {
                 return Err(DynamicsError::StepTooSmall {
@@ -548,6 +582,51 @@ impl Simulation {
         self.remove_washed_out();
         self.times.integrate_s += t0.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Solves the implicit system for the displacements of a step of `dt` (s) into `delta`,
+    /// with the contacts that close during the step (an active set, at most
+    /// `CLOSING_ITERATIONS` solves). Returns the CG iterations used.
+    fn solve_with_closing_contacts(
+        &mut self,
+        dt: f64,
+        delta: &mut Vec<DVec3>,
+    ) -> Result<usize, implicit::NotPositiveDefinite> {
+        const CLOSING_ITERATIONS: usize = 4;
+        let c = dt / self.friction();
+        let (a, k) = (self.radius, self.settings.contact_stiffness_n_per_m);
+        self.closing.start(&self.jac);
+        // The last trial's displacements, rescaled to this dt, start the iterative solver.
+        delta.clear();
+        if self.state.last_delta_dt_s > 0.0 {
+            let scale = dt / self.state.last_delta_dt_s;
+            delta.extend(self.state.last_delta.iter().map(|d| *d * scale));
+        }
+        let mut iterations = 0;
+        for _ in 0..CLOSING_ITERATIONS {
+            self.rhs.clear();
+            self.rhs.extend(self.eval.velocity.iter().map(|v| *v * dt));
+            let pos = &self.state.pos;
+            self.closing
+                .apply(pos, k, a, &self.walls, c, &mut self.jac, &mut self.rhs);
+            let solved =
+                implicit::solve_blocks(&self.jac, c, &self.rhs, delta, &mut self.cg, 1e-10, 500);
+            match solved {
+                Ok(it) => iterations += it,
+                Err(e) => {
+                    self.closing.restore(&mut self.jac);
+                    return Err(e);
+                }
+            }
+            if !self.closing.update(pos, delta, &self.pairs, &self.walls, a) {
+                break;
+            }
+        }
+        self.closing.restore(&mut self.jac);
+        self.state.last_delta.clear();
+        self.state.last_delta.extend_from_slice(delta);
+        self.state.last_delta_dt_s = dt;
+        Ok(iterations)
     }
 
     /// Removes beads that left through an open end (|y| > half length), keeping the order.
@@ -566,6 +645,8 @@ impl Simulation {
         let mut it = keep.iter();
         s.ids.retain(|_| *it.next().unwrap());
         s.washed_out += before - s.pos.len();
+        s.last_delta.clear();
+        s.last_delta_dt_s = 0.0;
     }
 
     /// Largest bead–bead or bead–wall overlap of the current state, m.

@@ -44,18 +44,13 @@ impl Jacobian {
         }
     }
 
-    /// Diagonal of J, per bead (sum of the blocks' diagonals).
-    pub fn diagonal_entries(&self, out: &mut Vec<DVec3>) {
+    /// The 3×3 diagonal blocks ∂F_i/∂r_i of J, per bead (walls plus every pair of the bead), N/m.
+    pub fn diagonal_blocks(&self, out: &mut Vec<DMat3>) {
         out.clear();
-        out.extend(
-            self.diagonal
-                .iter()
-                .map(|d| DVec3::new(d.x_axis.x, d.y_axis.y, d.z_axis.z)),
-        );
+        out.extend_from_slice(&self.diagonal);
         for &(i, j, k) in &self.pairs {
-            let dk = DVec3::new(k.x_axis.x, k.y_axis.y, k.z_axis.z);
-            out[i as usize] += dk;
-            out[j as usize] += dk;
+            out[i as usize] += k;
+            out[j as usize] += k;
         }
     }
 }
@@ -88,6 +83,32 @@ pub fn dipole_block(prefactor: f64, r: DVec3, mi: DVec3, mj: DVec3) -> DMat3 {
     }
     let m = DMat3::from_cols(cols[0], cols[1], cols[2]);
     0.5 * (m + m.transpose())
+}
+
+/// The stable part of a symmetric pair block: K with its positive eigenvalues set to zero, N/m.
+///
+/// A pair block K enters J as [[K, −K], [−K, K]], which is negative semi-definite exactly when
+/// K is. A positive eigenvalue of K is a locally unstable mode (two beads attracting each other
+/// ever more strongly as they approach); treating it implicitly makes (I − dt/ζ·J) indefinite
+/// once dt exceeds the mode's growth time, so the integrator keeps it explicit instead.
+pub fn stable_part(k: DMat3) -> DMat3 {
+    // −K positive semi-definite ⇔ all principal minors of −K ≥ 0 (checked via the leading
+    // ones with a small margin; the eigen-decomposition below handles every other case).
+    let m = -k;
+    let minor2 = m.x_axis.x * m.y_axis.y - m.y_axis.x * m.x_axis.y;
+    if m.x_axis.x > 0.0 && minor2 > 0.0 && m.determinant() > 0.0 {
+        return k;
+    }
+    let a = nalgebra::Matrix3::from_fn(|r, c| k.col(c)[r]);
+    let eig = nalgebra::SymmetricEigen::new(a);
+    let mut out = DMat3::ZERO;
+    for (l, v) in eig.eigenvalues.iter().zip(eig.eigenvectors.column_iter()) {
+        if *l < 0.0 {
+            let v = DVec3::new(v[0], v[1], v[2]);
+            out += *l * DMat3::from_cols(v * v.x, v * v.y, v * v.z);
+        }
+    }
+    out
 }
 
 impl Walls {
@@ -144,6 +165,34 @@ mod tests {
             - contact_force(100.0, rc - DVec3::new(0.0, 0.0, 1e-10), 2e-6))
             / 2e-10;
         assert!((fd.z - kc.z_axis.z).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_stable_part_keeps_only_negative_modes() {
+        // Two beads along the field attract more strongly as they approach: the axial mode is
+        // unstable (positive), the lateral ones are restoring (negative).
+        let m = DVec3::new(0.0, 0.0, 1.2e-12);
+        let k = dipole_block(1e-7, DVec3::new(0.0, 0.0, 2.5e-6), m, m);
+        assert!(k.z_axis.z > 0.0 && k.x_axis.x < 0.0);
+        let s = stable_part(k);
+        assert!(s.z_axis.z.abs() < 1e-12 * k.z_axis.z);
+        assert!((s.x_axis.x - k.x_axis.x).abs() < 1e-12 * k.x_axis.x.abs());
+        // A contact spring dominates: the block is stable and comes back unchanged.
+        let kc = k + contact_block(100.0, DVec3::new(0.0, 0.0, 2.5e-6));
+        assert_eq!(stable_part(kc), kc);
+        // A rotated unstable block: K − stable part is positive semi-definite, stable part NSD.
+        let r = DMat3::from_rotation_y(0.7) * DMat3::from_rotation_x(0.3);
+        let kr = r * k * r.transpose();
+        let (sr, rest) = (stable_part(kr), kr - stable_part(kr));
+        for v in [
+            DVec3::X,
+            DVec3::Y,
+            DVec3::Z,
+            DVec3::ONE,
+            DVec3::new(1.0, -2.0, 0.5),
+        ] {
+            assert!(v.dot(sr * v) <= 1e-20 && v.dot(rest * v) >= -1e-20);
+        }
     }
 
     #[test]
