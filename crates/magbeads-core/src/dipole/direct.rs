@@ -8,9 +8,12 @@ use super::DipoleOutput;
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Particles per block; a block's 12 arrays (positions, moments, partner accumulators) take
-/// 24 KiB and stay in L1 while a target block sweeps over it.
+/// Most particles per block; a block's 12 arrays (positions, moments, partner accumulators)
+/// then take 24 KiB and stay in L1 while a target block sweeps over it.
 const BLOCK: usize = 256;
+/// Fewest particles per block (smaller systems get smaller blocks, so that every thread has
+/// several block rows to work on).
+const MIN_BLOCK: usize = 32;
 /// Parallel tasks per thread, for load balance on a noisy machine.
 const TASKS_PER_THREAD: usize = 4;
 
@@ -250,12 +253,12 @@ fn pairs_field<const SYM: bool>(
     }
 }
 
-/// The rows of blocks `[first, last)` of `nb` blocks: each target block against itself (ordered
+/// The rows of blocks `[first, last)` of size `bs`: each target block against itself (ordered
 /// pairs) and against every later block (each pair once), into `part`.
-fn sweep_rows(s: &Soa, rows: (usize, usize), with_force: bool, part: &mut Partial) {
+fn sweep_rows(s: &Soa, bs: usize, rows: (usize, usize), with_force: bool, part: &mut Partial) {
     let ns = s.len();
-    let block = |b: usize| (b * BLOCK, ((b + 1) * BLOCK).min(ns));
-    let nb = ns.div_ceil(BLOCK);
+    let block = |b: usize| (b * bs, ((b + 1) * bs).min(ns));
+    let nb = ns.div_ceil(bs);
     let mut energy = 0.0;
     for bi in rows.0..rows.1 {
         let (ilo, ihi) = block(bi);
@@ -321,7 +324,10 @@ impl DirectSum {
         self.soa.load(pos, mom);
         let ns = self.soa.len();
         let tasks = rayon::current_num_threads() * TASKS_PER_THREAD;
-        let rows = balanced_rows(ns.div_ceil(BLOCK), tasks);
+        let bs = (ns / (2 * tasks))
+            .next_multiple_of(LANES)
+            .clamp(MIN_BLOCK, BLOCK);
+        let rows = balanced_rows(ns.div_ceil(bs), tasks);
         if self.partials.len() < rows.len() {
             self.partials.resize(rows.len(), Partial::default());
         }
@@ -331,7 +337,7 @@ impl DirectSum {
             .zip(&rows)
             .for_each(|(part, &r)| {
                 part.reset(ns, with_force);
-                sweep_rows(s, r, with_force, part);
+                sweep_rows(s, bs, r, with_force, part);
             });
         rows.len()
     }

@@ -13,6 +13,7 @@
 
 pub mod closing;
 pub mod implicit;
+mod inertial;
 pub mod near;
 pub mod neighbors;
 pub mod placement;
@@ -56,6 +57,26 @@ pub struct DynamicsSettings {
     pub watch_cutoff: f64,
     /// Gravity and buoyancy along −z.
     pub gravity: bool,
+    /// Which integrator advances the beads.
+    pub integrator: Integrator,
+    /// Fixed step of the inertial integrator, s (0: automatic, a tenth of the contact
+    /// oscillation time √(m/k)).
+    pub inertial_dt_s: f64,
+    /// Yade-style local damping λ of the inertial integrator (0 ≤ λ < 1): each force component
+    /// is reduced by λ|F| against the bead's velocity.
+    pub local_damping: f64,
+}
+
+/// How the beads are advanced in time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Inertialess v = u + F/ζ, linearly implicit with adaptive steps (the default).
+    #[default]
+    Overdamped,
+    /// Newton's equations with Stokes drag, leapfrog (velocity Verlet) with fixed steps of
+    /// nanoseconds: for comparison with the overdamped model on short runs.
+    Inertial,
 }
 
 impl Default for DynamicsSettings {
@@ -72,6 +93,9 @@ impl Default for DynamicsSettings {
             near_cutoff: 4.0,
             watch_cutoff: 10.0,
             gravity: false,
+            integrator: Integrator::Overdamped,
+            inertial_dt_s: 0.0,
+            local_damping: 0.0,
         }
     }
 }
@@ -113,6 +137,9 @@ pub struct State {
     /// Step size of `last_delta`, s.
     #[serde(default)]
     pub last_delta_dt_s: f64,
+    /// Bead velocities of the inertial integrator half a step back, m/s (empty otherwise).
+    #[serde(default)]
+    pub velocity: Vec<DVec3>,
 }
 
 /// Wall-clock seconds spent in each stage.
@@ -211,6 +238,8 @@ pub struct Simulation {
     pub half_length: f64,
     /// Bead radius, m.
     pub radius: f64,
+    /// Bead mass, kg (used by the inertial integrator only).
+    pub mass: f64,
     /// Buoyant weight along z, N (zero without gravity).
     pub weight: DVec3,
     /// Dipolar solver.
@@ -255,6 +284,7 @@ impl Simulation {
         walls: Walls,
         half_length: f64,
         radius: f64,
+        mass: f64,
         weight: DVec3,
         solver: DipoleSolver,
         dipoles: crate::scenario::DipolesSpec,
@@ -279,6 +309,7 @@ impl Simulation {
             step_rejections: Default::default(),
             last_delta: Vec::new(),
             last_delta_dt_s: 0.0,
+            velocity: Vec::new(),
         };
         Simulation {
             magnet,
@@ -287,6 +318,7 @@ impl Simulation {
             walls,
             half_length,
             radius,
+            mass,
             weight,
             solver,
             dipoles,
@@ -451,9 +483,13 @@ impl Simulation {
             }
             self.jac.pairs.push((i, j, near::stable_part(block)));
         }
-        for i in 0..n {
-            e.velocity
-                .push(self.flow.velocity(s.pos[i]) + e.force[i] / zeta);
+        if self.settings.integrator == Integrator::Inertial && s.velocity.len() == n {
+            e.velocity.extend_from_slice(&s.velocity);
+        } else {
+            for i in 0..n {
+                e.velocity
+                    .push(self.flow.velocity(s.pos[i]) + e.force[i] / zeta);
+            }
         }
         let t4 = Instant::now();
         self.times.neighbors_s += (t1 - t0).as_secs_f64();
@@ -522,8 +558,17 @@ impl Simulation {
         worst
     }
 
-    /// Advances by one accepted step of at most `t_limit − time` (s).
+    /// Advances by one accepted step of at most `t_limit − time` (s), with the integrator of
+    /// the settings.
     pub fn step(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
+        match self.settings.integrator {
+            Integrator::Overdamped => self.step_overdamped(t_limit),
+            Integrator::Inertial => self.step_inertial(t_limit),
+        }
+    }
+
+    /// One accepted step of the overdamped, linearly implicit integrator.
+    fn step_overdamped(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
         self.evaluate()?;
         let t0 = Instant::now();
         loop {
@@ -630,7 +675,7 @@ impl Simulation {
     }
 
     /// Removes beads that left through an open end (|y| > half length), keeping the order.
-    fn remove_washed_out(&mut self) {
+    pub(crate) fn remove_washed_out(&mut self) {
         let h = self.half_length;
         let s = &mut self.state;
         if s.pos.iter().all(|p| p.y.abs() <= h) {
@@ -644,6 +689,10 @@ impl Simulation {
         s.moment.retain(|_| *it.next().unwrap());
         let mut it = keep.iter();
         s.ids.retain(|_| *it.next().unwrap());
+        if s.velocity.len() == keep.len() {
+            let mut it = keep.iter();
+            s.velocity.retain(|_| *it.next().unwrap());
+        }
         s.washed_out += before - s.pos.len();
         s.last_delta.clear();
         s.last_delta_dt_s = 0.0;

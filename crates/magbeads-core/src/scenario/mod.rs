@@ -436,6 +436,7 @@ impl Scenario {
             self.walls(),
             0.5 * self.channel.length_m,
             b.radius_m,
+            b.density_kg_per_m3 * crate::constants::sphere_volume(b.radius_m),
             weight,
             DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
             self.dipoles.clone(),

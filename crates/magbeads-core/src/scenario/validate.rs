@@ -192,6 +192,15 @@ impl Scenario {
                 "must be at least dynamics.near_cutoff",
             );
         }
+        if !(d.inertial_dt_s >= 0.0 && d.inertial_dt_s.is_finite()) {
+            return fail(
+                "dynamics.inertial_dt_s",
+                "must be a finite number >= 0 (0: automatic)",
+            );
+        }
+        if !(0.0..1.0).contains(&d.local_damping) {
+            return fail("dynamics.local_damping", "must lie in [0, 1)");
+        }
         let dp = &self.dipoles;
         if !(dp.accuracy > 0.0 && dp.accuracy < 0.1) {
             return fail(
