@@ -13,6 +13,7 @@ mod direct;
 mod ewald;
 mod p3m;
 mod p3m_open;
+mod real_space;
 #[cfg(test)]
 pub(crate) mod testdata;
 pub mod tune;

@@ -13,6 +13,7 @@
 
 #![allow(clippy::needless_range_loop)] // mesh loops index several arrays by the same (i, j, k)
 
+use super::real_space::RealSpace;
 use super::DipoleOutput;
 use glam::DVec3;
 use num_complex::Complex64;
@@ -82,6 +83,7 @@ pub struct P3m {
     scalar: Vec<Complex64>,
     partial: Vec<Vec<[f64; 3]>>,
     packed: Vec<[f64; 9]>,
+    real_partials: Vec<Vec<[f64; 6]>>,
 }
 
 impl std::fmt::Debug for P3m {
@@ -177,7 +179,7 @@ fn axis_factors(k: &[f64], h: f64, p: usize) -> (Vec<f64>, Vec<f64>) {
 /// e^r by its Taylor polynomial of degree 13 on |r| ≤ ln2/2 (relative error < 1e-15), 2^n by
 /// the exponent bits.
 #[inline(always)]
-fn exp_neg(x: f64) -> f64 {
+pub(crate) fn exp_neg(x: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     let x = x.max(-700.0);
@@ -210,7 +212,7 @@ const INV_FACT: [f64; 13] = [
 
 /// erfc(x) for x ≥ 0 by Abramowitz & Stegun 7.1.26 (absolute error ≤ 1.5e-7), given e^{−x²}.
 #[inline]
-fn erfc_as(x: f64, exp_mx2: f64) -> f64 {
+pub(crate) fn erfc_as(x: f64, exp_mx2: f64) -> f64 {
     let t = 1.0 / (1.0 + 0.327_591_1 * x);
     t * (0.254_829_592
         + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))))
@@ -362,6 +364,7 @@ impl P3m {
             spec: vec![vec![Complex64::new(0.0, 0.0); mx * my * mzh]; 9],
             scalar: Vec::new(),
             partial: Vec::new(),
+            real_partials: Vec::new(),
             packed: Vec::new(),
         }
     }
@@ -725,7 +728,8 @@ impl P3m {
                     gxz * m.x + gyz * m.y + gzz * m.z,
                 );
             });
-        self.real_space().compute(pos, mom, out);
+        self.real_space()
+            .compute(pos, mom, out, &mut self.real_partials);
         let mut energy = 0.0;
         for i in 0..n {
             out.torque[i] = mom[i].cross(out.field[i]);
@@ -743,279 +747,6 @@ impl P3m {
             prefactor: self.prefactor,
             fast: self.fast_erfc,
         }
-    }
-}
-
-/// The erfc-screened real-space part of a P3M evaluation in a periodic box.
-pub(crate) struct RealSpace {
-    /// Box lengths.
-    pub lengths: DVec3,
-    /// Cut-off.
-    pub r_cut: f64,
-    /// Splitting parameter.
-    pub alpha: f64,
-    /// Prefactor.
-    pub prefactor: f64,
-    /// Abramowitz–Stegun erfc.
-    pub fast: bool,
-}
-
-impl RealSpace {
-    /// Adds the erfc-screened pair terms within the cut-off (periodic cell list).
-    pub(crate) fn compute(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
-        let (l, rc) = (self.lengths, self.r_cut);
-        // Cells of at least r_c / reach, visited within ±reach cells; both reaches need
-        // 2·reach + 1 cells per direction so that every neighbour cell is one image.
-        for reach in [2usize, 1] {
-            let cells = [0, 1, 2].map(|d| (l[d] * reach as f64 / rc).floor().max(1.0) as usize);
-            if cells.iter().all(|&c| c > 2 * reach) {
-                self.real_space_cells(pos, mom, out, cells, reach as i64);
-                return;
-            }
-        }
-        {
-            self.real_space_small(pos, mom, out);
-        }
-    }
-
-    /// Real space for boxes of fewer than three cut-offs in some direction: all pairs, minimum image.
-    fn real_space_small(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
-        let (l, rc, alpha, k, fast) = (
-            self.lengths,
-            self.r_cut,
-            self.alpha,
-            self.prefactor,
-            self.fast,
-        );
-        out.field
-            .par_iter_mut()
-            .zip(out.force.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (bi, fi))| {
-                let (mi, ri) = (mom[i], pos[i]);
-                let (mut b, mut f) = (DVec3::ZERO, DVec3::ZERO);
-                for j in 0..pos.len() {
-                    let mut r = ri - pos[j];
-                    r -= l * (r / l).round();
-                    let d2 = r.length_squared();
-                    if j == i || d2 >= rc * rc {
-                        continue;
-                    }
-                    let (b1, b2, b3) = screened(alpha, d2.sqrt(), fast);
-                    let mj = mom[j];
-                    let (mir, mjr) = (mi.dot(r), mj.dot(r));
-                    b += -mj * b1 + r * (mjr * b2);
-                    f += (mi.dot(mj) * r + mi * mjr + mj * mir) * b2 - r * (mir * mjr * b3);
-                }
-                *bi += k * b;
-                *fi += k * f;
-            });
-    }
-
-    /// Real space with a periodic cell list of at least 3 cells per direction: particles sorted
-    /// by cell into structure-of-arrays blocks, each neighbour cell visited once with its image
-    /// shift; the sources within the cut-off are gathered and the kernel runs over them in lanes.
-    fn real_space_cells(
-        &self,
-        pos: &[DVec3],
-        mom: &[DVec3],
-        out: &mut DipoleOutput,
-        cells: [usize; 3],
-        reach: i64,
-    ) {
-        const LANES: usize = 8;
-        let (l, rc, alpha, k, fast) = (
-            self.lengths,
-            self.r_cut,
-            self.alpha,
-            self.prefactor,
-            self.fast,
-        );
-        let ncell = cells[0] * cells[1] * cells[2];
-        let cell3 = |r: DVec3| -> [usize; 3] {
-            let q = (r / l).fract_gl();
-            [0, 1, 2].map(|d| ((q[d] * cells[d] as f64) as usize).min(cells[d] - 1))
-        };
-        let lin = |c: [usize; 3]| (c[0] * cells[1] + c[1]) * cells[2] + c[2];
-        let mut count = vec![0usize; ncell];
-        let ids: Vec<usize> = pos.iter().map(|r| lin(cell3(*r))).collect();
-        for &c in &ids {
-            count[c] += 1;
-        }
-        // Block offsets of the cells.
-        let mut start = vec![0usize; ncell + 1];
-        for c in 0..ncell {
-            start[c + 1] = start[c] + count[c];
-        }
-        let total = start[ncell];
-        let (mut x, mut y, mut z) = (vec![0.0; total], vec![0.0; total], vec![0.0; total]);
-        let (mut mx, mut my, mut mz) = (vec![0.0; total], vec![0.0; total], vec![0.0; total]);
-        let mut slot_of = vec![0usize; pos.len()];
-        let mut fill = start.clone();
-        for (i, &c) in ids.iter().enumerate() {
-            let s = fill[c];
-            fill[c] += 1;
-            // Positions folded into the box so that image shifts are whole box lengths.
-            let p = pos[i] - l * (pos[i] / l).floor();
-            (x[s], y[s], z[s]) = (p.x, p.y, p.z);
-            (mx[s], my[s], mz[s]) = (mom[i].x, mom[i].y, mom[i].z);
-            slot_of[i] = s;
-        }
-        let rc2 = rc * rc;
-        let side = [
-            l.x / cells[0] as f64,
-            l.y / cells[1] as f64,
-            l.z / cells[2] as f64,
-        ];
-        let c2 = 2.0 / PI.sqrt();
-        let (a3, a5) = (2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5));
-        // Per target: gather the sources inside the cut-off (cheap distance test), then run the
-        // kernel over the compact list in lanes.
-        // Targets in cell order, so that neighbouring targets share their source cells in cache.
-        let mut sorted: Vec<(DVec3, DVec3)> = vec![(DVec3::ZERO, DVec3::ZERO); total];
-        sorted
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(64)
-            .for_each_init(
-                || [(); 6].map(|_| vec![0.0f64; 1024]),
-                |buf, (s, (bi, fi))| {
-                    let (px, py, pz) = (x[s], y[s], z[s]);
-                    let (mix, miy, miz) = (mx[s], my[s], mz[s]);
-                    let c = cell3(DVec3::new(px, py, pz));
-                    let mut cnt = 0usize;
-                    // Offset of the particle inside its cell, per direction, for culling cells.
-                    let f = [
-                        px - c[0] as f64 * side[0],
-                        py - c[1] as f64 * side[1],
-                        pz - c[2] as f64 * side[2],
-                    ];
-                    let gap = |d: i64, axis: usize| -> f64 {
-                        match d {
-                            0 => 0.0,
-                            d if d > 0 => (d - 1) as f64 * side[axis] + side[axis] - f[axis],
-                            d => (-d - 1) as f64 * side[axis] + f[axis],
-                        }
-                    };
-                    for dx in -reach..=reach {
-                        let (cx, sx) = wrap_cell(c[0] as i64 + dx, cells[0], l.x);
-                        let gx = gap(dx, 0).powi(2);
-                        for dy in -reach..=reach {
-                            let (cy, sy) = wrap_cell(c[1] as i64 + dy, cells[1], l.y);
-                            let gxy = gx + gap(dy, 1).powi(2);
-                            if gxy >= rc2 {
-                                continue;
-                            }
-                            for dz in -reach..=reach {
-                                if gxy + gap(dz, 2).powi(2) >= rc2 {
-                                    continue;
-                                }
-                                let (cz, sz) = wrap_cell(c[2] as i64 + dz, cells[2], l.z);
-                                let id = (cx * cells[1] + cy) * cells[2] + cz;
-                                let (qx, qy, qz) = (px - sx, py - sy, pz - sz);
-                                let (lo, hi) = (start[id], start[id + 1]);
-                                if buf[0].len() < cnt + (hi - lo) + LANES {
-                                    for v in buf.iter_mut() {
-                                        v.resize(2 * (cnt + (hi - lo) + LANES), 0.0);
-                                    }
-                                }
-                                // Branch-free compaction: always write, advance when inside.
-                                for j in lo..hi {
-                                    let (rx, ry, rz) = (qx - x[j], qy - y[j], qz - z[j]);
-                                    let r2 = rx * rx + ry * ry + rz * rz;
-                                    buf[0][cnt] = rx;
-                                    buf[1][cnt] = ry;
-                                    buf[2][cnt] = rz;
-                                    buf[3][cnt] = mx[j];
-                                    buf[4][cnt] = my[j];
-                                    buf[5][cnt] = mz[j];
-                                    cnt += (r2 < rc2 && r2 > 0.0) as usize;
-                                }
-                            }
-                        }
-                    }
-                    // Pad with harmless entries (unit distance, zero moment: contribute 0).
-                    while cnt % LANES != 0 {
-                        for (v, pad) in buf.iter_mut().zip([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]) {
-                            v[cnt] = pad;
-                        }
-                        cnt += 1;
-                    }
-                    let acc = if fast {
-                        lane_kernel::<true>(buf, cnt, [mix, miy, miz], alpha, [c2, a3, a5])
-                    } else {
-                        lane_kernel::<false>(buf, cnt, [mix, miy, miz], alpha, [c2, a3, a5])
-                    };
-                    let sum = |a: &[f64; LANES]| a.iter().sum::<f64>();
-                    *bi = k * DVec3::new(sum(&acc[0]), sum(&acc[1]), sum(&acc[2]));
-                    *fi = k * DVec3::new(sum(&acc[3]), sum(&acc[4]), sum(&acc[5]));
-                },
-            );
-        for (i, &s) in slot_of.iter().enumerate() {
-            out.field[i] += sorted[s].0;
-            out.force[i] += sorted[s].1;
-        }
-    }
-}
-
-/// The screened pair kernel over `cnt` gathered sources (a multiple of `LANES`) in `buf`
-/// (rx, ry, rz, mx, my, mz): per-lane sums of field (0–2) and force (3–5). `FAST` selects the
-/// Abramowitz–Stegun erfc, which keeps the loop free of calls so that it vectorises.
-#[inline(always)]
-fn lane_kernel<const FAST: bool>(
-    buf: &[Vec<f64>; 6],
-    cnt: usize,
-    mi: [f64; 3],
-    alpha: f64,
-    consts: [f64; 3],
-) -> [[f64; 8]; 6] {
-    const LANES: usize = 8;
-    let [c2, a3, a5] = consts;
-    let [mix, miy, miz] = mi;
-    let mut acc = [[0.0f64; LANES]; 6];
-    let (bx, by, bz) = (&buf[0][..cnt], &buf[1][..cnt], &buf[2][..cnt]);
-    let (bmx, bmy, bmz) = (&buf[3][..cnt], &buf[4][..cnt], &buf[5][..cnt]);
-    for b in (0..cnt).step_by(LANES) {
-        // Fixed-size windows: no bounds checks inside the lane loop, so it vectorises.
-        let (wx, wy, wz) = (&bx[b..b + LANES], &by[b..b + LANES], &bz[b..b + LANES]);
-        let (wmx, wmy, wmz) = (&bmx[b..b + LANES], &bmy[b..b + LANES], &bmz[b..b + LANES]);
-        for lane in 0..LANES {
-            let (rx, ry, rz) = (wx[lane], wy[lane], wz[lane]);
-            let (mjx, mjy, mjz) = (wmx[lane], wmy[lane], wmz[lane]);
-            let r2 = rx * rx + ry * ry + rz * rz;
-            let d = r2.sqrt();
-            let ar = alpha * d;
-            let e = exp_neg(-ar * ar);
-            let erfc = if FAST { erfc_as(ar, e) } else { libm::erfc(ar) };
-            let inv_r2 = 1.0 / r2;
-            let b1 = (erfc + c2 * ar * e) * inv_r2 / d;
-            let b2 = (3.0 * b1 + a3 * e) * inv_r2;
-            let b3 = (5.0 * b2 + a5 * e) * inv_r2;
-            let mjr = mjx * rx + mjy * ry + mjz * rz;
-            let mir = mix * rx + miy * ry + miz * rz;
-            let mimj = mix * mjx + miy * mjy + miz * mjz;
-            acc[0][lane] += -mjx * b1 + rx * (mjr * b2);
-            acc[1][lane] += -mjy * b1 + ry * (mjr * b2);
-            acc[2][lane] += -mjz * b1 + rz * (mjr * b2);
-            let t = mir * mjr * b3;
-            acc[3][lane] += (mimj * rx + mix * mjr + mjx * mir) * b2 - rx * t;
-            acc[4][lane] += (mimj * ry + miy * mjr + mjy * mir) * b2 - ry * t;
-            acc[5][lane] += (mimj * rz + miz * mjr + mjz * mir) * b2 - rz * t;
-        }
-    }
-    acc
-}
-
-/// Cell index `c` wrapped into [0, n) and the shift (a multiple of the box length `l`) that
-/// brings that cell's particles next to the unwrapped cell.
-#[inline]
-fn wrap_cell(c: i64, n: usize, l: f64) -> (usize, f64) {
-    if c < 0 {
-        ((c + n as i64) as usize, -l)
-    } else if c >= n as i64 {
-        ((c - n as i64) as usize, l)
-    } else {
-        (c as usize, 0.0)
     }
 }
 

@@ -36,6 +36,8 @@ use std::time::Instant;
 pub struct DynamicsSettings {
     /// Largest change per step of the distance vector of two neighbours, in bead radii.
     pub max_relative_displacement: f64,
+    /// Largest fraction of the surface gap two beads may close in a step without touching.
+    pub max_gap_closure: f64,
     /// Largest displacement per step of any bead relative to the median bead, in bead radii.
     pub max_deviation: f64,
     /// Largest absolute displacement per step, m (set by the mm scale of the magnet's field).
@@ -83,6 +85,7 @@ impl Default for DynamicsSettings {
     fn default() -> Self {
         DynamicsSettings {
             max_relative_displacement: 0.02,
+            max_gap_closure: 0.5,
             max_deviation: 4.0,
             max_displacement_m: 20e-6,
             dt_initial_s: 1e-8,
@@ -140,6 +143,12 @@ pub struct State {
     /// Bead velocities of the inertial integrator half a step back, m/s (empty otherwise).
     #[serde(default)]
     pub velocity: Vec<DVec3>,
+    /// Rate of change of the moments between the last two solves, A·m²/s (warm start).
+    #[serde(default)]
+    pub moment_rate: Vec<DVec3>,
+    /// Time of the last moment solve, s.
+    #[serde(default)]
+    pub moment_time_s: f64,
 }
 
 /// Wall-clock seconds spent in each stage.
@@ -270,6 +279,7 @@ pub struct Simulation {
     cg: implicit::CgWorkspace,
     closing: closing::ClosingSet,
     near_pairs: Vec<(u32, u32)>,
+    moment_before: Vec<DVec3>,
     induction_ws: mutual::InductionWorkspace,
     scratch: Vec<f64>,
 }
@@ -310,6 +320,8 @@ impl Simulation {
             last_delta: Vec::new(),
             last_delta_dt_s: 0.0,
             velocity: Vec::new(),
+            moment_rate: Vec::new(),
+            moment_time_s: 0.0,
         };
         Simulation {
             magnet,
@@ -337,6 +349,7 @@ impl Simulation {
             cg: implicit::CgWorkspace::default(),
             closing: closing::ClosingSet::default(),
             near_pairs: Vec::new(),
+            moment_before: Vec::new(),
             induction_ws: mutual::InductionWorkspace::default(),
             scratch: Vec::new(),
         }
@@ -440,6 +453,17 @@ impl Simulation {
                 .iter()
                 .filter(|&&(i, j)| (s.pos[i as usize] - s.pos[j as usize]).length_squared() < near),
         );
+        // Warm start: the moments extrapolated from the last two solves (the solve still
+        // iterates to the tolerance; this only saves iterations).
+        let n_ok = s.moment.len() == n && s.moment_rate.len() == n;
+        let elapsed = s.time_s - s.moment_time_s;
+        self.moment_before.clear();
+        self.moment_before.extend_from_slice(&s.moment);
+        if n_ok && elapsed > 0.0 {
+            for (m, r) in s.moment.iter_mut().zip(&s.moment_rate) {
+                *m += *r * elapsed;
+            }
+        }
         e.induction = mutual::solve(
             &mut self.solver,
             &self.law,
@@ -452,6 +476,19 @@ impl Simulation {
             &mut self.induction_ws,
         )?;
         s.induction_iterations += e.induction.iterations as u64;
+        if elapsed > 0.0 && self.moment_before.len() == n {
+            s.moment_rate.clear();
+            s.moment_rate.extend(
+                s.moment
+                    .iter()
+                    .zip(&self.moment_before)
+                    .map(|(m, b)| (*m - *b) / elapsed),
+            );
+        } else if !n_ok {
+            s.moment_rate.clear();
+            s.moment_rate.resize(n, DVec3::ZERO);
+        }
+        s.moment_time_s = s.time_s;
         let t3 = Instant::now();
         self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
         let k = self.settings.contact_stiffness_n_per_m;
@@ -516,11 +553,11 @@ impl Simulation {
             let (iu, ju) = (i as usize, j as usize);
             let d = (s.pos[iu] - s.pos[ju]).length();
             // A pair whose contact closes in this step (solved with its spring) may close the
-            // whole gap; others at most half of it, so that a collision is approached and seen.
+            // whole gap; others a fraction of it, so that a collision is approached and seen.
             let limit = if closing.contains(&(i, j)) {
-                d - 2.0 * a + set.max_overlap * a
+                d - 2.0 * a + (set.max_overlap + set.max_relative_displacement) * a
             } else {
-                0.5 * (d - 2.0 * a)
+                set.max_gap_closure * (d - 2.0 * a)
             }
             .max(set.max_relative_displacement * a);
             take(
@@ -696,6 +733,7 @@ impl Simulation {
         s.washed_out += before - s.pos.len();
         s.last_delta.clear();
         s.last_delta_dt_s = 0.0;
+        s.moment_rate.clear();
     }
 
     /// Largest bead–bead or bead–wall overlap of the current state, m.

@@ -164,6 +164,9 @@ impl Scenario {
             "dynamics.max_relative_displacement",
             d.max_relative_displacement,
         )?;
+        if !(d.max_gap_closure > 0.0 && d.max_gap_closure < 1.0) {
+            return fail("dynamics.max_gap_closure", "must lie in (0, 1)");
+        }
         positive("dynamics.max_deviation", d.max_deviation)?;
         positive("dynamics.max_displacement_m", d.max_displacement_m)?;
         positive("dynamics.dt_min_s", d.dt_min_s)?;
