@@ -397,13 +397,18 @@ impl P3m {
         };
         let target = accuracy * f_rms;
         let mut best = super::tune::candidates(target, m2, n, lengths);
-        // Time the cheapest candidate of each cut-off (at most 5) and keep the fastest.
+        // Time the cheapest candidate of each cut-off (at most 5, and only those the cost model
+        // puts within 3× of the cheapest) and keep the fastest.
         if n >= 2000 && best.len() > 1 {
             let mut seen: Vec<f64> = Vec::new();
             let mut timed: Vec<(f64, super::tune::Tuned)> = Vec::new();
             let mut out = DipoleOutput::default();
+            let cheapest = best[0].cost;
             for t in &best {
-                if seen.iter().any(|rc| (rc - t.params.r_cut).abs() < 1e-12) || seen.len() >= 5 {
+                if seen.iter().any(|rc| (rc - t.params.r_cut).abs() < 1e-12)
+                    || seen.len() >= 5
+                    || t.cost > 3.0 * cheapest
+                {
                     continue;
                 }
                 seen.push(t.params.r_cut);
@@ -454,12 +459,13 @@ impl P3m {
             let (mut solver, estimate) = P3m::tuned(1.0, lengths, pos, mom, target);
             solver.compute(pos, mom, &mut out);
             let measured = super::rel_rms(&out.force, &reference_out.force);
-            let done = measured <= accuracy;
+            // The reference itself errs by up to accuracy/30: keep 5 % of margin.
+            let done = measured <= 0.95 * accuracy;
             last = Some((solver.params, estimate, measured));
             if done {
                 break;
             }
-            target *= accuracy / measured / 1.3;
+            target *= 0.95 * accuracy / measured / 1.3;
         }
         let (params, estimate, measured) = last.expect("at least one round");
         let mut solver = P3m::new(prefactor, lengths, params);

@@ -151,7 +151,13 @@ pub fn candidates_up_to(target: f64, m2: f64, n: usize, lengths: DVec3, rc_max: 
                 let total = (er * er + ek * ek).sqrt();
                 let cells = (mesh[0] * mesh[1] * mesh[2]) as f64;
                 if total <= target {
-                    let pairs = density * 4.0 / 3.0 * PI * rc.powi(3);
+                    // Sources per particle; beyond 0.4 of the shortest box side the cell list
+                    // no longer applies and real space visits all pairs (scalar, ~3× dearer).
+                    let pairs = if rc <= 0.4 * lengths.min_element() {
+                        density * 4.0 / 3.0 * PI * rc.powi(3)
+                    } else {
+                        3.0 * n as f64
+                    };
                     let cost = 40.0 * n as f64 * pairs
                         + 12.0 * n as f64 * (order * order * order) as f64
                         + 12.0 * 5.0 * cells * cells.log2();
