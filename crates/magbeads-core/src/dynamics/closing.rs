@@ -150,6 +150,30 @@ impl ClosingSet {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::implicit::{solve_blocks, CgWorkspace};
+
+    /// Solve → predict → solve until the closing set stops changing (at most 4 solves), as a
+    /// step does; `free` are the displacements without springs (v·dt), `c` = dt/ζ.
+    fn solve_with_set(
+        pos: &[DVec3],
+        free: &[DVec3],
+        pairs: &[(u32, u32)],
+        (walls, a, k, c): (&Walls, f64, f64, f64),
+        jac: &mut Jacobian,
+        set: &mut ClosingSet,
+    ) -> Vec<DVec3> {
+        set.start(jac);
+        let (mut delta, mut ws) = (Vec::new(), CgWorkspace::default());
+        for _ in 0..4 {
+            let mut rhs = free.to_vec();
+            set.apply(pos, k, a, walls, c, jac, &mut rhs);
+            solve_blocks(jac, c, &rhs, &mut delta, &mut ws, 1e-12, 100).unwrap();
+            if !set.update(pos, &delta, pairs, walls, a) {
+                break;
+            }
+        }
+        delta
+    }
 
     #[test]
     fn a_head_on_collision_ends_at_the_springs_balance() {
@@ -172,25 +196,15 @@ mod tests {
         let mut jac = Jacobian::default();
         jac.reset(2);
         let mut set = ClosingSet::default();
-        set.start(&jac);
-        let (mut delta, mut ws) = (Vec::new(), super::super::implicit::CgWorkspace::default());
-        for _ in 0..4 {
-            let mut rhs: Vec<DVec3> = v.iter().map(|x| *x * dt).collect();
-            set.apply(&pos, k, a, &walls, dt / zeta, &mut jac, &mut rhs);
-            super::super::implicit::solve_blocks(
-                &jac,
-                dt / zeta,
-                &rhs,
-                &mut delta,
-                &mut ws,
-                1e-12,
-                100,
-            )
-            .unwrap();
-            if !set.update(&pos, &delta, &[(0, 1)], &walls, a) {
-                break;
-            }
-        }
+        let free: Vec<DVec3> = v.iter().map(|x| *x * dt).collect();
+        let delta = solve_with_set(
+            &pos,
+            &free,
+            &[(0, 1)],
+            (&walls, a, k, dt / zeta),
+            &mut jac,
+            &mut set,
+        );
         assert_eq!(set.set, vec![Closing::Pair(0, 1)]);
         let d = (pos[1] + delta[1] - pos[0] - delta[0]).length();
         // Backward Euler with the spring active at the end: each bead moves Δ with
@@ -218,25 +232,15 @@ mod tests {
         let mut jac = Jacobian::default();
         jac.reset(1);
         let mut set = ClosingSet::default();
-        set.start(&jac);
-        let (mut delta, mut ws) = (Vec::new(), super::super::implicit::CgWorkspace::default());
-        for _ in 0..4 {
-            let mut rhs = vec![DVec3::new(0.0, 0.0, f / zeta * dt)];
-            set.apply(&pos, k, a, &walls, dt / zeta, &mut jac, &mut rhs);
-            super::super::implicit::solve_blocks(
-                &jac,
-                dt / zeta,
-                &rhs,
-                &mut delta,
-                &mut ws,
-                1e-12,
-                100,
-            )
-            .unwrap();
-            if !set.update(&pos, &delta, &[], &walls, a) {
-                break;
-            }
-        }
+        let free = [DVec3::new(0.0, 0.0, f / zeta * dt)];
+        let delta = solve_with_set(
+            &pos,
+            &free,
+            &[],
+            (&walls, a, k, dt / zeta),
+            &mut jac,
+            &mut set,
+        );
         // Free motion would be 1 µm, 0.5 µm past the wall; with the spring the bead stops at
         // overlap (dt f/ζ − 0.5 µm)/(1 + dt k/ζ).
         let over = walls.overlap(a, pos[0] + delta[0]);
