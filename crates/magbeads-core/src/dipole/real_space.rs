@@ -44,20 +44,23 @@ impl RealSpace {
                 return;
             }
         }
-        {
-            self.real_space_small(pos, mom, out);
-        }
+        self.real_space_small(pos, mom, out);
     }
 
-    /// Real space for boxes of fewer than three cut-offs in some direction: all pairs, minimum image.
-    fn real_space_small(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
-        let (l, rc, alpha, k, fast) = (
+    /// (box lengths, cut-off, α, prefactor, fast erfc).
+    fn parameters(&self) -> (DVec3, f64, f64, f64, bool) {
+        (
             self.lengths,
             self.r_cut,
             self.alpha,
             self.prefactor,
             self.fast,
-        );
+        )
+    }
+
+    /// Real space for boxes of fewer than three cut-offs in some direction: all pairs, minimum image.
+    fn real_space_small(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
+        let (l, rc, alpha, k, fast) = self.parameters();
         out.field
             .par_iter_mut()
             .zip(out.force.par_iter_mut())
@@ -98,13 +101,7 @@ impl RealSpace {
         reach: i64,
         partials: &mut Vec<Vec<[f64; 6]>>,
     ) {
-        let (l, rc, alpha, k, fast) = (
-            self.lengths,
-            self.r_cut,
-            self.alpha,
-            self.prefactor,
-            self.fast,
-        );
+        let (l, rc, alpha, k, fast) = self.parameters();
         let ncell = cells[0] * cells[1] * cells[2];
         let cell3 = |r: DVec3| -> [usize; 3] {
             let q = (r / l).fract_gl();

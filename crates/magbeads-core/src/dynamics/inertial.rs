@@ -116,17 +116,23 @@ mod tests {
         );
     }
 
-    #[test]
-    fn two_beads_along_the_field_collide_and_settle_at_contact() {
-        let s = inertial(0.5, 0.0);
+    /// Two beads 0.2 µm apart along z, run to `t` (s) with the scenario `s`.
+    fn pair_after(s: &Scenario, t: f64) -> crate::dynamics::Simulation {
         let mut sim = s.simulation(vec![
             DVec3::new(0.0, 0.0, -1.1e-6),
             DVec3::new(0.0, 0.0, 1.1e-6),
         ]);
-        let t_end = 3e-6;
-        while sim.state.time_s < t_end {
-            sim.step(t_end).unwrap();
+        while sim.state.time_s < t {
+            sim.step(t).unwrap();
         }
+        sim
+    }
+
+    #[test]
+    fn two_beads_along_the_field_collide_and_settle_at_contact() {
+        let s = inertial(0.5, 0.0);
+        let t_end = 3e-6;
+        let sim = pair_after(&s, t_end);
         let d = (sim.state.pos[1] - sim.state.pos[0]).length();
         assert!((d - 2e-6).abs() < 0.01e-6, "distance {d:e}");
         assert!(sim.state.velocity.iter().all(|v| v.length() < 1e-3));
@@ -134,13 +140,7 @@ mod tests {
         // The overdamped integrator brings the same pair to the same contact.
         let mut over = s.clone();
         over.dynamics.integrator = Integrator::Overdamped;
-        let mut od = over.simulation(vec![
-            DVec3::new(0.0, 0.0, -1.1e-6),
-            DVec3::new(0.0, 0.0, 1.1e-6),
-        ]);
-        while od.state.time_s < t_end {
-            od.step(t_end).unwrap();
-        }
+        let od = pair_after(&over, t_end);
         let d_od = (od.state.pos[1] - od.state.pos[0]).length();
         assert!((d - d_od).abs() < 1e-3 * 2e-6, "{d:e} vs {d_od:e}");
     }
@@ -150,15 +150,7 @@ mod tests {
         let run = |lambda: f64| {
             let mut s = inertial(0.5, 0.0);
             s.dynamics.local_damping = lambda;
-            let mut sim = s.simulation(vec![
-                DVec3::new(0.0, 0.0, -1.1e-6),
-                DVec3::new(0.0, 0.0, 1.1e-6),
-            ]);
-            let t = 0.3e-6;
-            while sim.state.time_s < t {
-                sim.step(t).unwrap();
-            }
-            sim.state.velocity[0].length()
+            pair_after(&s, 0.3e-6).state.velocity[0].length()
         };
         assert!(run(0.7) < run(0.0));
     }
