@@ -11,6 +11,7 @@
 use super::near::Jacobian;
 use crate::union_find::{find, union};
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// The system matrix is not positive definite at this step size.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -79,47 +80,79 @@ pub fn solve_blocks(
     }
     x.clear();
     x.resize(n, DVec3::ZERO);
-    for root in 0..n {
-        let members = &ws.members[root];
-        let k = members.len();
-        if k == 0 {
-            continue;
-        }
-        let mut a = nalgebra::DMatrix::<f64>::identity(3 * k, 3 * k);
-        for (li, &i) in members.iter().enumerate() {
-            let d = jac.diagonal[i as usize];
-            for (col, axis) in [d.x_axis, d.y_axis, d.z_axis].iter().enumerate() {
-                for row in 0..3 {
-                    a[(3 * li + row, 3 * li + col)] -= c * axis[row];
-                }
-            }
-        }
-        for &p in &ws.block_pairs[root] {
-            let (i, j, kb) = jac.pairs[p];
-            let (li, lj) = (ws.local[i as usize], ws.local[j as usize]);
-            for (col, axis) in [kb.x_axis, kb.y_axis, kb.z_axis].iter().enumerate() {
-                for row in 0..3 {
-                    let v = c * axis[row];
-                    a[(3 * li + row, 3 * li + col)] -= v;
-                    a[(3 * lj + row, 3 * lj + col)] -= v;
-                    a[(3 * li + row, 3 * lj + col)] += v;
-                    a[(3 * lj + row, 3 * li + col)] += v;
-                }
-            }
-        }
-        let mut b = nalgebra::DVector::<f64>::zeros(3 * k);
-        for (li, &i) in members.iter().enumerate() {
-            for row in 0..3 {
-                b[3 * li + row] = rhs[i as usize][row];
-            }
-        }
-        let chol = nalgebra::linalg::Cholesky::new(a).ok_or(NotPositiveDefinite)?;
-        let sol = chol.solve(&b);
-        for (li, &i) in members.iter().enumerate() {
-            x[i as usize] = DVec3::new(sol[3 * li], sol[3 * li + 1], sol[3 * li + 2]);
+    let roots: Vec<usize> = (0..n).filter(|&r| !ws.members[r].is_empty()).collect();
+    let ws = &*ws;
+    let solutions: Vec<Vec<DVec3>> = roots
+        .par_iter()
+        .map(|&root| solve_cluster(jac, c, rhs, &ws.members[root], &ws.block_pairs[root], &ws.local))
+        .collect::<Result<_, _>>()?;
+    for (root, sol) in roots.iter().zip(solutions) {
+        for (&i, v) in ws.members[*root].iter().zip(sol) {
+            x[i as usize] = v;
         }
     }
     Ok(0)
+}
+
+/// Inverse of the 3×3 block I − c·d, or an error if it is not positive definite (leading
+/// minors).
+fn inverse_spd_block(c: f64, d: glam::DMat3) -> Result<glam::DMat3, NotPositiveDefinite> {
+    let a = glam::DMat3::IDENTITY - c * d;
+    let minor2 = a.x_axis.x * a.y_axis.y - a.y_axis.x * a.x_axis.y;
+    if a.x_axis.x <= 0.0 || minor2 <= 0.0 || a.determinant() <= 0.0 {
+        return Err(NotPositiveDefinite);
+    }
+    Ok(a.inverse())
+}
+
+/// Dense Cholesky solve of one cluster: `members` (bead indices), `pairs` (indices into
+/// `jac.pairs`), `local[i]` the position of bead i among its cluster's members.
+fn solve_cluster(
+    jac: &Jacobian,
+    c: f64,
+    rhs: &[DVec3],
+    members: &[u32],
+    pairs: &[usize],
+    local: &[usize],
+) -> Result<Vec<DVec3>, NotPositiveDefinite> {
+    let k = members.len();
+    if k == 1 {
+        let i = members[0] as usize;
+        return Ok(vec![inverse_spd_block(c, jac.diagonal[i])? * rhs[i]]);
+    }
+    let mut a = nalgebra::DMatrix::<f64>::identity(3 * k, 3 * k);
+    for (li, &i) in members.iter().enumerate() {
+        let d = jac.diagonal[i as usize];
+        for (col, axis) in [d.x_axis, d.y_axis, d.z_axis].iter().enumerate() {
+            for row in 0..3 {
+                a[(3 * li + row, 3 * li + col)] -= c * axis[row];
+            }
+        }
+    }
+    for &p in pairs {
+        let (i, j, kb) = jac.pairs[p];
+        let (li, lj) = (local[i as usize], local[j as usize]);
+        for (col, axis) in [kb.x_axis, kb.y_axis, kb.z_axis].iter().enumerate() {
+            for row in 0..3 {
+                let v = c * axis[row];
+                a[(3 * li + row, 3 * li + col)] -= v;
+                a[(3 * lj + row, 3 * lj + col)] -= v;
+                a[(3 * li + row, 3 * lj + col)] += v;
+                a[(3 * lj + row, 3 * li + col)] += v;
+            }
+        }
+    }
+    let mut b = nalgebra::DVector::<f64>::zeros(3 * k);
+    for (li, &i) in members.iter().enumerate() {
+        for row in 0..3 {
+            b[3 * li + row] = rhs[i as usize][row];
+        }
+    }
+    let chol = nalgebra::linalg::Cholesky::new(a).ok_or(NotPositiveDefinite)?;
+    let sol = chol.solve(&b);
+    Ok((0..k)
+        .map(|li| DVec3::new(sol[3 * li], sol[3 * li + 1], sol[3 * li + 2]))
+        .collect())
 }
 
 fn dot(a: &[DVec3], b: &[DVec3]) -> f64 {
@@ -148,13 +181,8 @@ pub fn solve(
     }
     jac.diagonal_blocks(&mut ws.diag);
     for d in ws.diag.iter_mut() {
-        let a = glam::DMat3::IDENTITY - c * *d;
         // A diagonal block of a positive definite matrix is positive definite.
-        let minor2 = a.x_axis.x * a.y_axis.y - a.y_axis.x * a.x_axis.y;
-        if a.x_axis.x <= 0.0 || minor2 <= 0.0 || a.determinant() <= 0.0 {
-            return Err(NotPositiveDefinite);
-        }
-        *d = a.inverse();
+        *d = inverse_spd_block(c, *d)?;
     }
     let norm0 = dot(rhs, rhs).sqrt();
     if norm0 == 0.0 {

@@ -30,6 +30,10 @@ use near::{Jacobian, Walls};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
+/// Largest dt·S/ζ (S a pair's dipolar stiffness) at which a pair beyond the near cut-off stays
+/// explicit; explicit Euler of a stable mode oscillates above 1 and diverges above 2.
+const EXPLICIT_LIMIT: f64 = 0.5;
+
 /// Settings of the integrator and the contact model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -272,7 +276,7 @@ pub struct Simulation {
     pub pairs: Vec<(u32, u32)>,
     /// The step criterion that limited the last accepted step.
     pub limiter: &'static str,
-    cells: neighbors::CellList,
+    cells: neighbors::VerletList,
     jac: Jacobian,
     rhs: Vec<DVec3>,
     delta: Vec<DVec3>,
@@ -342,7 +346,7 @@ impl Simulation {
             eval: Evaluation::default(),
             pairs: Vec::new(),
             limiter: "none",
-            cells: neighbors::CellList::default(),
+            cells: neighbors::VerletList::default(),
             jac: Jacobian::default(),
             rhs: Vec::new(),
             delta: Vec::new(),
@@ -504,12 +508,20 @@ impl Simulation {
             self.jac.diagonal[i] = jw;
         }
         let prefactor = crate::constants::MU0_OVER_4PI;
+        // Beyond the near cut-off a pair is implicit too when its dipolar stiffness (at most
+        // 24k|m_i||m_j|/r⁵, the axial one of aligned dipoles) would make an explicit step of
+        // the proposed size unstable or oscillating: dt·S/ζ > EXPLICIT_LIMIT.
+        let stiff = EXPLICIT_LIMIT * zeta / s.dt_s;
         for &(i, j) in &self.pairs {
             let (iu, ju) = (i as usize, j as usize);
             let r = s.pos[iu] - s.pos[ju];
             let d2 = r.length_squared();
             if d2 >= near {
-                continue;
+                let bound = 24.0 * prefactor * s.moment[iu].length() * s.moment[ju].length()
+                    / (d2 * d2 * d2.sqrt());
+                if bound < stiff {
+                    continue;
+                }
             }
             let mut block = near::dipole_block(prefactor, r, s.moment[iu], s.moment[ju]);
             if d2 < 4.0 * a * a {

@@ -1,5 +1,7 @@
-//! O(N) neighbour search: a cell list with cells at least as wide as the cut-off, rebuilt from
-//! the positions at every call (so the pair order depends only on the positions: deterministic).
+//! O(N) neighbour search: a cell list with cells at least as wide as the cut-off, and on top of
+//! it a Verlet list that keeps the pairs within the cut-off plus a skin and rebuilds them only
+//! when the beads have moved far enough relative to each other. Both return exactly the pairs
+//! within the cut-off, sorted, so the result depends only on the positions: deterministic.
 
 use glam::DVec3;
 
@@ -83,6 +85,69 @@ impl CellList {
     }
 }
 
+/// Skin of the Verlet list as a fraction of the cut-off.
+const SKIN_FRACTION: f64 = 0.2;
+
+/// Pairs within a cut-off from a candidate list within cut-off + skin, rebuilt (with a
+/// [`CellList`]) only when some bead has moved more than half the skin relative to the common
+/// motion of all beads since the last build: a common translation changes no distance, so the
+/// drift of the whole array does not force rebuilds.
+#[derive(Clone, Debug, Default)]
+pub struct VerletList {
+    cells: CellList,
+    cutoff: f64,
+    skin: f64,
+    reference: Vec<DVec3>,
+    candidates: Vec<(u32, u32)>,
+    builds: u64,
+}
+
+impl VerletList {
+    /// All pairs (i < j) with |r_i − r_j| < `cutoff` (m) into `pairs`, sorted — the same as
+    /// [`CellList::pairs`].
+    pub fn pairs(&mut self, pos: &[DVec3], cutoff: f64, pairs: &mut Vec<(u32, u32)>) {
+        if self.needs_rebuild(pos, cutoff) {
+            self.cutoff = cutoff;
+            self.skin = SKIN_FRACTION * cutoff;
+            self.cells
+                .pairs(pos, cutoff + self.skin, &mut self.candidates);
+            self.reference.clear();
+            self.reference.extend_from_slice(pos);
+            self.builds += 1;
+        }
+        let c2 = cutoff * cutoff;
+        pairs.clear();
+        pairs.extend(self.candidates.iter().filter(|&&(i, j)| {
+            (pos[i as usize] - pos[j as usize]).length_squared() < c2
+        }));
+    }
+
+    /// How often the candidate list was built.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Whether a pair may have come within the cut-off unseen: with d_i the displacement of
+    /// bead i since the build and c the centre of the box of all d_i, every distance changed
+    /// by at most |d_i − c| + |d_j − c|, which must stay below the skin.
+    fn needs_rebuild(&self, pos: &[DVec3], cutoff: f64) -> bool {
+        if pos.len() != self.reference.len() || cutoff != self.cutoff {
+            return true;
+        }
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for (p, r) in pos.iter().zip(&self.reference) {
+            let d = *p - *r;
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+        let centre = 0.5 * (lo + hi);
+        let limit = (0.5 * self.skin).powi(2);
+        pos.iter()
+            .zip(&self.reference)
+            .any(|(p, r)| (*p - *r - centre).length_squared() > limit)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,5 +177,39 @@ mod tests {
         }
         assert!(!want.is_empty());
         assert_eq!(got, want);
+    }
+
+    #[test]
+    fn the_verlet_list_gives_the_cell_list_pairs_and_rebuilds_only_when_needed() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut pos: Vec<DVec3> = (0..500)
+            .map(|_| {
+                DVec3::new(
+                    rng.gen_range(-25e-6..25e-6),
+                    rng.gen_range(-100e-6..100e-6),
+                    rng.gen_range(-10e-6..10e-6),
+                )
+            })
+            .collect();
+        let cutoff = 10e-6;
+        let (mut verlet, mut cells) = (VerletList::default(), CellList::default());
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        for step in 0..60 {
+            verlet.pairs(&pos, cutoff, &mut got);
+            cells.pairs(&pos, cutoff, &mut want);
+            assert_eq!(got, want, "step {step}");
+            // A common drift of 5 µm per step plus random relative motion of up to 0.1 µm.
+            for p in pos.iter_mut() {
+                *p += DVec3::new(0.0, 5e-6, 0.0)
+                    + DVec3::new(
+                        rng.gen_range(-1e-7..1e-7),
+                        rng.gen_range(-1e-7..1e-7),
+                        rng.gen_range(-1e-7..1e-7),
+                    );
+            }
+        }
+        // Relative motion of at most 0.17 µm per step against a skin of 2 µm: a rebuild about
+        // every 6 steps at worst, never for the 300 µm drift.
+        assert!(verlet.builds() > 1 && verlet.builds() < 15, "{}", verlet.builds());
     }
 }
