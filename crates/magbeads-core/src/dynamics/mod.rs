@@ -516,7 +516,7 @@ impl Simulation {
             let (iu, ju) = (i as usize, j as usize);
             let r = s.pos[iu] - s.pos[ju];
             let d2 = r.length_squared();
-            if d2 >= near {
+            if d2 >= 4.0 * a * a {
                 let bound = 24.0 * prefactor * s.moment[iu].length() * s.moment[ju].length()
                     / (d2 * d2 * d2.sqrt());
                 if bound < stiff {
