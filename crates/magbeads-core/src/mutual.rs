@@ -49,6 +49,8 @@ pub struct InductionReport {
     pub near_iterations: usize,
     /// Final relative change max |Δm| / max |m|.
     pub residual: f64,
+    /// Whether the `forces` output of [`solve`] holds the dipolar forces at the returned moments.
+    pub forces: bool,
 }
 
 /// The iteration did not converge.
@@ -132,6 +134,22 @@ fn update(
 pub struct InductionWorkspace {
     far: Vec<DVec3>,
     near: Vec<DVec3>,
+    next: Vec<DVec3>,
+}
+
+/// The relaxed Picard update m + ω(M(B_ext + B) − m) into `next`, without applying it; returns
+/// the relative change max |Δm| / max |m_next|.
+fn propose(
+    law: &MomentLaw,
+    omega: f64,
+    b_ext: &[DVec3],
+    field: &[DVec3],
+    moments: &[DVec3],
+    next: &mut Vec<DVec3>,
+) -> f64 {
+    next.clear();
+    next.extend_from_slice(moments);
+    update(law, omega, b_ext, |i| field[i], next)
 }
 
 /// Exact field of the near pairs with moments `m`, into `out` (T).
@@ -146,9 +164,11 @@ fn near_field(prefactor: f64, pos: &[DVec3], m: &[DVec3], pairs: &[(u32, u32)], 
 }
 
 /// Solves the moments in place. `b_ext` is the applied field at each bead (T); `moments` holds
-/// the starting guess (A·m²) and receives the solution; `field` receives the beads' field at
-/// the solution's last full evaluation; `near_pairs` (each pair once, may be empty) are the
-/// pairs iterated between full evaluations, `ws` their scratch.
+/// the starting guess (A·m²) and receives the solution: the moments of the last full
+/// evaluation, whose update was below the tolerance; `field` receives exactly their field (T).
+/// `near_pairs` (each pair once, may be empty) are the pairs iterated between full evaluations,
+/// `ws` their scratch. With `forces`, the full evaluations from the second on compute forces,
+/// torques and energy too, into `forces`; the report says whether it holds the solution's.
 #[allow(clippy::too_many_arguments)]
 pub fn solve(
     solver: &mut DipoleSolver,
@@ -160,6 +180,7 @@ pub fn solve(
     moments: &mut Vec<DVec3>,
     field: &mut Vec<DVec3>,
     ws: &mut InductionWorkspace,
+    mut forces: Option<&mut crate::dipole::DipoleOutput>,
 ) -> Result<InductionReport, InductionError> {
     let n = pos.len();
     moments.resize(n, DVec3::ZERO);
@@ -175,7 +196,18 @@ pub fn solve(
     ws.far.resize(n, DVec3::ZERO);
     ws.near.resize(n, DVec3::ZERO);
     for it in 1..=settings.max_iterations {
-        solver.field(pos, moments, field);
+        let with_forces = match forces.as_deref_mut() {
+            Some(out) if it >= 2 => {
+                solver.compute(pos, moments, out);
+                field.clear();
+                field.extend_from_slice(&out.field);
+                true
+            }
+            _ => {
+                solver.field(pos, moments, field);
+                false
+            }
+        };
         if !near_pairs.is_empty() {
             // The far part at these moments, held fixed while the near part is iterated.
             near_field(k, pos, moments, near_pairs, &mut ws.near);
@@ -183,15 +215,17 @@ pub fn solve(
                 *f = *b - *nb;
             }
         }
-        let residual = update(law, omega, b_ext, |i| field[i], moments);
+        let residual = propose(law, omega, b_ext, field, moments, &mut ws.next);
         outer.check(it, residual)?;
         if residual <= tol {
             return Ok(InductionReport {
                 iterations: it,
                 near_iterations: inner_total,
                 residual,
+                forces: with_forces,
             });
         }
+        std::mem::swap(moments, &mut ws.next);
         if near_pairs.is_empty() {
             continue;
         }
@@ -245,6 +279,7 @@ mod tests {
             &mut m,
             &mut f,
             &mut InductionWorkspace::default(),
+            None,
         )?;
         Ok((m, r))
     }
@@ -329,6 +364,7 @@ mod tests {
                 &mut m,
                 &mut f,
                 &mut InductionWorkspace::default(),
+                None,
             )
             .unwrap();
             (m, r)

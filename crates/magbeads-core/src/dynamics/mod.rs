@@ -478,6 +478,7 @@ impl Simulation {
             &mut s.moment,
             &mut e.b_beads,
             &mut self.induction_ws,
+            Some(&mut e.dipoles),
         )?;
         s.induction_iterations += e.induction.iterations as u64;
         if elapsed > 0.0 && self.moment_before.len() == n {
@@ -494,7 +495,9 @@ impl Simulation {
         }
         s.moment_time_s = s.time_s;
         let t3 = Instant::now();
-        self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
+        if !e.induction.forces {
+            self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
+        }
         let k = self.settings.contact_stiffness_n_per_m;
         let zeta = self.flow.friction(a);
         e.force.clear();
