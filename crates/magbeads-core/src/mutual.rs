@@ -252,7 +252,7 @@ pub fn solve(
 mod tests {
     use super::*;
     use crate::constants::MU0_OVER_4PI;
-    use crate::dipole::DirectSum;
+    use crate::dipole::{DipoleOutput, DirectSum};
     use crate::moment::Saturation;
 
     fn run(
@@ -319,7 +319,7 @@ mod tests {
             .collect();
         let (m, _) = run(0.8, false, &pos, DVec3::new(0.1, 0.0, 1.0)).unwrap();
         let mut solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
-        let mut out = crate::dipole::DipoleOutput::default();
+        let mut out = DipoleOutput::default();
         solver.compute(&pos, &m, &mut out);
         for i in 0..pos.len() {
             let b_loc = DVec3::new(0.1, 0.0, 1.0) + out.field[i];
@@ -350,10 +350,13 @@ mod tests {
                 }
             }
         }
-        let solve_with = |near: &[(u32, u32)]| {
+        let solve_with = |near: &[(u32, u32)], tolerance: f64, out: &mut DipoleOutput| {
             let mut solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
             let (mut m, mut f) = (Vec::new(), Vec::new());
-            let settings = InductionSettings::default();
+            let settings = InductionSettings {
+                tolerance,
+                ..InductionSettings::default()
+            };
             let r = solve(
                 &mut solver,
                 &law,
@@ -364,23 +367,34 @@ mod tests {
                 &mut m,
                 &mut f,
                 &mut InductionWorkspace::default(),
-                None,
+                Some(out),
             )
             .unwrap();
-            (m, r)
+            (m, f, r)
         };
-        let (plain, rp) = solve_with(&[]);
-        let (split, rs) = solve_with(&pairs);
-        let scale = plain.iter().map(|m| m.length()).fold(0.0, f64::max);
-        let diff = plain
-            .iter()
-            .zip(&split)
-            .map(|(a, b)| (*a - *b).length())
-            .fold(0.0, f64::max);
-        assert!(diff < 1e-7 * scale, "{diff:e} of {scale:e}");
+        let mut out = DipoleOutput::default();
+        let (exact, _, _) = solve_with(&[], 1e-13, &mut out);
+        let (plain, _, rp) = solve_with(&[], 1e-6, &mut out);
+        let (split, field, rs) = solve_with(&pairs, 1e-6, &mut out);
+        let scale = exact.iter().map(|m| m.length()).fold(0.0, f64::max);
+        for m in [&plain, &split] {
+            let diff = exact
+                .iter()
+                .zip(m)
+                .map(|(a, b)| (*a - *b).length())
+                .fold(0.0, f64::max);
+            assert!(diff < 1e-6 * scale, "{diff:e} of {scale:e}");
+        }
         println!("plain Picard {rp:?}; split {rs:?}");
         assert!(rs.iterations < rp.iterations, "{rs:?} vs {rp:?}");
         assert!(rs.near_iterations > 0 && rp.near_iterations == 0);
+        // The forces computed in the last full evaluation are those of the returned moments,
+        // and the returned field is exactly their field.
+        assert!(rs.forces);
+        let mut fresh = DipoleOutput::default();
+        DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI)).compute(&pos, &split, &mut fresh);
+        assert_eq!(fresh.force, out.force);
+        assert_eq!(fresh.field, field);
     }
 
     #[test]

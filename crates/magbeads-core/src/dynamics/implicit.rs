@@ -84,7 +84,16 @@ pub fn solve_blocks(
     let ws = &*ws;
     let solutions: Vec<Vec<DVec3>> = roots
         .par_iter()
-        .map(|&root| solve_cluster(jac, c, rhs, &ws.members[root], &ws.block_pairs[root], &ws.local))
+        .map(|&root| {
+            solve_cluster(
+                jac,
+                c,
+                rhs,
+                &ws.members[root],
+                &ws.block_pairs[root],
+                &ws.local,
+            )
+        })
         .collect::<Result<_, _>>()?;
     for (root, sol) in roots.iter().zip(solutions) {
         for (&i, v) in ws.members[*root].iter().zip(sol) {

@@ -117,9 +117,11 @@ impl VerletList {
         }
         let c2 = cutoff * cutoff;
         pairs.clear();
-        pairs.extend(self.candidates.iter().filter(|&&(i, j)| {
-            (pos[i as usize] - pos[j as usize]).length_squared() < c2
-        }));
+        pairs.extend(
+            self.candidates
+                .iter()
+                .filter(|&&(i, j)| (pos[i as usize] - pos[j as usize]).length_squared() < c2),
+        );
     }
 
     /// How often the candidate list was built.
@@ -210,6 +212,10 @@ mod tests {
         }
         // Relative motion of at most 0.17 µm per step against a skin of 2 µm: a rebuild about
         // every 6 steps at worst, never for the 300 µm drift.
-        assert!(verlet.builds() > 1 && verlet.builds() < 15, "{}", verlet.builds());
+        assert!(
+            verlet.builds() > 1 && verlet.builds() < 15,
+            "{}",
+            verlet.builds()
+        );
     }
 }
