@@ -1,7 +1,8 @@
 //! The linear system of a linearly implicit (Rosenbrock–Euler) overdamped step,
-//! (I − dt/ζ · J) Δ = dt · v. J couples only beads closer than the near cut-off, so the system
-//! splits into independent blocks, one per connected cluster (chains): each is solved by a
-//! dense Cholesky factorisation (nalgebra); clusters larger than [`DENSE_LIMIT`] beads by
+//! (I − dt/ζ · J) Δ = dt · v. J couples only beads in contact or close enough to be stiff at
+//! the step, so the system splits into independent blocks, one per connected cluster (chains):
+//! each is solved by a dense Cholesky factorisation (nalgebra), the clusters in parallel;
+//! clusters larger than [`DENSE_LIMIT`] beads by
 //! conjugate gradients preconditioned with the inverse 3×3 diagonal blocks (block Jacobi),
 //! started from the caller's guess.
 //! The matrix is symmetric; it is positive definite exactly when dt resolves every unstable

@@ -1,13 +1,14 @@
 //! Stage 4 — forces and integration: overdamped bead dynamics in physical time.
 //!
-//! Each step runs the stages in a fixed order, each with a timer: neighbours (cell list) →
+//! Each step runs the stages in a fixed order, each with a timer: neighbours (Verlet list) →
 //! fields (magnet + bias at every bead) → moments (mutual induction) → forces (gradient,
 //! dipolar through the [`DipoleSolver`], contacts, walls, drag, optional gravity) → integrate.
 //!
 //! Integrator (design note in `docs/INTEGRATOR.md`): inertialess v = u + F/ζ, advanced by a
 //! linearly implicit (Rosenbrock–Euler) step (I − dt/ζ·J) Δ = dt·v, where J is the sparse Jacobian
-//! of the stiff near field (contact springs, walls and the dipolar forces of pairs closer than
-//! `near_cutoff` radii, at fixed moments); the far field is explicit. The step size is
+//! of the stiff near field (contact springs, walls, and the dipolar forces, at fixed moments, of
+//! the pairs in contact or stiff enough to matter at the proposed step); the rest is explicit.
+//! The step size is
 //! controlled by how fast the configuration changes — relative displacements of neighbours, the
 //! motion relative to the median bead, the overlap — never by the common drift of the array.
 
@@ -30,8 +31,8 @@ use near::{Jacobian, Walls};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// Largest dt·S/ζ (S a pair's dipolar stiffness) at which a pair beyond the near cut-off stays
-/// explicit; explicit Euler of a stable mode oscillates above 1 and diverges above 2.
+/// Largest dt·S/ζ (S a pair's dipolar stiffness) at which a pair not in contact stays explicit;
+/// explicit Euler of a stable mode oscillates above 1 and diverges above 2.
 const EXPLICIT_LIMIT: f64 = 0.5;
 
 /// Settings of the integrator and the contact model.
@@ -57,7 +58,8 @@ pub struct DynamicsSettings {
     pub contact_stiffness_n_per_m: f64,
     /// Largest allowed overlap after a step, in bead radii (a larger one rejects the step).
     pub max_overlap: f64,
-    /// Pairs closer than this many radii have their dipolar force treated implicitly.
+    /// Pairs closer than this many radii are iterated together in mutual induction, between
+    /// full field evaluations.
     pub near_cutoff: f64,
     /// Pairs closer than this many radii are watched for collisions.
     pub watch_cutoff: f64,
@@ -511,7 +513,7 @@ impl Simulation {
             self.jac.diagonal[i] = jw;
         }
         let prefactor = crate::constants::MU0_OVER_4PI;
-        // Beyond the near cut-off a pair is implicit too when its dipolar stiffness (at most
+        // A pair not in contact is implicit only when its dipolar stiffness (at most
         // 24k|m_i||m_j|/r⁵, the axial one of aligned dipoles) would make an explicit step of
         // the proposed size unstable or oscillating: dt·S/ζ > EXPLICIT_LIMIT.
         let stiff = EXPLICIT_LIMIT * zeta / s.dt_s;

@@ -152,6 +152,7 @@ fn determinism_and_resume_equal_an_uninterrupted_run() {
         .zip(&resumed.state.pos)
         .map(|(a, b)| (*a - *b).length())
         .fold(0.0, f64::max);
+    println!("two step sequences differ by up to {dev:.3e} m");
     assert!(dev < 0.2e-6, "{dev}");
 }
 
