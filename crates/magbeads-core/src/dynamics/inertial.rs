@@ -43,6 +43,7 @@ impl Simulation {
         let (m, zeta, lambda) = (self.mass, self.friction(), self.settings.local_damping);
         let damp = dt * zeta / (2.0 * m);
         let s = &mut self.state;
+        self.delta.clear();
         for i in 0..n {
             let mut f = self.eval.force[i];
             if lambda > 0.0 {
@@ -57,7 +58,9 @@ impl Simulation {
             let v = (s.velocity[i] * (1.0 - damp) + dt / m * (f + zeta * u)) / (1.0 + damp);
             s.velocity[i] = v;
             s.pos[i] += dt * v;
+            self.delta.push(dt * v);
         }
+        super::friction::advance(&self.contacts, &self.delta, &mut s.tangential_springs);
         s.time_s = if truncated { t_limit } else { s.time_s + dt };
         s.dt_s = dt_full;
         s.steps += 1;

@@ -13,6 +13,7 @@
 //! motion relative to the median bead, the overlap — never by the common drift of the array.
 
 pub mod closing;
+pub mod friction;
 pub mod implicit;
 mod inertial;
 pub mod near;
@@ -63,6 +64,9 @@ pub struct DynamicsSettings {
     pub near_cutoff: f64,
     /// Pairs closer than this many radii are watched for collisions.
     pub watch_cutoff: f64,
+    /// Coulomb friction coefficient µ of bead–bead and bead–wall contacts (0: frictionless);
+    /// the tangential spring stiffness is `contact_stiffness_N_per_m`.
+    pub friction_coefficient: f64,
     /// Gravity and buoyancy along −z.
     pub gravity: bool,
     /// Which integrator advances the beads.
@@ -101,6 +105,7 @@ impl Default for DynamicsSettings {
             max_overlap: 0.01,
             near_cutoff: 4.0,
             watch_cutoff: 10.0,
+            friction_coefficient: 0.0,
             gravity: false,
             integrator: Integrator::Overdamped,
             inertial_dt_s: 0.0,
@@ -149,6 +154,9 @@ pub struct State {
     /// Bead velocities of the inertial integrator half a step back, m/s (empty otherwise).
     #[serde(default)]
     pub velocity: Vec<DVec3>,
+    /// Tangential springs of the frictional contacts after the last step, sorted by key.
+    #[serde(default)]
+    pub tangential_springs: Vec<friction::Spring>,
     /// Rate of change of the moments between the last two solves, A·m²/s (warm start).
     #[serde(default)]
     pub moment_rate: Vec<DVec3>,
@@ -284,6 +292,7 @@ pub struct Simulation {
     delta: Vec<DVec3>,
     cg: implicit::CgWorkspace,
     closing: closing::ClosingSet,
+    contacts: Vec<friction::Contact>,
     near_pairs: Vec<(u32, u32)>,
     moment_before: Vec<DVec3>,
     induction_ws: mutual::InductionWorkspace,
@@ -326,6 +335,7 @@ impl Simulation {
             last_delta: Vec::new(),
             last_delta_dt_s: 0.0,
             velocity: Vec::new(),
+            tangential_springs: Vec::new(),
             moment_rate: Vec::new(),
             moment_time_s: 0.0,
         };
@@ -354,6 +364,7 @@ impl Simulation {
             delta: Vec::new(),
             cg: implicit::CgWorkspace::default(),
             closing: closing::ClosingSet::default(),
+            contacts: Vec::new(),
             near_pairs: Vec::new(),
             moment_before: Vec::new(),
             induction_ws: mutual::InductionWorkspace::default(),
@@ -505,8 +516,22 @@ impl Simulation {
         e.force.clear();
         e.velocity.clear();
         self.jac.reset(n);
+        let mu = self.settings.friction_coefficient;
+        self.contacts.clear();
         for i in 0..n {
-            let (fw, jw) = self.walls.force(k, a, s.pos[i]);
+            let (mut fw, mut jw) = self.walls.force(k, a, s.pos[i]);
+            if mu > 0.0 {
+                for (w, normal, overlap) in self.walls.contacts(a, s.pos[i]) {
+                    let key = (s.ids[i], friction::WALL_KEY + w);
+                    let s0 = friction::spring_of(&s.tangential_springs, key);
+                    let c = friction::Contact::new(i, None, i, key, normal, s0, k * overlap, k, mu);
+                    fw += c.force(k);
+                    if !c.sliding {
+                        jw += friction::tangential_block(k, normal);
+                    }
+                    self.contacts.push(c);
+                }
+            }
             e.force.push(
                 e.samples[i].gradient_force(s.moment[i]) + e.dipoles.force[i] + fw + self.weight,
             );
@@ -529,13 +554,40 @@ impl Simulation {
                 }
             }
             let mut block = near::dipole_block(prefactor, r, s.moment[iu], s.moment[ju]);
+            let mut tangential = glam::DMat3::ZERO;
             if d2 < 4.0 * a * a {
                 let f = near::contact_force(k, r, 2.0 * a);
                 e.force[iu] += f;
                 e.force[ju] -= f;
                 block += near::contact_block(k, r);
+                if mu > 0.0 {
+                    let (normal, key) = (r / d2.sqrt(), (s.ids[iu], s.ids[ju]));
+                    let s0 = friction::spring_of(&s.tangential_springs, key);
+                    let index = self.jac.pairs.len();
+                    let c = friction::Contact::new(
+                        iu,
+                        Some(ju),
+                        index,
+                        key,
+                        normal,
+                        s0,
+                        f.length(),
+                        k,
+                        mu,
+                    );
+                    e.force[iu] += c.force(k);
+                    e.force[ju] -= c.force(k);
+                    if !c.sliding {
+                        tangential = friction::tangential_block(k, normal);
+                    }
+                    self.contacts.push(c);
+                }
             }
-            self.jac.pairs.push((i, j, near::stable_part(block)));
+            // The tangential spring (negative semi-definite) outside the stable part, so that
+            // a contact that starts to slide can take it out again.
+            self.jac
+                .pairs
+                .push((i, j, near::stable_part(block) + tangential));
         }
         if self.settings.integrator == Integrator::Inertial && s.velocity.len() == n {
             e.velocity.extend_from_slice(&s.velocity);
@@ -643,6 +695,7 @@ impl Simulation {
                 for (p, d) in s.pos.iter_mut().zip(&delta) {
                     *p += *d;
                 }
+                friction::advance(&self.contacts, &delta, &mut s.tangential_springs);
                 s.time_s = if truncated { t_limit } else { s.time_s + dt };
                 s.steps += 1;
                 s.dt_range_s = [s.dt_range_s[0].min(dt), s.dt_range_s[1].max(dt)];
@@ -708,8 +761,10 @@ impl Simulation {
             let pos = &self.state.pos;
             self.closing
                 .apply(pos, k, a, &self.walls, c, &mut self.jac, &mut self.rhs);
+            friction::apply(&self.contacts, k, &mut self.jac, 1.0, c, &mut self.rhs);
             let solved =
                 implicit::solve_blocks(&self.jac, c, &self.rhs, delta, &mut self.cg, 1e-10, 500);
+            friction::apply(&self.contacts, k, &mut self.jac, -1.0, c, &mut self.rhs);
             match solved {
                 Ok(it) => iterations += it,
                 Err(e) => {
@@ -717,7 +772,10 @@ impl Simulation {
                     return Err(e);
                 }
             }
-            if !self.closing.update(pos, delta, &self.pairs, &self.walls, a) {
+            let closing = self.closing.update(pos, delta, &self.pairs, &self.walls, a);
+            let mu = self.settings.friction_coefficient;
+            let sliding = friction::update(&mut self.contacts, delta, k, mu);
+            if !closing && !sliding {
                 break;
             }
         }

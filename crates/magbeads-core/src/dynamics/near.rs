@@ -131,6 +131,20 @@ impl Walls {
         (f, DMat3::from_diagonal(jac))
     }
 
+    /// The walls a bead of radius `a` at `r` touches: wall index (0: x = +w/2, 1: x = −w/2,
+    /// 2: z = +h/2, 3: z = −h/2), unit normal from the wall into the channel, overlap (m).
+    pub fn contacts(&self, a: f64, r: DVec3) -> impl Iterator<Item = (u32, DVec3, f64)> {
+        let (hw, hh) = (self.half_width, self.half_height);
+        [
+            (0, -DVec3::X, r.x + a - hw),
+            (1, DVec3::X, -hw - (r.x - a)),
+            (2, -DVec3::Z, r.z + a - hh),
+            (3, DVec3::Z, -hh - (r.z - a)),
+        ]
+        .into_iter()
+        .filter(|c| c.2 > 0.0)
+    }
+
     /// Largest penetration of a bead of radius `a` at `r` into a wall, m (0 if none).
     pub fn overlap(&self, a: f64, r: DVec3) -> f64 {
         let ox = (r.x.abs() + a - self.half_width).max(0.0);

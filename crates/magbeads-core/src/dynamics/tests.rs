@@ -272,3 +272,65 @@ fn p3m_and_direct_runs_end_with_the_same_chains() {
     assert_eq!(d.chains.len(), p.chains.len());
     assert!((d.mean_gap_m - p.mean_gap_m).abs() < 0.02 * d.mean_gap_m);
 }
+
+/// One heavy bead on the channel floor in a uniform flow along y, no field, friction `mu`:
+/// its speed along y (m/s), the expected sliding speed u − µW/ζ, and the flow speed.
+fn bead_on_the_floor(mu: f64) -> (f64, f64, f64) {
+    let mut s = uniform_field(0.0);
+    let u = 4.6e-4;
+    s.fluid.mean_velocity_m_per_s = u;
+    s.beads.density_kg_per_m3 = 1e7;
+    s.dynamics.gravity = true;
+    s.dynamics.friction_coefficient = mu;
+    let (a, h) = (s.beads.radius_m, 0.5 * s.channel.height_m);
+    let mut sim = s.simulation(vec![DVec3::new(0.0, 0.0, -h + a)]);
+    run_until(&mut sim, 0.01);
+    let y0 = sim.state.pos[0].y;
+    run_until(&mut sim, 0.02);
+    let v = (sim.state.pos[0].y - y0) / 0.01;
+    (v, u - mu * sim.weight.length() / sim.friction(), u)
+}
+
+#[test]
+fn coulomb_friction_lets_a_pressed_bead_slide_at_u_minus_mu_w_over_zeta_or_holds_it() {
+    // Weight W ≈ 4.1e-10 N against a drag ζu ≈ 1.3e-10 N: µ = 0.1 slides, µ = 0.5 sticks.
+    let (v, _, u) = bead_on_the_floor(0.0);
+    assert!((v - u).abs() < 1e-3 * u, "frictionless: {v} vs {u}");
+    let (v, expected, u) = bead_on_the_floor(0.1);
+    println!("µ = 0.1: slides at {v:.5e} m/s, expected {expected:.5e}, flow {u:e}");
+    assert!(expected > 0.2 * u && expected < 0.9 * u, "{expected}");
+    assert!((v - expected).abs() < 0.01 * expected, "{v} vs {expected}");
+    let (v, expected, u) = bead_on_the_floor(0.5);
+    assert!(expected < 0.0);
+    assert!(v.abs() < 1e-6 * u, "a sticking bead creeps at {v} m/s");
+}
+
+#[test]
+fn friction_between_beads_is_equal_and_opposite_and_tangential() {
+    // Two beads touching along z in a 0.1 T bias: they attract, pressed by the dipolar force.
+    let mut s = uniform_field(0.1);
+    s.dynamics.friction_coefficient = 0.3;
+    let pos = vec![DVec3::ZERO, DVec3::new(0.0, 0.0, 1.999e-6)];
+    let mut sim = s.simulation(pos.clone());
+    sim.evaluate().unwrap();
+    let frictionless = sim.eval.force.clone();
+    // A spring of 1e-12 m along x (bead 0 displaced relative to bead 1), well below the cap.
+    sim.state.tangential_springs = vec![super::friction::Spring {
+        key: (0, 1),
+        s: DVec3::new(1e-12, 0.0, 3e-13),
+    }];
+    sim.evaluate().unwrap();
+    let k = sim.settings.contact_stiffness_n_per_m;
+    let d0 = sim.eval.force[0] - frictionless[0];
+    let d1 = sim.eval.force[1] - frictionless[1];
+    // The normal part of the spring is projected out; the rest acts against it on bead 0.
+    assert!((d0 - DVec3::new(-k * 1e-12, 0.0, 0.0)).length() < 1e-6 * k * 1e-12, "{d0}");
+    assert!((d0 + d1).length() < 1e-9 * d0.length());
+    // A spring far beyond the cap slides: the force is µ times the contact's normal force.
+    sim.state.tangential_springs[0].s = DVec3::new(0.0, 1e-6, 0.0);
+    sim.evaluate().unwrap();
+    let normal = k * (2e-6 - 1.999e-6);
+    let slide = sim.eval.force[0] - frictionless[0];
+    assert!((slide.length() - 0.3 * normal).abs() < 1e-6 * normal, "{slide} vs {normal}");
+    assert!(slide.y < 0.0 && slide.x.abs() < 1e-9 * normal);
+}

@@ -195,6 +195,15 @@ impl Scenario {
                 "must be at least dynamics.near_cutoff",
             );
         }
+        if !(d.friction_coefficient >= 0.0 && d.friction_coefficient.is_finite()) {
+            return fail(
+                "dynamics.friction_coefficient",
+                format!(
+                    "must be a finite number ≥ 0, got {}",
+                    d.friction_coefficient
+                ),
+            );
+        }
         if !(d.inertial_dt_s >= 0.0 && d.inertial_dt_s.is_finite()) {
             return fail(
                 "dynamics.inertial_dt_s",
