@@ -324,13 +324,19 @@ fn friction_between_beads_is_equal_and_opposite_and_tangential() {
     let d0 = sim.eval.force[0] - frictionless[0];
     let d1 = sim.eval.force[1] - frictionless[1];
     // The normal part of the spring is projected out; the rest acts against it on bead 0.
-    assert!((d0 - DVec3::new(-k * 1e-12, 0.0, 0.0)).length() < 1e-6 * k * 1e-12, "{d0}");
+    assert!(
+        (d0 - DVec3::new(-k * 1e-12, 0.0, 0.0)).length() < 1e-6 * k * 1e-12,
+        "{d0}"
+    );
     assert!((d0 + d1).length() < 1e-9 * d0.length());
     // A spring far beyond the cap slides: the force is µ times the contact's normal force.
     sim.state.tangential_springs[0].s = DVec3::new(0.0, 1e-6, 0.0);
     sim.evaluate().unwrap();
     let normal = k * (2e-6 - 1.999e-6);
     let slide = sim.eval.force[0] - frictionless[0];
-    assert!((slide.length() - 0.3 * normal).abs() < 1e-6 * normal, "{slide} vs {normal}");
+    assert!(
+        (slide.length() - 0.3 * normal).abs() < 1e-6 * normal,
+        "{slide} vs {normal}"
+    );
     assert!(slide.y < 0.0 && slide.x.abs() < 1e-9 * normal);
 }
