@@ -84,6 +84,9 @@ pub struct P3m {
     partial: Vec<Vec<[f64; 3]>>,
     packed: Vec<[f64; 9]>,
     real_partials: Vec<Vec<[f64; 6]>>,
+    order: Vec<u32>,
+    rows: Vec<usize>,
+    sorted: Vec<[DVec3; 2]>,
 }
 
 impl std::fmt::Debug for P3m {
@@ -365,6 +368,9 @@ impl P3m {
             scalar: Vec::new(),
             partial: Vec::new(),
             real_partials: Vec::new(),
+            order: Vec::new(),
+            rows: Vec::new(),
+            sorted: Vec::new(),
             packed: Vec::new(),
         }
     }
@@ -585,6 +591,29 @@ impl P3m {
         let l = self.lengths;
         let inv_h = DVec3::new(mx as f64 / l.x, my as f64 / l.y, mz as f64 / l.z);
         let wrap = |i: i64, m: usize| i.rem_euclid(m as i64) as usize;
+        // Particles in mesh order (by the x-y row of their stencil's first node, a counting
+        // sort), so that the assignment and interpolation stencils of consecutive particles
+        // share cache lines.
+        let row_of = |r: DVec3| {
+            let u = r * inv_h;
+            wrap(u.x.floor() as i64, mx) * my + wrap(u.y.floor() as i64, my)
+        };
+        self.rows.clear();
+        self.rows.resize(mx * my + 1, 0);
+        for r in pos {
+            self.rows[row_of(*r) + 1] += 1;
+        }
+        for k in 0..mx * my {
+            self.rows[k + 1] += self.rows[k];
+        }
+        self.order.clear();
+        self.order.resize(n, 0);
+        for (i, r) in pos.iter().enumerate() {
+            let slot = &mut self.rows[row_of(*r)];
+            self.order[*slot] = i as u32;
+            *slot += 1;
+        }
+        let order = &self.order;
         // Assignment, in parallel into one interleaved (mx, my, mz) mesh per task, then summed.
         let cells = mx * my * mz;
         let tasks = rayon::current_num_threads().clamp(1, 16);
@@ -599,8 +628,9 @@ impl P3m {
                 let (mut wx, mut wy, mut wz) = ([0.0; 8], [0.0; 8], [0.0; 8]);
                 let lo = (t * chunk).min(n);
                 let hi = ((t + 1) * chunk).min(n);
-                for (r, m) in pos[lo..hi].iter().zip(&mom[lo..hi]) {
-                    let u = *r * inv_h;
+                for &i in &order[lo..hi] {
+                    let (r, m) = (pos[i as usize], mom[i as usize]);
+                    let u = r * inv_h;
                     let (bx, by, bz) = (
                         weights(u.x, p, &mut wx),
                         weights(u.y, p, &mut wy),
@@ -696,11 +726,12 @@ impl P3m {
         let packed = &self.packed;
         let alpha = self.params.alpha;
         let self_coef = 4.0 * alpha.powi(3) / (3.0 * PI.sqrt()) * self.prefactor;
-        out.field
+        self.sorted.resize(n, [DVec3::ZERO; 2]);
+        self.sorted
             .par_iter_mut()
-            .zip(out.force.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (b, f))| {
+            .zip(order.par_iter())
+            .for_each(|([b, f], &i)| {
+                let i = i as usize;
                 let (mut wx, mut wy, mut wz) = ([0.0; 8], [0.0; 8], [0.0; 8]);
                 let u = pos[i] * inv_h;
                 let (bx, by, bz) = (
@@ -734,6 +765,10 @@ impl P3m {
                     gxz * m.x + gyz * m.y + gzz * m.z,
                 );
             });
+        for (&i, [b, f]) in order.iter().zip(&self.sorted) {
+            out.field[i as usize] = *b;
+            out.force[i as usize] = *f;
+        }
         self.real_space()
             .compute(pos, mom, out, &mut self.real_partials);
         let mut energy = 0.0;
