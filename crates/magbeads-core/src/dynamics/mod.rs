@@ -172,9 +172,9 @@ pub struct StageTimes {
     pub neighbors_s: f64,
     /// Magnet field at the beads.
     pub fields_s: f64,
-    /// Mutual induction.
+    /// Mutual induction (with the dipolar forces of its last full evaluation).
     pub moments_s: f64,
-    /// Dipolar and other forces, Jacobian.
+    /// Dipolar forces when mutual induction did not compute them, the other forces, Jacobian.
     pub forces_s: f64,
     /// Linear solves and step control.
     pub integrate_s: f64,
