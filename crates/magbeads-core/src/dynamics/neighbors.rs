@@ -155,18 +155,23 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    #[test]
-    fn finds_exactly_the_brute_force_pairs() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-        let pos: Vec<DVec3> = (0..700)
+    /// `n` random positions in the channel cross-section (50 × 20 µm), |y| < `half_y` (m).
+    fn random_beads(rng: &mut impl Rng, n: usize, half_y: f64) -> Vec<DVec3> {
+        (0..n)
             .map(|_| {
                 DVec3::new(
                     rng.gen_range(-25e-6..25e-6),
-                    rng.gen_range(-3e-3..3e-3),
+                    rng.gen_range(-half_y..half_y),
                     rng.gen_range(-10e-6..10e-6),
                 )
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn finds_exactly_the_brute_force_pairs() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let pos = random_beads(&mut rng, 700, 3e-3);
         let mut got = Vec::new();
         CellList::default().pairs(&pos, 30e-6, &mut got);
         let mut want = Vec::new();
@@ -184,15 +189,7 @@ mod tests {
     #[test]
     fn the_verlet_list_gives_the_cell_list_pairs_and_rebuilds_only_when_needed() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let mut pos: Vec<DVec3> = (0..500)
-            .map(|_| {
-                DVec3::new(
-                    rng.gen_range(-25e-6..25e-6),
-                    rng.gen_range(-100e-6..100e-6),
-                    rng.gen_range(-10e-6..10e-6),
-                )
-            })
-            .collect();
+        let mut pos = random_beads(&mut rng, 500, 100e-6);
         let cutoff = 10e-6;
         let (mut verlet, mut cells) = (VerletList::default(), CellList::default());
         let (mut got, mut want) = (Vec::new(), Vec::new());
