@@ -373,6 +373,8 @@ mod tests {
             (m, f, r)
         };
         let mut out = DipoleOutput::default();
+        // Each solve returns the moments of its last full evaluation, whose update was below the
+        // tolerance (1e-6 of the largest moment): both must lie that close to a tight solution.
         let (exact, _, _) = solve_with(&[], 1e-13, &mut out);
         let (plain, _, rp) = solve_with(&[], 1e-6, &mut out);
         let (split, field, rs) = solve_with(&pairs, 1e-6, &mut out);

@@ -296,6 +296,8 @@ pub struct Simulation {
     near_pairs: Vec<(u32, u32)>,
     moment_before: Vec<DVec3>,
     induction_ws: mutual::InductionWorkspace,
+    /// Per-bead scratch: moment magnitudes in `evaluate`, displacement components in the step
+    /// control.
     scratch: Vec<f64>,
 }
 
@@ -542,13 +544,16 @@ impl Simulation {
         // 24k|m_i||m_j|/r⁵, the axial one of aligned dipoles) would make an explicit step of
         // the proposed size unstable or oscillating: dt·S/ζ > EXPLICIT_LIMIT.
         let stiff = EXPLICIT_LIMIT * zeta / s.dt_s;
+        self.scratch.clear();
+        self.scratch.extend(s.moment.iter().map(|m| m.length()));
+        let moment_size = &self.scratch;
         for &(i, j) in &self.pairs {
             let (iu, ju) = (i as usize, j as usize);
             let r = s.pos[iu] - s.pos[ju];
             let d2 = r.length_squared();
             if d2 >= 4.0 * a * a {
-                let bound = 24.0 * prefactor * s.moment[iu].length() * s.moment[ju].length()
-                    / (d2 * d2 * d2.sqrt());
+                let bound =
+                    24.0 * prefactor * moment_size[iu] * moment_size[ju] / (d2 * d2 * d2.sqrt());
                 if bound < stiff {
                     continue;
                 }

@@ -115,20 +115,12 @@ impl Walls {
     /// Wall force on a bead of radius `a` at `r`, and its (diagonal) Jacobian block.
     pub fn force(&self, k: f64, a: f64, r: DVec3) -> (DVec3, DMat3) {
         let mut f = DVec3::ZERO;
-        let mut jac = DVec3::ZERO;
-        for (axis, half) in [(0usize, self.half_width), (2usize, self.half_height)] {
-            let over_hi = r[axis] + a - half;
-            let over_lo = -half - (r[axis] - a);
-            if over_hi > 0.0 {
-                f[axis] -= k * over_hi;
-                jac[axis] -= k;
-            }
-            if over_lo > 0.0 {
-                f[axis] += k * over_lo;
-                jac[axis] -= k;
-            }
+        let mut jac = DMat3::ZERO;
+        for (_, n, overlap) in self.contacts(a, r) {
+            f += k * overlap * n;
+            jac -= k * DMat3::from_cols(n * n.x, n * n.y, n * n.z);
         }
-        (f, DMat3::from_diagonal(jac))
+        (f, jac)
     }
 
     /// The walls a bead of radius `a` at `r` touches: wall index (0: x = +w/2, 1: x = −w/2,
