@@ -156,6 +156,11 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         .into_iter()
         .map(|(k, v)| (k, v.into()))
         .collect();
+    let stages: serde_json::Map<String, serde_json::Value> = solver
+        .stage_times()
+        .into_iter()
+        .map(|(k, v)| (k, v.into()))
+        .collect();
     let n = pos.len();
     match a.format {
         Format::Json => {
@@ -164,6 +169,7 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                 "solver": solver.name(),
                 "boundary": if periodic.is_some() { "periodic" } else { "open" },
                 "parameters": params,
+                "stage_seconds": stages,
                 "seconds_per_eval": median,
                 "tuning_seconds": tuning,
                 "estimated_rms_force_error": estimated,
@@ -203,6 +209,9 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                 "seconds per evaluation     {median:.6e} (median of {})",
                 a.repeat
             );
+            for (k, v) in solver.stage_times() {
+                println!("  {k:<24} {v:.3e} (last evaluation)");
+            }
             println!("tuning seconds             {tuning:.3e}");
             println!("estimated rms force error  {estimated:.3e}");
             if solver_kind == BenchSolver::Direct {

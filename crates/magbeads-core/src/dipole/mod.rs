@@ -9,6 +9,7 @@
 //! B_i += k [3 r (m_j·r)/r⁵ − m_j/r³],
 //! F_i += 3k/r⁵ [(m_j·r) m_i + (m_i·r) m_j + (m_i·m_j) r − 5 (m_i·r)(m_j·r) r/r²].
 
+mod clusters;
 mod direct;
 mod ewald;
 mod p3m;
@@ -20,7 +21,7 @@ pub mod tune;
 
 pub use direct::DirectSum;
 pub use ewald::Ewald;
-pub use p3m::{P3m, P3mParams};
+pub use p3m::{P3m, P3mParams, P3mTimes};
 pub use p3m_open::OpenP3m;
 
 use glam::DVec3;
@@ -124,6 +125,15 @@ impl DipoleSolver {
             DipoleSolver::Ewald(_) => "ewald",
             DipoleSolver::P3m(_) => "p3m",
             DipoleSolver::OpenP3m(_) => "p3m-open",
+        }
+    }
+
+    /// Seconds per stage of the last evaluation, as (name, seconds) pairs (P3M only).
+    pub fn stage_times(&self) -> Vec<(String, f64)> {
+        match self {
+            DipoleSolver::P3m(p) => p.times.named(),
+            DipoleSolver::OpenP3m(p) => p.times().named(),
+            _ => Vec::new(),
         }
     }
 

@@ -13,7 +13,7 @@
 
 #![allow(clippy::needless_range_loop)] // mesh loops index several arrays by the same (i, j, k)
 
-use super::real_space::RealSpace;
+use super::real_space::{RealScratch, RealSpace};
 use super::DipoleOutput;
 use glam::DVec3;
 use num_complex::Complex64;
@@ -83,10 +83,40 @@ pub struct P3m {
     scalar: Vec<Complex64>,
     partial: Vec<Vec<[f64; 3]>>,
     packed: Vec<[f64; 9]>,
-    real_partials: Vec<Vec<[f64; 6]>>,
+    real_scratch: RealScratch,
     order: Vec<u32>,
     rows: Vec<usize>,
     sorted: Vec<[DVec3; 2]>,
+    /// Wall-clock seconds of each stage of the last evaluation.
+    pub times: P3mTimes,
+}
+
+/// Wall-clock seconds spent in each stage of one P3M evaluation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct P3mTimes {
+    /// Sorting the particles and assigning their moments to the mesh, s.
+    pub assign_s: f64,
+    /// Forward and inverse FFTs, s.
+    pub fft_s: f64,
+    /// Products with the influence function in k-space, s.
+    pub kspace_s: f64,
+    /// Back-interpolation of field and field gradient, s.
+    pub interpolate_s: f64,
+    /// Real-space (erfc-screened) pair sum, s.
+    pub real_space_s: f64,
+}
+
+impl P3mTimes {
+    /// The stages as (name, seconds) pairs for reports.
+    pub fn named(&self) -> Vec<(String, f64)> {
+        vec![
+            ("assign_s".into(), self.assign_s),
+            ("fft_s".into(), self.fft_s),
+            ("kspace_s".into(), self.kspace_s),
+            ("interpolate_s".into(), self.interpolate_s),
+            ("real_space_s".into(), self.real_space_s),
+        ]
+    }
 }
 
 impl std::fmt::Debug for P3m {
@@ -179,8 +209,8 @@ fn axis_factors(k: &[f64], h: f64, p: usize) -> (Vec<f64>, Vec<f64>) {
 
 /// e^x for x in [−700, 0], written with arithmetic only so that the compiler vectorises the
 /// real-space lane loop (a libm call would keep it scalar): x = n ln 2 + r (Cody–Waite split),
-/// e^r by its Taylor polynomial of degree 13 on |r| ≤ ln2/2 (relative error < 1e-15), 2^n by
-/// the exponent bits.
+/// e^r by its Taylor polynomial of degree 13 on |r| ≤ ln2/2 in fused multiply-adds (relative
+/// error < 1e-15), 2^n by the exponent bits, set with float arithmetic only.
 #[inline(always)]
 pub(crate) fn exp_neg(x: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238e-1;
@@ -188,12 +218,15 @@ pub(crate) fn exp_neg(x: f64) -> f64 {
     let x = x.max(-700.0);
     let n = (x * std::f64::consts::LOG2_E).round();
     let r = (x - n * LN2_HI) - n * LN2_LO;
-    let mut p = 1.0 / 6_227_020_800.0;
+    let mut p: f64 = 1.0 / 6_227_020_800.0;
     for k in (1..13).rev() {
-        p = p * r + INV_FACT[k];
+        p = p.mul_add(r, INV_FACT[k]);
     }
-    p = p * r + 1.0;
-    p * f64::from_bits(((n as i64 + 1023) as u64) << 52)
+    p = p.mul_add(r, 1.0);
+    // 2^n from the bits of n + 1023 + 2^52, whose low bits hold n + 1023 (a float-to-integer
+    // `as` cast would be scalar, with its saturation and NaN checks).
+    let biased = (n + (1023.0 + 4_503_599_627_370_496.0)).to_bits();
+    p * f64::from_bits(biased << 52)
 }
 
 /// 1/k! for k = 0..12.
@@ -216,10 +249,12 @@ const INV_FACT: [f64; 13] = [
 /// erfc(x) for x ≥ 0 by Abramowitz & Stegun 7.1.26 (absolute error ≤ 1.5e-7), given e^{−x²}.
 #[inline]
 pub(crate) fn erfc_as(x: f64, exp_mx2: f64) -> f64 {
-    let t = 1.0 / (1.0 + 0.327_591_1 * x);
-    t * (0.254_829_592
-        + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))))
-        * exp_mx2
+    let t = 1.0 / 0.327_591_1f64.mul_add(x, 1.0);
+    let p = 1.061_405_429f64.mul_add(t, -1.453_152_027);
+    let p = p.mul_add(t, 1.421_413_741);
+    let p = p.mul_add(t, -0.284_496_736);
+    let p = p.mul_add(t, 0.254_829_592);
+    t * p * exp_mx2
 }
 
 /// Real DFT of erf(α r)/r sampled at the mesh nodes with minimum-image distances (value
@@ -367,11 +402,12 @@ impl P3m {
             spec: vec![vec![Complex64::new(0.0, 0.0); mx * my * mzh]; 9],
             scalar: Vec::new(),
             partial: Vec::new(),
-            real_partials: Vec::new(),
+            real_scratch: RealScratch::default(),
             order: Vec::new(),
             rows: Vec::new(),
             sorted: Vec::new(),
             packed: Vec::new(),
+            times: P3mTimes::default(),
         }
     }
 
@@ -584,6 +620,13 @@ impl P3m {
     pub fn compute(&mut self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
         let n = pos.len();
         out.reset(n);
+        let mut clock = std::time::Instant::now();
+        let mut lap = || {
+            let now = std::time::Instant::now();
+            let dt = (now - clock).as_secs_f64();
+            clock = now;
+            dt
+        };
         let mesh = self.params.mesh;
         let [mx, my, mz] = mesh;
         let mzh = mz / 2 + 1;
@@ -672,10 +715,12 @@ impl P3m {
                     (*a, *b, *c) = (v[0], v[1], v[2]);
                 });
         }
+        self.times.assign_s = lap();
         for a in 0..3 {
             let (real, spec) = (&mut self.real[a], &mut self.spec[a]);
             Self::forward(&self.plans, mesh, real, spec);
         }
+        self.times.fft_s = lap();
         // k-space products: s = G (k·M̂); field −k_a s (channels 0–2, replacing M̂);
         // gradient −i k_a k_b s (channels 3–8: xx, xy, xz, yy, yz, zz).
         let (kx, ky, kz, g) = (&self.kx, &self.ky, &self.kz, &self.influence);
@@ -709,9 +754,11 @@ impl P3m {
                 }
             }
         }
+        self.times.kspace_s = lap();
         for (real, spec) in self.real.iter_mut().zip(self.spec.iter_mut()) {
             Self::inverse(&self.plans, mesh, spec, real);
         }
+        self.times.fft_s += lap();
         // Back-interpolation of 9 channels, interleaved per mesh point for locality; the inverse
         // FFT's 1/N is inside the influence function.
         self.packed.resize(cells, [0.0; 9]);
@@ -769,8 +816,10 @@ impl P3m {
             out.field[i as usize] = *b;
             out.force[i as usize] = *f;
         }
+        self.times.interpolate_s = lap();
         self.real_space()
-            .compute(pos, mom, out, &mut self.real_partials);
+            .compute(pos, mom, out, &mut self.real_scratch);
+        self.times.real_space_s = lap();
         let mut energy = 0.0;
         for i in 0..n {
             out.torque[i] = mom[i].cross(out.field[i]);

@@ -6,7 +6,7 @@
 //! that no periodic image comes within the real-space cut-off.
 
 use super::direct::DirectSum;
-use super::p3m::{P3m, P3mParams};
+use super::p3m::{P3m, P3mParams, P3mTimes};
 use super::tune::{candidates_up_to, fft_size};
 use super::{dipole_field, dipole_force, DipoleOutput};
 use glam::DVec3;
@@ -69,6 +69,11 @@ impl OpenP3m {
     /// The doubled mesh actually transformed.
     pub fn fft_mesh(&self) -> [usize; 3] {
         self.inner.params.mesh
+    }
+
+    /// Seconds per stage of the last evaluation.
+    pub fn times(&self) -> P3mTimes {
+        self.inner.times
     }
 
     /// Parameters for reports.

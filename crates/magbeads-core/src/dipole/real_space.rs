@@ -1,9 +1,10 @@
 //! The erfc-screened real-space part of a P3M evaluation in a periodic box: the pairs within
-//! the cut-off r_c, each once, through a periodic cell list (or all pairs by minimum image when
-//! the box is shorter than three cut-offs).
+//! the cut-off r_c, each once, through the cluster pair list of [`super::clusters`] (or all
+//! pairs by minimum image when the box is shorter than three cut-offs).
 
 #![allow(clippy::needless_range_loop)] // the sweeps index several coordinate arrays by one slot
 
+use super::clusters::{ClusterPairs, CLUSTER};
 use super::p3m::{erfc_as, exp_neg, screened};
 use super::DipoleOutput;
 use glam::DVec3;
@@ -25,26 +26,21 @@ pub(crate) struct RealSpace {
 }
 
 impl RealSpace {
-    /// Adds the erfc-screened pair terms within the cut-off (periodic cell list).
-    /// `partials` is scratch (per-task partial sums), kept by the caller between evaluations.
+    /// Adds the erfc-screened pair terms within the cut-off (periodic cluster pair list, or all
+    /// pairs by minimum image for boxes shorter than three cut-offs). `scratch` keeps the pair
+    /// list and the per-task partial sums between evaluations.
     pub(crate) fn compute(
         &self,
         pos: &[DVec3],
         mom: &[DVec3],
         out: &mut DipoleOutput,
-        partials: &mut Vec<Vec<[f64; 6]>>,
+        scratch: &mut RealScratch,
     ) {
-        let (l, rc) = (self.lengths, self.r_cut);
-        // Cells of at least r_c / reach, visited within ±reach cells; both reaches need
-        // 2·reach + 1 cells per direction so that every neighbour cell is one image.
-        for reach in [2usize, 1] {
-            let cells = [0, 1, 2].map(|d| (l[d] * reach as f64 / rc).floor().max(1.0) as usize);
-            if cells.iter().all(|&c| c > 2 * reach) {
-                self.real_space_cells(pos, mom, out, cells, reach as i64, partials);
-                return;
-            }
+        if ClusterPairs::applies(self.lengths, self.r_cut, pos.len()) {
+            self.real_space_clusters(pos, mom, out, scratch);
+        } else {
+            self.real_space_small(pos, mom, out);
         }
-        self.real_space_small(pos, mom, out);
     }
 
     /// (box lengths, cut-off, α, prefactor, fast erfc).
@@ -86,136 +82,78 @@ impl RealSpace {
             });
     }
 
-    /// Real space with a periodic cell list of at least 2·reach + 1 cells per direction, each
-    /// pair once (Newton's third law): particles sorted by cell into structure-of-arrays blocks;
-    /// a target visits its own cell (sources after it) and the upper half of the neighbour
-    /// cells (offsets lexicographically > 0, each one image), gathers the sources within the
-    /// cut-off, runs the kernel over them in lanes and adds the sources' shares into its task's
-    /// partial sums, which are added up at the end.
-    fn real_space_cells(
+    /// Real space over the cluster pair list: each listed cluster pair as one tile of
+    /// CLUSTER × CLUSTER lanes (masked beyond the cut-off), the targets' sums kept in lanes until
+    /// their cluster is done, the partners' shares added once per tile into the task's partial
+    /// sums, which are added up at the end.
+    fn real_space_clusters(
         &self,
         pos: &[DVec3],
         mom: &[DVec3],
         out: &mut DipoleOutput,
-        cells: [usize; 3],
-        reach: i64,
-        partials: &mut Vec<Vec<[f64; 6]>>,
+        scratch: &mut RealScratch,
     ) {
         let (l, rc, alpha, k, fast) = self.parameters();
-        let ncell = cells[0] * cells[1] * cells[2];
-        let cell3 = |r: DVec3| -> [usize; 3] {
-            let q = (r / l).fract_gl();
-            [0, 1, 2].map(|d| ((q[d] * cells[d] as f64) as usize).min(cells[d] - 1))
-        };
-        let lin = |c: [usize; 3]| (c[0] * cells[1] + c[1]) * cells[2] + c[2];
-        let mut count = vec![0usize; ncell];
-        let ids: Vec<usize> = pos.iter().map(|r| lin(cell3(*r))).collect();
-        for &c in &ids {
-            count[c] += 1;
-        }
-        let mut start = vec![0usize; ncell + 1];
-        for c in 0..ncell {
-            start[c + 1] = start[c] + count[c];
-        }
-        let total = start[ncell];
-        let mut soa = [(); 6].map(|_| vec![0.0; total]);
-        let mut slot_of = vec![0usize; pos.len()];
-        let mut cell_of = vec![0usize; total];
-        let mut fill = start.clone();
-        for (i, &c) in ids.iter().enumerate() {
-            let s = fill[c];
-            fill[c] += 1;
-            cell_of[s] = c;
-            // Positions folded into the box so that image shifts are whole box lengths.
-            let p = pos[i] - l * (pos[i] / l).floor();
-            for (a, v) in [p.x, p.y, p.z, mom[i].x, mom[i].y, mom[i].z]
-                .into_iter()
-                .enumerate()
-            {
-                soa[a][s] = v;
-            }
-            slot_of[i] = s;
-        }
-        let [x, y, z, mx, my, mz] = &soa;
-        let rc2 = rc * rc;
-        let side = [0, 1, 2].map(|d| l[d] / cells[d] as f64);
+        let list = &mut scratch.clusters;
+        list.update(pos, mom, l, rc);
+        let list = &*list;
         let c2 = 2.0 / PI.sqrt();
         let consts = [c2, 2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5)];
-        // The upper half of the neighbour offsets (and the own cell, handled apart).
-        let mut offsets = Vec::new();
-        for dx in -reach..=reach {
-            for dy in -reach..=reach {
-                for dz in -reach..=reach {
-                    if (dx, dy, dz) > (0, 0, 0) {
-                        offsets.push([dx, dy, dz]);
-                    }
-                }
-            }
-        }
-        // Contiguous slot ranges (cell order) per task, each with its own partial sums.
-        let tasks = (rayon::current_num_threads() * TASKS_PER_THREAD).min(total.max(1));
-        let per = total.div_ceil(tasks);
+        let kernel = Kernel {
+            rc2: rc * rc,
+            alpha,
+            consts,
+        };
+        let nc = list.clusters;
+        let tasks = (rayon::current_num_threads() * TASKS_PER_THREAD).min(nc.max(1));
+        // Contiguous cluster ranges with about equal numbers of listed pairs.
+        let pairs = list.partners.len();
+        let bounds: Vec<usize> = (0..=tasks)
+            .map(|t| {
+                list.start
+                    .partition_point(|&s| s < pairs * t / tasks)
+                    .min(nc)
+            })
+            .collect();
+        let partials = &mut scratch.partials;
         partials.resize(tasks, Vec::new());
         partials[..tasks]
             .par_iter_mut()
             .enumerate()
             .for_each(|(t, part)| {
                 part.clear();
-                part.resize(total, [0.0; 6]);
-                let mut g = Gathered::default();
-                for s in (t * per).min(total)..((t + 1) * per).min(total) {
-                    let (px, py, pz) = (x[s], y[s], z[s]);
-                    // The cell the particle was sorted into (not recomputed from the folded
-                    // position, which could round into the next cell).
-                    let own = cell_of[s];
-                    let c = [
-                        own / (cells[1] * cells[2]),
-                        (own / cells[2]) % cells[1],
-                        own % cells[2],
-                    ];
-                    g.clear();
-                    // Own cell: the sources after this one.
-                    g.gather(soa_ref(&soa), (px, py, pz), s + 1, start[own + 1], rc2);
-                    // Offset of the particle inside its cell, per direction, for culling cells.
-                    let f = [0, 1, 2].map(|d| [px, py, pz][d] - c[d] as f64 * side[d]);
-                    let gap = |d: i64, axis: usize| -> f64 {
-                        match d {
-                            0 => 0.0,
-                            d if d > 0 => d as f64 * side[axis] - f[axis],
-                            d => (-d - 1) as f64 * side[axis] + f[axis],
-                        }
-                    };
-                    for o in &offsets {
-                        let g2 = gap(o[0], 0).powi(2) + gap(o[1], 1).powi(2) + gap(o[2], 2).powi(2);
-                        if g2 >= rc2 {
-                            continue;
-                        }
-                        let (cx, sx) = wrap_cell(c[0] as i64 + o[0], cells[0], l.x);
-                        let (cy, sy) = wrap_cell(c[1] as i64 + o[1], cells[1], l.y);
-                        let (cz, sz) = wrap_cell(c[2] as i64 + o[2], cells[2], l.z);
-                        let id = (cx * cells[1] + cy) * cells[2] + cz;
-                        g.gather(
-                            soa_ref(&soa),
-                            (px - sx, py - sy, pz - sz),
-                            start[id],
-                            start[id + 1],
-                            rc2,
-                        );
-                    }
-                    g.pad();
-                    let mi = [mx[s], my[s], mz[s]];
-                    let acc = if fast {
-                        lane_kernel::<true>(&mut g, mi, alpha, consts)
-                    } else {
-                        lane_kernel::<false>(&mut g, mi, alpha, consts)
-                    };
-                    for (a, v) in acc.iter().enumerate() {
-                        part[s][a] += v.iter().sum::<f64>();
-                    }
-                    for e in 0..g.real {
-                        let dst = &mut part[g.index[e]];
+                part.resize(6 * nc * CLUSTER, 0.0);
+                for ci in bounds[t]..bounds[t + 1] {
+                    let own = load(&list.soa, ci, DVec3::ZERO);
+                    let mut acc = [[[0.0f64; CLUSTER]; 6]; CLUSTER];
+                    for &(cj, sh) in &list.partners[list.start[ci]..list.start[ci + 1]] {
+                        let cj = cj as usize;
+                        let shift = list.shifts[sh as usize];
+                        let other = load(&list.soa, cj, shift);
+                        let [lo, hi] = list.bounds[cj];
+                        let bbox = [lo + shift, hi + shift];
+                        let share = if cj == ci && sh == 13 {
+                            if fast {
+                                kernel.tile::<true, true>(&own, &other, bbox, &mut acc)
+                            } else {
+                                kernel.tile::<false, true>(&own, &other, bbox, &mut acc)
+                            }
+                        } else if fast {
+                            kernel.tile::<true, false>(&own, &other, bbox, &mut acc)
+                        } else {
+                            kernel.tile::<false, false>(&own, &other, bbox, &mut acc)
+                        };
+                        let dst = &mut part[6 * CLUSTER * cj..6 * CLUSTER * (cj + 1)];
                         for a in 0..6 {
-                            dst[a] += g.partner[a][e];
+                            for lane in 0..CLUSTER {
+                                dst[a * CLUSTER + lane] += share[a][lane];
+                            }
+                        }
+                    }
+                    let dst = &mut part[6 * CLUSTER * ci..6 * CLUSTER * (ci + 1)];
+                    for (i, sums) in acc.iter().enumerate() {
+                        for a in 0..6 {
+                            dst[a * CLUSTER + i] += sums[a].iter().sum::<f64>();
                         }
                     }
                 }
@@ -226,11 +164,12 @@ impl RealSpace {
             .zip(out.force.par_iter_mut())
             .enumerate()
             .for_each(|(i, (b, f))| {
-                let s = slot_of[i];
+                let s = list.slot_of[i];
+                let at = 6 * CLUSTER * (s / CLUSTER) + s % CLUSTER;
                 let mut v = [0.0; 6];
                 for p in partials {
                     for a in 0..6 {
-                        v[a] += p[s][a];
+                        v[a] += p[at + a * CLUSTER];
                     }
                 }
                 *b += k * DVec3::new(v[0], v[1], v[2]);
@@ -239,159 +178,181 @@ impl RealSpace {
     }
 }
 
+/// Scratch of the real-space sum kept between evaluations: the cluster pair list and the
+/// per-task partial sums.
+#[derive(Default)]
+pub(crate) struct RealScratch {
+    clusters: ClusterPairs,
+    partials: Vec<Vec<f64>>,
+}
+
 /// Parallel tasks per thread of the real-space sweep.
 const TASKS_PER_THREAD: usize = 2;
-/// Width of the kernel's lanes.
-const LANES: usize = 8;
 
-/// Borrowed coordinate arrays (x, y, z, mx, my, mz) of the cell-sorted particles.
-fn soa_ref(soa: &[Vec<f64>; 6]) -> [&[f64]; 6] {
-    [&soa[0], &soa[1], &soa[2], &soa[3], &soa[4], &soa[5]]
-}
+/// One cluster's lanes: x, y, z (image-shifted), mx, my, mz.
+type Lanes = [[f64; CLUSTER]; 6];
 
-/// The sources of one target within the cut-off: separations, moments, slots, and the
-/// kernel's per-source output (their field from the target and minus the pair force).
-#[derive(Default)]
-struct Gathered {
-    /// rx, ry, rz (target minus source), mx, my, mz.
-    buf: [Vec<f64>; 6],
-    /// Slot of each source.
-    index: Vec<usize>,
-    /// Per source: field (0–2) and force (3–5) from the target.
-    partner: [Vec<f64>; 6],
-    /// Sources gathered (before padding).
-    real: usize,
-    /// Entries including padding (a multiple of `LANES`).
-    len: usize,
-}
-
-impl Gathered {
-    fn clear(&mut self) {
-        self.real = 0;
-        self.len = 0;
-    }
-
-    /// Appends the sources `lo..hi` closer than √rc2 to the target at `q` (image-shifted),
-    /// by branch-free compaction: always write, advance when inside.
-    fn gather(&mut self, s: [&[f64]; 6], q: (f64, f64, f64), lo: usize, hi: usize, rc2: f64) {
-        if hi <= lo {
-            return;
-        }
-        let need = self.real + (hi - lo) + LANES;
-        if self.buf[0].len() < need {
-            for v in self.buf.iter_mut().chain(self.partner.iter_mut()) {
-                v.resize(2 * need, 0.0);
-            }
-            self.index.resize(2 * need, 0);
-        }
-        let mut cnt = self.real;
-        for j in lo..hi {
-            let (rx, ry, rz) = (q.0 - s[0][j], q.1 - s[1][j], q.2 - s[2][j]);
-            let r2 = rx * rx + ry * ry + rz * rz;
-            self.buf[0][cnt] = rx;
-            self.buf[1][cnt] = ry;
-            self.buf[2][cnt] = rz;
-            self.buf[3][cnt] = s[3][j];
-            self.buf[4][cnt] = s[4][j];
-            self.buf[5][cnt] = s[5][j];
-            self.index[cnt] = j;
-            cnt += (r2 < rc2 && r2 > 0.0) as usize;
-        }
-        self.real = cnt;
-    }
-
-    /// Pads to a multiple of `LANES` with harmless entries (unit distance, zero moment).
-    fn pad(&mut self) {
-        let mut cnt = self.real;
-        while cnt % LANES != 0 {
-            for (v, pad) in self.buf.iter_mut().zip([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]) {
-                v[cnt] = pad;
-            }
-            cnt += 1;
-        }
-        self.len = cnt;
-    }
-}
-
-/// The screened pair kernel over the gathered sources: returns per-lane sums of the target's
-/// field (0–2) and force (3–5) and writes each source's field from the target and minus the
-/// pair force into `g.partner`. `FAST` selects the Abramowitz–Stegun erfc, which keeps the loop
-/// free of calls so that it vectorises.
+/// The lanes of cluster `c`, its positions shifted by `shift`.
 #[inline(always)]
-fn lane_kernel<const FAST: bool>(
-    g: &mut Gathered,
-    mi: [f64; 3],
-    alpha: f64,
-    consts: [f64; 3],
-) -> [[f64; LANES]; 6] {
-    let [c2, a3, a5] = consts;
-    let [mix, miy, miz] = mi;
-    let mut acc = [[0.0f64; LANES]; 6];
-    let cnt = g.len;
-    let [bx, by, bz, bmx, bmy, bmz] = &g.buf;
-    let (bx, by, bz) = (&bx[..cnt], &by[..cnt], &bz[..cnt]);
-    let (bmx, bmy, bmz) = (&bmx[..cnt], &bmy[..cnt], &bmz[..cnt]);
-    let [px, py, pz, pfx, pfy, pfz] = &mut g.partner;
-    for b in (0..cnt).step_by(LANES) {
-        // Fixed-size windows: no bounds checks inside the lane loop, so it vectorises.
-        let w = b..b + LANES;
-        let (wx, wy, wz) = (&bx[w.clone()], &by[w.clone()], &bz[w.clone()]);
-        let (wmx, wmy, wmz) = (&bmx[w.clone()], &bmy[w.clone()], &bmz[w.clone()]);
-        let mut part = [[0.0f64; LANES]; 6];
-        for lane in 0..LANES {
-            let (rx, ry, rz) = (wx[lane], wy[lane], wz[lane]);
-            let (mjx, mjy, mjz) = (wmx[lane], wmy[lane], wmz[lane]);
-            let r2 = rx * rx + ry * ry + rz * rz;
-            let d = r2.sqrt();
-            let ar = alpha * d;
-            let e = exp_neg(-ar * ar);
-            let erfc = if FAST { erfc_as(ar, e) } else { libm::erfc(ar) };
-            let inv_r2 = 1.0 / r2;
-            let b1 = (erfc + c2 * ar * e) * inv_r2 / d;
-            let b2 = (3.0 * b1 + a3 * e) * inv_r2;
-            let b3 = (5.0 * b2 + a5 * e) * inv_r2;
-            let mjr = mjx * rx + mjy * ry + mjz * rz;
-            let mir = mix * rx + miy * ry + miz * rz;
-            let mimj = mix * mjx + miy * mjy + miz * mjz;
-            acc[0][lane] += -mjx * b1 + rx * (mjr * b2);
-            acc[1][lane] += -mjy * b1 + ry * (mjr * b2);
-            acc[2][lane] += -mjz * b1 + rz * (mjr * b2);
-            let t = mir * mjr * b3;
-            let fx = (mimj * rx + mix * mjr + mjx * mir) * b2 - rx * t;
-            let fy = (mimj * ry + miy * mjr + mjy * mir) * b2 - ry * t;
-            let fz = (mimj * rz + miz * mjr + mjz * mir) * b2 - rz * t;
-            acc[3][lane] += fx;
-            acc[4][lane] += fy;
-            acc[5][lane] += fz;
-            // The source's field from the target (the kernel is even in r) and the reaction.
-            part[0][lane] = -mix * b1 + rx * (mir * b2);
-            part[1][lane] = -miy * b1 + ry * (mir * b2);
-            part[2][lane] = -miz * b1 + rz * (mir * b2);
-            part[3][lane] = -fx;
-            part[4][lane] = -fy;
-            part[5][lane] = -fz;
-        }
-        for (dst, src) in [
-            &mut *px, &mut *py, &mut *pz, &mut *pfx, &mut *pfy, &mut *pfz,
-        ]
-        .into_iter()
-        .zip(&part)
-        {
-            dst[b..b + LANES].copy_from_slice(src);
-        }
+fn load(soa: &[Vec<f64>; 6], c: usize, shift: DVec3) -> Lanes {
+    let r = c * CLUSTER..(c + 1) * CLUSTER;
+    let mut v = [[0.0; CLUSTER]; 6];
+    for a in 0..6 {
+        v[a].copy_from_slice(&soa[a][r.clone()]);
     }
-    acc
+    for lane in 0..CLUSTER {
+        v[0][lane] += shift.x;
+        v[1][lane] += shift.y;
+        v[2][lane] += shift.z;
+    }
+    v
 }
 
-/// Cell index `c` wrapped into [0, n) and the shift (a multiple of the box length `l`) that
-/// brings that cell's particles next to the unwrapped cell.
-#[inline]
-fn wrap_cell(c: i64, n: usize, l: f64) -> (usize, f64) {
-    if c < 0 {
-        ((c + n as i64) as usize, -l)
-    } else if c >= n as i64 {
-        ((c - n as i64) as usize, l)
-    } else {
-        (c as usize, 0.0)
+/// The erfc-screened pair kernel on cluster tiles.
+struct Kernel {
+    rc2: f64,
+    alpha: f64,
+    /// 2/√π, 4α³/√π, 8α⁵/√π.
+    consts: [f64; 3],
+}
+
+impl Kernel {
+    /// Adds to `acc[i]` (per lane) the field (0–2) and force (3–5) on each target i of `own`
+    /// from the sources of `other` within the cut-off (with `DIAG`, `other` is `own` and only
+    /// sources after the target count) and returns the sources' field from the targets and
+    /// minus the pair forces, per source lane. Targets farther than the cut-off from the
+    /// sources' bounding box `bbox` are skipped. `FAST` selects the Abramowitz–Stegun erfc,
+    /// which keeps the lane loop free of calls so that it vectorises.
+    #[inline(always)]
+    fn tile<const FAST: bool, const DIAG: bool>(
+        &self,
+        own: &Lanes,
+        other: &Lanes,
+        bbox: [DVec3; 2],
+        acc: &mut [[[f64; CLUSTER]; 6]; CLUSTER],
+    ) -> Lanes {
+        let [c2, a3, a5] = self.consts;
+        let (rc2, alpha) = (self.rc2, self.alpha);
+        let [jx, jy, jz, jmx, jmy, jmz] = other;
+        let mut share = [[0.0f64; CLUSTER]; 6];
+        for i in 0..CLUSTER {
+            let (xi, yi, zi) = (own[0][i], own[1][i], own[2][i]);
+            let p = DVec3::new(xi, yi, zi);
+            if (bbox[0] - p)
+                .max(p - bbox[1])
+                .max(DVec3::ZERO)
+                .length_squared()
+                >= rc2
+            {
+                continue;
+            }
+            let (mix, miy, miz) = (own[3][i], own[4][i], own[5][i]);
+            let a = &mut acc[i];
+            for lane in 0..CLUSTER {
+                let (rx, ry, rz) = (xi - jx[lane], yi - jy[lane], zi - jz[lane]);
+                let (mjx, mjy, mjz) = (jmx[lane], jmy[lane], jmz[lane]);
+                let r2 = rx * rx + ry * ry + rz * rz;
+                let inside = r2 < rc2 && r2 > 0.0 && (!DIAG || lane > i);
+                // Outside lanes compute at unit distance and are weighted by zero.
+                let r2 = if inside { r2 } else { 1.0 };
+                let w = if inside { 1.0 } else { 0.0 };
+                let d = r2.sqrt();
+                let ar = alpha * d;
+                let e = exp_neg(-ar * ar);
+                let erfc = if FAST { erfc_as(ar, e) } else { libm::erfc(ar) };
+                let inv_d = 1.0 / d;
+                let inv_r2 = inv_d * inv_d;
+                let b1 = w * (erfc + c2 * ar * e) * inv_r2 * inv_d;
+                let b2 = (3.0 * b1 + w * a3 * e) * inv_r2;
+                let b3 = (5.0 * b2 + w * a5 * e) * inv_r2;
+                let mjr = mjx * rx + mjy * ry + mjz * rz;
+                let mir = mix * rx + miy * ry + miz * rz;
+                let mimj = mix * mjx + miy * mjy + miz * mjz;
+                a[0][lane] += -mjx * b1 + rx * (mjr * b2);
+                a[1][lane] += -mjy * b1 + ry * (mjr * b2);
+                a[2][lane] += -mjz * b1 + rz * (mjr * b2);
+                let t = mir * mjr * b3;
+                let fx = (mimj * rx + mix * mjr + mjx * mir) * b2 - rx * t;
+                let fy = (mimj * ry + miy * mjr + mjy * mir) * b2 - ry * t;
+                let fz = (mimj * rz + miz * mjr + mjz * mir) * b2 - rz * t;
+                a[3][lane] += fx;
+                a[4][lane] += fy;
+                a[5][lane] += fz;
+                // The source's field from the target (the kernel is even in r) and the reaction.
+                share[0][lane] += -mix * b1 + rx * (mir * b2);
+                share[1][lane] += -miy * b1 + ry * (mir * b2);
+                share[2][lane] += -miz * b1 + rz * (mir * b2);
+                share[3][lane] -= fx;
+                share[4][lane] -= fy;
+                share[5][lane] -= fz;
+            }
+        }
+        share
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random(n: usize, lengths: DVec3, seed: u64) -> (Vec<DVec3>, Vec<DVec3>) {
+        let mut s = seed;
+        let mut r = || super::super::direct::tests::uniform(&mut s);
+        let pos = (0..n)
+            .map(|_| DVec3::new(r(), r(), r()) * lengths)
+            .collect();
+        let mom = (0..n)
+            .map(|_| DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5))
+            .collect();
+        (pos, mom)
+    }
+
+    /// The cluster pair list against all pairs by minimum image, on uniform particles and on a
+    /// few dense chains (clusters that span much of the box height), with positions outside the
+    /// box and a second call that reuses the list with new moments.
+    #[test]
+    fn cluster_pairs_match_all_pairs_by_minimum_image() {
+        let lengths = DVec3::new(23.0, 19.0, 17.0);
+        let (mut pos, mut mom) = random(1500, lengths, 3);
+        for c in 0..6 {
+            for k in 0..14 {
+                pos.push(DVec3::new(
+                    3.0 * c as f64 + 0.3,
+                    2.0 + 2.5 * c as f64,
+                    k as f64 + 0.5,
+                ));
+                mom.push(DVec3::new(0.0, 0.1, 1.0));
+            }
+        }
+        pos[7] += DVec3::new(-23.0, 38.0, 17.0);
+        for fast in [false, true] {
+            let rs = RealSpace {
+                lengths,
+                r_cut: 5.1,
+                alpha: 0.6,
+                prefactor: 1.3,
+                fast,
+            };
+            assert!(ClusterPairs::applies(lengths, rs.r_cut, pos.len()));
+            let mut scratch = RealScratch::default();
+            for round in 0..2 {
+                if round == 1 {
+                    mom.iter_mut()
+                        .for_each(|m| *m = DVec3::new(m.y, m.z, m.x) * 0.5);
+                }
+                let n = pos.len();
+                let (mut a, mut b) = (DipoleOutput::default(), DipoleOutput::default());
+                a.reset(n);
+                b.reset(n);
+                rs.compute(&pos, &mom, &mut a, &mut scratch);
+                rs.real_space_small(&pos, &mom, &mut b);
+                let err_b = super::super::rel_rms(&a.field, &b.field);
+                let err_f = super::super::rel_rms(&a.force, &b.force);
+                assert!(
+                    err_b < 1e-12 && err_f < 1e-12,
+                    "{fast} {round}: {err_b} {err_f}"
+                );
+            }
+        }
     }
 }

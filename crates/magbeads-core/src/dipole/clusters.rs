@@ -1,0 +1,229 @@
+//! Cluster pair list for the real-space sum in a periodic box (the cluster scheme of GROMACS'
+//! nbnxm kernels): particles are sorted into x-y columns and by z within a column, cut into
+//! clusters of [`CLUSTER`] consecutive particles, and every pair of clusters whose bounding boxes
+//! come within the cut-off (for one periodic image) is listed once. The kernel then works on
+//! whole cluster pairs in SIMD lanes, with no gather and no per-pair scatter.
+//!
+//! The list depends only on the positions, the box and the cut-off; it is kept while the
+//! positions stay bit for bit the same (repeated evaluations on a static configuration, as in
+//! the benchmark and in mutual-induction iterations) and rebuilt otherwise.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Particles per cluster (and SIMD lanes of the kernel).
+pub(crate) const CLUSTER: usize = 8;
+
+/// Coordinate of the padding entries of incomplete clusters: far from everything, so that
+/// every pair with them is outside the cut-off.
+const FAR: f64 = 1e30;
+
+/// The cluster layout and the cluster pair list of one configuration.
+#[derive(Default)]
+pub(crate) struct ClusterPairs {
+    /// Positions the list was built for (the cache key).
+    key: Vec<DVec3>,
+    /// Box lengths and cut-off the list was built for.
+    key_box: (DVec3, f64),
+    /// Folded positions and moments per slot (x, y, z, mx, my, mz), CLUSTER slots per cluster.
+    pub soa: [Vec<f64>; 6],
+    /// Slot of each particle.
+    pub slot_of: Vec<usize>,
+    /// Per cluster, the start of its partners in `partners`.
+    pub start: Vec<usize>,
+    /// Partner cluster and index of its image shift in `shifts`; each cluster's list starts
+    /// with itself at shift index 13 (no shift), the pairs within the cluster.
+    pub partners: Vec<(u32, u8)>,
+    /// The 27 image shifts (multiples of the box lengths).
+    pub shifts: [DVec3; 27],
+    /// Number of clusters.
+    pub clusters: usize,
+    /// Lower and upper corners of each cluster's bounding box (folded coordinates).
+    pub bounds: Vec<[DVec3; 2]>,
+}
+
+impl ClusterPairs {
+    /// Whether the list applies to a box `lengths` with cut-off `rc`: at least three cut-offs
+    /// per direction (one image within the cut-off) and enough columns that every neighbour
+    /// column is one image.
+    pub fn applies(lengths: DVec3, rc: f64, n: usize) -> bool {
+        let cols = columns(lengths, n);
+        (0..2).all(|d| cols[d] > 2 * reach(lengths[d] / cols[d] as f64, rc))
+            && lengths.min_element() > 2.0 * rc
+    }
+
+    /// Makes the list current for `pos` in the box `lengths` with cut-off `rc` (rebuilt unless
+    /// the positions are bit for bit those of the last build) and writes the moments `mom` into
+    /// the slots. Returns whether it was rebuilt.
+    pub fn update(&mut self, pos: &[DVec3], mom: &[DVec3], lengths: DVec3, rc: f64) -> bool {
+        let rebuilt = self.key_box != (lengths, rc) || self.key.as_slice() != pos;
+        if rebuilt {
+            self.build(pos, lengths, rc);
+        }
+        for (i, m) in mom.iter().enumerate() {
+            let s = self.slot_of[i];
+            self.soa[3][s] = m.x;
+            self.soa[4][s] = m.y;
+            self.soa[5][s] = m.z;
+        }
+        rebuilt
+    }
+
+    fn build(&mut self, pos: &[DVec3], lengths: DVec3, rc: f64) {
+        let n = pos.len();
+        let cols = columns(lengths, n);
+        let side = [lengths.x / cols[0] as f64, lengths.y / cols[1] as f64];
+        let folded: Vec<DVec3> = pos
+            .iter()
+            .map(|p| {
+                let f = *p - lengths * (*p / lengths).floor();
+                // Rounding can fold onto the upper face.
+                DVec3::select(f.cmpge(lengths), DVec3::ZERO, f)
+            })
+            .collect();
+        let column_of = |p: DVec3| {
+            let cx = ((p.x / side[0]) as usize).min(cols[0] - 1);
+            let cy = ((p.y / side[1]) as usize).min(cols[1] - 1);
+            cx * cols[1] + cy
+        };
+        // Counting sort by column, then by z inside each column.
+        let ncol = cols[0] * cols[1];
+        let mut col_start = vec![0usize; ncol + 1];
+        for p in &folded {
+            col_start[column_of(*p) + 1] += 1;
+        }
+        for c in 0..ncol {
+            col_start[c + 1] += col_start[c];
+        }
+        let mut fill = col_start.clone();
+        let mut sorted = vec![0u32; n];
+        for (i, p) in folded.iter().enumerate() {
+            let c = column_of(*p);
+            sorted[fill[c]] = i as u32;
+            fill[c] += 1;
+        }
+        for c in 0..ncol {
+            sorted[col_start[c]..col_start[c + 1]]
+                .sort_unstable_by(|a, b| folded[*a as usize].z.total_cmp(&folded[*b as usize].z));
+        }
+        // Clusters: each column's particles in runs of CLUSTER, the last one padded.
+        let mut col_clusters = vec![0usize; ncol + 1];
+        for c in 0..ncol {
+            let count = col_start[c + 1] - col_start[c];
+            col_clusters[c + 1] = col_clusters[c] + count.div_ceil(CLUSTER);
+        }
+        let clusters = col_clusters[ncol];
+        let slots = clusters * CLUSTER;
+        for v in self.soa.iter_mut() {
+            v.clear();
+            v.resize(slots, 0.0);
+        }
+        for v in &mut self.soa[..3] {
+            v.fill(FAR);
+        }
+        self.slot_of.clear();
+        self.slot_of.resize(n, 0);
+        let mut lo = vec![DVec3::splat(f64::INFINITY); clusters];
+        let mut hi = vec![DVec3::splat(f64::NEG_INFINITY); clusters];
+        for c in 0..ncol {
+            for (k, &i) in sorted[col_start[c]..col_start[c + 1]].iter().enumerate() {
+                let cl = col_clusters[c] + k / CLUSTER;
+                let s = cl * CLUSTER + k % CLUSTER;
+                let p = folded[i as usize];
+                self.soa[0][s] = p.x;
+                self.soa[1][s] = p.y;
+                self.soa[2][s] = p.z;
+                self.slot_of[i as usize] = s;
+                lo[cl] = lo[cl].min(p);
+                hi[cl] = hi[cl].max(p);
+            }
+        }
+        let mut shifts = [DVec3::ZERO; 27];
+        for (k, s) in shifts.iter_mut().enumerate() {
+            let o = DVec3::new(
+                (k / 9) as f64 - 1.0,
+                ((k / 3) % 3) as f64 - 1.0,
+                (k % 3) as f64 - 1.0,
+            );
+            *s = o * lengths;
+        }
+        // Partners of each cluster: the clusters of the neighbour columns (each one image in
+        // x and y) in each of the three z images whose bounding boxes come within the cut-off;
+        // each unordered pair once (J > I, or J = I with a positive shift).
+        let reach = [0, 1].map(|d| reach(side[d], rc) as i64);
+        let rc2 = rc * rc;
+        let column_cluster: Vec<usize> = (0..clusters)
+            .map(|cl| col_clusters.partition_point(|&s| s <= cl) - 1)
+            .collect();
+        let lists: Vec<Vec<(u32, u8)>> = (0..clusters)
+            .into_par_iter()
+            .map(|ci| {
+                // The cluster with itself (pairs j > i) first.
+                let mut list = vec![(ci as u32, 13u8)];
+                let c = column_cluster[ci];
+                let (cx, cy) = ((c / cols[1]) as i64, (c % cols[1]) as i64);
+                for dx in -reach[0]..=reach[0] {
+                    let (nx, sx) = wrap(cx + dx, cols[0]);
+                    for dy in -reach[1]..=reach[1] {
+                        let (ny, sy) = wrap(cy + dy, cols[1]);
+                        let col = nx * cols[1] + ny;
+                        for cj in col_clusters[col]..col_clusters[col + 1] {
+                            for sz in 0..3usize {
+                                let k = (sx * 9 + sy * 3 + sz) as u8;
+                                if cj < ci || (cj == ci && k <= 13) {
+                                    continue;
+                                }
+                                let sh = shifts[k as usize];
+                                let gap = (lo[cj] + sh - hi[ci])
+                                    .max(lo[ci] - hi[cj] - sh)
+                                    .max(DVec3::ZERO);
+                                if gap.length_squared() < rc2 {
+                                    list.push((cj as u32, k));
+                                }
+                            }
+                        }
+                    }
+                }
+                list
+            })
+            .collect();
+        self.start.clear();
+        self.start.push(0);
+        self.partners.clear();
+        for l in &lists {
+            self.partners.extend_from_slice(l);
+            self.start.push(self.partners.len());
+        }
+        self.shifts = shifts;
+        self.clusters = clusters;
+        self.bounds.clear();
+        self.bounds
+            .extend(lo.iter().zip(&hi).map(|(a, b)| [*a, *b]));
+        self.key.clear();
+        self.key.extend_from_slice(pos);
+        self.key_box = (lengths, rc);
+    }
+}
+
+/// Columns per direction (x, y): a side of about the cube root of CLUSTER particles' volume.
+fn columns(lengths: DVec3, n: usize) -> [usize; 2] {
+    let side = (CLUSTER as f64 * lengths.x * lengths.y * lengths.z / n.max(1) as f64).cbrt();
+    [0, 1].map(|d| ((lengths[d] / side).floor() as usize).max(1))
+}
+
+/// Neighbour columns to visit on each side for columns of width `side`.
+fn reach(side: f64, rc: f64) -> usize {
+    (rc / side).floor() as usize + 1
+}
+
+/// Column `c` wrapped into [0, n) and the index (0, 1, 2) of the image shift −L, 0, +L that
+/// brings it next to the unwrapped column.
+fn wrap(c: i64, n: usize) -> (usize, usize) {
+    if c < 0 {
+        ((c + n as i64) as usize, 0)
+    } else if c >= n as i64 {
+        ((c - n as i64) as usize, 2)
+    } else {
+        (c as usize, 1)
+    }
+}
