@@ -249,7 +249,15 @@ const INV_FACT: [f64; 13] = [
 /// erfc(x) for x ≥ 0 by Abramowitz & Stegun 7.1.26 (absolute error ≤ 1.5e-7), given e^{−x²}.
 #[inline]
 pub(crate) fn erfc_as(x: f64, exp_mx2: f64) -> f64 {
-    let t = 1.0 / 0.327_591_1f64.mul_add(x, 1.0);
+    erfc_as_t(1.0 / ERFC_P.mul_add(x, 1.0), exp_mx2)
+}
+
+/// The constant p of Abramowitz & Stegun 7.1.26, t = 1/(1 + p x).
+pub(crate) const ERFC_P: f64 = 0.327_591_1;
+
+/// Abramowitz & Stegun 7.1.26 from t = 1/(1 + p x) and e^{−x²}.
+#[inline]
+pub(crate) fn erfc_as_t(t: f64, exp_mx2: f64) -> f64 {
     let p = 1.061_405_429f64.mul_add(t, -1.453_152_027);
     let p = p.mul_add(t, 1.421_413_741);
     let p = p.mul_add(t, -0.284_496_736);

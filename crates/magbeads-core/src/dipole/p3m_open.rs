@@ -19,6 +19,8 @@ pub struct OpenP3m {
     pub prefactor: f64,
     /// Physical parameters: mesh over the bounding box, order, α, cut-off.
     pub params: P3mParams,
+    /// Width of the kernel's taper window, mesh nodes.
+    pub taper: usize,
     /// Mesh spacing per direction.
     spacing: DVec3,
     /// Lower corner of the meshed region (bounding box minus padding).
@@ -29,8 +31,9 @@ pub struct OpenP3m {
 }
 
 impl OpenP3m {
-    /// Plans for particles in the box [lo, hi] with `params` (whose mesh spans hi − lo).
-    pub fn new(prefactor: f64, lo: DVec3, hi: DVec3, params: P3mParams) -> OpenP3m {
+    /// Plans for particles in the box [lo, hi] with `params` (whose mesh spans hi − lo) and a
+    /// kernel taper of `taper` mesh nodes ([`OpenP3m::taper_for`]).
+    pub fn new(prefactor: f64, lo: DVec3, hi: DVec3, params: P3mParams, taper: usize) -> OpenP3m {
         let extent = (hi - lo).max(DVec3::splat(1e-300));
         let spacing = DVec3::new(
             extent.x / params.mesh[0] as f64,
@@ -41,14 +44,13 @@ impl OpenP3m {
         let pad = spacing * (0.5 * params.order as f64 + 1.0) + 0.01 * extent;
         let (origin, top) = (lo - pad, hi + pad);
         let region = top - origin;
-        // Box: twice the region plus a taper margin of TAPER nodes on each side (kernel window),
-        // and at least region + cut-off so that no image enters the real-space sum.
-        const TAPER: usize = 24;
+        // Box: twice the region plus a taper margin of `taper` nodes on each side (kernel
+        // window), and at least region + cut-off so that no image enters the real-space sum.
         let mut mesh = [0usize; 3];
         for d in 0..3 {
             let m = (region[d] / spacing[d]).ceil() as usize;
             let min_images = ((region[d] + params.r_cut) / spacing[d]).ceil() as usize;
-            mesh[d] = fft_size((2 * m + 2 * TAPER).max(min_images));
+            mesh[d] = fft_size((2 * m + 2 * taper).max(min_images));
         }
         let lengths = DVec3::new(
             mesh[0] as f64 * spacing.x,
@@ -59,6 +61,7 @@ impl OpenP3m {
         OpenP3m {
             prefactor,
             params,
+            taper,
             spacing,
             origin,
             top,
@@ -102,15 +105,29 @@ impl OpenP3m {
                     mesh,
                     ..self.params
                 },
+                self.taper,
             );
         }
         let shifted: Vec<DVec3> = pos.iter().map(|p| *p - self.origin).collect();
         self.inner.compute(&shifted, mom, out);
     }
 
+    /// Taper width (mesh nodes) for a relative accuracy target: the window that ends the
+    /// sampled kernel at the half box leaves an error floor that falls with its width; 12 nodes
+    /// stay below 1e-4 and 24 below 1e-5 (measured against the direct sum, `docs/PERFORMANCE.md`).
+    pub fn taper_for(accuracy: f64) -> usize {
+        if accuracy >= 5e-5 {
+            12
+        } else {
+            24
+        }
+    }
+
     /// Tunes for a target rms force error `accuracy` relative to the rms force and checks it
-    /// against the exact direct sum (all particles up to 20 000, else a seeded sample of 400):
-    /// while the measured error exceeds the target, the target is tightened by the excess and the
+    /// against the exact direct sum (all particles up to 20 000, else a seeded sample of 400).
+    /// The candidates of [`candidates_up_to`] are ranked by a cost model of the padded mesh,
+    /// and above 2 000 particles the cheapest of each of the 4 best cut-offs is timed. While
+    /// the measured error exceeds the target, the target is tightened by the excess and the
     /// solver re-tuned (at most 4 rounds). Returns the solver, its a priori estimate and the
     /// measured error (both relative).
     pub fn tuned_checked(
@@ -125,7 +142,6 @@ impl OpenP3m {
         let spacing = ((hi - lo).x * (hi - lo).y * (hi - lo).z / n as f64)
             .cbrt()
             .max(1e-300);
-        let lengths = (hi - lo).max(DVec3::splat(spacing));
         let sample = check_sample(n);
         let (f_ref, _) = exact_at(pos, mom, &sample);
         let f_rms =
@@ -135,10 +151,16 @@ impl OpenP3m {
         let mut out = DipoleOutput::default();
         let mut last = None;
         for _ in 0..4 {
-            let cands = candidates_up_to(target * f_rms, m2, n, lengths, rc_max);
-            let Some(best) = cands.first() else { break };
-            let mut solver = OpenP3m::new(1.0, lo, hi, best.params);
-            solver.inner.fast_erfc = target > 5e-6;
+            let request = Request {
+                target: target * f_rms,
+                m2,
+                rc_max,
+                taper: Self::taper_for(target),
+                fast_erfc: target > 5e-6,
+            };
+            let Some((mut solver, estimate)) = Self::fastest(lo, hi, pos, mom, &request) else {
+                break;
+            };
             solver.compute(pos, mom, &mut out);
             let num: f64 = sample
                 .iter()
@@ -147,26 +169,94 @@ impl OpenP3m {
                 .sum();
             let den: f64 = f_ref.iter().map(|r| r.length_squared()).sum();
             let measured = (num / den).sqrt();
-            last = Some((best.params, best.estimated_error / f_rms, measured));
+            last = Some((solver.params, request, estimate / f_rms, measured));
             if measured <= accuracy {
                 break;
             }
             target *= accuracy / measured / 1.3;
         }
-        let (params, estimate, measured) = last.unwrap_or((
-            P3mParams {
+        let Some((params, request, estimate, measured)) = last else {
+            let params = P3mParams {
                 mesh: [16, 16, 16],
                 order: 5,
                 alpha: 3.0 / rc_max,
                 r_cut: rc_max,
-            },
-            f64::NAN,
-            f64::NAN,
-        ));
-        let mut solver = OpenP3m::new(prefactor, lo, hi, params);
-        solver.inner.fast_erfc = target > 5e-6;
+            };
+            let solver = OpenP3m::new(prefactor, lo, hi, params, Self::taper_for(accuracy));
+            return (solver, f64::NAN, f64::NAN);
+        };
+        let mut solver = OpenP3m::new(prefactor, lo, hi, params, request.taper);
+        solver.inner.fast_erfc = request.fast_erfc;
         (solver, estimate, measured)
     }
+
+    /// The fastest plan (prefactor 1) for `request` and its absolute error estimate: the
+    /// candidates ranked by a cost model of the padded mesh, then (above 2 000 particles) the
+    /// cheapest of each of the 4 best cut-offs timed on the configuration.
+    fn fastest(
+        lo: DVec3,
+        hi: DVec3,
+        pos: &[DVec3],
+        mom: &[DVec3],
+        request: &Request,
+    ) -> Option<(OpenP3m, f64)> {
+        let n = pos.len();
+        let lengths = (hi - lo).max(DVec3::splat(1e-300));
+        let density = n as f64 / (lengths.x * lengths.y * lengths.z);
+        let mut cands = candidates_up_to(request.target, request.m2, n, lengths, request.rc_max);
+        for c in cands.iter_mut() {
+            let p = c.params;
+            let cells: f64 = (0..3)
+                .map(|d| {
+                    let m = p.mesh[d] + p.order + 3;
+                    let images = p.mesh[d] + (p.r_cut * p.mesh[d] as f64 / lengths[d]) as usize;
+                    fft_size((2 * m + 2 * request.taper).max(images)) as f64
+                })
+                .product();
+            let pairs = density * 4.0 / 3.0 * std::f64::consts::PI * p.r_cut.powi(3);
+            c.cost = 40.0 * n as f64 * pairs
+                + 12.0 * n as f64 * p.order.pow(3) as f64
+                + 12.0 * 9.0 * cells * cells.log2();
+        }
+        cands.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+        let mut picked: Vec<super::tune::Tuned> = Vec::new();
+        for c in &cands {
+            if picked.len() < 4 && !picked.iter().any(|t| t.params.r_cut == c.params.r_cut) {
+                picked.push(*c);
+            }
+        }
+        if n < 2000 {
+            picked.truncate(1);
+        }
+        let mut best: Option<(f64, OpenP3m, f64)> = None;
+        let mut out = DipoleOutput::default();
+        for c in picked {
+            let mut solver = OpenP3m::new(1.0, lo, hi, c.params, request.taper);
+            solver.inner.fast_erfc = request.fast_erfc;
+            let start = std::time::Instant::now();
+            solver.compute(pos, mom, &mut out);
+            let t = start.elapsed().as_secs_f64();
+            if best.as_ref().is_none_or(|b| t < b.0) {
+                best = Some((t, solver, c.estimated_error));
+            }
+        }
+        best.map(|(_, s, e)| (s, e))
+    }
+}
+
+/// What the open tuner asks of a plan.
+#[derive(Clone, Copy)]
+struct Request {
+    /// Absolute rms force error target (prefactor 1).
+    target: f64,
+    /// Σ m².
+    m2: f64,
+    /// Largest cut-off.
+    rc_max: f64,
+    /// Taper width, mesh nodes.
+    taper: usize,
+    /// Abramowitz–Stegun erfc in real space.
+    fast_erfc: bool,
 }
 
 /// Bounding box of the positions.

@@ -5,7 +5,7 @@
 #![allow(clippy::needless_range_loop)] // the sweeps index several coordinate arrays by one slot
 
 use super::clusters::{ClusterPairs, CLUSTER};
-use super::p3m::{erfc_as, exp_neg, screened};
+use super::p3m::{erfc_as_t, exp_neg, screened, ERFC_P};
 use super::DipoleOutput;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -259,8 +259,15 @@ impl Kernel {
                 let d = r2.sqrt();
                 let ar = alpha * d;
                 let e = exp_neg(-ar * ar);
-                let erfc = if FAST { erfc_as(ar, e) } else { libm::erfc(ar) };
-                let inv_d = 1.0 / d;
+                // One division for both 1/d and the Abramowitz–Stegun t = 1/(1 + p·αd).
+                let q = ERFC_P.mul_add(ar, 1.0);
+                let inv = 1.0 / (d * q);
+                let inv_d = inv * q;
+                let erfc = if FAST {
+                    erfc_as_t(inv * d, e)
+                } else {
+                    libm::erfc(ar)
+                };
                 let inv_r2 = inv_d * inv_d;
                 let b1 = w * (erfc + c2 * ar * e) * inv_r2 * inv_d;
                 let b2 = (3.0 * b1 + w * a3 * e) * inv_r2;
