@@ -12,6 +12,7 @@
 mod clusters;
 mod direct;
 mod ewald;
+mod fft3;
 mod p3m;
 mod p3m_open;
 mod real_space;

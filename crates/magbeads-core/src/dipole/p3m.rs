@@ -13,15 +13,13 @@
 
 #![allow(clippy::needless_range_loop)] // mesh loops index several arrays by the same (i, j, k)
 
+use super::fft3::{Fft3, SharedSlice};
 use super::real_space::{RealScratch, RealSpace};
 use super::DipoleOutput;
 use glam::DVec3;
 use num_complex::Complex64;
 use rayon::prelude::*;
-use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
-use rustfft::{Fft, FftPlanner};
 use std::f64::consts::PI;
-use std::sync::Arc;
 
 /// Mesh, assignment order, splitting and cut-off of a P3M evaluation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,33 +32,6 @@ pub struct P3mParams {
     pub alpha: f64,
     /// Real-space cut-off, length.
     pub r_cut: f64,
-}
-
-/// FFT plans for the three axes.
-pub(crate) struct Plans {
-    r2c: Arc<dyn RealToComplex<f64>>,
-    c2r: Arc<dyn ComplexToReal<f64>>,
-    fy: Arc<dyn Fft<f64>>,
-    iy: Arc<dyn Fft<f64>>,
-    fx: Arc<dyn Fft<f64>>,
-    ix: Arc<dyn Fft<f64>>,
-}
-
-impl Plans {
-    /// Plans for a mesh of `mesh` points.
-    pub(crate) fn new(mesh: [usize; 3]) -> Plans {
-        let [mx, my, mz] = mesh;
-        let mut rp = RealFftPlanner::<f64>::new();
-        let mut cp = FftPlanner::<f64>::new();
-        Plans {
-            r2c: rp.plan_fft_forward(mz),
-            c2r: rp.plan_fft_inverse(mz),
-            fy: cp.plan_fft_forward(my),
-            iy: cp.plan_fft_inverse(my),
-            fx: cp.plan_fft_forward(mx),
-            ix: cp.plan_fft_inverse(mx),
-        }
-    }
 }
 
 /// A planned periodic dipolar P3M solver.
@@ -77,10 +48,9 @@ pub struct P3m {
     kx: Vec<f64>,
     ky: Vec<f64>,
     kz: Vec<f64>,
-    plans: Plans,
+    fft: Fft3,
     real: Vec<Vec<f64>>,
     spec: Vec<Vec<Complex64>>,
-    scalar: Vec<Complex64>,
     partial: Vec<Vec<[f64; 3]>>,
     packed: Vec<[f64; 9]>,
     real_scratch: RealScratch,
@@ -311,8 +281,9 @@ fn sampled_kernel_spectrum(lengths: DVec3, params: P3mParams, used: DVec3) -> Ve
                 }
             }
         });
-    let mut spec = vec![Complex64::new(0.0, 0.0); mx * my * (mz / 2 + 1)];
-    P3m::forward(&Plans::new(params.mesh), params.mesh, &mut real, &mut spec);
+    let fft = Fft3::new(params.mesh, params.mesh);
+    let mut spec = vec![Complex64::new(0.0, 0.0); fft.spectrum_len()];
+    fft.forward(&mut real, &mut spec);
     spec.iter().map(|c| c.re).collect()
 }
 
@@ -385,7 +356,13 @@ impl P3m {
                 }
             }
         }
-        let plans = Plans::new(params.mesh);
+        // Open boundaries: only the nodes of the meshed region (which holds the particles and
+        // their stencils, [`super::OpenP3m`]) are non-zero on input and read on output.
+        let region = match open {
+            Some(used) => [0, 1, 2].map(|d| (used[d] / h[d]).ceil() as usize + 2),
+            None => params.mesh,
+        };
+        let fft = Fft3::new(params.mesh, region);
         // Nyquist modes carry no derivative.
         let zero_nyquist = |k: &mut Vec<f64>, m: usize| {
             if m % 2 == 0 && m / 2 < k.len() {
@@ -405,10 +382,9 @@ impl P3m {
             kx,
             ky,
             kz,
-            plans,
+            fft,
             real: vec![vec![0.0; mx * my * mz]; 9],
             spec: vec![vec![Complex64::new(0.0, 0.0); mx * my * mzh]; 9],
-            scalar: Vec::new(),
             partial: Vec::new(),
             real_scratch: RealScratch::default(),
             order: Vec::new(),
@@ -536,94 +512,6 @@ impl P3m {
         ]
     }
 
-    /// Forward 3-D FFT of `real` into `spec` (r2c along z, then y, then x).
-    pub(crate) fn forward(
-        plans: &Plans,
-        mesh: [usize; 3],
-        real: &mut [f64],
-        spec: &mut [Complex64],
-    ) {
-        let mz = mesh[2];
-        let mzh = mz / 2 + 1;
-        real.par_chunks_mut(mz)
-            .zip(spec.par_chunks_mut(mzh))
-            .for_each(|(r, s)| {
-                plans.r2c.process(r, s).expect("sizes match the plan");
-            });
-        Self::complex_passes(plans, mesh, spec, true);
-    }
-
-    /// The y and x passes (forward) or x and y passes (inverse) of the complex part.
-    fn complex_passes(plans: &Plans, mesh: [usize; 3], spec: &mut [Complex64], forward: bool) {
-        let [mx, my, mz] = mesh;
-        let mzh = mz / 2 + 1;
-        let (fy, fx) = if forward {
-            (&plans.fy, &plans.fx)
-        } else {
-            (&plans.iy, &plans.ix)
-        };
-        let ypass = |spec: &mut [Complex64]| {
-            spec.par_chunks_mut(my * mzh).for_each(|plane| {
-                let mut line = vec![Complex64::new(0.0, 0.0); my];
-                for l in 0..mzh {
-                    for j in 0..my {
-                        line[j] = plane[j * mzh + l];
-                    }
-                    fy.process(&mut line);
-                    for j in 0..my {
-                        plane[j * mzh + l] = line[j];
-                    }
-                }
-            });
-        };
-        let xpass = |spec: &mut [Complex64]| {
-            let stride = my * mzh;
-            let cols: Vec<usize> = (0..stride).collect();
-            let ptr = SharedSlice(spec.as_mut_ptr(), spec.len());
-            cols.par_chunks(64.max(stride / 64)).for_each(|chunk| {
-                let mut line = vec![Complex64::new(0.0, 0.0); mx];
-                for &c in chunk {
-                    for i in 0..mx {
-                        line[i] = unsafe { ptr.get(i * stride + c) };
-                    }
-                    fx.process(&mut line);
-                    for i in 0..mx {
-                        unsafe { ptr.set(i * stride + c, line[i]) };
-                    }
-                }
-            });
-        };
-        if forward {
-            ypass(spec);
-            xpass(spec);
-        } else {
-            xpass(spec);
-            ypass(spec);
-        }
-    }
-
-    /// Inverse 3-D FFT of `spec` into `real` (unnormalised).
-    pub(crate) fn inverse(
-        plans: &Plans,
-        mesh: [usize; 3],
-        spec: &mut [Complex64],
-        real: &mut [f64],
-    ) {
-        let mz = mesh[2];
-        let mzh = mz / 2 + 1;
-        Self::complex_passes(plans, mesh, spec, false);
-        real.par_chunks_mut(mz)
-            .zip(spec.par_chunks_mut(mzh))
-            .for_each(|(r, s)| {
-                // The c2r transform needs real DC and Nyquist inputs; they are real up to rounding.
-                s[0].im = 0.0;
-                if mz % 2 == 0 {
-                    s[mzh - 1].im = 0.0;
-                }
-                plans.c2r.process(s, r).expect("sizes match the plan");
-            });
-    }
-
     /// Field, force, torque and energy in the periodic box.
     pub fn compute(&mut self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
         let n = pos.len();
@@ -665,8 +553,10 @@ impl P3m {
             *slot += 1;
         }
         let order = &self.order;
-        // Assignment, in parallel into one interleaved (mx, my, mz) mesh per task, then summed.
-        let cells = mx * my * mz;
+        // Assignment, in parallel into one interleaved mesh of the region per task, then summed
+        // into the FFT meshes (zero beyond the region along z; rows outside it are not read).
+        let [rx, ry, rz] = self.fft.region;
+        let cells = rx * ry * rz;
         let tasks = rayon::current_num_threads().clamp(1, 16);
         self.partial.resize(tasks, Vec::new());
         let chunk = n.div_ceil(tasks).max(1);
@@ -691,7 +581,7 @@ impl P3m {
                     for a in 0..p {
                         let ia = wrap(bx + a as i64, mx);
                         for b in 0..p {
-                            let row = (ia * my + wrap(by + b as i64, my)) * mz;
+                            let row = (ia * ry + wrap(by + b as i64, my)) * rz;
                             let wab = wx[a] * wy[b];
                             for c in 0..p {
                                 let w = wab * wz[c];
@@ -705,78 +595,97 @@ impl P3m {
                 }
             });
         {
-            let (r0, rest) = self.real.split_at_mut(1);
-            let (r1, rest) = rest.split_at_mut(1);
             let partial = &self.partial;
-            r0[0]
-                .par_iter_mut()
-                .zip(r1[0].par_iter_mut())
-                .zip(rest[0].par_iter_mut())
+            let [r0, r1, r2] = {
+                let (a, rest) = self.real.split_at_mut(1);
+                let (b, rest) = rest.split_at_mut(1);
+                [&mut a[0], &mut b[0], &mut rest[0]]
+            };
+            r0.par_chunks_mut(my * mz)
+                .zip(r1.par_chunks_mut(my * mz))
+                .zip(r2.par_chunks_mut(my * mz))
+                .take(rx)
                 .enumerate()
-                .for_each(|(idx, ((a, b), c))| {
-                    let mut v = [0.0; 3];
-                    for mesh_t in partial {
-                        for d in 0..3 {
-                            v[d] += mesh_t[idx][d];
+                .for_each(|(i, ((a, b), c))| {
+                    for j in 0..ry {
+                        for k in 0..mz {
+                            let mut v = [0.0; 3];
+                            if k < rz {
+                                for mesh_t in partial {
+                                    let cell = &mesh_t[(i * ry + j) * rz + k];
+                                    for d in 0..3 {
+                                        v[d] += cell[d];
+                                    }
+                                }
+                            }
+                            let idx = j * mz + k;
+                            (a[idx], b[idx], c[idx]) = (v[0], v[1], v[2]);
                         }
                     }
-                    (*a, *b, *c) = (v[0], v[1], v[2]);
                 });
         }
         self.times.assign_s = lap();
         for a in 0..3 {
-            let (real, spec) = (&mut self.real[a], &mut self.spec[a]);
-            Self::forward(&self.plans, mesh, real, spec);
+            self.fft.forward(&mut self.real[a], &mut self.spec[a]);
         }
         self.times.fft_s = lap();
-        // k-space products: s = G (k·M̂); field −k_a s (channels 0–2, replacing M̂);
-        // gradient −i k_a k_b s (channels 3–8: xx, xy, xz, yy, yz, zz).
+        // k-space products, in parallel over x planes: s = G (k·M̂); field −k_a s (channels
+        // 0–2, replacing M̂); gradient −i k_a k_b s (channels 3–8: xx, xy, xz, yy, yz, zz).
         let (kx, ky, kz, g) = (&self.kx, &self.ky, &self.kz, &self.influence);
-        self.scalar.resize(mx * my * mzh, Complex64::new(0.0, 0.0));
-        for i in 0..mx {
+        let channels: Vec<SharedSlice> = self
+            .spec
+            .iter_mut()
+            .map(|c| SharedSlice(c.as_mut_ptr(), c.len()))
+            .collect();
+        const PAIRS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+        (0..mx).into_par_iter().for_each(|i| {
             for j in 0..my {
                 for q in 0..mzh {
                     let idx = (i * my + j) * mzh + q;
-                    let kdm = self.spec[0][idx] * kx[i]
-                        + self.spec[1][idx] * ky[j]
-                        + self.spec[2][idx] * kz[q];
-                    self.scalar[idx] = kdm * g[idx];
-                }
-            }
-        }
-        const PAIRS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
-        for (ch, spec) in self.spec.iter_mut().enumerate() {
-            for i in 0..mx {
-                for j in 0..my {
-                    for q in 0..mzh {
-                        let idx = (i * my + j) * mzh + q;
-                        let k = [kx[i], ky[j], kz[q]];
-                        let sc = self.scalar[idx];
-                        spec[idx] = if ch < 3 {
+                    let k = [kx[i], ky[j], kz[q]];
+                    // SAFETY: each x plane's indices belong to one task.
+                    let sc = unsafe {
+                        (channels[0].get(idx) * k[0]
+                            + channels[1].get(idx) * k[1]
+                            + channels[2].get(idx) * k[2])
+                            * g[idx]
+                    };
+                    let isc = Complex64::new(sc.im, -sc.re);
+                    for (ch, c) in channels.iter().enumerate() {
+                        let v = if ch < 3 {
                             -sc * k[ch]
                         } else {
                             let (a, b) = PAIRS[ch - 3];
-                            Complex64::new(0.0, -1.0) * sc * (k[a] * k[b])
+                            isc * (k[a] * k[b])
                         };
+                        // SAFETY: as above.
+                        unsafe { c.set(idx, v) };
                     }
                 }
             }
-        }
+        });
         self.times.kspace_s = lap();
         for (real, spec) in self.real.iter_mut().zip(self.spec.iter_mut()) {
-            Self::inverse(&self.plans, mesh, spec, real);
+            self.fft.inverse(spec, real);
         }
         self.times.fft_s += lap();
-        // Back-interpolation of 9 channels, interleaved per mesh point for locality; the inverse
-        // FFT's 1/N is inside the influence function.
+        // Back-interpolation of 9 channels, interleaved per region node for locality; the
+        // inverse FFT's 1/N is inside the influence function.
         self.packed.resize(cells, [0.0; 9]);
         {
             let real = &self.real;
-            self.packed.par_iter_mut().enumerate().for_each(|(idx, v)| {
-                for ch in 0..9 {
-                    v[ch] = real[ch][idx];
-                }
-            });
+            self.packed
+                .par_chunks_mut(rz)
+                .enumerate()
+                .for_each(|(row, dst)| {
+                    let (i, j) = (row / ry, row % ry);
+                    let src = (i * my + j) * mz;
+                    for (k, v) in dst.iter_mut().enumerate() {
+                        for ch in 0..9 {
+                            v[ch] = real[ch][src + k];
+                        }
+                    }
+                });
         }
         let packed = &self.packed;
         let alpha = self.params.alpha;
@@ -799,7 +708,7 @@ impl P3m {
                 for a in 0..p {
                     let ia = wrap(bx + a as i64, mx);
                     for bb in 0..p {
-                        let row = (ia * my + wrap(by + bb as i64, my)) * mz;
+                        let row = (ia * ry + wrap(by + bb as i64, my)) * rz;
                         let wab = wx[a] * wy[bb];
                         for c in 0..p {
                             let w = wab * wz[c];
@@ -845,26 +754,6 @@ impl P3m {
             prefactor: self.prefactor,
             fast: self.fast_erfc,
         }
-    }
-}
-
-/// A raw slice shared between rayon tasks that touch disjoint elements.
-#[derive(Clone, Copy)]
-struct SharedSlice(*mut Complex64, usize);
-unsafe impl Send for SharedSlice {}
-unsafe impl Sync for SharedSlice {}
-impl SharedSlice {
-    /// # Safety
-    /// `i` is in bounds and no other task touches element `i` concurrently.
-    unsafe fn get(&self, i: usize) -> Complex64 {
-        debug_assert!(i < self.1);
-        *self.0.add(i)
-    }
-    /// # Safety
-    /// As for `get`.
-    unsafe fn set(&self, i: usize, v: Complex64) {
-        debug_assert!(i < self.1);
-        *self.0.add(i) = v;
     }
 }
 

@@ -90,11 +90,13 @@ impl OpenP3m {
         v
     }
 
-    /// Field, force, torque and energy in free space. Particles outside the planned region
-    /// trigger a new plan with the same spacing, order, α and cut-off.
+    /// Field, force, torque and energy in free space. Particles outside the planned region (less
+    /// the assignment stencil) trigger a new plan with the same spacing, order, α and cut-off.
     pub fn compute(&mut self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
         let (lo, hi) = bounds(pos);
-        if lo.cmplt(self.origin).any() || hi.cmpgt(self.top).any() {
+        // The assignment stencils must stay inside the meshed region.
+        let stencil = self.spacing * (0.5 * self.params.order as f64 + 1.0);
+        if lo.cmplt(self.origin + stencil).any() || hi.cmpgt(self.top - stencil).any() {
             let extent = hi - lo;
             let mesh = [0, 1, 2].map(|d| ((extent[d] / self.spacing[d]).ceil() as usize).max(1));
             *self = OpenP3m::new(
