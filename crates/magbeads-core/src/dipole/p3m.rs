@@ -136,6 +136,100 @@ fn weights(u: f64, p: usize, w: &mut [f64; 8]) -> i64 {
     fl as i64 + 1
 }
 
+
+/// The assignment stencil of one particle: the B-spline weights and the wrapped mesh nodes of
+/// its p nodes per axis.
+struct Stencil {
+    w: [[f64; 8]; 3],
+    node: [[usize; 8]; 3],
+}
+
+impl Stencil {
+    /// The stencil of order `p` at mesh coordinates `u` on a mesh of `mesh` nodes.
+    #[inline(always)]
+    fn new(u: DVec3, p: usize, mesh: [usize; 3]) -> Stencil {
+        let mut w = [[0.0; 8]; 3];
+        let mut node = [[0usize; 8]; 3];
+        for d in 0..3 {
+            let first = weights(u[d], p, &mut w[d]);
+            let m = mesh[d] as i64;
+            for (c, n) in node[d].iter_mut().enumerate().take(p) {
+                *n = (first + c as i64).rem_euclid(m) as usize;
+            }
+        }
+        Stencil { w, node }
+    }
+
+    /// Adds the moment `m` spread over the stencil to the interleaved region mesh `mesh_t`
+    /// (rows of `region[1]` × `region[0]` nodes; order `p` picks the unrolled loop).
+    #[inline(always)]
+    fn scatter(&self, p: usize, region: [usize; 2], m: DVec3, mesh_t: &mut [[f64; 3]]) {
+        match p {
+            1 => self.scatter_p::<1>(region, m, mesh_t),
+            2 => self.scatter_p::<2>(region, m, mesh_t),
+            3 => self.scatter_p::<3>(region, m, mesh_t),
+            4 => self.scatter_p::<4>(region, m, mesh_t),
+            5 => self.scatter_p::<5>(region, m, mesh_t),
+            6 => self.scatter_p::<6>(region, m, mesh_t),
+            _ => self.scatter_p::<7>(region, m, mesh_t),
+        }
+    }
+
+    #[inline(always)]
+    fn scatter_p<const P: usize>(&self, [ry, rz]: [usize; 2], m: DVec3, mesh_t: &mut [[f64; 3]]) {
+        let [wx, wy, wz] = &self.w;
+        let [nx, ny, nz] = &self.node;
+        for a in 0..P {
+            for b in 0..P {
+                let row = (nx[a] * ry + ny[b]) * rz;
+                let wab = wx[a] * wy[b];
+                for c in 0..P {
+                    let w = wab * wz[c];
+                    let cell = &mut mesh_t[row + nz[c]];
+                    cell[0] += w * m.x;
+                    cell[1] += w * m.y;
+                    cell[2] += w * m.z;
+                }
+            }
+        }
+    }
+
+    /// The 9 interleaved channels of `packed` (region rows as in [`Stencil::scatter`])
+    /// interpolated with the stencil.
+    #[inline(always)]
+    fn gather(&self, p: usize, region: [usize; 2], packed: &[[f64; 9]]) -> [f64; 9] {
+        match p {
+            1 => self.gather_p::<1>(region, packed),
+            2 => self.gather_p::<2>(region, packed),
+            3 => self.gather_p::<3>(region, packed),
+            4 => self.gather_p::<4>(region, packed),
+            5 => self.gather_p::<5>(region, packed),
+            6 => self.gather_p::<6>(region, packed),
+            _ => self.gather_p::<7>(region, packed),
+        }
+    }
+
+    #[inline(always)]
+    fn gather_p<const P: usize>(&self, [ry, rz]: [usize; 2], packed: &[[f64; 9]]) -> [f64; 9] {
+        let [wx, wy, wz] = &self.w;
+        let [nx, ny, nz] = &self.node;
+        let mut acc = [0.0; 9];
+        for a in 0..P {
+            for b in 0..P {
+                let row = (nx[a] * ry + ny[b]) * rz;
+                let wab = wx[a] * wy[b];
+                for c in 0..P {
+                    let w = wab * wz[c];
+                    let v = &packed[row + nz[c]];
+                    for ch in 0..9 {
+                        acc[ch] += w * v[ch];
+                    }
+                }
+            }
+        }
+        acc
+    }
+}
 /// sinc(x) = sin(x)/x.
 fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-12 {
@@ -566,32 +660,11 @@ impl P3m {
             .for_each(|(t, mesh_t)| {
                 mesh_t.clear();
                 mesh_t.resize(cells, [0.0; 3]);
-                let (mut wx, mut wy, mut wz) = ([0.0; 8], [0.0; 8], [0.0; 8]);
                 let lo = (t * chunk).min(n);
                 let hi = ((t + 1) * chunk).min(n);
                 for &i in &order[lo..hi] {
-                    let (r, m) = (pos[i as usize], mom[i as usize]);
-                    let u = r * inv_h;
-                    let (bx, by, bz) = (
-                        weights(u.x, p, &mut wx),
-                        weights(u.y, p, &mut wy),
-                        weights(u.z, p, &mut wz),
-                    );
-                    let kz: [usize; 8] = std::array::from_fn(|c| wrap(bz + c as i64, mz));
-                    for a in 0..p {
-                        let ia = wrap(bx + a as i64, mx);
-                        for b in 0..p {
-                            let row = (ia * ry + wrap(by + b as i64, my)) * rz;
-                            let wab = wx[a] * wy[b];
-                            for c in 0..p {
-                                let w = wab * wz[c];
-                                let cell = &mut mesh_t[row + kz[c]];
-                                cell[0] += w * m.x;
-                                cell[1] += w * m.y;
-                                cell[2] += w * m.z;
-                            }
-                        }
-                    }
+                    let st = Stencil::new(pos[i as usize] * inv_h, p, mesh);
+                    st.scatter(p, [ry, rz], mom[i as usize], mesh_t);
                 }
             });
         {
@@ -696,29 +769,7 @@ impl P3m {
             .zip(order.par_iter())
             .for_each(|([b, f], &i)| {
                 let i = i as usize;
-                let (mut wx, mut wy, mut wz) = ([0.0; 8], [0.0; 8], [0.0; 8]);
-                let u = pos[i] * inv_h;
-                let (bx, by, bz) = (
-                    weights(u.x, p, &mut wx),
-                    weights(u.y, p, &mut wy),
-                    weights(u.z, p, &mut wz),
-                );
-                let kz: [usize; 8] = std::array::from_fn(|c| wrap(bz + c as i64, mz));
-                let mut acc = [0.0; 9];
-                for a in 0..p {
-                    let ia = wrap(bx + a as i64, mx);
-                    for bb in 0..p {
-                        let row = (ia * ry + wrap(by + bb as i64, my)) * rz;
-                        let wab = wx[a] * wy[bb];
-                        for c in 0..p {
-                            let w = wab * wz[c];
-                            let v = &packed[row + kz[c]];
-                            for ch in 0..9 {
-                                acc[ch] += w * v[ch];
-                            }
-                        }
-                    }
-                }
+                let acc = Stencil::new(pos[i] * inv_h, p, mesh).gather(p, [ry, rz], packed);
                 let m = mom[i];
                 *b = DVec3::new(acc[0], acc[1], acc[2]) + self_coef * m;
                 let (gxx, gxy, gxz, gyy, gyz, gzz) =
