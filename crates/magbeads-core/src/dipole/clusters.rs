@@ -12,7 +12,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// Particles per cluster (and SIMD lanes of the kernel).
-pub(crate) const CLUSTER: usize = 8;
+pub(crate) const CLUSTER: usize = 4;
 
 /// Coordinate of the padding entries of incomplete clusters: far from everything, so that
 /// every pair with them is outside the cut-off.

@@ -136,7 +136,6 @@ fn weights(u: f64, p: usize, w: &mut [f64; 8]) -> i64 {
     fl as i64 + 1
 }
 
-
 /// The assignment stencil of one particle: the B-spline weights and the wrapped mesh nodes of
 /// its p nodes per axis.
 struct Stencil {
@@ -402,16 +401,17 @@ impl P3m {
         Self::plan_inner(prefactor, lengths, params, None)
     }
 
-    /// Plans the mesh machinery in the box `lengths` with `params`; `open` (the largest particle
-    /// separation per direction) replaces the periodic Ewald kernel by the DFT of the tapered
-    /// long-range kernel erf(αr)/r sampled on the mesh (Hockney–Eastwood zero-padded
-    /// convolution: the box is then the enlarged box of [`super::OpenP3m`]).
     /// The open-boundary plan of [`super::OpenP3m`] on its doubled box; `used` is the largest
-    /// particle separation per direction.
+    /// particle separation per direction (the meshed region).
     pub(crate) fn plan_open(prefactor: f64, lengths: DVec3, params: P3mParams, used: DVec3) -> P3m {
         P3m::plan_inner(prefactor, lengths, params, Some(used))
     }
 
+    /// Plans the mesh machinery in the box `lengths` with `params`; `open` (the largest particle
+    /// separation per direction) replaces the periodic Ewald kernel by the DFT of the tapered
+    /// long-range kernel erf(αr)/r sampled on the mesh (Hockney–Eastwood zero-padded
+    /// convolution: the box is then the enlarged box of [`super::OpenP3m`]) and prunes the FFTs
+    /// to the region the particles occupy.
     fn plan_inner(prefactor: f64, lengths: DVec3, params: P3mParams, open: Option<DVec3>) -> P3m {
         let [mx, my, mz] = params.mesh;
         let kx = wave_numbers(mx, lengths.x, false);
