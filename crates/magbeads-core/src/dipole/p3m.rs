@@ -272,8 +272,8 @@ fn axis_factors(k: &[f64], h: f64, p: usize) -> (Vec<f64>, Vec<f64>) {
 
 /// e^x for x in [−700, 0], written with arithmetic only so that the compiler vectorises the
 /// real-space lane loop (a libm call would keep it scalar): x = n ln 2 + r (Cody–Waite split),
-/// e^r by its Taylor polynomial of degree 13 on |r| ≤ ln2/2 in fused multiply-adds (relative
-/// error < 1e-15), 2^n by the exponent bits, set with float arithmetic only.
+/// e^r by its Taylor polynomial of degree 11 on |r| ≤ ln2/2 in fused multiply-adds (remainder
+/// below 7e-15 relative), 2^n by the exponent bits, set with float arithmetic only.
 #[inline(always)]
 pub(crate) fn exp_neg(x: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238e-1;
@@ -281,8 +281,8 @@ pub(crate) fn exp_neg(x: f64) -> f64 {
     let x = x.max(-700.0);
     let n = (x * std::f64::consts::LOG2_E).round();
     let r = (x - n * LN2_HI) - n * LN2_LO;
-    let mut p: f64 = 1.0 / 6_227_020_800.0;
-    for k in (1..13).rev() {
+    let mut p: f64 = INV_FACT[11];
+    for k in (1..11).rev() {
         p = p.mul_add(r, INV_FACT[k]);
     }
     p = p.mul_add(r, 1.0);
@@ -292,8 +292,8 @@ pub(crate) fn exp_neg(x: f64) -> f64 {
     p * f64::from_bits(biased << 52)
 }
 
-/// 1/k! for k = 0..12.
-const INV_FACT: [f64; 13] = [
+/// 1/k! for k = 0..11.
+const INV_FACT: [f64; 12] = [
     1.0,
     1.0,
     0.5,
@@ -306,7 +306,6 @@ const INV_FACT: [f64; 13] = [
     1.0 / 362_880.0,
     1.0 / 3_628_800.0,
     1.0 / 39_916_800.0,
-    1.0 / 479_001_600.0,
 ];
 
 /// erfc(x) for x ≥ 0 by Abramowitz & Stegun 7.1.26 (absolute error ≤ 1.5e-7), given e^{−x²}.
@@ -819,7 +818,7 @@ mod tests {
         for k in 0..2000 {
             let x = -40.0 * k as f64 / 2000.0;
             let (a, b) = (exp_neg(x), x.exp());
-            assert!((a - b).abs() <= 2e-15 * b, "{x}: {a} vs {b}");
+            assert!((a - b).abs() <= 1e-14 * b, "{x}: {a} vs {b}");
         }
     }
 

@@ -268,27 +268,34 @@ impl Kernel {
                 } else {
                     libm::erfc(ar)
                 };
+                // Outside lanes get zero kernels through the weighted e^{−α²r²} and erfc.
+                let (e, erfc) = (w * e, w * erfc);
                 let inv_r2 = inv_d * inv_d;
-                let b1 = w * (erfc + c2 * ar * e) * inv_r2 * inv_d;
-                let b2 = (3.0 * b1 + w * a3 * e) * inv_r2;
-                let b3 = (5.0 * b2 + w * a5 * e) * inv_r2;
-                let mjr = mjx * rx + mjy * ry + mjz * rz;
-                let mir = mix * rx + miy * ry + miz * rz;
-                let mimj = mix * mjx + miy * mjy + miz * mjz;
-                a[0][lane] += -mjx * b1 + rx * (mjr * b2);
-                a[1][lane] += -mjy * b1 + ry * (mjr * b2);
-                a[2][lane] += -mjz * b1 + rz * (mjr * b2);
-                let t = mir * mjr * b3;
-                let fx = (mimj * rx + mix * mjr + mjx * mir) * b2 - rx * t;
-                let fy = (mimj * ry + miy * mjr + mjy * mir) * b2 - ry * t;
-                let fz = (mimj * rz + miz * mjr + mjz * mir) * b2 - rz * t;
+                // Written in fused multiply-adds (Rust does not contract a·b + c by itself).
+                let b1 = (c2 * ar).mul_add(e, erfc) * (inv_r2 * inv_d);
+                let b2 = 3.0f64.mul_add(b1, a3 * e) * inv_r2;
+                let b3 = 5.0f64.mul_add(b2, a5 * e) * inv_r2;
+                let mjr = mjx.mul_add(rx, mjy.mul_add(ry, mjz * rz));
+                let mir = mix.mul_add(rx, miy.mul_add(ry, miz * rz));
+                let mimj = mix.mul_add(mjx, miy.mul_add(mjy, miz * mjz));
+                let (mjr_b2, mir_b2) = (mjr * b2, mir * b2);
+                // Field at the target −m_j B1 + r (m_j·r) B2, and at the source (the kernel is
+                // even in r) −m_i B1 + r (m_i·r) B2.
+                a[0][lane] = (-mjx).mul_add(b1, rx.mul_add(mjr_b2, a[0][lane]));
+                a[1][lane] = (-mjy).mul_add(b1, ry.mul_add(mjr_b2, a[1][lane]));
+                a[2][lane] = (-mjz).mul_add(b1, rz.mul_add(mjr_b2, a[2][lane]));
+                share[0][lane] = (-mix).mul_add(b1, rx.mul_add(mir_b2, share[0][lane]));
+                share[1][lane] = (-miy).mul_add(b1, ry.mul_add(mir_b2, share[1][lane]));
+                share[2][lane] = (-miz).mul_add(b1, rz.mul_add(mir_b2, share[2][lane]));
+                // Force on the target r (m_i·m_j B2 − (m_i·r)(m_j·r) B3) + B2 (m_i (m_j·r) +
+                // m_j (m_i·r)); minus it on the source.
+                let sr = b2.mul_add(mimj, -(mir * mjr) * b3);
+                let fx = rx.mul_add(sr, b2 * mix.mul_add(mjr, mjx * mir));
+                let fy = ry.mul_add(sr, b2 * miy.mul_add(mjr, mjy * mir));
+                let fz = rz.mul_add(sr, b2 * miz.mul_add(mjr, mjz * mir));
                 a[3][lane] += fx;
                 a[4][lane] += fy;
                 a[5][lane] += fz;
-                // The source's field from the target (the kernel is even in r) and the reaction.
-                share[0][lane] += -mix * b1 + rx * (mir * b2);
-                share[1][lane] += -miy * b1 + ry * (mir * b2);
-                share[2][lane] += -miz * b1 + rz * (mir * b2);
                 share[3][lane] -= fx;
                 share[4][lane] -= fy;
                 share[5][lane] -= fz;
