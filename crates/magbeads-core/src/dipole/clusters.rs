@@ -43,9 +43,9 @@ pub(crate) struct ClusterPairs {
 }
 
 impl ClusterPairs {
-    /// Whether the list applies to a box `lengths` with cut-off `rc`: at least three cut-offs
-    /// per direction (one image within the cut-off) and enough columns that every neighbour
-    /// column is one image.
+    /// Whether the list applies to a box `lengths` with cut-off `rc`: more than two cut-offs
+    /// per direction (at most one image of a particle within the cut-off) and enough columns
+    /// that every neighbour column is one image.
     pub fn applies(lengths: DVec3, rc: f64, n: usize) -> bool {
         let cols = columns(lengths, n);
         (0..2).all(|d| cols[d] > 2 * reach(lengths[d] / cols[d] as f64, rc))

@@ -44,6 +44,8 @@ pub struct P3m {
     pub params: P3mParams,
     /// Use the Abramowitz–Stegun erfc in real space (set for accuracy targets above 5e-6).
     pub fast_erfc: bool,
+    /// Open boundaries: the meshed region's extent (see [`P3m::plan_open`]); periodic: `None`.
+    open: Option<DVec3>,
     influence: Vec<f64>,
     kx: Vec<f64>,
     ky: Vec<f64>,
@@ -99,8 +101,11 @@ impl std::fmt::Debug for P3m {
 }
 
 impl Clone for P3m {
+    /// A fresh plan with the same box, parameters, boundary and erfc (scratch is not copied).
     fn clone(&self) -> Self {
-        P3m::new(self.prefactor, self.lengths, self.params)
+        let mut p = P3m::plan_inner(self.prefactor, self.lengths, self.params, self.open);
+        p.fast_erfc = self.fast_erfc;
+        p
     }
 }
 
@@ -471,6 +476,7 @@ impl P3m {
             lengths,
             params,
             fast_erfc: false,
+            open,
             influence,
             kx,
             ky,

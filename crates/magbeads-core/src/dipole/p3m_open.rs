@@ -339,6 +339,13 @@ mod tests {
                     measured < acc,
                     "{name}: target {acc:e} measured {measured:e}"
                 );
+                // A clone is the same open solver.
+                let mut again = DipoleOutput::default();
+                s.clone().compute(p, m, &mut again);
+                assert!(
+                    rel_rms(&again.force, &out.force) < 1e-13,
+                    "{name}: clone differs"
+                );
             }
         }
     }

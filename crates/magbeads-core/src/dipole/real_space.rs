@@ -1,6 +1,7 @@
 //! The erfc-screened real-space part of a P3M evaluation in a periodic box: the pairs within
 //! the cut-off r_c, each once, through the cluster pair list of [`super::clusters`] (or all
-//! pairs by minimum image when the box is shorter than three cut-offs).
+//! pairs by minimum image in boxes where that list does not apply: shorter than two cut-offs,
+//! or too few columns).
 
 #![allow(clippy::needless_range_loop)] // the sweeps index several coordinate arrays by one slot
 
@@ -27,7 +28,7 @@ pub(crate) struct RealSpace {
 
 impl RealSpace {
     /// Adds the erfc-screened pair terms within the cut-off (periodic cluster pair list, or all
-    /// pairs by minimum image for boxes shorter than three cut-offs). `scratch` keeps the pair
+    /// pairs by minimum image in boxes where that list does not apply). `scratch` keeps the pair
     /// list and the per-task partial sums between evaluations.
     pub(crate) fn compute(
         &self,
@@ -54,7 +55,7 @@ impl RealSpace {
         )
     }
 
-    /// Real space for boxes of fewer than three cut-offs in some direction: all pairs, minimum image.
+    /// Real space where the cluster pair list does not apply: all pairs, minimum image.
     fn real_space_small(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
         let (l, rc, alpha, k, fast) = self.parameters();
         out.field
