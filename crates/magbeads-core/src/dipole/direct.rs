@@ -398,9 +398,16 @@ pub(crate) mod tests {
     }
 
     fn random_config(n: usize, seed: u64) -> (Vec<DVec3>, Vec<DVec3>) {
+        random_in(n, DVec3::splat(10.0), seed)
+    }
+
+    /// `n` seeded uniform positions in the box [0, lengths) and moments in [−½, ½)³.
+    pub(crate) fn random_in(n: usize, lengths: DVec3, seed: u64) -> (Vec<DVec3>, Vec<DVec3>) {
         let mut s = seed;
         let mut r = || uniform(&mut s);
-        let pos = (0..n).map(|_| DVec3::new(r(), r(), r()) * 10.0).collect();
+        let pos = (0..n)
+            .map(|_| DVec3::new(r(), r(), r()) * lengths)
+            .collect();
         let mom = (0..n)
             .map(|_| DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5))
             .collect();

@@ -179,8 +179,10 @@ impl Stencil {
         }
     }
 
+    /// Calls `f(node, weight)` for the P³ nodes of the stencil, as indices into region rows
+    /// of `rz` nodes, `ry` rows per x plane.
     #[inline(always)]
-    fn scatter_p<const P: usize>(&self, [ry, rz]: [usize; 2], m: DVec3, mesh_t: &mut [[f64; 3]]) {
+    fn visit<const P: usize>(&self, [ry, rz]: [usize; 2], mut f: impl FnMut(usize, f64)) {
         let [wx, wy, wz] = &self.w;
         let [nx, ny, nz] = &self.node;
         for a in 0..P {
@@ -188,14 +190,20 @@ impl Stencil {
                 let row = (nx[a] * ry + ny[b]) * rz;
                 let wab = wx[a] * wy[b];
                 for c in 0..P {
-                    let w = wab * wz[c];
-                    let cell = &mut mesh_t[row + nz[c]];
-                    cell[0] += w * m.x;
-                    cell[1] += w * m.y;
-                    cell[2] += w * m.z;
+                    f(row + nz[c], wab * wz[c]);
                 }
             }
         }
+    }
+
+    #[inline(always)]
+    fn scatter_p<const P: usize>(&self, region: [usize; 2], m: DVec3, mesh_t: &mut [[f64; 3]]) {
+        self.visit::<P>(region, |node, w| {
+            let cell = &mut mesh_t[node];
+            cell[0] += w * m.x;
+            cell[1] += w * m.y;
+            cell[2] += w * m.z;
+        });
     }
 
     /// The 9 interleaved channels of `packed` (region rows as in [`Stencil::scatter`])
@@ -214,23 +222,14 @@ impl Stencil {
     }
 
     #[inline(always)]
-    fn gather_p<const P: usize>(&self, [ry, rz]: [usize; 2], packed: &[[f64; 9]]) -> [f64; 9] {
-        let [wx, wy, wz] = &self.w;
-        let [nx, ny, nz] = &self.node;
+    fn gather_p<const P: usize>(&self, region: [usize; 2], packed: &[[f64; 9]]) -> [f64; 9] {
         let mut acc = [0.0; 9];
-        for a in 0..P {
-            for b in 0..P {
-                let row = (nx[a] * ry + ny[b]) * rz;
-                let wab = wx[a] * wy[b];
-                for c in 0..P {
-                    let w = wab * wz[c];
-                    let v = &packed[row + nz[c]];
-                    for ch in 0..9 {
-                        acc[ch] += w * v[ch];
-                    }
-                }
+        self.visit::<P>(region, |node, w| {
+            let v = &packed[node];
+            for ch in 0..9 {
+                acc[ch] += w * v[ch];
             }
-        }
+        });
         acc
     }
 }

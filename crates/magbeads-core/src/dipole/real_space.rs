@@ -310,25 +310,13 @@ impl Kernel {
 mod tests {
     use super::*;
 
-    fn random(n: usize, lengths: DVec3, seed: u64) -> (Vec<DVec3>, Vec<DVec3>) {
-        let mut s = seed;
-        let mut r = || super::super::direct::tests::uniform(&mut s);
-        let pos = (0..n)
-            .map(|_| DVec3::new(r(), r(), r()) * lengths)
-            .collect();
-        let mom = (0..n)
-            .map(|_| DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5))
-            .collect();
-        (pos, mom)
-    }
-
     /// The cluster pair list against all pairs by minimum image, on uniform particles and on a
     /// few dense chains (clusters that span much of the box height), with positions outside the
     /// box and a second call that reuses the list with new moments.
     #[test]
     fn cluster_pairs_match_all_pairs_by_minimum_image() {
         let lengths = DVec3::new(23.0, 19.0, 17.0);
-        let (mut pos, mut mom) = random(1500, lengths, 3);
+        let (mut pos, mut mom) = super::super::direct::tests::random_in(1500, lengths, 3);
         for c in 0..6 {
             for k in 0..14 {
                 pos.push(DVec3::new(
