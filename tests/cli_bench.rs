@@ -1,0 +1,144 @@
+//! End-to-end runs of `magbeads bench dipoles`: JSON keys, measured error below the target in
+//! both boundary modes, the dump file, and a clear error on a bad input file.
+
+use std::process::{Command, Output};
+
+fn magbeads(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+/// A seeded random dipole file of `n` unit dipoles in the box [0, l)³ (reduced units), with
+/// centres at least one diameter apart.
+fn write_dipoles(path: &std::path::Path, n: usize, l: f64) {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut centres: Vec<[f64; 3]> = Vec::new();
+    let mut text = String::from("x,y,z,mx,my,mz\n");
+    while centres.len() < n {
+        let c = [uniform() * l, uniform() * l, uniform() * l];
+        let clear = centres.iter().all(|q| {
+            let d = [0, 1, 2].map(|k| {
+                let d = (c[k] - q[k]).abs();
+                d.min(l - d)
+            });
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= 1.0
+        });
+        if !clear {
+            continue;
+        }
+        let m = [uniform() - 0.5, uniform() - 0.5, uniform() - 0.5];
+        let norm = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+        text.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            c[0],
+            c[1],
+            c[2],
+            m[0] / norm,
+            m[1] / norm,
+            m[2] / norm
+        ));
+        centres.push(c);
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+#[test]
+fn p3m_meets_its_target_in_both_modes_and_reports_its_stages() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("d.csv");
+    write_dipoles(&input, 2500, 30.0);
+    let input = input.to_str().unwrap();
+    for periodic in [Some("30,30,30"), None] {
+        let mut args = vec![
+            "bench",
+            "dipoles",
+            "--input",
+            input,
+            "--units",
+            "reduced",
+            "--solver",
+            "p3m",
+            "--accuracy",
+            "1e-3",
+            "--repeat",
+            "2",
+            "--check",
+            "--format",
+            "json",
+        ];
+        if let Some(l) = periodic {
+            args.extend(["--periodic", l]);
+        }
+        let v = json(&magbeads(&args));
+        assert_eq!(v["n"], 2500);
+        let measured = v["measured_rms_force_error"].as_f64().unwrap();
+        assert!(measured < 1e-3, "{periodic:?}: measured {measured}");
+        assert!(v["estimated_rms_force_error"].as_f64().unwrap() > 0.0);
+        assert!(v["seconds_per_eval"].as_f64().unwrap() > 0.0);
+        assert!(v["tuning_seconds"].as_f64().unwrap() > 0.0);
+        for stage in [
+            "assign_s",
+            "fft_s",
+            "kspace_s",
+            "interpolate_s",
+            "real_space_s",
+        ] {
+            assert!(
+                v["stage_seconds"][stage].as_f64().unwrap() >= 0.0,
+                "{stage}"
+            );
+        }
+        assert!(v["parameters"]["r_cut"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn dump_has_one_row_per_dipole_and_a_bad_file_is_named_with_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("d.csv");
+    write_dipoles(&input, 40, 12.0);
+    let dump = dir.path().join("out.csv");
+    let o = magbeads(&[
+        "bench",
+        "dipoles",
+        "--input",
+        input.to_str().unwrap(),
+        "--solver",
+        "direct",
+        "--units",
+        "reduced",
+        "--repeat",
+        "1",
+        "--dump",
+        dump.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&dump).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("fx,fy,fz,tx,ty,tz,bx,by,bz"));
+    assert_eq!(lines.clone().count(), 40);
+    assert!(lines.all(|l| l.split(',').count() == 9));
+
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "x,y,z,mx,my,mz\n0,0,0,1,0,0\n1,2,oops,0,0,1\n").unwrap();
+    let o = magbeads(&["bench", "dipoles", "--input", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.csv:3") && err.contains("`z`"),
+        "error names the file and line: {err}"
+    );
+}
