@@ -36,8 +36,6 @@ pub(crate) struct ClusterPairs {
     pub partners: Vec<(u32, u8)>,
     /// The 27 image shifts (multiples of the box lengths).
     pub shifts: [DVec3; 27],
-    /// Number of clusters.
-    pub clusters: usize,
     /// Lower and upper corners of each cluster's bounding box (folded coordinates).
     pub bounds: Vec<[DVec3; 2]>,
 }
@@ -54,10 +52,9 @@ impl ClusterPairs {
 
     /// Makes the list current for `pos` in the box `lengths` with cut-off `rc` (rebuilt unless
     /// the positions are bit for bit those of the last build) and writes the moments `mom` into
-    /// the slots. Returns whether it was rebuilt.
-    pub fn update(&mut self, pos: &[DVec3], mom: &[DVec3], lengths: DVec3, rc: f64) -> bool {
-        let rebuilt = self.key_box != (lengths, rc) || self.key.as_slice() != pos;
-        if rebuilt {
+    /// the slots.
+    pub fn update(&mut self, pos: &[DVec3], mom: &[DVec3], lengths: DVec3, rc: f64) {
+        if self.key_box != (lengths, rc) || self.key.as_slice() != pos {
             self.build(pos, lengths, rc);
         }
         for (i, m) in mom.iter().enumerate() {
@@ -66,7 +63,11 @@ impl ClusterPairs {
             self.soa[4][s] = m.y;
             self.soa[5][s] = m.z;
         }
-        rebuilt
+    }
+
+    /// Number of clusters.
+    pub fn clusters(&self) -> usize {
+        self.bounds.len()
     }
 
     fn build(&mut self, pos: &[DVec3], lengths: DVec3, rc: f64) {
@@ -195,7 +196,6 @@ impl ClusterPairs {
             self.start.push(self.partners.len());
         }
         self.shifts = shifts;
-        self.clusters = clusters;
         self.bounds.clear();
         self.bounds
             .extend(lo.iter().zip(&hi).map(|(a, b)| [*a, *b]));

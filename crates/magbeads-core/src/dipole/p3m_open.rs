@@ -7,7 +7,7 @@
 
 use super::direct::DirectSum;
 use super::p3m::{P3m, P3mParams, P3mTimes};
-use super::tune::{candidates_up_to, fft_size};
+use super::tune::{candidates_up_to, fft_size, model_cost};
 use super::{dipole_field, dipole_force, DipoleOutput};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -216,9 +216,7 @@ impl OpenP3m {
                 })
                 .product();
             let pairs = density * 4.0 / 3.0 * std::f64::consts::PI * p.r_cut.powi(3);
-            c.cost = 40.0 * n as f64 * pairs
-                + 12.0 * n as f64 * p.order.pow(3) as f64
-                + 12.0 * 9.0 * cells * cells.log2();
+            c.cost = model_cost(n, pairs, p.order, cells, OPEN_FFT_WEIGHT);
         }
         cands.sort_by(|a, b| a.cost.total_cmp(&b.cost));
         let mut picked: Vec<super::tune::Tuned> = Vec::new();
@@ -228,7 +226,10 @@ impl OpenP3m {
             }
         }
         if n < 2000 {
-            picked.truncate(1);
+            let c = picked.first()?;
+            let mut solver = OpenP3m::new(1.0, lo, hi, c.params, request.taper);
+            solver.inner.fast_erfc = request.fast_erfc;
+            return Some((solver, c.estimated_error));
         }
         let mut best: Option<(f64, OpenP3m, f64)> = None;
         let mut out = DipoleOutput::default();
@@ -245,6 +246,10 @@ impl OpenP3m {
         best.map(|(_, s, e)| (s, e))
     }
 }
+
+/// Weight of the FFT term of [`model_cost`] for the doubled open mesh (more than the periodic
+/// one: the padded mesh is transformed, assigned and packed at a higher cost per useful point).
+const OPEN_FFT_WEIGHT: f64 = 108.0;
 
 /// What the open tuner asks of a plan.
 #[derive(Clone, Copy)]

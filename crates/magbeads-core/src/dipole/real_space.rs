@@ -105,7 +105,7 @@ impl RealSpace {
             alpha,
             consts,
         };
-        let nc = list.clusters;
+        let nc = list.clusters();
         let tasks = (rayon::current_num_threads() * TASKS_PER_THREAD).min(nc.max(1));
         // Contiguous cluster ranges with about equal numbers of listed pairs.
         let pairs = list.partners.len();

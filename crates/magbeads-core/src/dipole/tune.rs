@@ -120,6 +120,18 @@ pub struct Tuned {
     pub cost: f64,
 }
 
+/// Weight of the FFT term of [`model_cost`] for the periodic mesh.
+pub const PERIODIC_FFT_WEIGHT: f64 = 60.0;
+
+/// Model cost of one P3M evaluation (arbitrary units, for ranking candidates): `pairs`
+/// real-space sources per particle, assignment and interpolation of order `order`, and FFTs of
+/// `fft_cells` mesh points weighted by `fft_weight` (per point and log2 of the size).
+pub fn model_cost(n: usize, pairs: f64, order: usize, fft_cells: f64, fft_weight: f64) -> f64 {
+    40.0 * n as f64 * pairs
+        + 12.0 * n as f64 * order.pow(3) as f64
+        + fft_weight * fft_cells * fft_cells.log2()
+}
+
 /// Candidates (best first) for an absolute rms force error `target` (prefactor 1) of `n`
 /// dipoles with Σ m² = `m2` in a periodic box.
 pub fn candidates(target: f64, m2: f64, n: usize, lengths: DVec3) -> Vec<Tuned> {
@@ -158,9 +170,7 @@ pub fn candidates_up_to(target: f64, m2: f64, n: usize, lengths: DVec3, rc_max: 
                     } else {
                         3.0 * n as f64
                     };
-                    let cost = 40.0 * n as f64 * pairs
-                        + 12.0 * n as f64 * (order * order * order) as f64
-                        + 12.0 * 5.0 * cells * cells.log2();
+                    let cost = model_cost(n, pairs, order, cells, PERIODIC_FFT_WEIGHT);
                     out.push(Tuned {
                         params: P3mParams {
                             mesh,
