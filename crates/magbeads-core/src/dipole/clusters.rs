@@ -38,6 +38,8 @@ pub(crate) struct ClusterPairs {
     pub shifts: [DVec3; 27],
     /// Lower and upper corners of each cluster's bounding box (folded coordinates).
     pub bounds: Vec<[DVec3; 2]>,
+    /// Number of builds so far (derived layouts compare it to know when to rebuild).
+    pub generation: u64,
 }
 
 impl ClusterPairs {
@@ -202,6 +204,7 @@ impl ClusterPairs {
         self.key.clear();
         self.key.extend_from_slice(pos);
         self.key_box = (lengths, rc);
+        self.generation += 1;
     }
 }
 

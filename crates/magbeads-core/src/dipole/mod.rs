@@ -16,6 +16,7 @@ mod fft3;
 mod p3m;
 mod p3m_open;
 mod real_space;
+mod real_space_mixed;
 #[cfg(test)]
 pub(crate) mod testdata;
 pub mod tune;
@@ -26,6 +27,35 @@ pub use p3m::{P3m, P3mParams, P3mTimes};
 pub use p3m_open::OpenP3m;
 
 use glam::DVec3;
+
+/// Pair kernel of the P3M real-space sum: the erfc and the floating-point precision.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RealKernel {
+    /// f64 with the libm erfc: for targets of 5e-6 and below.
+    Exact,
+    /// f64 with the erfc of Abramowitz & Stegun 7.1.26 (absolute error 1.5e-7).
+    Fast,
+    /// f32 tiles with the Abramowitz–Stegun erfc and f64 sums across tiles; the rounding
+    /// leaves a relative force error of about 1e-6 (tested below 1e-5).
+    Mixed,
+}
+
+impl RealKernel {
+    /// The cheapest kernel whose own error stays well below the target rms force error
+    /// `accuracy` (relative): `Mixed` from 1e-5, `Fast` above 5e-6, `Exact` below.
+    pub fn for_accuracy(accuracy: f64) -> RealKernel {
+        if accuracy >= MIXED_MIN_ACCURACY {
+            RealKernel::Mixed
+        } else if accuracy > 5e-6 {
+            RealKernel::Fast
+        } else {
+            RealKernel::Exact
+        }
+    }
+}
+
+/// Smallest target (relative rms force error) at which the f32 tiles are used.
+const MIXED_MIN_ACCURACY: f64 = 1e-5;
 
 /// Per-particle results of a dipolar evaluation, in input order.
 #[derive(Clone, Debug, Default, PartialEq)]

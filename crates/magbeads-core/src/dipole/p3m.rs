@@ -15,7 +15,7 @@
 
 use super::fft3::{Fft3, SharedSlice};
 use super::real_space::{RealScratch, RealSpace};
-use super::DipoleOutput;
+use super::{DipoleOutput, RealKernel};
 use glam::DVec3;
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -42,8 +42,8 @@ pub struct P3m {
     pub lengths: DVec3,
     /// Parameters.
     pub params: P3mParams,
-    /// Use the Abramowitz–Stegun erfc in real space (set for accuracy targets above 5e-6).
-    pub fast_erfc: bool,
+    /// Real-space pair kernel (erfc and precision), [`RealKernel::for_accuracy`] of the target.
+    pub kernel: RealKernel,
     /// Open boundaries: the meshed region's extent (see [`P3m::plan_open`]); periodic: `None`.
     open: Option<DVec3>,
     influence: Vec<f64>,
@@ -104,7 +104,7 @@ impl Clone for P3m {
     /// A fresh plan with the same box, parameters, boundary and erfc (scratch is not copied).
     fn clone(&self) -> Self {
         let mut p = P3m::plan_inner(self.prefactor, self.lengths, self.params, self.open);
-        p.fast_erfc = self.fast_erfc;
+        p.kernel = self.kernel;
         p
     }
 }
@@ -474,7 +474,7 @@ impl P3m {
             prefactor,
             lengths,
             params,
-            fast_erfc: false,
+            kernel: RealKernel::Exact,
             open,
             influence,
             kx,
@@ -537,7 +537,7 @@ impl P3m {
                 }
                 seen.push(t.params.r_cut);
                 let mut solver = P3m::new(1.0, lengths, t.params);
-                solver.fast_erfc = accuracy > 5e-6;
+                solver.kernel = RealKernel::for_accuracy(accuracy);
                 let start = std::time::Instant::now();
                 solver.compute(pos, mom, &mut out);
                 timed.push((start.elapsed().as_secs_f64(), *t));
@@ -593,7 +593,7 @@ impl P3m {
         }
         let (params, estimate, measured) = last.expect("at least one round");
         let mut solver = P3m::new(prefactor, lengths, params);
-        solver.fast_erfc = target > 5e-6;
+        solver.kernel = RealKernel::for_accuracy(target);
         (solver, estimate, measured)
     }
 
@@ -807,7 +807,7 @@ impl P3m {
             r_cut: self.params.r_cut,
             alpha: self.params.alpha,
             prefactor: self.prefactor,
-            fast: self.fast_erfc,
+            kernel: self.kernel,
         }
     }
 }

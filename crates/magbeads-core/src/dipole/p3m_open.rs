@@ -8,7 +8,7 @@
 use super::direct::DirectSum;
 use super::p3m::{P3m, P3mParams, P3mTimes};
 use super::tune::{candidates_up_to, fft_size, model_cost};
-use super::{dipole_field, dipole_force, DipoleOutput};
+use super::{dipole_field, dipole_force, DipoleOutput, RealKernel};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -158,7 +158,7 @@ impl OpenP3m {
                 m2,
                 rc_max,
                 taper: Self::taper_for(target),
-                fast_erfc: target > 5e-6,
+                kernel: RealKernel::for_accuracy(target),
             };
             let Some((mut solver, estimate)) = Self::fastest(lo, hi, pos, mom, &request) else {
                 break;
@@ -188,7 +188,7 @@ impl OpenP3m {
             return (solver, f64::NAN, f64::NAN);
         };
         let mut solver = OpenP3m::new(prefactor, lo, hi, params, request.taper);
-        solver.inner.fast_erfc = request.fast_erfc;
+        solver.inner.kernel = request.kernel;
         (solver, estimate, measured)
     }
 
@@ -228,14 +228,14 @@ impl OpenP3m {
         if n < 2000 {
             let c = picked.first()?;
             let mut solver = OpenP3m::new(1.0, lo, hi, c.params, request.taper);
-            solver.inner.fast_erfc = request.fast_erfc;
+            solver.inner.kernel = request.kernel;
             return Some((solver, c.estimated_error));
         }
         let mut best: Option<(f64, OpenP3m, f64)> = None;
         let mut out = DipoleOutput::default();
         for c in picked {
             let mut solver = OpenP3m::new(1.0, lo, hi, c.params, request.taper);
-            solver.inner.fast_erfc = request.fast_erfc;
+            solver.inner.kernel = request.kernel;
             let start = std::time::Instant::now();
             solver.compute(pos, mom, &mut out);
             let t = start.elapsed().as_secs_f64();
@@ -262,8 +262,8 @@ struct Request {
     rc_max: f64,
     /// Taper width, mesh nodes.
     taper: usize,
-    /// Abramowitz–Stegun erfc in real space.
-    fast_erfc: bool,
+    /// Real-space pair kernel.
+    kernel: RealKernel,
 }
 
 /// Bounding box of the positions.

@@ -7,7 +7,9 @@
 
 use super::clusters::{ClusterPairs, CLUSTER};
 use super::p3m::{erfc_as_t, exp_neg, screened, ERFC_P};
+use super::real_space_mixed::{MixedKernel, MixedSlots};
 use super::DipoleOutput;
+use super::RealKernel;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -22,8 +24,8 @@ pub(crate) struct RealSpace {
     pub alpha: f64,
     /// Prefactor.
     pub prefactor: f64,
-    /// Abramowitz–Stegun erfc.
-    pub fast: bool,
+    /// Pair kernel: erfc and precision.
+    pub kernel: RealKernel,
 }
 
 impl RealSpace {
@@ -44,20 +46,21 @@ impl RealSpace {
         }
     }
 
-    /// (box lengths, cut-off, α, prefactor, fast erfc).
-    fn parameters(&self) -> (DVec3, f64, f64, f64, bool) {
+    /// (box lengths, cut-off, α, prefactor, kernel).
+    fn parameters(&self) -> (DVec3, f64, f64, f64, RealKernel) {
         (
             self.lengths,
             self.r_cut,
             self.alpha,
             self.prefactor,
-            self.fast,
+            self.kernel,
         )
     }
 
     /// Real space where the cluster pair list does not apply: all pairs, minimum image.
     fn real_space_small(&self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
-        let (l, rc, alpha, k, fast) = self.parameters();
+        let (l, rc, alpha, k, kernel) = self.parameters();
+        let fast = kernel != RealKernel::Exact;
         out.field
             .par_iter_mut()
             .zip(out.force.par_iter_mut())
@@ -84,9 +87,8 @@ impl RealSpace {
     }
 
     /// Real space over the cluster pair list: each listed cluster pair as one tile of
-    /// CLUSTER × CLUSTER lanes (masked beyond the cut-off), the targets' sums kept in lanes until
-    /// their cluster is done, the partners' shares added once per tile into the task's partial
-    /// sums, which are added up at the end.
+    /// CLUSTER × CLUSTER lanes (masked beyond the cut-off), in f64 or, with
+    /// [`RealKernel::Mixed`], in the f32 tiles of [`super::real_space_mixed`].
     fn real_space_clusters(
         &self,
         pos: &[DVec3],
@@ -94,89 +96,90 @@ impl RealSpace {
         out: &mut DipoleOutput,
         scratch: &mut RealScratch,
     ) {
-        let (l, rc, alpha, k, fast) = self.parameters();
-        let list = &mut scratch.clusters;
-        list.update(pos, mom, l, rc);
-        let list = &*list;
+        let (l, rc, alpha, k, kernel) = self.parameters();
+        scratch.clusters.update(pos, mom, l, rc);
+        let list = &scratch.clusters;
+        if kernel == RealKernel::Mixed {
+            scratch.mixed.update(list, mom, rc);
+            let tiles = MixedKernel::new(&scratch.mixed, list, alpha);
+            let (kb, kf) = scratch.mixed.units();
+            sweep(list, &mut scratch.partials, |ci, part| {
+                tiles.cluster(ci, part)
+            });
+            // Rounding can only overflow f32 for pairs nearer than ~1e-6 cut-offs: then the
+            // evaluation is repeated in f64.
+            if scratch.partials.iter().flatten().all(|v| v.is_finite()) {
+                scatter(list, &scratch.partials, k * kb, k * kf, out);
+                return;
+            }
+        }
         let c2 = 2.0 / PI.sqrt();
-        let consts = [c2, 2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5)];
-        let kernel = Kernel {
+        let tiles = Kernel {
             rc2: rc * rc,
             alpha,
-            consts,
+            consts: [c2, 2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5)],
+            soa: &list.soa,
+            list,
         };
-        let nc = list.clusters();
-        let tasks = (rayon::current_num_threads() * TASKS_PER_THREAD).min(nc.max(1));
-        // Contiguous cluster ranges with about equal numbers of listed pairs.
-        let pairs = list.partners.len();
-        let bounds: Vec<usize> = (0..=tasks)
-            .map(|t| {
-                list.start
-                    .partition_point(|&s| s < pairs * t / tasks)
-                    .min(nc)
-            })
-            .collect();
-        let partials = &mut scratch.partials;
-        partials.resize(tasks, Vec::new());
-        partials[..tasks]
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(t, part)| {
-                part.clear();
-                part.resize(6 * nc * CLUSTER, 0.0);
-                for ci in bounds[t]..bounds[t + 1] {
-                    let own = load(&list.soa, ci, DVec3::ZERO);
-                    let mut acc = [[[0.0f64; CLUSTER]; 6]; CLUSTER];
-                    for &(cj, sh) in &list.partners[list.start[ci]..list.start[ci + 1]] {
-                        let cj = cj as usize;
-                        let shift = list.shifts[sh as usize];
-                        let other = load(&list.soa, cj, shift);
-                        let [lo, hi] = list.bounds[cj];
-                        let bbox = [lo + shift, hi + shift];
-                        let share = if cj == ci && sh == 13 {
-                            if fast {
-                                kernel.tile::<true, true>(&own, &other, bbox, &mut acc)
-                            } else {
-                                kernel.tile::<false, true>(&own, &other, bbox, &mut acc)
-                            }
-                        } else if fast {
-                            kernel.tile::<true, false>(&own, &other, bbox, &mut acc)
-                        } else {
-                            kernel.tile::<false, false>(&own, &other, bbox, &mut acc)
-                        };
-                        let dst = &mut part[6 * CLUSTER * cj..6 * CLUSTER * (cj + 1)];
-                        for a in 0..6 {
-                            for lane in 0..CLUSTER {
-                                dst[a * CLUSTER + lane] += share[a][lane];
-                            }
-                        }
-                    }
-                    let dst = &mut part[6 * CLUSTER * ci..6 * CLUSTER * (ci + 1)];
-                    for (i, sums) in acc.iter().enumerate() {
-                        for a in 0..6 {
-                            dst[a * CLUSTER + i] += sums[a].iter().sum::<f64>();
-                        }
-                    }
-                }
+        if kernel == RealKernel::Exact {
+            sweep(list, &mut scratch.partials, |ci, part| {
+                tiles.cluster::<false>(ci, part)
             });
-        let partials = &partials[..tasks];
-        out.field
-            .par_iter_mut()
-            .zip(out.force.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (b, f))| {
-                let s = list.slot_of[i];
-                let at = 6 * CLUSTER * (s / CLUSTER) + s % CLUSTER;
-                let mut v = [0.0; 6];
-                for p in partials {
-                    for a in 0..6 {
-                        v[a] += p[at + a * CLUSTER];
-                    }
-                }
-                *b += k * DVec3::new(v[0], v[1], v[2]);
-                *f += k * DVec3::new(v[3], v[4], v[5]);
+        } else {
+            sweep(list, &mut scratch.partials, |ci, part| {
+                tiles.cluster::<true>(ci, part)
             });
+        }
+        scatter(list, &scratch.partials, k, k, out);
     }
+}
+
+/// Runs `cluster(ci, part)` for every cluster in parallel tasks over contiguous cluster ranges
+/// with about equal numbers of listed pairs; each task adds into its own partial sums
+/// (6 × CLUSTER values per cluster), kept in `partials`.
+fn sweep<F>(list: &ClusterPairs, partials: &mut Vec<Vec<f64>>, cluster: F)
+where
+    F: Fn(usize, &mut [f64]) + Sync,
+{
+    let nc = list.clusters();
+    let tasks = (rayon::current_num_threads() * TASKS_PER_THREAD).min(nc.max(1));
+    let pairs = list.partners.len();
+    let bounds: Vec<usize> = (0..=tasks)
+        .map(|t| {
+            list.start
+                .partition_point(|&s| s < pairs * t / tasks)
+                .min(nc)
+        })
+        .collect();
+    partials.resize(tasks, Vec::new());
+    partials.truncate(tasks);
+    partials.par_iter_mut().enumerate().for_each(|(t, part)| {
+        part.clear();
+        part.resize(6 * nc * CLUSTER, 0.0);
+        for ci in bounds[t]..bounds[t + 1] {
+            cluster(ci, part);
+        }
+    });
+}
+
+/// Adds the tasks' partial sums to the particles' field (× `kb`) and force (× `kf`).
+fn scatter(list: &ClusterPairs, partials: &[Vec<f64>], kb: f64, kf: f64, out: &mut DipoleOutput) {
+    out.field
+        .par_iter_mut()
+        .zip(out.force.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (b, f))| {
+            let s = list.slot_of[i];
+            let at = 6 * CLUSTER * (s / CLUSTER) + s % CLUSTER;
+            let mut v = [0.0; 6];
+            for p in partials {
+                for a in 0..6 {
+                    v[a] += p[at + a * CLUSTER];
+                }
+            }
+            *b += kb * DVec3::new(v[0], v[1], v[2]);
+            *f += kf * DVec3::new(v[3], v[4], v[5]);
+        });
 }
 
 /// Scratch of the real-space sum kept between evaluations: the cluster pair list and the
@@ -184,6 +187,7 @@ impl RealSpace {
 #[derive(Default)]
 pub(crate) struct RealScratch {
     clusters: ClusterPairs,
+    mixed: MixedSlots,
     partials: Vec<Vec<f64>>,
 }
 
@@ -209,15 +213,51 @@ fn load(soa: &[Vec<f64>; 6], c: usize, shift: DVec3) -> Lanes {
     v
 }
 
-/// The erfc-screened pair kernel on cluster tiles.
-struct Kernel {
+/// The erfc-screened pair kernel on cluster tiles (f64).
+struct Kernel<'a> {
     rc2: f64,
     alpha: f64,
     /// 2/√π, 4α³/√π, 8α⁵/√π.
     consts: [f64; 3],
+    soa: &'a [Vec<f64>; 6],
+    list: &'a ClusterPairs,
 }
 
-impl Kernel {
+impl Kernel<'_> {
+    /// Adds to `part` (6 × CLUSTER values per cluster: field x, y, z, then force x, y, z, each
+    /// over the cluster's slots) all pair terms of cluster `ci` with its listed partners, for
+    /// both sides of each pair; the targets' sums stay in lanes until the cluster is done, the
+    /// partners' shares are added once per tile.
+    fn cluster<const FAST: bool>(&self, ci: usize, part: &mut [f64]) {
+        let list = self.list;
+        let own = load(self.soa, ci, DVec3::ZERO);
+        let mut acc = [[[0.0f64; CLUSTER]; 6]; CLUSTER];
+        for &(cj, sh) in &list.partners[list.start[ci]..list.start[ci + 1]] {
+            let cj = cj as usize;
+            let shift = list.shifts[sh as usize];
+            let other = load(self.soa, cj, shift);
+            let [lo, hi] = list.bounds[cj];
+            let bbox = [lo + shift, hi + shift];
+            let share = if cj == ci && sh == 13 {
+                self.tile::<FAST, true>(&own, &other, bbox, &mut acc)
+            } else {
+                self.tile::<FAST, false>(&own, &other, bbox, &mut acc)
+            };
+            let dst = &mut part[6 * CLUSTER * cj..6 * CLUSTER * (cj + 1)];
+            for a in 0..6 {
+                for lane in 0..CLUSTER {
+                    dst[a * CLUSTER + lane] += share[a][lane];
+                }
+            }
+        }
+        let dst = &mut part[6 * CLUSTER * ci..6 * CLUSTER * (ci + 1)];
+        for (i, sums) in acc.iter().enumerate() {
+            for a in 0..6 {
+                dst[a * CLUSTER + i] += sums[a].iter().sum::<f64>();
+            }
+        }
+    }
+
     /// Adds to `acc[i]` (per lane) the field (0–2) and force (3–5) on each target i of `own`
     /// from the sources of `other` within the cut-off (with `DIAG`, `other` is `own` and only
     /// sources after the target count) and returns the sources' field from the targets and
@@ -328,13 +368,13 @@ mod tests {
             }
         }
         pos[7] += DVec3::new(-23.0, 38.0, 17.0);
-        for fast in [false, true] {
+        for kernel in [RealKernel::Exact, RealKernel::Fast] {
             let rs = RealSpace {
                 lengths,
                 r_cut: 5.1,
                 alpha: 0.6,
                 prefactor: 1.3,
-                fast,
+                kernel,
             };
             assert!(ClusterPairs::applies(lengths, rs.r_cut, pos.len()));
             let mut scratch = RealScratch::default();
@@ -343,19 +383,70 @@ mod tests {
                     mom.iter_mut()
                         .for_each(|m| *m = DVec3::new(m.y, m.z, m.x) * 0.5);
                 }
-                let n = pos.len();
-                let (mut a, mut b) = (DipoleOutput::default(), DipoleOutput::default());
-                a.reset(n);
-                b.reset(n);
-                rs.compute(&pos, &mom, &mut a, &mut scratch);
-                rs.real_space_small(&pos, &mom, &mut b);
+                let (a, b) = both_paths(&rs, &pos, &mom, &mut scratch);
                 let err_b = super::super::rel_rms(&a.field, &b.field);
                 let err_f = super::super::rel_rms(&a.force, &b.force);
                 assert!(
                     err_b < 1e-12 && err_f < 1e-12,
-                    "{fast} {round}: {err_b} {err_f}"
+                    "{kernel:?} {round}: {err_b} {err_f}"
                 );
             }
+        }
+    }
+
+    /// The cluster path and the all-pairs path on the same input.
+    fn both_paths(
+        rs: &RealSpace,
+        pos: &[DVec3],
+        mom: &[DVec3],
+        scratch: &mut RealScratch,
+    ) -> (DipoleOutput, DipoleOutput) {
+        let n = pos.len();
+        let (mut a, mut b) = (DipoleOutput::default(), DipoleOutput::default());
+        a.reset(n);
+        b.reset(n);
+        rs.compute(pos, mom, &mut a, scratch);
+        rs.real_space_small(pos, mom, &mut b);
+        (a, b)
+    }
+
+    /// The f32 tiles against the f64 kernel in SI units (lengths of µm, moments of 1e-12 A·m²,
+    /// whose r⁻⁷ would overflow f32), on uniform particles, touching chains and a particle
+    /// outside the box: the rounding stays below 1e-5 of the rms field and force, and the
+    /// list is reused with new moments.
+    #[test]
+    fn mixed_precision_tiles_match_f64_in_si_units() {
+        let unit = 2e-6;
+        let lengths = DVec3::new(23.0, 19.0, 17.0) * unit;
+        let (mut pos, mut mom) = super::super::direct::tests::random_in(1500, lengths, 5);
+        for c in 0..6 {
+            for k in 0..14 {
+                let p = DVec3::new(3.0 * c as f64 + 0.3, 2.0 + 2.5 * c as f64, k as f64 + 0.5);
+                pos.push(p * unit);
+                mom.push(DVec3::new(0.0, 0.1, 1.0));
+            }
+        }
+        pos[7] += DVec3::new(-23.0, 38.0, 17.0) * unit;
+        mom.iter_mut().for_each(|m| *m *= 3e-12);
+        let rs = RealSpace {
+            lengths,
+            r_cut: 5.1 * unit,
+            alpha: 0.6 / unit,
+            prefactor: 1e-7,
+            kernel: RealKernel::Mixed,
+        };
+        let mut scratch = RealScratch::default();
+        for round in 0..2 {
+            if round == 1 {
+                mom.iter_mut()
+                    .for_each(|m| *m = DVec3::new(m.y, m.z, m.x) * 0.5);
+            }
+            let (a, b) = both_paths(&rs, &pos, &mom, &mut scratch);
+            let err_b = super::super::rel_rms(&a.field, &b.field);
+            let err_f = super::super::rel_rms(&a.force, &b.force);
+            eprintln!("mixed round {round}: field {err_b:.2e} force {err_f:.2e}");
+            assert!(err_b < 1e-5 && err_f < 1e-5, "{round}: {err_b} {err_f}");
+            assert!(err_f > 0.0, "the f32 path was not taken");
         }
     }
 }
