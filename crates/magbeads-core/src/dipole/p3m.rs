@@ -59,6 +59,8 @@ pub struct P3m {
     order: Vec<u32>,
     rows: Vec<usize>,
     sorted: Vec<[DVec3; 2]>,
+    /// Mesh coordinates and moments of the particles in mesh order.
+    inputs: Vec<[DVec3; 2]>,
     /// Wall-clock seconds of each stage of the last evaluation.
     pub times: P3mTimes,
 }
@@ -141,11 +143,20 @@ fn weights(u: f64, p: usize, w: &mut [f64; 8]) -> i64 {
     fl as i64 + 1
 }
 
-/// The assignment stencil of one particle: the B-spline weights and the wrapped mesh nodes of
-/// its p nodes per axis.
+/// The assignment stencil of one particle: the B-spline weights, the wrapped mesh rows of its
+/// p nodes along x and y, and its first node along z in rows padded by p − 1 ghost nodes, so
+/// that its p nodes along z are contiguous (see [`padded_row`]).
 struct Stencil {
     w: [[f64; 8]; 3],
-    node: [[usize; 8]; 3],
+    nx: [usize; 8],
+    ny: [usize; 8],
+    z0: usize,
+}
+
+/// Length of a region row of `rz` nodes padded for stencils of order `p`: node k of a padded
+/// row is mesh node k mod m_z, so a stencil that starts at any node of the row stays inside it.
+fn padded_row(rz: usize, p: usize) -> usize {
+    rz + p - 1
 }
 
 impl Stencil {
@@ -153,19 +164,23 @@ impl Stencil {
     #[inline(always)]
     fn new(u: DVec3, p: usize, mesh: [usize; 3]) -> Stencil {
         let mut w = [[0.0; 8]; 3];
-        let mut node = [[0usize; 8]; 3];
+        let mut first = [0i64; 3];
         for d in 0..3 {
-            let first = weights(u[d], p, &mut w[d]);
-            let m = mesh[d] as i64;
-            for (c, n) in node[d].iter_mut().enumerate().take(p) {
-                *n = (first + c as i64).rem_euclid(m) as usize;
-            }
+            first[d] = weights(u[d], p, &mut w[d]);
         }
-        Stencil { w, node }
+        let wrapped =
+            |d: usize, c: usize| (first[d] + c as i64).rem_euclid(mesh[d] as i64) as usize;
+        Stencil {
+            w,
+            nx: std::array::from_fn(|c| wrapped(0, c)),
+            ny: std::array::from_fn(|c| wrapped(1, c)),
+            z0: wrapped(2, 0),
+        }
     }
 
     /// Adds the moment `m` spread over the stencil to the interleaved region mesh `mesh_t`
-    /// (rows of `region[1]` × `region[0]` nodes; order `p` picks the unrolled loop).
+    /// (padded rows of `region[1]` × `region[0]` per x plane, [`padded_row`]; order `p` picks
+    /// the unrolled loop).
     #[inline(always)]
     fn scatter(&self, p: usize, region: [usize; 2], m: DVec3, mesh_t: &mut [[f64; 3]]) {
         match p {
@@ -179,34 +194,38 @@ impl Stencil {
         }
     }
 
-    /// Calls `f(node, weight)` for the P³ nodes of the stencil, as indices into region rows
-    /// of `rz` nodes, `ry` rows per x plane.
+    /// Calls `f(first, weight)` for the P² rows of the stencil along z: `first` is the index of
+    /// its first node in padded region rows of `lz` nodes, `ry` rows per x plane, and the row's
+    /// P nodes follow it.
     #[inline(always)]
-    fn visit<const P: usize>(&self, [ry, rz]: [usize; 2], mut f: impl FnMut(usize, f64)) {
-        let [wx, wy, wz] = &self.w;
-        let [nx, ny, nz] = &self.node;
+    fn rows<const P: usize>(&self, [ry, lz]: [usize; 2], mut f: impl FnMut(usize, f64)) {
+        let [wx, wy, _] = &self.w;
         for a in 0..P {
             for b in 0..P {
-                let row = (nx[a] * ry + ny[b]) * rz;
-                let wab = wx[a] * wy[b];
-                for c in 0..P {
-                    f(row + nz[c], wab * wz[c]);
-                }
+                f((self.nx[a] * ry + self.ny[b]) * lz + self.z0, wx[a] * wy[b]);
             }
         }
     }
 
     #[inline(always)]
     fn scatter_p<const P: usize>(&self, region: [usize; 2], m: DVec3, mesh_t: &mut [[f64; 3]]) {
-        self.visit::<P>(region, |node, w| {
-            let cell = &mut mesh_t[node];
-            cell[0] += w * m.x;
-            cell[1] += w * m.y;
-            cell[2] += w * m.z;
+        // The row's values: the z weights times the moment, node by node.
+        let mut e = [0.0; 24];
+        for c in 0..P {
+            for d in 0..3 {
+                e[3 * c + d] = self.w[2][c] * m[d];
+            }
+        }
+        let flat = mesh_t.as_flattened_mut();
+        self.rows::<P>(region, |first, wab| {
+            let row = &mut flat[3 * first..3 * (first + P)];
+            for (v, e) in row.iter_mut().zip(&e) {
+                *v = wab.mul_add(*e, *v);
+            }
         });
     }
 
-    /// The 9 interleaved channels of `packed` (region rows as in [`Stencil::scatter`])
+    /// The 9 interleaved channels of `packed` (padded region rows as in [`Stencil::scatter`])
     /// interpolated with the stencil.
     #[inline(always)]
     fn gather(&self, p: usize, region: [usize; 2], packed: &[[f64; 9]]) -> [f64; 9] {
@@ -223,16 +242,24 @@ impl Stencil {
 
     #[inline(always)]
     fn gather_p<const P: usize>(&self, region: [usize; 2], packed: &[[f64; 9]]) -> [f64; 9] {
+        let wz = &self.w[2];
         let mut acc = [0.0; 9];
-        self.visit::<P>(region, |node, w| {
-            let v = &packed[node];
+        self.rows::<P>(region, |first, wab| {
+            let row = &packed[first..first + P];
+            let mut t = [0.0; 9];
+            for c in 0..P {
+                for ch in 0..9 {
+                    t[ch] = wz[c].mul_add(row[c][ch], t[ch]);
+                }
+            }
             for ch in 0..9 {
-                acc[ch] += w * v[ch];
+                acc[ch] = wab.mul_add(t[ch], acc[ch]);
             }
         });
         acc
     }
 }
+
 /// sinc(x) = sin(x)/x.
 fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-12 {
@@ -488,6 +515,7 @@ impl P3m {
             order: Vec::new(),
             rows: Vec::new(),
             sorted: Vec::new(),
+            inputs: Vec::new(),
             packed: Vec::new(),
             times: P3mTimes::default(),
         }
@@ -651,10 +679,19 @@ impl P3m {
             *slot += 1;
         }
         let order = &self.order;
+        // Gathered once into mesh order: the stencil loops then read them sequentially instead
+        // of waiting on one cache miss per particle at the head of each stencil.
+        self.inputs.resize(n, [DVec3::ZERO; 2]);
+        self.inputs
+            .par_iter_mut()
+            .zip(order.par_iter())
+            .for_each(|(v, &i)| *v = [pos[i as usize] * inv_h, mom[i as usize]]);
+        let inputs = &self.inputs;
         // Assignment, in parallel into one interleaved mesh of the region per task, then summed
         // into the FFT meshes (zero beyond the region along z; rows outside it are not read).
         let [rx, ry, rz] = self.fft.region;
-        let cells = rx * ry * rz;
+        let lz = padded_row(rz, p);
+        let cells = rx * ry * lz;
         let tasks = rayon::current_num_threads().clamp(1, 16);
         self.partial.resize(tasks, Vec::new());
         let chunk = n.div_ceil(tasks).max(1);
@@ -666,9 +703,8 @@ impl P3m {
                 mesh_t.resize(cells, [0.0; 3]);
                 let lo = (t * chunk).min(n);
                 let hi = ((t + 1) * chunk).min(n);
-                for &i in &order[lo..hi] {
-                    let st = Stencil::new(pos[i as usize] * inv_h, p, mesh);
-                    st.scatter(p, [ry, rz], mom[i as usize], mesh_t);
+                for &[u, m] in &inputs[lo..hi] {
+                    Stencil::new(u, p, mesh).scatter(p, [ry, lz], m, mesh_t);
                 }
             });
         {
@@ -685,18 +721,24 @@ impl P3m {
                 .enumerate()
                 .for_each(|(i, ((a, b), c))| {
                     for j in 0..ry {
+                        // Zero beyond the region too: the forward FFT reads whole rows.
+                        let row = j * mz;
                         for k in 0..mz {
+                            (a[row + k], b[row + k], c[row + k]) = (0.0, 0.0, 0.0);
+                        }
+                        // Padded node k is mesh node k mod m_z.
+                        for k in 0..lz {
                             let mut v = [0.0; 3];
-                            if k < rz {
-                                for mesh_t in partial {
-                                    let cell = &mesh_t[(i * ry + j) * rz + k];
-                                    for d in 0..3 {
-                                        v[d] += cell[d];
-                                    }
+                            for mesh_t in partial {
+                                let cell = &mesh_t[(i * ry + j) * lz + k];
+                                for d in 0..3 {
+                                    v[d] += cell[d];
                                 }
                             }
-                            let idx = j * mz + k;
-                            (a[idx], b[idx], c[idx]) = (v[0], v[1], v[2]);
+                            let idx = row + k % mz;
+                            a[idx] += v[0];
+                            b[idx] += v[1];
+                            c[idx] += v[2];
                         }
                     }
                 });
@@ -752,14 +794,14 @@ impl P3m {
         {
             let real = &self.real;
             self.packed
-                .par_chunks_mut(rz)
+                .par_chunks_mut(lz)
                 .enumerate()
                 .for_each(|(row, dst)| {
                     let (i, j) = (row / ry, row % ry);
                     let src = (i * my + j) * mz;
                     for (k, v) in dst.iter_mut().enumerate() {
                         for ch in 0..9 {
-                            v[ch] = real[ch][src + k];
+                            v[ch] = real[ch][src + k % mz];
                         }
                     }
                 });
@@ -770,11 +812,9 @@ impl P3m {
         self.sorted.resize(n, [DVec3::ZERO; 2]);
         self.sorted
             .par_iter_mut()
-            .zip(order.par_iter())
-            .for_each(|([b, f], &i)| {
-                let i = i as usize;
-                let acc = Stencil::new(pos[i] * inv_h, p, mesh).gather(p, [ry, rz], packed);
-                let m = mom[i];
+            .zip(inputs.par_iter())
+            .for_each(|([b, f], &[u, m])| {
+                let acc = Stencil::new(u, p, mesh).gather(p, [ry, lz], packed);
                 *b = DVec3::new(acc[0], acc[1], acc[2]) + self_coef * m;
                 let (gxx, gxy, gxz, gyy, gyz, gzz) =
                     (acc[3], acc[4], acc[5], acc[6], acc[7], acc[8]);

@@ -109,7 +109,14 @@ impl RealSpace {
             // Rounding can only overflow f32 for pairs nearer than ~1e-6 cut-offs: then the
             // evaluation is repeated in f64.
             if scratch.partials.iter().flatten().all(|v| v.is_finite()) {
-                scatter(list, &scratch.partials, k * kb, k * kf, out);
+                scatter(
+                    list,
+                    &scratch.partials,
+                    &mut scratch.sums,
+                    k * kb,
+                    k * kf,
+                    out,
+                );
                 return;
             }
         }
@@ -130,7 +137,7 @@ impl RealSpace {
                 tiles.cluster::<true>(ci, part)
             });
         }
-        scatter(list, &scratch.partials, k, k, out);
+        scatter(list, &scratch.partials, &mut scratch.sums, k, k, out);
     }
 }
 
@@ -162,21 +169,38 @@ where
     });
 }
 
-/// Adds the tasks' partial sums to the particles' field (× `kb`) and force (× `kf`).
-fn scatter(list: &ClusterPairs, partials: &[Vec<f64>], kb: f64, kf: f64, out: &mut DipoleOutput) {
+/// Adds the tasks' partial sums to the particles' field (× `kb`) and force (× `kf`): first
+/// summed per slot in slot order (sequential reads of every partial), then read once per
+/// particle.
+fn scatter(
+    list: &ClusterPairs,
+    partials: &[Vec<f64>],
+    sums: &mut Vec<[f64; 6]>,
+    kb: f64,
+    kf: f64,
+    out: &mut DipoleOutput,
+) {
+    sums.resize(list.soa[0].len(), [0.0; 6]);
+    sums.par_chunks_mut(CLUSTER)
+        .enumerate()
+        .for_each(|(c, dst)| {
+            for (lane, v) in dst.iter_mut().enumerate() {
+                let at = 6 * CLUSTER * c + lane;
+                *v = [0.0; 6];
+                for p in partials {
+                    for a in 0..6 {
+                        v[a] += p[at + a * CLUSTER];
+                    }
+                }
+            }
+        });
+    let sums = &*sums;
     out.field
         .par_iter_mut()
         .zip(out.force.par_iter_mut())
         .enumerate()
         .for_each(|(i, (b, f))| {
-            let s = list.slot_of[i];
-            let at = 6 * CLUSTER * (s / CLUSTER) + s % CLUSTER;
-            let mut v = [0.0; 6];
-            for p in partials {
-                for a in 0..6 {
-                    v[a] += p[at + a * CLUSTER];
-                }
-            }
+            let v = sums[list.slot_of[i]];
             *b += kb * DVec3::new(v[0], v[1], v[2]);
             *f += kf * DVec3::new(v[3], v[4], v[5]);
         });
@@ -189,6 +213,7 @@ pub(crate) struct RealScratch {
     clusters: ClusterPairs,
     mixed: MixedSlots,
     partials: Vec<Vec<f64>>,
+    sums: Vec<[f64; 6]>,
 }
 
 /// Parallel tasks per thread of the real-space sweep.
