@@ -48,8 +48,9 @@ pub(crate) struct MixedSlots {
     length: f64,
     /// Moment unit (largest |m| component of the last update).
     moment: f64,
-    /// Per slot: offsets x, y, z in units of `length`, moments in units of `moment`.
-    soa: [Vec<f32>; 6],
+    /// Per cluster, its slots' offsets x, y, z in units of `length` and moments in units of
+    /// `moment` (one contiguous block per cluster).
+    lanes: Vec<Cluster32>,
     /// Centre of each cluster's bounding box (folded coordinates).
     centre: Vec<DVec3>,
     /// Half extent of each cluster's bounding box in units of `length`.
@@ -71,18 +72,17 @@ impl MixedSlots {
         let inv = 1.0 / self.moment;
         for (i, m) in mom.iter().enumerate() {
             let s = list.slot_of[i];
-            self.soa[3][s] = (m.x * inv) as f32;
-            self.soa[4][s] = (m.y * inv) as f32;
-            self.soa[5][s] = (m.z * inv) as f32;
+            let (c, lane) = (s / CLUSTER, s % CLUSTER);
+            let block = &mut self.lanes[c];
+            block[3][lane] = (m.x * inv) as f32;
+            block[4][lane] = (m.y * inv) as f32;
+            block[5][lane] = (m.z * inv) as f32;
         }
     }
 
     fn build(&mut self, list: &ClusterPairs, rc: f64) {
-        let slots = list.soa[0].len();
-        for v in self.soa.iter_mut() {
-            v.clear();
-            v.resize(slots, 0.0);
-        }
+        self.lanes.clear();
+        self.lanes.resize(list.clusters(), [[0.0; CLUSTER]; 6]);
         self.centre.clear();
         self.extent.clear();
         let inv = 1.0 / rc;
@@ -92,13 +92,13 @@ impl MixedSlots {
             self.centre.push(centre);
             self.extent
                 .push([half.x as f32, half.y as f32, half.z as f32]);
-            for s in c * CLUSTER..(c + 1) * CLUSTER {
+            for (lane, s) in (c * CLUSTER..(c + 1) * CLUSTER).enumerate() {
                 let p = DVec3::new(list.soa[0][s], list.soa[1][s], list.soa[2][s]);
                 // Padding slots lie outside their cluster's bounding box.
                 let inside = p.cmpge(*lo).all() && p.cmple(*hi).all();
                 let d = (p - centre) * inv;
                 for a in 0..3 {
-                    self.soa[a][s] = if inside { d[a] as f32 } else { PAD };
+                    self.lanes[c][a][lane] = if inside { d[a] as f32 } else { PAD };
                 }
             }
         }
@@ -110,17 +110,6 @@ impl MixedSlots {
     pub fn units(&self) -> (f64, f64) {
         let (m, l) = (self.moment, self.length);
         (m / (l * l * l), m * m / (l * l * l * l))
-    }
-
-    /// Cluster `c` in f32 lanes.
-    #[inline(always)]
-    fn load(&self, c: usize) -> Cluster32 {
-        let r = c * CLUSTER..(c + 1) * CLUSTER;
-        let mut v = [[0.0; CLUSTER]; 6];
-        for a in 0..6 {
-            v[a].copy_from_slice(&self.soa[a][r.clone()]);
-        }
-        v
     }
 }
 
@@ -156,7 +145,7 @@ impl<'a> MixedKernel<'a> {
     /// partners, for both sides of each pair.
     pub fn cluster(&self, ci: usize, part: &mut [f64]) {
         let (list, slots) = (self.list, self.slots);
-        let own = slots.load(ci);
+        let own = slots.lanes[ci];
         let inv_l = 1.0 / slots.length;
         let mut acc = [[[0.0f32; W]; 6]; CLUSTER / TPV];
         for &(cj, sh) in &list.partners[list.start[ci]..list.start[ci + 1]] {
@@ -164,7 +153,7 @@ impl<'a> MixedKernel<'a> {
             // Centre of the source cluster's image seen from the target cluster's centre.
             let d = (slots.centre[cj] + list.shifts[sh as usize] - slots.centre[ci]) * inv_l;
             let d = [d.x as f32, d.y as f32, d.z as f32];
-            let mut other = slots.load(cj);
+            let mut other = slots.lanes[cj];
             for a in 0..3 {
                 for lane in 0..CLUSTER {
                     other[a][lane] += d[a];
@@ -214,23 +203,36 @@ impl<'a> MixedKernel<'a> {
         let src: [Lane; 6] =
             std::array::from_fn(|a| std::array::from_fn(|l| other[a][l % CLUSTER]));
         let mut share = [[0.0f32; W]; 6];
+        // Squared distance of each target from the sources' bounding box, in lanes.
+        let mut gap2 = [0.0f32; CLUSTER];
+        for a in 0..3 {
+            for t in 0..CLUSTER {
+                let x = own[a][t];
+                let (below, above) = (bbox[a][0] - x, x - bbox[a][1]);
+                let g = if below > above { below } else { above };
+                let g = if g > 0.0 { g } else { 0.0 };
+                gap2[t] = g.mul_add(g, gap2[t]);
+            }
+        }
         for p in 0..CLUSTER / TPV {
-            let far = |t: usize| {
-                let g2: f32 = (0..3)
-                    .map(|a| {
-                        let x = own[a][t];
-                        let g = (bbox[a][0] - x).max(x - bbox[a][1]).max(0.0);
-                        g * g
-                    })
-                    .sum();
-                // A margin for the rounding of the f32 box against the f64 pair list.
-                g2 >= 1.0 + 1e-5
-            };
-            if (0..TPV).all(|t| far(TPV * p + t)) {
+            // A margin for the rounding of the f32 box against the f64 pair list.
+            if (0..TPV).all(|t| gap2[TPV * p + t] >= 1.0 + 1e-5) {
                 continue;
             }
             let tgt: [Lane; 6] =
                 std::array::from_fn(|a| std::array::from_fn(|l| own[a][TPV * p + l / CLUSTER]));
+            // Target pairs near the box but with no source within the cut-off skip the kernel
+            // after this cheap distance pass.
+            let mut any = false;
+            for lane in 0..W {
+                let r2 = (0..3)
+                    .map(|a| (tgt[a][lane] - src[a][lane]) * (tgt[a][lane] - src[a][lane]))
+                    .sum::<f32>();
+                any |= r2 < 1.0;
+            }
+            if !any {
+                continue;
+            }
             let a = &mut acc[p];
             for lane in 0..W {
                 let (rx, ry, rz) = (
