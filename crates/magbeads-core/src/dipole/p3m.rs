@@ -583,10 +583,9 @@ impl P3m {
             estimated_error: f64::NAN,
             cost: 0.0,
         });
-        (
-            P3m::new(prefactor, lengths, t.params),
-            t.estimated_error / f_rms,
-        )
+        let mut solver = P3m::new(prefactor, lengths, t.params);
+        solver.kernel = RealKernel::for_accuracy(accuracy);
+        (solver, t.estimated_error / f_rms)
     }
 
     /// [`P3m::tuned`], then checked: the forces are compared with a reference P3M tuned 30×

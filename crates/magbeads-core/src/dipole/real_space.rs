@@ -474,4 +474,30 @@ mod tests {
             assert!(err_f > 0.0, "the f32 path was not taken");
         }
     }
+
+    /// Two particles 1e-7 apart (2e-8 cut-offs: r⁻⁷ overflows f32): the mixed path falls back
+    /// to f64 and gives the f64 result.
+    #[test]
+    fn mixed_precision_falls_back_to_f64_when_f32_overflows() {
+        let lengths = DVec3::new(23.0, 19.0, 17.0);
+        let (mut pos, mom) = super::super::direct::tests::random_in(1500, lengths, 9);
+        pos[1] = pos[0] + DVec3::new(1e-7, 0.0, 0.0);
+        let solve = |kernel| {
+            let rs = RealSpace {
+                lengths,
+                r_cut: 5.1,
+                alpha: 0.6,
+                prefactor: 1.0,
+                kernel,
+            };
+            let mut out = DipoleOutput::default();
+            out.reset(pos.len());
+            rs.compute(&pos, &mom, &mut out, &mut RealScratch::default());
+            out
+        };
+        let (mixed, exact) = (solve(RealKernel::Mixed), solve(RealKernel::Fast));
+        assert!(mixed.force.iter().all(|f| f.is_finite()));
+        let err = super::super::rel_rms(&mixed.force, &exact.force);
+        assert!(err < 1e-12, "{err}");
+    }
 }
