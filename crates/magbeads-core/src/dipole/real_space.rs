@@ -125,7 +125,6 @@ impl RealSpace {
             rc2: rc * rc,
             alpha,
             consts: [c2, 2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5)],
-            soa: &list.soa,
             list,
         };
         if kernel == RealKernel::Exact {
@@ -206,8 +205,8 @@ fn scatter(
         });
 }
 
-/// Scratch of the real-space sum kept between evaluations: the cluster pair list and the
-/// per-task partial sums.
+/// Scratch of the real-space sum kept between evaluations: the cluster pair list, its f32
+/// layout, the per-task partial sums and their per-slot totals.
 #[derive(Default)]
 pub(crate) struct RealScratch {
     clusters: ClusterPairs,
@@ -244,7 +243,6 @@ struct Kernel<'a> {
     alpha: f64,
     /// 2/√π, 4α³/√π, 8α⁵/√π.
     consts: [f64; 3],
-    soa: &'a [Vec<f64>; 6],
     list: &'a ClusterPairs,
 }
 
@@ -255,12 +253,12 @@ impl Kernel<'_> {
     /// partners' shares are added once per tile.
     fn cluster<const FAST: bool>(&self, ci: usize, part: &mut [f64]) {
         let list = self.list;
-        let own = load(self.soa, ci, DVec3::ZERO);
+        let own = load(&list.soa, ci, DVec3::ZERO);
         let mut acc = [[[0.0f64; CLUSTER]; 6]; CLUSTER];
         for &(cj, sh) in &list.partners[list.start[ci]..list.start[ci + 1]] {
             let cj = cj as usize;
             let shift = list.shifts[sh as usize];
-            let other = load(self.soa, cj, shift);
+            let other = load(&list.soa, cj, shift);
             let [lo, hi] = list.bounds[cj];
             let bbox = [lo + shift, hi + shift];
             let share = if cj == ci && sh == 13 {
