@@ -373,75 +373,11 @@ impl Kernel<'_> {
 mod tests {
     use super::*;
 
-    /// The cluster pair list against all pairs by minimum image, on uniform particles and on a
-    /// few dense chains (clusters that span much of the box height), with positions outside the
-    /// box and a second call that reuses the list with new moments.
-    #[test]
-    fn cluster_pairs_match_all_pairs_by_minimum_image() {
-        let lengths = DVec3::new(23.0, 19.0, 17.0);
-        let (mut pos, mut mom) = super::super::direct::tests::random_in(1500, lengths, 3);
-        for c in 0..6 {
-            for k in 0..14 {
-                pos.push(DVec3::new(
-                    3.0 * c as f64 + 0.3,
-                    2.0 + 2.5 * c as f64,
-                    k as f64 + 0.5,
-                ));
-                mom.push(DVec3::new(0.0, 0.1, 1.0));
-            }
-        }
-        pos[7] += DVec3::new(-23.0, 38.0, 17.0);
-        for kernel in [RealKernel::Exact, RealKernel::Fast] {
-            let rs = RealSpace {
-                lengths,
-                r_cut: 5.1,
-                alpha: 0.6,
-                prefactor: 1.3,
-                kernel,
-            };
-            assert!(ClusterPairs::applies(lengths, rs.r_cut, pos.len()));
-            let mut scratch = RealScratch::default();
-            for round in 0..2 {
-                if round == 1 {
-                    mom.iter_mut()
-                        .for_each(|m| *m = DVec3::new(m.y, m.z, m.x) * 0.5);
-                }
-                let (a, b) = both_paths(&rs, &pos, &mom, &mut scratch);
-                let err_b = super::super::rel_rms(&a.field, &b.field);
-                let err_f = super::super::rel_rms(&a.force, &b.force);
-                assert!(
-                    err_b < 1e-12 && err_f < 1e-12,
-                    "{kernel:?} {round}: {err_b} {err_f}"
-                );
-            }
-        }
-    }
-
-    /// The cluster path and the all-pairs path on the same input.
-    fn both_paths(
-        rs: &RealSpace,
-        pos: &[DVec3],
-        mom: &[DVec3],
-        scratch: &mut RealScratch,
-    ) -> (DipoleOutput, DipoleOutput) {
-        let n = pos.len();
-        let (mut a, mut b) = (DipoleOutput::default(), DipoleOutput::default());
-        a.reset(n);
-        b.reset(n);
-        rs.compute(pos, mom, &mut a, scratch);
-        rs.real_space_small(pos, mom, &mut b);
-        (a, b)
-    }
-
-    /// The f32 tiles against the f64 kernel in SI units (lengths of µm, moments of 1e-12 A·m²,
-    /// whose r⁻⁷ would overflow f32), on uniform particles, touching chains and a particle
-    /// outside the box: the rounding stays below 1e-5 of the rms field and force, and the
-    /// list is reused with new moments.
-    #[test]
-    fn mixed_precision_tiles_match_f64_in_si_units() {
-        let unit = 2e-6;
+    /// Uniform particles (seed `seed`) plus six dense chains (clusters that span much of the box
+    /// height) and one particle outside the box, in a 23 × 19 × 17 box, lengths × `unit`.
+    fn uniform_and_chains(unit: f64, seed: u64) -> (Vec<DVec3>, Vec<DVec3>, DVec3) {
         let lengths = DVec3::new(23.0, 19.0, 17.0) * unit;
-        let (mut pos, mut mom) = super::super::direct::tests::random_in(1500, lengths, 5);
+        let (mut pos, mut mom) = super::super::direct::tests::random_in(1500, lengths, seed);
         for c in 0..6 {
             for k in 0..14 {
                 let p = DVec3::new(3.0 * c as f64 + 0.3, 2.0 + 2.5 * c as f64, k as f64 + 0.5);
@@ -450,6 +386,68 @@ mod tests {
             }
         }
         pos[7] += DVec3::new(-23.0, 38.0, 17.0) * unit;
+        (pos, mom, lengths)
+    }
+
+    /// Relative rms differences (field, force) between the cluster path and the all-pairs
+    /// path, for `mom` and then, reusing the list, for the moments rotated and halved.
+    fn cluster_vs_all_pairs(rs: &RealSpace, pos: &[DVec3], mom: &[DVec3]) -> Vec<(f64, f64)> {
+        assert!(ClusterPairs::applies(rs.lengths, rs.r_cut, pos.len()));
+        let mut scratch = RealScratch::default();
+        let rotated: Vec<DVec3> = mom
+            .iter()
+            .map(|m| DVec3::new(m.y, m.z, m.x) * 0.5)
+            .collect();
+        [mom, &rotated]
+            .into_iter()
+            .map(|mom| {
+                let n = pos.len();
+                let (mut a, mut b) = (DipoleOutput::default(), DipoleOutput::default());
+                a.reset(n);
+                b.reset(n);
+                rs.compute(pos, mom, &mut a, &mut scratch);
+                rs.real_space_small(pos, mom, &mut b);
+                (
+                    super::super::rel_rms(&a.field, &b.field),
+                    super::super::rel_rms(&a.force, &b.force),
+                )
+            })
+            .collect()
+    }
+
+    /// The cluster pair list against all pairs by minimum image, on uniform particles and
+    /// dense chains, with positions outside the box and a second call that reuses the list
+    /// with new moments.
+    #[test]
+    fn cluster_pairs_match_all_pairs_by_minimum_image() {
+        let (pos, mom, lengths) = uniform_and_chains(1.0, 3);
+        for kernel in [RealKernel::Exact, RealKernel::Fast] {
+            let rs = RealSpace {
+                lengths,
+                r_cut: 5.1,
+                alpha: 0.6,
+                prefactor: 1.3,
+                kernel,
+            };
+            for (round, (err_b, err_f)) in cluster_vs_all_pairs(&rs, &pos, &mom)
+                .into_iter()
+                .enumerate()
+            {
+                assert!(
+                    err_b < 1e-12 && err_f < 1e-12,
+                    "{kernel:?} {round}: {err_b} {err_f}"
+                );
+            }
+        }
+    }
+
+    /// The f32 tiles against the f64 kernel in SI units (lengths of µm, moments of 1e-12 A·m²,
+    /// whose r⁻⁷ would overflow f32), on the same kinds of configuration: the rounding stays
+    /// below 1e-5 of the rms field and force.
+    #[test]
+    fn mixed_precision_tiles_match_f64_in_si_units() {
+        let unit = 2e-6;
+        let (pos, mut mom, lengths) = uniform_and_chains(unit, 5);
         mom.iter_mut().for_each(|m| *m *= 3e-12);
         let rs = RealSpace {
             lengths,
@@ -458,15 +456,10 @@ mod tests {
             prefactor: 1e-7,
             kernel: RealKernel::Mixed,
         };
-        let mut scratch = RealScratch::default();
-        for round in 0..2 {
-            if round == 1 {
-                mom.iter_mut()
-                    .for_each(|m| *m = DVec3::new(m.y, m.z, m.x) * 0.5);
-            }
-            let (a, b) = both_paths(&rs, &pos, &mom, &mut scratch);
-            let err_b = super::super::rel_rms(&a.field, &b.field);
-            let err_f = super::super::rel_rms(&a.force, &b.force);
+        for (round, (err_b, err_f)) in cluster_vs_all_pairs(&rs, &pos, &mom)
+            .into_iter()
+            .enumerate()
+        {
             eprintln!("mixed round {round}: field {err_b:.2e} force {err_f:.2e}");
             assert!(err_b < 1e-5 && err_f < 1e-5, "{round}: {err_b} {err_f}");
             assert!(err_f > 0.0, "the f32 path was not taken");
