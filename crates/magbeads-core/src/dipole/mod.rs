@@ -15,6 +15,7 @@ mod ewald;
 mod fft3;
 mod p3m;
 mod p3m_open;
+mod pair_kernel;
 mod real_space;
 mod real_space_mixed;
 #[cfg(test)]

@@ -6,13 +6,13 @@
 #![allow(clippy::needless_range_loop)] // the sweeps index several coordinate arrays by one slot
 
 use super::clusters::{ClusterPairs, CLUSTER};
-use super::p3m::{erfc_as_t, exp_neg, screened, ERFC_P};
+use super::p3m::screened;
+use super::pair_kernel::PairConsts;
 use super::real_space_mixed::{MixedKernel, MixedSlots};
 use super::DipoleOutput;
 use super::RealKernel;
 use glam::DVec3;
 use rayon::prelude::*;
-use std::f64::consts::PI;
 
 /// The erfc-screened real-space part of a P3M evaluation in a periodic box.
 pub(crate) struct RealSpace {
@@ -120,11 +120,9 @@ impl RealSpace {
                 return;
             }
         }
-        let c2 = 2.0 / PI.sqrt();
         let tiles = Kernel {
             rc2: rc * rc,
-            alpha,
-            consts: [c2, 2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5)],
+            pair: PairConsts::new(alpha, |x| x),
             list,
         };
         if kernel == RealKernel::Exact {
@@ -240,9 +238,7 @@ fn load(soa: &[Vec<f64>; 6], c: usize, shift: DVec3) -> Lanes {
 /// The erfc-screened pair kernel on cluster tiles (f64).
 struct Kernel<'a> {
     rc2: f64,
-    alpha: f64,
-    /// 2/√π, 4α³/√π, 8α⁵/√π.
-    consts: [f64; 3],
+    pair: PairConsts<f64>,
     list: &'a ClusterPairs,
 }
 
@@ -295,8 +291,7 @@ impl Kernel<'_> {
         bbox: [DVec3; 2],
         acc: &mut [[[f64; CLUSTER]; 6]; CLUSTER],
     ) -> Lanes {
-        let [c2, a3, a5] = self.consts;
-        let (rc2, alpha) = (self.rc2, self.alpha);
+        let rc2 = self.rc2;
         let [jx, jy, jz, jmx, jmy, jmz] = other;
         let mut share = [[0.0f64; CLUSTER]; 6];
         for i in 0..CLUSTER {
@@ -313,56 +308,22 @@ impl Kernel<'_> {
             let (mix, miy, miz) = (own[3][i], own[4][i], own[5][i]);
             let a = &mut acc[i];
             for lane in 0..CLUSTER {
-                let (rx, ry, rz) = (xi - jx[lane], yi - jy[lane], zi - jz[lane]);
-                let (mjx, mjy, mjz) = (jmx[lane], jmy[lane], jmz[lane]);
-                let r2 = rx * rx + ry * ry + rz * rz;
+                let r = [xi - jx[lane], yi - jy[lane], zi - jz[lane]];
+                let r2 = r[0].mul_add(r[0], r[1].mul_add(r[1], r[2] * r[2]));
                 let inside = r2 < rc2 && r2 > 0.0 && (!DIAG || lane > i);
-                // Outside lanes compute at unit distance and are weighted by zero.
-                let r2 = if inside { r2 } else { 1.0 };
-                let w = if inside { 1.0 } else { 0.0 };
-                let d = r2.sqrt();
-                let ar = alpha * d;
-                let e = exp_neg(-ar * ar);
-                // One division for both 1/d and the Abramowitz–Stegun t = 1/(1 + p·αd).
-                let q = ERFC_P.mul_add(ar, 1.0);
-                let inv = 1.0 / (d * q);
-                let inv_d = inv * q;
-                let erfc = if FAST {
-                    erfc_as_t(inv * d, e)
-                } else {
-                    libm::erfc(ar)
-                };
-                // Outside lanes get zero kernels through the weighted e^{−α²r²} and erfc.
-                let (e, erfc) = (w * e, w * erfc);
-                let inv_r2 = inv_d * inv_d;
-                // Written in fused multiply-adds (Rust does not contract a·b + c by itself).
-                let b1 = (c2 * ar).mul_add(e, erfc) * (inv_r2 * inv_d);
-                let b2 = 3.0f64.mul_add(b1, a3 * e) * inv_r2;
-                let b3 = 5.0f64.mul_add(b2, a5 * e) * inv_r2;
-                let mjr = mjx.mul_add(rx, mjy.mul_add(ry, mjz * rz));
-                let mir = mix.mul_add(rx, miy.mul_add(ry, miz * rz));
-                let mimj = mix.mul_add(mjx, miy.mul_add(mjy, miz * mjz));
-                let (mjr_b2, mir_b2) = (mjr * b2, mir * b2);
-                // Field at the target −m_j B1 + r (m_j·r) B2, and at the source (the kernel is
-                // even in r) −m_i B1 + r (m_i·r) B2.
-                a[0][lane] = (-mjx).mul_add(b1, rx.mul_add(mjr_b2, a[0][lane]));
-                a[1][lane] = (-mjy).mul_add(b1, ry.mul_add(mjr_b2, a[1][lane]));
-                a[2][lane] = (-mjz).mul_add(b1, rz.mul_add(mjr_b2, a[2][lane]));
-                share[0][lane] = (-mix).mul_add(b1, rx.mul_add(mir_b2, share[0][lane]));
-                share[1][lane] = (-miy).mul_add(b1, ry.mul_add(mir_b2, share[1][lane]));
-                share[2][lane] = (-miz).mul_add(b1, rz.mul_add(mir_b2, share[2][lane]));
-                // Force on the target r (m_i·m_j B2 − (m_i·r)(m_j·r) B3) + B2 (m_i (m_j·r) +
-                // m_j (m_i·r)); minus it on the source.
-                let sr = b2.mul_add(mimj, -(mir * mjr) * b3);
-                let fx = rx.mul_add(sr, b2 * mix.mul_add(mjr, mjx * mir));
-                let fy = ry.mul_add(sr, b2 * miy.mul_add(mjr, mjy * mir));
-                let fz = rz.mul_add(sr, b2 * miz.mul_add(mjr, mjz * mir));
-                a[3][lane] += fx;
-                a[4][lane] += fy;
-                a[5][lane] += fz;
-                share[3][lane] -= fx;
-                share[4][lane] -= fy;
-                share[5][lane] -= fz;
+                let (t, s) = self.pair.add::<FAST>(
+                    r,
+                    r2,
+                    inside,
+                    [mix, miy, miz],
+                    [jmx[lane], jmy[lane], jmz[lane]],
+                    std::array::from_fn(|c| a[c][lane]),
+                    std::array::from_fn(|c| share[c][lane]),
+                );
+                for c in 0..6 {
+                    a[c][lane] = t[c];
+                    share[c][lane] = s[c];
+                }
             }
         }
         share

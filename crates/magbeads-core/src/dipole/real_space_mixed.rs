@@ -19,8 +19,8 @@
 #![allow(clippy::needless_range_loop)] // the lane loops index several arrays by one lane
 
 use super::clusters::{ClusterPairs, CLUSTER};
+use super::pair_kernel::PairConsts;
 use glam::DVec3;
-use std::f64::consts::PI;
 
 /// Targets per lane loop.
 const TPV: usize = 2;
@@ -117,26 +117,17 @@ impl MixedSlots {
 pub(crate) struct MixedKernel<'a> {
     slots: &'a MixedSlots,
     list: &'a ClusterPairs,
-    /// α in units of the cut-off.
-    alpha: f32,
-    /// 2/√π, 4α³/√π, 8α⁵/√π (scaled α).
-    consts: [f32; 3],
+    /// The pair constants with α in units of the cut-off.
+    pair: PairConsts<f32>,
 }
 
 impl<'a> MixedKernel<'a> {
     /// The kernel for splitting parameter `alpha` (1/length) on the current layout.
     pub fn new(slots: &'a MixedSlots, list: &'a ClusterPairs, alpha: f64) -> Self {
-        let a = alpha * slots.length;
-        let c2 = 2.0 / PI.sqrt();
         MixedKernel {
             slots,
             list,
-            alpha: a as f32,
-            consts: [
-                c2 as f32,
-                (2.0 * c2 * a.powi(3)) as f32,
-                (4.0 * c2 * a.powi(5)) as f32,
-            ],
+            pair: PairConsts::new(alpha * slots.length, |x| x as f32),
         }
     }
 
@@ -198,8 +189,6 @@ impl<'a> MixedKernel<'a> {
         bbox: [[f32; 2]; 3],
         acc: &mut [[Lane; 6]; CLUSTER / TPV],
     ) -> [Lane; 6] {
-        let [c2, a3, a5] = self.consts;
-        let alpha = self.alpha;
         let src: [Lane; 6] =
             std::array::from_fn(|a| std::array::from_fn(|l| other[a][l % CLUSTER]));
         let mut share = [[0.0f32; W]; 6];
@@ -235,123 +224,25 @@ impl<'a> MixedKernel<'a> {
             }
             let a = &mut acc[p];
             for lane in 0..W {
-                let (rx, ry, rz) = (
-                    tgt[0][lane] - src[0][lane],
-                    tgt[1][lane] - src[1][lane],
-                    tgt[2][lane] - src[2][lane],
-                );
-                let (mix, miy, miz) = (tgt[3][lane], tgt[4][lane], tgt[5][lane]);
-                let (mjx, mjy, mjz) = (src[3][lane], src[4][lane], src[5][lane]);
-                let r2 = rx.mul_add(rx, ry.mul_add(ry, rz * rz));
+                let r: [f32; 3] = std::array::from_fn(|c| tgt[c][lane] - src[c][lane]);
+                let r2 = r[0].mul_add(r[0], r[1].mul_add(r[1], r[2] * r[2]));
                 let later = !DIAG || lane % CLUSTER > TPV * p + lane / CLUSTER;
                 let inside = r2 < 1.0 && r2 > 0.0 && later;
-                // Outside lanes compute at unit distance and are weighted by zero.
-                let r2 = if inside { r2 } else { 1.0 };
-                let w = if inside { 1.0 } else { 0.0 };
-                let d = r2.sqrt();
-                let ar = alpha * d;
-                let e = exp_neg32(-ar * ar);
-                // One division for both 1/d and the Abramowitz–Stegun t = 1/(1 + p·αd).
-                let q = ERFC_P32.mul_add(ar, 1.0);
-                let inv = 1.0 / (d * q);
-                let inv_d = inv * q;
-                let erfc = erfc_as_t32(inv * d, e);
-                let (e, erfc) = (w * e, w * erfc);
-                let inv_r2 = inv_d * inv_d;
-                let b1 = (c2 * ar).mul_add(e, erfc) * (inv_r2 * inv_d);
-                let b2 = 3.0f32.mul_add(b1, a3 * e) * inv_r2;
-                let b3 = 5.0f32.mul_add(b2, a5 * e) * inv_r2;
-                let mjr = mjx.mul_add(rx, mjy.mul_add(ry, mjz * rz));
-                let mir = mix.mul_add(rx, miy.mul_add(ry, miz * rz));
-                let mimj = mix.mul_add(mjx, miy.mul_add(mjy, miz * mjz));
-                let (mjr_b2, mir_b2) = (mjr * b2, mir * b2);
-                a[0][lane] = (-mjx).mul_add(b1, rx.mul_add(mjr_b2, a[0][lane]));
-                a[1][lane] = (-mjy).mul_add(b1, ry.mul_add(mjr_b2, a[1][lane]));
-                a[2][lane] = (-mjz).mul_add(b1, rz.mul_add(mjr_b2, a[2][lane]));
-                share[0][lane] = (-mix).mul_add(b1, rx.mul_add(mir_b2, share[0][lane]));
-                share[1][lane] = (-miy).mul_add(b1, ry.mul_add(mir_b2, share[1][lane]));
-                share[2][lane] = (-miz).mul_add(b1, rz.mul_add(mir_b2, share[2][lane]));
-                let sr = b2.mul_add(mimj, -(mir * mjr) * b3);
-                let fx = rx.mul_add(sr, b2 * mix.mul_add(mjr, mjx * mir));
-                let fy = ry.mul_add(sr, b2 * miy.mul_add(mjr, mjy * mir));
-                let fz = rz.mul_add(sr, b2 * miz.mul_add(mjr, mjz * mir));
-                a[3][lane] += fx;
-                a[4][lane] += fy;
-                a[5][lane] += fz;
-                share[3][lane] -= fx;
-                share[4][lane] -= fy;
-                share[5][lane] -= fz;
+                let (t, s) = self.pair.add::<true>(
+                    r,
+                    r2,
+                    inside,
+                    std::array::from_fn(|c| tgt[3 + c][lane]),
+                    std::array::from_fn(|c| src[3 + c][lane]),
+                    std::array::from_fn(|c| a[c][lane]),
+                    std::array::from_fn(|c| share[c][lane]),
+                );
+                for c in 0..6 {
+                    a[c][lane] = t[c];
+                    share[c][lane] = s[c];
+                }
             }
         }
         share
-    }
-}
-
-/// The constant p of Abramowitz & Stegun 7.1.26 in f32.
-const ERFC_P32: f32 = 0.327_591_1;
-
-/// Abramowitz & Stegun 7.1.26 in f32 from t = 1/(1 + p x) and e^{−x²}.
-#[inline(always)]
-fn erfc_as_t32(t: f32, exp_mx2: f32) -> f32 {
-    let p = 1.061_405_4f32.mul_add(t, -1.453_152);
-    let p = p.mul_add(t, 1.421_413_7);
-    let p = p.mul_add(t, -0.284_496_72);
-    let p = p.mul_add(t, 0.254_829_6);
-    t * p * exp_mx2
-}
-
-/// e^x for x ≤ 0 in f32 (relative error about 1e-7; clamped below at −87), written without
-/// calls or float-to-integer casts so that lane loops vectorise.
-#[inline(always)]
-pub(crate) fn exp_neg32(x: f32) -> f32 {
-    // ln 2 split so that n·LN2_HI is exact for the n that occur.
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    let x = x.max(-87.0);
-    let n = (x * std::f32::consts::LOG2_E).round_ties_even();
-    let r = n.mul_add(-LN2_LO, n.mul_add(-LN2_HI, x));
-    let mut p = 1.0f32 / 5040.0;
-    for c in [
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ] {
-        p = p.mul_add(r, c);
-    }
-    // 2^n from the bits of n + 127 + 2^23, whose low bits hold n + 127.
-    let biased = (n + (127.0 + 8_388_608.0)).to_bits();
-    p * f32::from_bits(biased << 23)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn f32_exp_is_accurate_to_f32_precision() {
-        let mut worst = 0.0f64;
-        for k in 0..4000 {
-            // The exact exponential of the f32 argument itself.
-            let x = (-30.0 * k as f64 / 4000.0) as f32 as f64;
-            let a = exp_neg32(x as f32) as f64;
-            worst = worst.max((a - x.exp()).abs() / x.exp());
-        }
-        assert!(worst < 3e-7, "worst relative error {worst}");
-    }
-
-    #[test]
-    fn f32_erfc_matches_the_f64_approximation() {
-        for k in 1..400 {
-            let x = 4.0 * k as f64 / 400.0;
-            let e = (-x * x).exp();
-            let t = 1.0 / (1.0 + super::super::p3m::ERFC_P * x);
-            let a = erfc_as_t32(t as f32, e as f32) as f64;
-            let b = super::super::p3m::erfc_as_t(t, e);
-            assert!((a - b).abs() <= 1e-6 * b, "{x}: {a} vs {b}");
-        }
     }
 }

@@ -1,0 +1,219 @@
+//! The erfc-screened dipole pair terms of one SIMD lane, generic over the lane's float type:
+//! f64 for the tiles of [`super::real_space`], f32 for those of [`super::real_space_mixed`].
+//! Written in fused multiply-adds (Rust does not contract a·b + c by itself) and without calls
+//! or float-to-integer casts, so that the lane loops around it vectorise.
+
+use super::p3m::{erfc_as_t, exp_neg, ERFC_P};
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Float type of a lane.
+pub(crate) trait Real:
+    Copy
+    + PartialOrd
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// 0, 1, 3, 5.
+    const NUMBERS: [Self; 4];
+    /// The constant p of Abramowitz & Stegun 7.1.26, t = 1/(1 + p x).
+    const ERFC_P: Self;
+    /// self · a + b, fused.
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// e^self for self ≤ 0, vectorisable.
+    fn exp_neg(self) -> Self;
+    /// Abramowitz & Stegun 7.1.26 from t = 1/(1 + p x) and e^{−x²}.
+    fn erfc_as_t(t: Self, exp_mx2: Self) -> Self;
+    /// erfc(self) to the type's precision (a call: keeps the loop scalar).
+    fn erfc(self) -> Self;
+}
+
+impl Real for f64 {
+    const NUMBERS: [f64; 4] = [0.0, 1.0, 3.0, 5.0];
+    const ERFC_P: f64 = ERFC_P;
+    #[inline(always)]
+    fn mul_add(self, a: f64, b: f64) -> f64 {
+        f64::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn exp_neg(self) -> f64 {
+        exp_neg(self)
+    }
+    #[inline(always)]
+    fn erfc_as_t(t: f64, exp_mx2: f64) -> f64 {
+        erfc_as_t(t, exp_mx2)
+    }
+    #[inline(always)]
+    fn erfc(self) -> f64 {
+        libm::erfc(self)
+    }
+}
+
+impl Real for f32 {
+    const NUMBERS: [f32; 4] = [0.0, 1.0, 3.0, 5.0];
+    const ERFC_P: f32 = 0.327_591_1;
+    #[inline(always)]
+    fn mul_add(self, a: f32, b: f32) -> f32 {
+        f32::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> f32 {
+        f32::sqrt(self)
+    }
+    #[inline(always)]
+    fn exp_neg(self) -> f32 {
+        exp_neg32(self)
+    }
+    #[inline(always)]
+    fn erfc_as_t(t: f32, exp_mx2: f32) -> f32 {
+        let p = 1.061_405_4f32.mul_add(t, -1.453_152);
+        let p = p.mul_add(t, 1.421_413_7);
+        let p = p.mul_add(t, -0.284_496_72);
+        let p = p.mul_add(t, 0.254_829_6);
+        t * p * exp_mx2
+    }
+    #[inline(always)]
+    fn erfc(self) -> f32 {
+        libm::erfcf(self)
+    }
+}
+
+/// e^x for x ≤ 0 in f32 (relative error about 1e-7; clamped below at −87).
+#[inline(always)]
+fn exp_neg32(x: f32) -> f32 {
+    // ln 2 split so that n·LN2_HI is exact for the n that occur.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let x = x.max(-87.0);
+    let n = (x * std::f32::consts::LOG2_E).round_ties_even();
+    let r = n.mul_add(-LN2_LO, n.mul_add(-LN2_HI, x));
+    let mut p = 1.0f32 / 5040.0;
+    for c in [
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p.mul_add(r, c);
+    }
+    // 2^n from the bits of n + 127 + 2^23, whose low bits hold n + 127.
+    let biased = (n + (127.0 + 8_388_608.0)).to_bits();
+    p * f32::from_bits(biased << 23)
+}
+
+/// The kernel's constants: α and 2/√π, 4α³/√π, 8α⁵/√π, in the lane's units.
+#[derive(Clone, Copy)]
+pub(crate) struct PairConsts<T> {
+    /// Splitting parameter.
+    pub alpha: T,
+    /// 2/√π, 4α³/√π, 8α⁵/√π.
+    pub c: [T; 3],
+}
+
+impl<T: Real> PairConsts<T> {
+    /// The constants for splitting parameter `alpha` (in the lane's length unit).
+    pub fn new(alpha: f64, convert: impl Fn(f64) -> T) -> Self {
+        let c2 = 2.0 / std::f64::consts::PI.sqrt();
+        PairConsts {
+            alpha: convert(alpha),
+            c: [c2, 2.0 * c2 * alpha.powi(3), 4.0 * c2 * alpha.powi(5)].map(convert),
+        }
+    }
+
+    /// Adds the terms of one pair at r = r_i − r_j with squared length `r2` (`inside` false:
+    /// the pair is outside the cut-off and adds nothing) to the target's sums `t` and the
+    /// source's sums `s` (field x, y, z, then force x, y, z) and returns them. `FAST` selects
+    /// the Abramowitz–Stegun erfc, which keeps the lane loop free of calls.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add<const FAST: bool>(
+        &self,
+        r: [T; 3],
+        r2: T,
+        inside: bool,
+        mi: [T; 3],
+        mj: [T; 3],
+        mut t: [T; 6],
+        mut s: [T; 6],
+    ) -> ([T; 6], [T; 6]) {
+        let [zero, one, three, five] = T::NUMBERS;
+        let [c2, a3, a5] = self.c;
+        // Outside lanes compute at unit distance and are weighted by zero.
+        let r2 = if inside { r2 } else { one };
+        let w = if inside { one } else { zero };
+        let d = r2.sqrt();
+        let ar = self.alpha * d;
+        let e = (-ar * ar).exp_neg();
+        // One division for both 1/d and the Abramowitz–Stegun t = 1/(1 + p·αd).
+        let q = T::ERFC_P.mul_add(ar, one);
+        let inv = one / (d * q);
+        let inv_d = inv * q;
+        let erfc = if FAST {
+            T::erfc_as_t(inv * d, e)
+        } else {
+            ar.erfc()
+        };
+        // Outside lanes get zero kernels through the weighted e^{−α²r²} and erfc.
+        let (e, erfc) = (w * e, w * erfc);
+        let inv_r2 = inv_d * inv_d;
+        let b1 = (c2 * ar).mul_add(e, erfc) * (inv_r2 * inv_d);
+        let b2 = three.mul_add(b1, a3 * e) * inv_r2;
+        let b3 = five.mul_add(b2, a5 * e) * inv_r2;
+        let dot = |a: [T; 3], b: [T; 3]| a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]));
+        let (mjr, mir, mimj) = (dot(mj, r), dot(mi, r), dot(mi, mj));
+        let (mjr_b2, mir_b2) = (mjr * b2, mir * b2);
+        let sr = b2.mul_add(mimj, -(mir * mjr) * b3);
+        for c in 0..3 {
+            // Field at the target −m_j B1 + r (m_j·r) B2, and at the source (the kernel is even
+            // in r) −m_i B1 + r (m_i·r) B2.
+            t[c] = (-mj[c]).mul_add(b1, r[c].mul_add(mjr_b2, t[c]));
+            s[c] = (-mi[c]).mul_add(b1, r[c].mul_add(mir_b2, s[c]));
+            // Force on the target r (m_i·m_j B2 − (m_i·r)(m_j·r) B3) + B2 (m_i (m_j·r) +
+            // m_j (m_i·r)); minus it on the source.
+            let f = r[c].mul_add(sr, b2 * mi[c].mul_add(mjr, mj[c] * mir));
+            t[3 + c] = t[3 + c] + f;
+            s[3 + c] = s[3 + c] - f;
+        }
+        (t, s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f32_exp_is_accurate_to_f32_precision() {
+        let mut worst = 0.0f64;
+        for k in 0..4000 {
+            // The exact exponential of the f32 argument itself.
+            let x = (-30.0 * k as f64 / 4000.0) as f32 as f64;
+            let a = exp_neg32(x as f32) as f64;
+            worst = worst.max((a - x.exp()).abs() / x.exp());
+        }
+        assert!(worst < 3e-7, "worst relative error {worst}");
+    }
+
+    #[test]
+    fn f32_erfc_matches_the_f64_approximation() {
+        for k in 1..400 {
+            let x = 4.0 * k as f64 / 400.0;
+            let e = (-x * x).exp();
+            let t = 1.0 / (1.0 + ERFC_P * x);
+            let a = f32::erfc_as_t(t as f32, e as f32) as f64;
+            let b = erfc_as_t(t, e);
+            assert!((a - b).abs() <= 1e-6 * b, "{x}: {a} vs {b}");
+        }
+    }
+}
