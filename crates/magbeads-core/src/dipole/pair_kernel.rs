@@ -173,14 +173,16 @@ impl<T: Real> PairConsts<T> {
         let dot = |a: [T; 3], b: [T; 3]| a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]));
         let (mjr, mir, mimj) = (dot(mj, r), dot(mi, r), dot(mi, mj));
         let (mjr_b2, mir_b2) = (mjr * b2, mir * b2);
-        let sr = b2.mul_add(mimj, -(mir * mjr) * b3);
+        // Field at the target −m_j B1 + r (m_j·r) B2, and at the source (the kernel is even in
+        // r) −m_i B1 + r (m_i·r) B2.
         for c in 0..3 {
-            // Field at the target −m_j B1 + r (m_j·r) B2, and at the source (the kernel is even
-            // in r) −m_i B1 + r (m_i·r) B2.
             t[c] = (-mj[c]).mul_add(b1, r[c].mul_add(mjr_b2, t[c]));
             s[c] = (-mi[c]).mul_add(b1, r[c].mul_add(mir_b2, s[c]));
-            // Force on the target r (m_i·m_j B2 − (m_i·r)(m_j·r) B3) + B2 (m_i (m_j·r) +
-            // m_j (m_i·r)); minus it on the source.
+        }
+        // Force on the target r (m_i·m_j B2 − (m_i·r)(m_j·r) B3) + B2 (m_i (m_j·r) +
+        // m_j (m_i·r)); minus it on the source.
+        let sr = b2.mul_add(mimj, -(mir * mjr) * b3);
+        for c in 0..3 {
             let f = r[c].mul_add(sr, b2 * mi[c].mul_add(mjr, mj[c] * mir));
             t[3 + c] = t[3 + c] + f;
             s[3 + c] = s[3 + c] - f;
