@@ -134,7 +134,7 @@ fn weights(u: f64, p: usize, w: &mut [f64; 8]) -> i64 {
             } else {
                 0.0
             };
-            v[j] = (a + b) / (q - 1) as f64;
+            v[j] = (a + b) * INV_INT[q - 1];
         }
     }
     for k in 0..p {
@@ -142,6 +142,18 @@ fn weights(u: f64, p: usize, w: &mut [f64; 8]) -> i64 {
     }
     fl as i64 + 1
 }
+
+/// 1/k for k = 1..7 (index k; the recursion multiplies instead of dividing).
+const INV_INT: [f64; 8] = [
+    0.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 3.0,
+    1.0 / 4.0,
+    1.0 / 5.0,
+    1.0 / 6.0,
+    1.0 / 7.0,
+];
 
 /// The assignment stencil of one particle: the B-spline weights, the wrapped mesh rows of its
 /// p nodes along x and y, and its first node along z in rows padded by p − 1 ghost nodes, so
