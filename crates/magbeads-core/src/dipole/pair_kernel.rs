@@ -132,21 +132,22 @@ impl<T: Real> PairConsts<T> {
     }
 
     /// Adds the terms of one pair at r = r_i − r_j with squared length `r2` (`inside` false:
-    /// the pair is outside the cut-off and adds nothing) to the target's sums `t` and the
-    /// source's sums `s` (field x, y, z, then force x, y, z) and returns them. `FAST` selects
-    /// the Abramowitz–Stegun erfc, which keeps the lane loop free of calls.
+    /// the pair is outside the cut-off and adds nothing) to lane `lane` of the target's sums
+    /// `t` and of the source's sums `s` (field x, y, z, then force x, y, z, each over W lanes).
+    /// `FAST` selects the Abramowitz–Stegun erfc, which keeps the lane loop free of calls.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn add<const FAST: bool>(
+    pub fn add<const FAST: bool, const W: usize>(
         &self,
+        lane: usize,
         r: [T; 3],
         r2: T,
         inside: bool,
         mi: [T; 3],
         mj: [T; 3],
-        mut t: [T; 6],
-        mut s: [T; 6],
-    ) -> ([T; 6], [T; 6]) {
+        t: &mut [[T; W]; 6],
+        s: &mut [[T; W]; 6],
+    ) {
         let [zero, one, three, five] = T::NUMBERS;
         let [c2, a3, a5] = self.c;
         // Outside lanes compute at unit distance and are weighted by zero.
@@ -176,18 +177,17 @@ impl<T: Real> PairConsts<T> {
         // Field at the target −m_j B1 + r (m_j·r) B2, and at the source (the kernel is even in
         // r) −m_i B1 + r (m_i·r) B2.
         for c in 0..3 {
-            t[c] = (-mj[c]).mul_add(b1, r[c].mul_add(mjr_b2, t[c]));
-            s[c] = (-mi[c]).mul_add(b1, r[c].mul_add(mir_b2, s[c]));
+            t[c][lane] = (-mj[c]).mul_add(b1, r[c].mul_add(mjr_b2, t[c][lane]));
+            s[c][lane] = (-mi[c]).mul_add(b1, r[c].mul_add(mir_b2, s[c][lane]));
         }
         // Force on the target r (m_i·m_j B2 − (m_i·r)(m_j·r) B3) + B2 (m_i (m_j·r) +
         // m_j (m_i·r)); minus it on the source.
         let sr = b2.mul_add(mimj, -(mir * mjr) * b3);
         for c in 0..3 {
             let f = r[c].mul_add(sr, b2 * mi[c].mul_add(mjr, mj[c] * mir));
-            t[3 + c] = t[3 + c] + f;
-            s[3 + c] = s[3 + c] - f;
+            t[3 + c][lane] = t[3 + c][lane] + f;
+            s[3 + c][lane] = s[3 + c][lane] - f;
         }
-        (t, s)
     }
 }
 

@@ -311,19 +311,10 @@ impl Kernel<'_> {
                 let r = [xi - jx[lane], yi - jy[lane], zi - jz[lane]];
                 let r2 = r[0].mul_add(r[0], r[1].mul_add(r[1], r[2] * r[2]));
                 let inside = r2 < rc2 && r2 > 0.0 && (!DIAG || lane > i);
-                let (t, s) = self.pair.add::<FAST>(
-                    r,
-                    r2,
-                    inside,
-                    [mix, miy, miz],
-                    [jmx[lane], jmy[lane], jmz[lane]],
-                    std::array::from_fn(|c| a[c][lane]),
-                    std::array::from_fn(|c| share[c][lane]),
-                );
-                for c in 0..6 {
-                    a[c][lane] = t[c];
-                    share[c][lane] = s[c];
-                }
+                let mj = [jmx[lane], jmy[lane], jmz[lane]];
+                let mi = [mix, miy, miz];
+                self.pair
+                    .add::<FAST, CLUSTER>(lane, r, r2, inside, mi, mj, a, &mut share);
             }
         }
         share

@@ -228,19 +228,10 @@ impl<'a> MixedKernel<'a> {
                 let r2 = r[0].mul_add(r[0], r[1].mul_add(r[1], r[2] * r[2]));
                 let later = !DIAG || lane % CLUSTER > TPV * p + lane / CLUSTER;
                 let inside = r2 < 1.0 && r2 > 0.0 && later;
-                let (t, s) = self.pair.add::<true>(
-                    r,
-                    r2,
-                    inside,
-                    std::array::from_fn(|c| tgt[3 + c][lane]),
-                    std::array::from_fn(|c| src[3 + c][lane]),
-                    std::array::from_fn(|c| a[c][lane]),
-                    std::array::from_fn(|c| share[c][lane]),
-                );
-                for c in 0..6 {
-                    a[c][lane] = t[c];
-                    share[c][lane] = s[c];
-                }
+                let mi = std::array::from_fn(|c| tgt[3 + c][lane]);
+                let mj = std::array::from_fn(|c| src[3 + c][lane]);
+                self.pair
+                    .add::<true, W>(lane, r, r2, inside, mi, mj, a, &mut share);
             }
         }
         share
