@@ -103,7 +103,8 @@ impl std::fmt::Debug for P3m {
 }
 
 impl Clone for P3m {
-    /// A fresh plan with the same box, parameters, boundary and erfc (scratch is not copied).
+    /// A fresh plan with the same box, parameters, boundary and real-space kernel (scratch is
+    /// not copied).
     fn clone(&self) -> Self {
         let mut p = P3m::plan_inner(self.prefactor, self.lengths, self.params, self.open);
         p.kernel = self.kernel;
