@@ -3,11 +3,14 @@
 
 usage: scripts/compare_dipoles.py [--sizes 1000 10000 100000] [--acc 1e-3 1e-4 1e-5]
                                   [--direct-max 100000] [--no-lammps] [--work DIR]
+                                  [--lammps-tools DIR]
 
-Inputs come from ../shared/bench/gen_dipoles.py (seed 1, phi = 0.05, box 1:1:0.4, reduced units).
+Inputs come from `magbeads bench generate` (seed 1, phi = 0.05, box 1:1:0.4, reduced units).
 For every size and accuracy it runs, one after the other on the same machine:
   magbeads bench dipoles --solver p3m --periodic (median of 3, tuning excluded, --check)
-  LAMMPS pppm/dipole through ../shared/bench/lmp_run.py (2 MPI ranks, cutoff 6/8/10)
+  LAMMPS pppm/dipole through lmp_run.py (2 MPI ranks, cutoff 6/8/10); --lammps-tools names the
+  folder holding lmp_run.py and csv2lammps.py (the project's shared bench folder); without it
+  LAMMPS is skipped
 and, up to --direct-max, the open-boundary direct sum. Prints a markdown table with the ratio
 LAMMPS time / magbeads time (> 1: magbeads is faster). Needs `cargo build --release` first and,
 for LAMMPS, `apt-get install lammps`.
@@ -21,7 +24,6 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-SHARED = os.path.join(os.path.dirname(ROOT), "shared", "bench")
 BIN = os.path.join(ROOT, "target", "release", "magbeads")
 LAMMPS_RC = {1e-3: 6.0, 1e-4: 8.0, 1e-5: 10.0}
 
@@ -40,20 +42,22 @@ def main():
     ap.add_argument("--direct-max", type=int, default=100000)
     ap.add_argument("--no-lammps", action="store_true")
     ap.add_argument("--work", default="/tmp/magbeads-bench")
+    ap.add_argument("--lammps-tools", default=None, help="folder with lmp_run.py and csv2lammps.py")
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
-    lammps = not a.no_lammps and shutil.which("lmp") is not None
+    tools = a.lammps_tools
+    lammps = not a.no_lammps and tools is not None and shutil.which("lmp") is not None
     rows = []
     for n in a.sizes:
         csv = os.path.join(a.work, f"d{n}.csv")
         if not os.path.exists(csv):
-            run([sys.executable, os.path.join(SHARED, "gen_dipoles.py"), str(n), "1", csv])
+            run([BIN, "bench", "generate", "--count", str(n), "--seed", "1", "--out", csv])
         meta = json.load(open(csv + ".json"))
         box = ",".join(repr(x) for x in meta["box_hi"])
         if lammps:
             data = csv.replace(".csv", ".data")
             if not os.path.exists(data):
-                run([sys.executable, os.path.join(SHARED, "csv2lammps.py"), csv, data])
+                run([sys.executable, os.path.join(tools, "csv2lammps.py"), csv, data])
         for acc in a.acc:
             mb = json.loads(run([BIN, "bench", "dipoles", "--input", csv, "--units", "reduced", "--solver", "p3m",
                                  "--periodic", box, "--accuracy", str(acc), "--repeat", "3", "--check",
@@ -62,7 +66,7 @@ def main():
                    "magbeads_est": mb["estimated_rms_force_error"], "tuning_s": mb["tuning_seconds"], "params": mb["parameters"]}
             if lammps:
                 out = os.path.join(a.work, f"lmp_{n}_{acc}.json")
-                run([sys.executable, os.path.join(SHARED, "lmp_run.py"), "--data", data, "--mode", "pppm", "--acc", str(acc),
+                run([sys.executable, os.path.join(tools, "lmp_run.py"), "--data", data, "--mode", "pppm", "--acc", str(acc),
                      "--rc", str(LAMMPS_RC.get(acc, 8.0)), "--np", "2", "--steps", "3", "--reps", "3", "--out", out])
                 r = json.load(open(out))
                 loops = sorted(p["loop"] for p in r["per_step"])

@@ -1,4 +1,4 @@
-//! `magbeads bench dipoles`: time the dipolar solvers on an interchange CSV (`shared/bench/`).
+//! `magbeads bench dipoles`: time the dipolar solvers on an interchange CSV (`bench generate`).
 
 use crate::cli::{BenchDipolesArgs, BenchSolver, Format, Units};
 use crate::input::{bad, parse_point, read_csv_columns};

@@ -45,9 +45,37 @@ pub enum Command {
 pub enum BenchCommand {
     /// Time the dipolar solvers on an interchange CSV (header x,y,z,mx,my,mz).
     #[command(
-        after_help = "Example:\n  python3 ../shared/bench/gen_dipoles.py 10000 1 d.csv\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 45.6,45.6,18.2 --solver ewald"
+        after_help = "Example:\n  magbeads bench generate --count 10000 --seed 1 --out d.csv\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 45.6,45.6,18.2 --solver ewald"
     )]
     Dipoles(BenchDipolesArgs),
+    /// Write random non-overlapping unit dipoles as an interchange CSV (input of `bench dipoles`).
+    #[command(
+        after_help = "Example:\n  magbeads bench generate --count 10000 --seed 1 --out d.csv           # box 1:1:0.4 at phi 0.05\n  magbeads bench generate --count 60 --seed 5 --cubic --out c.csv\n  magbeads bench generate --count 80 --seed 9 --box 20,20,8 --out s.csv\n\nReduced units: sphere diameter 1, |m| = 1. Centres lie in [0.5, L - 0.5] of the box [0, L] and\nare pairwise at least 1 apart, so one file serves open, walled and periodic boundaries.\nA sidecar OUT.json records N, seed, phi, box_lo, box_hi and the generator."
+    )]
+    Generate(BenchGenerateArgs),
+}
+
+/// Options of `magbeads bench generate`.
+#[derive(Args, Debug)]
+pub struct BenchGenerateArgs {
+    /// Number of dipoles.
+    #[arg(long, value_name = "N")]
+    pub count: usize,
+    /// Seed of the random positions and orientations.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Volume fraction that sets the box volume (ignored with --box).
+    #[arg(long, default_value_t = 0.05)]
+    pub phi: f64,
+    /// Cubic box (edge ratios 1:1:1) instead of the channel-like 1:1:0.4.
+    #[arg(long, conflicts_with = "box_size")]
+    pub cubic: bool,
+    /// Explicit box edges LX,LY,LZ (reduced units).
+    #[arg(long = "box", value_name = "LX,LY,LZ")]
+    pub box_size: Option<String>,
+    /// Output CSV (the sidecar is written to OUT.json beside it).
+    #[arg(long, value_name = "FILE.csv")]
+    pub out: PathBuf,
 }
 
 /// Unit system of a dipole file.

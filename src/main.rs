@@ -1,6 +1,7 @@
 //! `magbeads`: design tool for lab-on-chip filters made of self-organising magnetic beads.
 
 mod bench_cmd;
+mod bench_generate;
 mod cli;
 mod equilibrium_cmd;
 mod field_cmd;
@@ -22,6 +23,7 @@ fn main() -> ExitCode {
         cli::Command::Field(a) => field_cmd::run(&a),
         cli::Command::Scenario(a) => scenario_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Dipoles(a)) => bench_cmd::run(&a),
+        cli::Command::Bench(cli::BenchCommand::Generate(a)) => bench_generate::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -26,12 +26,7 @@ impl OutDir {
 
     /// Writes `bytes` to `name` atomically.
     pub fn write(&self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
-        let target = self.file(name);
-        let tmp = temporary(&target);
-        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-        std::fs::rename(&tmp, &target)
-            .with_context(|| format!("cannot rename to {}", target.display()))?;
-        Ok(())
+        write_atomically(&self.file(name), bytes)
     }
 
     /// Renders a picture through `draw` into a temporary file, then renames it to `name`.
@@ -48,6 +43,15 @@ impl OutDir {
             .with_context(|| format!("cannot rename to {}", target.display()))?;
         Ok(())
     }
+}
+
+/// Writes `bytes` to `target` through a hidden temporary file beside it and a rename.
+pub fn write_atomically(target: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let tmp = temporary(target);
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, target)
+        .with_context(|| format!("cannot rename to {}", target.display()))?;
+    Ok(())
 }
 
 /// A hidden temporary name beside `target`.

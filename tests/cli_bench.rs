@@ -142,3 +142,89 @@ fn dump_has_one_row_per_dipole_and_a_bad_file_is_named_with_its_line() {
         "error names the file and line: {err}"
     );
 }
+
+/// Reads the `x,y,z,mx,my,mz` rows of an interchange file.
+fn read_rows(path: &std::path::Path) -> Vec<[f64; 6]> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("x,y,z,mx,my,mz"));
+    lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|t| t.parse().unwrap()).collect();
+            [v[0], v[1], v[2], v[3], v[4], v[5]]
+        })
+        .collect()
+}
+
+#[test]
+fn generate_writes_a_valid_reproducible_interchange_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b, c) = (
+        dir.path().join("a.csv"),
+        dir.path().join("b.csv"),
+        dir.path().join("c.csv"),
+    );
+    for (path, seed) in [(&a, "4"), (&b, "4"), (&c, "5")] {
+        let o = magbeads(&[
+            "bench",
+            "generate",
+            "--count",
+            "300",
+            "--seed",
+            seed,
+            "--out",
+            path.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        "same seed, same file"
+    );
+    assert_ne!(std::fs::read(&a).unwrap(), std::fs::read(&c).unwrap());
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("a.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["N"], 300);
+    let hi: Vec<f64> = (0..3)
+        .map(|k| meta["box_hi"][k].as_f64().unwrap())
+        .collect();
+    // Box volume N·π/6/φ at φ = 0.05, edges 1:1:0.4, computed by hand.
+    let volume = 300.0 * std::f64::consts::PI / 6.0 / 0.05;
+    assert!((hi[0] * hi[1] * hi[2] / volume - 1.0).abs() < 1e-12);
+    assert!((hi[2] / hi[0] - 0.4).abs() < 1e-12 && hi[0] == hi[1]);
+    let rows = read_rows(&a);
+    assert_eq!(rows.len(), 300);
+    for (i, r) in rows.iter().enumerate() {
+        for k in 0..3 {
+            assert!(r[k] >= 0.5 && r[k] <= hi[k] - 0.5, "row {i} outside");
+        }
+        let m2 = r[3] * r[3] + r[4] * r[4] + r[5] * r[5];
+        assert!((m2 - 1.0).abs() < 1e-12);
+        for q in &rows[..i] {
+            let d2: f64 = (0..3).map(|k| (r[k] - q[k]).powi(2)).sum();
+            assert!(d2 >= 1.0, "rows {i} overlap");
+        }
+    }
+    let o = magbeads(&[
+        "bench",
+        "dipoles",
+        "--input",
+        a.to_str().unwrap(),
+        "--units",
+        "reduced",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = magbeads(&[
+        "bench",
+        "generate",
+        "--count",
+        "300",
+        "--phi",
+        "0.9",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--phi"));
+}

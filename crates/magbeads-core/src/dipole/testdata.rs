@@ -1,4 +1,4 @@
-//! Readers for the dipolar reference files in `tests/data/` (made by `shared/bench/` scripts).
+//! Readers for the dipolar reference files in `tests/data/` (made by independent numpy scripts).
 
 use glam::DVec3;
 use std::path::PathBuf;

@@ -73,6 +73,20 @@ pub fn random(
     Ok(out)
 }
 
+/// `n` unit vectors uniformly distributed on the sphere, reproducible from `seed` (a stream
+/// independent of [`random`]'s for the same seed).
+pub fn random_unit_vectors(n: usize, seed: u64) -> Vec<DVec3> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
+    (0..n)
+        .map(|_| {
+            let z: f64 = rng.gen_range(-1.0..=1.0);
+            let phi: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+            let s = (1.0 - z * z).max(0.0).sqrt();
+            DVec3::new(s * phi.cos(), s * phi.sin(), z)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -95,5 +109,16 @@ mod tests {
             }
         }
         assert!(random(10_000, lo, hi, 1e-6, 1).is_err());
+    }
+
+    #[test]
+    fn unit_vectors_are_unit_and_isotropic() {
+        let v = random_unit_vectors(20_000, 3);
+        assert!(v.iter().all(|u| (u.length() - 1.0).abs() < 1e-12));
+        let mean = v.iter().copied().sum::<DVec3>() / v.len() as f64;
+        // Isotropy: the mean of n unit vectors has rms 1/sqrt(n) = 0.007 per component.
+        assert!(mean.abs().max_element() < 0.03, "{mean}");
+        let zz = v.iter().map(|u| u.z * u.z).sum::<f64>() / v.len() as f64;
+        assert!((zz - 1.0 / 3.0).abs() < 0.01, "{zz}");
     }
 }

@@ -78,13 +78,14 @@ mod tests {
 
     fn testdata(name: &str) -> PathBuf {
         PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/testdata")
+            .join("tests/data")
             .join(name)
     }
 
     #[test]
     fn matches_quadrature_test_vectors() {
-        let text = std::fs::read_to_string(testdata("sheets_field.csv")).expect("shared/testdata");
+        let text = std::fs::read_to_string(testdata("sheets_field.csv"))
+            .expect("tests/data/sheets_field.csv");
         let m = canonical();
         let mut rows = 0;
         for line in text.lines().skip(1) {
