@@ -1,7 +1,7 @@
 //! `magbeads bench dipoles`: time the dipolar solvers on an interchange CSV (`bench generate`).
 
 use crate::cli::{BenchDipolesArgs, BenchSolver, Format, Units};
-use crate::input::{bad, parse_point, read_csv_columns};
+use crate::input::{bad, parse_point, read_csv, refuse_close_pairs};
 use magbeads_core::constants::MU0_OVER_4PI;
 use magbeads_core::dipole::{rel_rms, DipoleOutput, DipoleSolver, DirectSum, Ewald, OpenP3m, P3m};
 use magbeads_core::DVec3;
@@ -9,19 +9,59 @@ use serde_json::json;
 use std::path::Path;
 use std::time::Instant;
 
-/// Reads `x,y,z,mx,my,mz` rows.
+/// Tightest `--accuracy` accepted (the Ewald reference itself is converged to about 1e-13).
+const MIN_ACCURACY: f64 = 1e-12;
+/// A tuning whose self-check is this many times worse than the target failed.
+const MISSED_TARGET: f64 = 3.0;
+
+/// Smallest periodic box edge accepted (metres or reduced units): the Ewald splitting's
+/// powers of 1/L overflow double precision far below it.
+const MIN_BOX: f64 = 1e-9;
+/// Largest coordinate or box edge accepted.
+const MAX_COORDINATE: f64 = 1e9;
+
+/// Most timed evaluations of `--repeat`.
+const MAX_REPEAT: usize = 1000;
+
+/// Reads `x,y,z,mx,my,mz` rows; coincident dipoles (whose pair sum is singular) and a file of
+/// zero moments (nothing to compute, no relative error) are errors.
 fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
-    let rows = read_csv_columns(path, &["x", "y", "z", "mx", "my", "mz"])?;
-    if rows.len() < 2 {
+    let csv = read_csv(path, &["x", "y", "z", "mx", "my", "mz"])?;
+    if csv.rows.len() < 2 {
         return Err(bad(format!(
             "{}: need at least two dipoles",
             path.display()
         )));
     }
-    Ok(rows
-        .into_iter()
+    let (pos, mom): (Vec<DVec3>, Vec<DVec3>) = csv
+        .rows
+        .iter()
         .map(|r| (DVec3::new(r[0], r[1], r[2]), DVec3::new(r[3], r[4], r[5])))
-        .unzip())
+        .unzip();
+    // Coincident: nearer than 1e-12 of the configuration's extent (exactly equal in practice).
+    if let Some(i) = pos.iter().position(|p| p.abs().max_element() > MAX_COORDINATE) {
+        return Err(bad(format!(
+            "{}:{}: coordinates must lie within ±{MAX_COORDINATE:e}",
+            path.display(),
+            csv.lines[i]
+        )));
+    }
+    let (lo, hi) = pos.iter().fold((pos[0], pos[0]), |(a, b), p| (a.min(*p), b.max(*p)));
+    let tiny = 1e-12 * (hi - lo).max_element();
+    refuse_close_pairs(
+        path,
+        &csv,
+        tiny.max(f64::MIN_POSITIVE),
+        "dipoles",
+        "the field of a point dipole is singular at its centre",
+    )?;
+    if mom.iter().all(|m| *m == DVec3::ZERO) {
+        return Err(bad(format!(
+            "{}: every moment is zero: no field, no force and no relative error to measure",
+            path.display()
+        )));
+    }
+    Ok((pos, mom))
 }
 
 /// What `--check` compares with.
@@ -41,14 +81,26 @@ fn ewald_exponent(accuracy: f64) -> f64 {
 /// Runs the subcommand.
 pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
     let (pos, mom) = read_dipoles(&a.input)?;
-    if !(a.accuracy > 0.0 && a.accuracy < 1.0) {
+    if !(a.accuracy >= MIN_ACCURACY && a.accuracy < 0.1) {
         return Err(bad(format!(
-            "--accuracy must lie in (0, 1), got {}",
+            "--accuracy must lie in [{MIN_ACCURACY:e}, 0.1), got {:e}",
             a.accuracy
         )));
     }
-    if a.repeat == 0 {
-        return Err(bad("--repeat must be at least 1"));
+    if let Some(dump) = &a.dump {
+        let parent = dump.parent().filter(|p| !p.as_os_str().is_empty());
+        if parent.is_some_and(|p| !p.is_dir()) {
+            return Err(bad(format!(
+                "--dump {}: the folder does not exist",
+                dump.display()
+            )));
+        }
+    }
+    if a.repeat == 0 || a.repeat > MAX_REPEAT {
+        return Err(bad(format!(
+            "--repeat must lie in [1, {MAX_REPEAT}], got {}",
+            a.repeat
+        )));
     }
     let prefactor = match a.units {
         Units::Si => MU0_OVER_4PI,
@@ -57,8 +109,11 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
     let periodic = match &a.periodic {
         Some(p) => {
             let l = DVec3::from_array(parse_point(p, "--periodic")?);
-            if l.min_element() <= 0.0 {
-                return Err(bad("--periodic: box lengths must be > 0"));
+            if l.min_element() < MIN_BOX || l.max_element() > MAX_COORDINATE {
+                return Err(bad(format!(
+                    "--periodic: box lengths must lie in [{MIN_BOX:e}, {MAX_COORDINATE:e}] (metres or reduced units), got {:e},{:e},{:e}",
+                    l.x, l.y, l.z
+                )));
             }
             if let Some(i) = pos
                 .iter()
@@ -111,12 +166,25 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         _ => (DipoleSolver::Direct(DirectSum::new(prefactor)), 0.0),
     };
     let tuning = tune_start.elapsed().as_secs_f64();
+    if let Some(measured) = self_check.filter(|m| *m > MISSED_TARGET * a.accuracy) {
+        return Err(anyhow::anyhow!(
+            "P3M could not reach --accuracy {:e}: its tuning self-check measured {measured:.3e}; P3M reaches about 1e-6 with open boundaries and 1e-9 periodic",
+            a.accuracy
+        ));
+    }
     let mut out = DipoleOutput::default();
     let mut times = Vec::new();
     for _ in 0..a.repeat {
         let t = Instant::now();
         solver.compute(&pos, &mom, &mut out);
         times.push(t.elapsed().as_secs_f64());
+    }
+    if !(out.energy.is_finite() && out.force.iter().chain(&out.torque).all(|v| v.is_finite())) {
+        return Err(anyhow::anyhow!(
+            "the {} sum gave non-finite forces or energy for {}: check the units and the box",
+            solver.name(),
+            a.input.display()
+        ));
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
@@ -148,8 +216,7 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                 f.x, f.y, f.z, t.x, t.y, t.z, b.x, b.y, b.z
             ));
         }
-        std::fs::write(dump, s)
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dump.display()))?;
+        std::fs::write(dump, s).map_err(|e| bad(format!("--dump {}: {e}", dump.display())))?;
     }
     let params: serde_json::Map<String, serde_json::Value> = solver
         .parameters()

@@ -71,7 +71,7 @@ pub struct BenchGenerateArgs {
     #[arg(long, conflicts_with = "box_size")]
     pub cubic: bool,
     /// Explicit box edges LX,LY,LZ (reduced units).
-    #[arg(long = "box", value_name = "LX,LY,LZ")]
+    #[arg(long = "box", value_name = "LX,LY,LZ", allow_hyphen_values = true)]
     pub box_size: Option<String>,
     /// Output CSV (the sidecar is written to OUT.json beside it).
     #[arg(long, value_name = "FILE.csv")]
@@ -116,7 +116,7 @@ pub struct BenchDipolesArgs {
     #[arg(long, default_value_t = 1e-4)]
     pub accuracy: f64,
     /// Periodic box [0,LX) x [0,LY) x [0,LZ) (default: open boundaries).
-    #[arg(long, value_name = "LX,LY,LZ")]
+    #[arg(long, value_name = "LX,LY,LZ", allow_hyphen_values = true)]
     pub periodic: Option<String>,
     /// Timed evaluations (the median is reported).
     #[arg(long, default_value_t = 5)]
@@ -162,11 +162,11 @@ pub struct EquilibriumArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// Susceptibilities, comma-separated (default: equilibrium.susceptibilities of the scenario).
-    #[arg(long, value_name = "LIST")]
+    #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
     pub chi: Option<String>,
     /// Bias values along +z in tesla: a list `0,0.5,1` or a range `START:STOP:STEP` (inclusive)
     /// (default: equilibrium.bias_T of the scenario).
-    #[arg(long, value_name = "LIST|START:STOP:STEP")]
+    #[arg(long, value_name = "LIST|START:STOP:STEP", allow_hyphen_values = true)]
     pub bias: Option<String>,
     /// Write the force curves (CSV), the results and two PNG plots into this folder.
     #[arg(long, value_name = "DIR")]
@@ -218,15 +218,15 @@ pub struct FieldArgs {
 
 /// Options of `magbeads scenario`.
 #[derive(Args, Debug)]
-#[group(id = "action", required = true, multiple = false, args = ["print_default", "check"])]
 pub struct ScenarioCmdArgs {
     /// Write the built-in default scenario as a commented TOML file to standard output.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["check", "set"])]
     pub print_default: bool,
     /// Validate a scenario file (with any --set overrides) and print its resolved form.
     #[arg(long, value_name = "FILE")]
     pub check: Option<PathBuf>,
-    /// Override one scenario key (repeatable), as for the other subcommands.
+    /// Override one scenario key (repeatable), as for the other subcommands; without --check
+    /// the edited built-in default is checked.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
 }

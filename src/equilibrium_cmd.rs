@@ -4,7 +4,7 @@ use crate::cli::{EquilibriumArgs, Format};
 use crate::input::{bad, load_scenario, parse_list, parse_range_or_list};
 use crate::output::{csv_opt, OutDir};
 use crate::plot::{draw_panels, Panel, Series};
-use magbeads_core::scenario::Scenario;
+use magbeads_core::scenario::{Scenario, MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 use magbeads_core::study::equilibrium::{holding_bias, solve, EquilibriumResult};
 use rayon::prelude::*;
 use serde_json::json;
@@ -19,16 +19,34 @@ pub fn run(a: &EquilibriumArgs) -> anyhow::Result<()> {
         Some(c) => parse_list(c, "--chi")?,
         None => s.equilibrium.susceptibilities.clone(),
     };
-    if let Some(c) = chis.iter().find(|c| **c < 0.0) {
-        return Err(bad(format!("--chi: susceptibility must be >= 0, got {c}")));
+    if let Some(c) = chis
+        .iter()
+        .find(|c| !(0.0..=MAX_SUSCEPTIBILITY).contains(*c))
+    {
+        return Err(bad(format!(
+            "--chi: susceptibility must lie in [0, {MAX_SUSCEPTIBILITY:e}], got {c}"
+        )));
     }
     let biases = match &a.bias {
         Some(b) => parse_range_or_list(b, "--bias")?,
         None => s.equilibrium.bias_t.clone(),
     };
+    if let Some(b) = biases.iter().find(|b| b.abs() > MAX_FLUX_T) {
+        return Err(bad(format!(
+            "--bias: must lie within ±{MAX_FLUX_T} T, got {b}"
+        )));
+    }
     if chis.is_empty() || biases.is_empty() {
         return Err(bad("need at least one susceptibility and one bias value"));
     }
+    s.check_equilibrium_limits(chis.len() * biases.len())
+        .map_err(|(key, msg)| {
+            let key = match (key.as_str(), &a.bias) {
+                ("equilibrium.bias_T", Some(_)) => "--bias",
+                _ => key.as_str(),
+            };
+            bad(format!("{key}: {msg}"))
+        })?;
     let cases: Vec<(f64, f64)> = chis
         .iter()
         .flat_map(|&c| biases.iter().map(move |&b| (c, b)))

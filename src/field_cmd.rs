@@ -1,7 +1,7 @@
 //! `magbeads field`: B and ∇B of the scenario's magnet and bias at points, on a line, or from CSV.
 
 use crate::cli::{FieldArgs, Format};
-use crate::input::{bad, load_scenario, parse_point, read_xyz_csv};
+use crate::input::{bad, load_scenario, parse_point, points_of, read_csv};
 use magbeads_core::field::FieldSample;
 use magbeads_core::DVec3;
 
@@ -38,10 +38,10 @@ fn line_points(spec: &str) -> anyhow::Result<Vec<DVec3>> {
         .trim()
         .parse()
         .ok()
-        .filter(|&n| (1..=10_000_000).contains(&n))
+        .filter(|&n| (1..=1_000_000).contains(&n))
         .ok_or_else(|| {
             bad(format!(
-                "--line: N must be an integer from 1 to 1e7, got `{}`",
+                "--line: N must be an integer from 1 to 1000000, got `{}`",
                 parts[2]
             ))
         })?;
@@ -64,7 +64,7 @@ pub fn run(a: &FieldArgs) -> anyhow::Result<()> {
     } else if let Some(l) = &a.line {
         line_points(l)?
     } else if let Some(f) = &a.points {
-        read_xyz_csv(f)?
+        points_of(&read_csv(f, &["x", "y", "z"])?)
     } else {
         return Err(bad("give one of --point, --line or --points"));
     };

@@ -31,11 +31,7 @@ pub fn load_scenario(args: &ScenarioArgs) -> anyhow::Result<Scenario> {
 /// Loads a scenario file (or the built-in default when `None`) with `overrides`.
 pub fn load_scenario_from(path: Option<&Path>, overrides: &[String]) -> anyhow::Result<Scenario> {
     let (text, origin) = match path {
-        Some(p) => (
-            std::fs::read_to_string(p)
-                .map_err(|e| bad(format!("{}: cannot read: {e}", p.display())))?,
-            p.display().to_string(),
-        ),
+        Some(p) => (read_text(p)?, p.display().to_string()),
         None => (
             DEFAULT_TOML.to_string(),
             "built-in default scenario".to_string(),
@@ -86,12 +82,30 @@ pub fn parse_point(s: &str, what: &str) -> anyhow::Result<[f64; 3]> {
     <[f64; 3]>::try_from(v).map_err(|_| bad(format!("{what}: expected X,Y,Z, got `{s}`")))
 }
 
-/// Reads the numeric columns `names` (in that order) of a CSV file with a header row; other
-/// columns are ignored. Every failure names the file, the line and the column.
-pub fn read_csv_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<f64>>> {
+/// Rows of numbers read from a CSV file, with the 1-based line each came from.
+pub struct CsvRows {
+    /// Line of each row in the file.
+    pub lines: Vec<usize>,
+    /// The requested columns of each row, in the requested order.
+    pub rows: Vec<Vec<f64>>,
+}
+
+/// Reads a text file, without a leading byte-order mark.
+pub fn read_text(path: &Path) -> anyhow::Result<String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad(format!("{}: cannot read: {e}", path.display())))?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
+}
+
+/// Reads the numeric columns `names` (in that order) of a CSV file with a header row, with the
+/// line of each row; other columns are ignored. Every failure names the file, the line and the
+/// column; a file with a header but no rows is an error too.
+pub fn read_csv(path: &Path, names: &[&str]) -> anyhow::Result<CsvRows> {
     let name = path.display();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+    let text = read_text(path)?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -117,6 +131,7 @@ pub fn read_csv_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<f
         })
         .collect::<anyhow::Result<_>>()?;
     let mut rows = Vec::new();
+    let mut numbers = Vec::new();
     for (n, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         let row = idx
@@ -136,16 +151,61 @@ pub fn read_csv_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<f
             })
             .collect::<anyhow::Result<Vec<f64>>>()?;
         rows.push(row);
+        numbers.push(n + 1);
     }
-    Ok(rows)
+    if rows.is_empty() {
+        return Err(bad(format!(
+            "{name}: a header but no data rows (expected rows of {})",
+            names.join(",")
+        )));
+    }
+    Ok(CsvRows {
+        lines: numbers,
+        rows,
+    })
 }
 
-/// Reads points (m) from a CSV file whose header has the columns `x,y,z`.
-pub fn read_xyz_csv(path: &Path) -> anyhow::Result<Vec<DVec3>> {
-    Ok(read_csv_columns(path, &["x", "y", "z"])?
-        .into_iter()
+/// The first pair of rows of `csv` whose points (the first three columns) lie nearer than
+/// `distance`, as an error naming the file, both lines and the distance; `what` names the
+/// points ("beads", "dipoles") and `limit` says where the distance comes from.
+pub fn refuse_close_pairs(
+    path: &Path,
+    csv: &CsvRows,
+    distance: f64,
+    what: &str,
+    limit: &str,
+) -> anyhow::Result<()> {
+    let points = points_of(csv);
+    match magbeads_core::dynamics::neighbors::closest_pair_within(&points, distance) {
+        Some((i, j, d)) => Err(bad(format!(
+            "{}: {what} on lines {} and {} {} ({d:e} m apart; {limit})",
+            path.display(),
+            csv.lines[i],
+            csv.lines[j],
+            if d == 0.0 { "coincide" } else { "overlap" },
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Memory this program may plan to use, bytes: 80 % of what the system reports available
+/// (`MemAvailable` of /proc/meminfo), or 8 GB where that cannot be read.
+pub fn memory_limit_bytes() -> f64 {
+    let available = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|kb| kb.parse::<f64>().ok())
+    });
+    0.8 * available.map(|kb| kb * 1024.0).unwrap_or(8e9)
+}
+
+/// Points (m) of CSV rows whose first three columns are x, y, z.
+pub fn points_of(csv: &CsvRows) -> Vec<DVec3> {
+    csv.rows
+        .iter()
         .map(|r| DVec3::new(r[0], r[1], r[2]))
-        .collect())
+        .collect()
 }
 
 #[cfg(test)]

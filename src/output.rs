@@ -1,6 +1,7 @@
 //! The output folder: created only after all input has been checked; files written atomically
 //! (temporary name, then rename) so that no half-written file is left behind.
 
+use crate::input::bad;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -10,10 +11,16 @@ pub struct OutDir {
 }
 
 impl OutDir {
-    /// Creates the folder (and its parents) if needed.
+    /// Creates the folder (and its parents) if needed and checks that it can be written to; a
+    /// failure is the user's input error (exit code 2), naming `--out`.
     pub fn create(path: &Path) -> anyhow::Result<OutDir> {
-        std::fs::create_dir_all(path)
-            .with_context(|| format!("cannot create output folder {}", path.display()))?;
+        let refuse = |what: &str, e: std::io::Error| {
+            bad(format!("--out {}: {what}: {e}", path.display()))
+        };
+        std::fs::create_dir_all(path).map_err(|e| refuse("cannot create the folder", e))?;
+        let probe = path.join(".magbeads-write-test");
+        std::fs::write(&probe, b"").map_err(|e| refuse("cannot write into the folder", e))?;
+        let _ = std::fs::remove_file(&probe);
         Ok(OutDir {
             path: path.to_path_buf(),
         })

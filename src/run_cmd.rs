@@ -2,11 +2,10 @@
 //! chain table, summary, pictures, progress, checkpoints and resume.
 
 use crate::cli::RunArgs;
-use crate::input::{bad, load_scenario, read_xyz_csv};
+use crate::input::{bad, load_scenario, memory_limit_bytes, points_of, read_csv, refuse_close_pairs};
 use crate::output::OutDir;
 use crate::plot::{draw_scatter, Scatter};
 use crate::vtk::{pvd, vtu, PointArray};
-use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::analysis::{chains, ChainStats, Observables};
 use magbeads_core::dynamics::{Simulation, State};
@@ -24,6 +23,9 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// Everything needed to continue a run exactly where it stopped.
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
+    /// Layout of this file ([`CHECKPOINT_FORMAT`]; 0 in files from before it was recorded).
+    #[serde(default)]
+    format: u32,
     magbeads_version: String,
     scenario_toml: String,
     state: State,
@@ -38,6 +40,8 @@ struct Checkpoint {
 }
 
 const CHECKPOINT: &str = "checkpoint.json";
+/// Layout version of `checkpoint.json`.
+const CHECKPOINT_FORMAT: u32 = 1;
 
 fn default_out() -> PathBuf {
     let secs = std::time::SystemTime::now()
@@ -53,15 +57,38 @@ fn is_nonempty_dir(p: &Path) -> bool {
         .unwrap_or(false)
 }
 
-/// Initial positions from the scenario: a CSV file or random placement; all inside the channel.
+/// The run's sizes against the resource limits, for `beads` beads (the placement's if `None`).
+fn check_limits(s: &Scenario, beads: Option<usize>) -> anyhow::Result<()> {
+    s.check_run_limits(beads, memory_limit_bytes())
+        .map(|_| ())
+        .map_err(|(key, msg)| bad(format!("{key}: {msg}")))
+}
+
+/// Initial positions from the scenario: a CSV file or random placement; all inside the channel,
+/// none overlapping another by more than `dynamics.max_overlap`.
 fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
+    let a = s.beads.radius_m;
     let pos = if s.run.positions_csv.is_empty() {
+        check_limits(s, None)?;
         s.random_positions()
             .map_err(|e| bad(format!("run.bead_density: {e}")))?
     } else {
-        read_xyz_csv(Path::new(&s.run.positions_csv))?
+        let path = Path::new(&s.run.positions_csv);
+        let csv = read_csv(path, &["x", "y", "z"])
+            .map_err(|e| bad(format!("run.positions_csv: {e:#}")))?;
+        check_limits(s, Some(csv.rows.len()))?;
+        let closest = 2.0 * a * (1.0 - s.dynamics.max_overlap);
+        refuse_close_pairs(
+            path,
+            &csv,
+            closest,
+            "beads",
+            &format!("centres must be at least 2·beads.radius_m·(1 − dynamics.max_overlap) = {closest:e} m apart"),
+        )
+        .map_err(|e| bad(format!("run.positions_csv: {e:#}")))?;
+        points_of(&csv)
     };
-    let (walls, a, half_len) = (s.walls(), s.beads.radius_m, 0.5 * s.channel.length_m);
+    let (walls, half_len) = (s.walls(), 0.5 * s.channel.length_m);
     if let Some(i) = pos
         .iter()
         .position(|p| walls.overlap(a, *p) > 0.0 || p.y.abs() > half_len)
@@ -74,10 +101,143 @@ fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
     }
     if pos.is_empty() {
         return Err(bad(
-            "run: no beads to simulate (bead_density or bead_count gives 0)",
+            "run.bead_density: no beads to simulate (bead_density or bead_count gives 0)",
         ));
     }
     Ok(pos)
+}
+
+/// Reads and checks the checkpoint of the run in `dir`.
+fn read_checkpoint(dir: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
+    let file = dir.join(CHECKPOINT);
+    if !file.exists() {
+        return Err(bad(if dir.is_dir() {
+            format!(
+                "{}: no {CHECKPOINT} there: the run stopped before its first checkpoint (or the folder holds no magbeads run); start over in a new --out, or remove the folder first",
+                dir.display()
+            )
+        } else {
+            format!("{}: no such folder, so nothing to resume", dir.display())
+        }));
+    }
+    let text = std::fs::read_to_string(&file).map_err(|e| {
+        bad(format!(
+            "{}: cannot read the checkpoint to resume: {e}",
+            file.display()
+        ))
+    })?;
+    let cp: Checkpoint = serde_json::from_str(&text).map_err(|e| {
+        bad(format!(
+            "{}: not a magbeads checkpoint: {e}",
+            file.display()
+        ))
+    })?;
+    let s = scenario::load(&cp.scenario_toml, &format!("{}: scenario_toml", file.display()), &[])
+        .map_err(|e| bad(e.to_string()))?;
+    cp.check(&s)
+        .map_err(|(field, msg)| bad(format!("{}: {field}: {msg}", file.display())))?;
+    Ok((s, cp))
+}
+
+impl Checkpoint {
+    /// Consistency of a checkpoint with itself and with its scenario: format and version,
+    /// array lengths, finite values, beads inside the channel. Names the field that is wrong.
+    fn check(&self, s: &Scenario) -> Result<(), (String, String)> {
+        let fail = |field: &str, msg: String| Err((field.to_string(), msg));
+        if self.format != CHECKPOINT_FORMAT {
+            return fail(
+                "format",
+                format!(
+                    "checkpoint format {} (this magbeads reads {CHECKPOINT_FORMAT}); start the run over",
+                    self.format
+                ),
+            );
+        }
+        if self.magbeads_version != env!("CARGO_PKG_VERSION") {
+            return fail(
+                "magbeads_version",
+                format!(
+                    "written by magbeads {}, this is {}: resume with that version (a bit-for-bit continuation needs the same code), or start over",
+                    self.magbeads_version,
+                    env!("CARGO_PKG_VERSION")
+                ),
+            );
+        }
+        let st = &self.state;
+        let n = st.ids.len();
+        for (field, len, optional) in [
+            ("state.pos", st.pos.len(), false),
+            ("state.moment", st.moment.len(), false),
+            ("state.velocity", st.velocity.len(), true),
+            ("state.moment_rate", st.moment_rate.len(), true),
+            ("state.last_delta", st.last_delta.len(), true),
+        ] {
+            if len != n && !(optional && len == 0) {
+                return fail(
+                    field,
+                    format!("has {len} entries, state.ids has {n}"),
+                );
+            }
+        }
+        if self.rows.len() != self.frames.len() {
+            return fail(
+                "rows",
+                format!("{} observables rows for {} frames", self.rows.len(), self.frames.len()),
+            );
+        }
+        if !(st.time_s.is_finite() && st.time_s >= 0.0) {
+            return fail("state.time_s", format!("must be finite and >= 0, got {}", st.time_s));
+        }
+        if !(st.dt_s.is_finite() && st.dt_s > 0.0) {
+            return fail("state.dt_s", format!("must be finite and > 0, got {}", st.dt_s));
+        }
+        for (field, values) in [
+            ("state.pos", &st.pos),
+            ("state.moment", &st.moment),
+            ("state.velocity", &st.velocity),
+            ("state.moment_rate", &st.moment_rate),
+            ("state.last_delta", &st.last_delta),
+        ] {
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                return fail(field, format!("entry {i} is not finite"));
+            }
+        }
+        let (walls, a) = (s.walls(), s.beads.radius_m);
+        let (half_len, slack) = (0.5 * s.channel.length_m, s.dynamics.max_overlap * a);
+        if let Some(i) = st
+            .pos
+            .iter()
+            .position(|p| walls.overlap(a, *p) > slack || p.y.abs() > half_len)
+        {
+            return fail(
+                "state.pos",
+                format!(
+                    "bead {} at {:?} m lies outside the channel of the scenario",
+                    st.ids[i],
+                    st.pos[i].to_array()
+                ),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Writes `summary.json` of a run that failed, with the reason, and returns the error.
+fn failed(out: &OutDir, sim: &Simulation, s: &Scenario, e: impl std::fmt::Display) -> anyhow::Error {
+    let reason = format!("at t = {:e} s: {e}", sim.state.time_s);
+    let summary = json!({
+        "status": "failed",
+        "reason": reason,
+        "magbeads_version": env!("CARGO_PKG_VERSION"),
+        "seed": s.seed,
+        "time_s": sim.state.time_s,
+        "steps": sim.state.steps,
+        "scenario_toml": s.to_toml(),
+    });
+    if let Err(w) = out.write("summary.json", format!("{summary:#}").as_bytes()) {
+        return anyhow::anyhow!("{reason} (and summary.json could not be written: {w:#})");
+    }
+    anyhow::anyhow!("{reason} (summary.json marks the run failed)")
 }
 
 /// Runs the subcommand.
@@ -87,21 +247,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
         if a.scenario.scenario.is_some() || !a.scenario.set.is_empty() {
             return Err(bad("--resume continues with the scenario stored in the checkpoint: drop --scenario and --set"));
         }
-        let file = out_path.join(CHECKPOINT);
-        let text = std::fs::read_to_string(&file).map_err(|e| {
-            bad(format!(
-                "{}: cannot read the checkpoint to resume: {e}",
-                file.display()
-            ))
-        })?;
-        let cp: Checkpoint = serde_json::from_str(&text).map_err(|e| {
-            bad(format!(
-                "{}: not a magbeads checkpoint: {e}",
-                file.display()
-            ))
-        })?;
-        let s = scenario::load(&cp.scenario_toml, &file.display().to_string(), &[])
-            .map_err(|e| bad(e.to_string()))?;
+        let (s, cp) = read_checkpoint(&out_path)?;
         (s, Some(cp))
     } else {
         if is_nonempty_dir(&out_path) {
@@ -125,7 +271,8 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
         }
     };
     let out = OutDir::create(&out_path)?;
-    std::fs::create_dir_all(out.file("frames")).context("cannot create the frames folder")?;
+    std::fs::create_dir_all(out.file("frames"))
+        .map_err(|e| bad(format!("--out: cannot create the frames folder: {e}")))?;
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
 
     let phase_ends: Vec<f64> = s
@@ -160,6 +307,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
                 next_frame: usize|
      -> anyhow::Result<()> {
         let cp = Checkpoint {
+            format: CHECKPOINT_FORMAT,
             magbeads_version: env!("CARGO_PKG_VERSION").into(),
             scenario_toml: s.to_toml(),
             state: sim.state.clone(),
@@ -183,8 +331,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
         if (time >= frame_time(next_frame) - eps || at_end)
             && frames.last().map(|f| f.0 < time - eps).unwrap_or(true)
         {
-            sim.evaluate()
-                .map_err(|e| anyhow::anyhow!("at t = {time:e} s: {e}"))?;
+            sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
             let (obs, stats) = write_frame(&out, &sim, &s, &mut frames, &mut rows)?;
             last = Some((obs, stats));
             while frame_time(next_frame) <= time + eps && frame_time(next_frame) < total {
@@ -195,8 +342,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             break;
         }
         let t_limit = frame_time(next_frame).min(phase_ends[phase]).min(total);
-        sim.step(t_limit)
-            .map_err(|e| anyhow::anyhow!("at t = {:e} s: {e}", sim.state.time_s))?;
+        sim.step(t_limit).map_err(|e| failed(&out, &sim, &s, e))?;
         steps_this_session += 1;
         bar.set_position((1000.0 * sim.state.time_s / total) as u64);
         bar.set_message(format!(
@@ -233,7 +379,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
     let (obs, stats) = match last {
         Some(l) => l,
         None => {
-            sim.evaluate()?;
+            sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
             let stats = chains(
                 &sim.state.pos,
                 sim.radius,
@@ -253,12 +399,11 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
     )?;
     if !a.quiet {
         eprintln!(
-            "done: t = {:.3} s in {} steps; {} chains (mean gap {:.2} µm, thickness {:.2}), {} beads, {} washed out; results in {}",
+            "done: t = {:.3} s in {} steps; {} chains ({}), {} beads, {} washed out; results in {}",
             obs.time_s,
             sim.state.steps,
             obs.chains,
-            obs.mean_gap_m * 1e6,
-            obs.mean_thickness,
+            chain_words(&obs),
             obs.beads,
             obs.washed_out,
             out_path.display()
@@ -322,6 +467,18 @@ fn write_frame(
     Ok((obs, stats))
 }
 
+/// The mean gap and thickness in words, or what is undefined.
+fn chain_words(obs: &Observables) -> String {
+    let gap = match obs.mean_gap_m {
+        Some(g) => format!("mean gap {:.2} µm", g * 1e6),
+        None => "no gap (fewer than two chains)".into(),
+    };
+    match obs.mean_thickness {
+        Some(t) => format!("{gap}, thickness {t:.2}"),
+        None => gap,
+    }
+}
+
 /// Chain table, summary and pictures of the final frame.
 fn write_final(
     out: &OutDir,
@@ -349,6 +506,7 @@ fn write_final(
     let st = &sim.state;
     let flow = s.flow();
     let summary = json!({
+        "status": "complete",
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "seed": s.seed,
         "wall_time_s": wall,
@@ -403,10 +561,10 @@ fn write_final(
         (-50.0, 50.0)
     };
     let title = format!(
-        "t = {:.3} s: {} chains, mean gap {:.1} µm",
+        "t = {:.3} s: {} chains, {}",
         obs.time_s,
         obs.chains,
-        obs.mean_gap_m * 1e6
+        chain_words(obs)
     );
     let top = Scatter {
         title: format!("top view (x-y), {title}"),

@@ -1,7 +1,8 @@
-//! `magbeads scenario`: print the commented default, or validate a file.
+//! `magbeads scenario`: print the commented default, or validate a file (or the default) with
+//! its `--set` edits, including the resource limits of a run and of the equilibrium study.
 
 use crate::cli::ScenarioCmdArgs;
-use crate::input::load_scenario_from;
+use crate::input::{bad, load_scenario_from, memory_limit_bytes};
 use magbeads_core::scenario::DEFAULT_TOML;
 
 /// Runs the subcommand.
@@ -10,10 +11,24 @@ pub fn run(a: &ScenarioCmdArgs) -> anyhow::Result<()> {
         print!("{DEFAULT_TOML}");
         return Ok(());
     }
-    if let Some(path) = &a.check {
-        let s = load_scenario_from(Some(path), &a.set)?;
-        eprintln!("{}: ok", path.display());
-        print!("{}", s.to_toml());
+    if a.check.is_none() && a.set.is_empty() {
+        return Err(bad(
+            "give --print-default, --check FILE, or --set KEY=VALUE (checks the edited default)",
+        ));
     }
+    let s = load_scenario_from(a.check.as_deref(), &a.set)?;
+    let limit = |(key, msg): (String, String)| bad(format!("{key}: {msg}"));
+    if s.run.positions_csv.is_empty() {
+        s.check_run_limits(None, memory_limit_bytes())
+            .map_err(limit)?;
+    }
+    let curves = s.equilibrium.susceptibilities.len() * s.equilibrium.bias_t.len();
+    s.check_equilibrium_limits(curves).map_err(limit)?;
+    let name = match &a.check {
+        Some(p) => p.display().to_string(),
+        None => "built-in default scenario".into(),
+    };
+    eprintln!("{name}: ok");
+    print!("{}", s.to_toml());
     Ok(())
 }

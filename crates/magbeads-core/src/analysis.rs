@@ -177,6 +177,11 @@ mod tests {
     }
 }
 
+/// `Some(v)` for a finite `v`, `None` for the NaN that marks an undefined chain statistic.
+fn defined(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
 /// One row of a run's time series (the columns of `observables.csv`).
 #[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Observables {
@@ -190,14 +195,18 @@ pub struct Observables {
     pub washed_out: usize,
     /// Chains (clusters of ≥ 2 beads).
     pub chains: usize,
-    /// Mean nearest-neighbour gap between chains, m.
-    pub mean_gap_m: f64,
-    /// Mean nearest-neighbour centre spacing of chains, m.
-    pub mean_spacing_m: f64,
-    /// Mean chain thickness (beads across the cross-section).
-    pub mean_thickness: f64,
-    /// Mean y of the chain axes, m.
-    pub mean_chain_y_m: f64,
+    /// Mean nearest-neighbour gap between chains, m; `None` (JSON null, an empty CSV cell) when undefined (fewer than two
+    /// chains for gaps and spacings, no chain for thickness and position).
+    pub mean_gap_m: Option<f64>,
+    /// Mean nearest-neighbour centre spacing of chains, m; `None` (JSON null, an empty CSV cell) when undefined (fewer than two
+    /// chains for gaps and spacings, no chain for thickness and position).
+    pub mean_spacing_m: Option<f64>,
+    /// Mean chain thickness (beads across the cross-section); `None` (JSON null, an empty CSV cell) when undefined (fewer than two
+    /// chains for gaps and spacings, no chain for thickness and position).
+    pub mean_thickness: Option<f64>,
+    /// Mean y of the chain axes, m; `None` (JSON null, an empty CSV cell) when undefined (fewer than two
+    /// chains for gaps and spacings, no chain for thickness and position).
+    pub mean_chain_y_m: Option<f64>,
     /// Mean bead speed, m/s.
     pub mean_speed_m_per_s: f64,
     /// Largest bead–bead or bead–wall overlap, m.
@@ -217,7 +226,7 @@ impl Observables {
     /// CSV header, in field order.
     pub const HEADER: &'static str = "time_s,dt_s,beads,washed_out,chains,mean_gap_m,mean_spacing_m,mean_thickness,mean_chain_y_m,mean_speed_m_per_s,max_overlap_m,spanning_chains,singles,induction_iterations,bias_z_T";
 
-    /// One CSV line (no newline); NaN is written as an empty cell.
+    /// One CSV line (no newline); an undefined value is written as an empty cell.
     pub fn csv_row(&self) -> String {
         let f = |v: f64| {
             if v.is_finite() {
@@ -226,6 +235,7 @@ impl Observables {
                 String::new()
             }
         };
+        let opt = |v: Option<f64>| v.map(f).unwrap_or_default();
         format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             f(self.time_s),
@@ -233,10 +243,10 @@ impl Observables {
             self.beads,
             self.washed_out,
             self.chains,
-            f(self.mean_gap_m),
-            f(self.mean_spacing_m),
-            f(self.mean_thickness),
-            f(self.mean_chain_y_m),
+            opt(self.mean_gap_m),
+            opt(self.mean_spacing_m),
+            opt(self.mean_thickness),
+            opt(self.mean_chain_y_m),
             f(self.mean_speed_m_per_s),
             f(self.max_overlap_m),
             self.spanning_chains,
@@ -260,10 +270,10 @@ impl Observables {
             beads: n,
             washed_out: sim.state.washed_out,
             chains: stats.chains.len(),
-            mean_gap_m: stats.mean_gap_m,
-            mean_spacing_m: stats.mean_spacing_m,
-            mean_thickness: stats.mean_thickness,
-            mean_chain_y_m: stats.mean_chain_y_m,
+            mean_gap_m: defined(stats.mean_gap_m),
+            mean_spacing_m: defined(stats.mean_spacing_m),
+            mean_thickness: defined(stats.mean_thickness),
+            mean_chain_y_m: defined(stats.mean_chain_y_m),
             mean_speed_m_per_s: speed,
             max_overlap_m: sim.max_overlap(),
             spanning_chains: stats.spanning,

@@ -55,7 +55,7 @@ pub struct InductionReport {
 
 /// The iteration did not converge.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error("mutual induction did not converge: relative change {residual:.3e} after {iterations} iterations ({reason}); touching high-susceptibility point dipoles can diverge — try beads.demagnetization = true, a smaller susceptibility, or induction.relaxation < 1")]
+#[error("mutual induction did not converge: relative change {residual:.3e} after {iterations} iterations ({reason}); {}", self.advice())]
 pub struct InductionError {
     /// Iterations done.
     pub iterations: usize,
@@ -63,6 +63,20 @@ pub struct InductionError {
     pub residual: f64,
     /// Why it stopped.
     pub reason: &'static str,
+}
+
+/// Below this relative change the iteration is at the round-off floor of f64.
+const ROUND_OFF_FLOOR: f64 = 1e-12;
+
+impl InductionError {
+    /// What the user can change: a tolerance below round-off, or a diverging iteration.
+    pub fn advice(&self) -> &'static str {
+        if self.residual.is_finite() && self.residual < ROUND_OFF_FLOOR {
+            "the change reached the round-off floor of double precision: induction.tolerance is tighter than can be reached, raise it (1e-6 to 1e-10 is typical)"
+        } else {
+            "touching high-susceptibility point dipoles can diverge — try beads.demagnetization = true, a smaller susceptibility, or induction.relaxation < 1"
+        }
+    }
 }
 
 /// Watches a sequence of relative changes for divergence.

@@ -189,6 +189,16 @@ pub enum DynamicsError {
     /// Mutual induction diverged.
     #[error(transparent)]
     Induction(#[from] InductionError),
+    /// A force or velocity came out non-finite (coincident beads, or an overflow).
+    #[error("the {what} of bead {bead} is not finite at t = {time:e} s (coincident beads or an overflow of the field)")]
+    NonFinite {
+        /// Which quantity.
+        what: &'static str,
+        /// Stable id of the bead.
+        bead: u32,
+        /// Time, s.
+        time: f64,
+    },
     /// The step size fell below its minimum.
     #[error("the time step fell below dt_min_s = {dt_min:e} s at t = {time:e} s ({why})")]
     StepTooSmall {
@@ -600,6 +610,15 @@ impl Simulation {
             for i in 0..n {
                 e.velocity
                     .push(self.flow.velocity(s.pos[i]) + e.force[i] / zeta);
+            }
+        }
+        for (what, values) in [("force", &e.force), ("velocity", &e.velocity)] {
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                return Err(DynamicsError::NonFinite {
+                    what,
+                    bead: s.ids[i],
+                    time: s.time_s,
+                });
             }
         }
         let t4 = Instant::now();

@@ -26,16 +26,18 @@ impl CellList {
             lo = lo.min(*p);
             hi = hi.max(*p);
         }
-        let mut cell = cutoff;
-        let dims = |c: f64| {
-            let d = ((hi - lo) / c).floor() + DVec3::ONE;
-            [d.x as usize, d.y as usize, d.z as usize]
-        };
-        let mut d = dims(cell);
-        while d[0] * d[1] * d[2] > 8 * n + 1024 {
+        // Cells at least as wide as the cut-off, widened until there are at most 8n + 1024 of
+        // them (counted in f64, so that a tiny cut-off cannot overflow the count).
+        let budget = (8 * n + 1024) as f64;
+        let cells_along = |c: f64| ((hi - lo) / c).floor() + DVec3::ONE;
+        let mut cell = cutoff.max((hi - lo).max_element() / budget).max(f64::MIN_POSITIVE);
+        while cells_along(cell).element_product() > budget {
             cell *= 1.5;
-            d = dims(cell);
         }
+        let d = {
+            let c = cells_along(cell);
+            [c.x as usize, c.y as usize, c.z as usize]
+        };
         let index = |p: DVec3| -> [usize; 3] {
             let q = (p - lo) / cell;
             [
@@ -83,6 +85,20 @@ impl CellList {
         }
         pairs.sort_unstable();
     }
+}
+
+/// The closest pair (i < j, distance in m) among those nearer than `distance` (m), if any:
+/// the check of input files for coincident or overlapping particles.
+pub fn closest_pair_within(pos: &[DVec3], distance: f64) -> Option<(usize, usize, f64)> {
+    let mut pairs = Vec::new();
+    CellList::default().pairs(pos, distance, &mut pairs);
+    pairs
+        .into_iter()
+        .map(|(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            (i, j, (pos[i] - pos[j]).length())
+        })
+        .min_by(|a, b| a.2.total_cmp(&b.2))
 }
 
 /// Skin of the Verlet list as a fraction of the cut-off.
@@ -184,6 +200,28 @@ mod tests {
         }
         assert!(!want.is_empty());
         assert_eq!(got, want);
+    }
+
+    #[test]
+    fn closest_pair_finds_coincident_points_even_with_a_tiny_cut_off() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut pos = random_beads(&mut rng, 300, 1e-3);
+        assert_eq!(closest_pair_within(&pos, 1e-15), None);
+        pos[201] = pos[17];
+        pos[250] = pos[40] + DVec3::new(0.0, 0.0, 3e-7);
+        assert_eq!(closest_pair_within(&pos, 1e-15), Some((17, 201, 0.0)));
+        let (i, j, d) = closest_pair_within(&pos, 1e-6).unwrap();
+        assert_eq!((i, j, d), (17, 201, 0.0));
+        pos[201].x += 1e-9;
+        let (i, j, d) = closest_pair_within(&pos, 1e-6).unwrap();
+        assert_eq!((i, j), (17, 201));
+        assert!((d - 1e-9).abs() < 1e-15);
+        // A cut-off of f64's smallest positive value over a 2 mm spread keeps the grid small.
+        assert_eq!(
+            closest_pair_within(&pos, f64::MIN_POSITIVE),
+            None,
+            "no pair is nearer than 5e-324 m once 201 moved"
+        );
     }
 
     #[test]

@@ -24,7 +24,9 @@ pub fn random(
 ) -> Result<Vec<DVec3>, PlacementError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (lo, hi) = (lo + DVec3::splat(a), hi - DVec3::splat(a));
-    let cell = 2.0 * a;
+    // Cells at least one diameter wide (so that the 27 around a point hold every bead that
+    // could overlap it), and no more cells than about 8 per bead.
+    let cell = (2.0 * a).max(((hi - lo).element_product() / (8.0 * n.max(1) as f64)).cbrt());
     let dims = ((hi - lo) / cell).ceil().max(DVec3::ONE);
     let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
@@ -57,7 +59,7 @@ pub fn random(
             for b_ in j.saturating_sub(1)..=(j + 1).min(ny - 1) {
                 for c_ in k.saturating_sub(1)..=(k + 1).min(nz - 1) {
                     for &q in &grid[(a_ * ny + b_) * nz + c_] {
-                        if (out[q as usize] - p).length_squared() < cell * cell {
+                        if (out[q as usize] - p).length_squared() < 4.0 * a * a {
                             free = false;
                             break 'scan;
                         }

@@ -28,6 +28,11 @@ impl FieldSample {
         grad: DMat3::ZERO,
     };
 
+    /// Whether B and every gradient component are finite.
+    pub fn is_finite(&self) -> bool {
+        self.b.is_finite() && self.grad.is_finite()
+    }
+
     /// Gradient force (m·∇)B on a moment `m` (A·m²), in newtons.
     pub fn gradient_force(&self, m: DVec3) -> DVec3 {
         self.grad * m
@@ -57,6 +62,18 @@ pub enum FieldError {
     /// logarithmically: there is no finite value to give.
     #[error("the point ({x:e}, {y:e}, {z:e}) m lies on an edge of charge sheet {sheet}: the field diverges there")]
     OnEdge {
+        /// Index of the sheet in the magnet.
+        sheet: usize,
+        /// Point, m.
+        x: f64,
+        /// Point, m.
+        y: f64,
+        /// Point, m.
+        z: f64,
+    },
+    /// The sheet's closed form overflows double precision at the point (far beyond the sheet).
+    #[error("the field of charge sheet {sheet} at ({x:e}, {y:e}, {z:e}) m is not finite in double precision: the point is too far from the magnet")]
+    NotFinite {
         /// Index of the sheet in the magnet.
         sheet: usize,
         /// Point, m.

@@ -21,7 +21,16 @@ impl Magnet {
             ..FieldSample::ZERO
         };
         for (i, s) in self.sheets.iter().enumerate() {
-            f += s.field(r, i)?;
+            let part = s.field(r, i)?;
+            if !part.is_finite() {
+                return Err(FieldError::NotFinite {
+                    sheet: i,
+                    x: r.x,
+                    y: r.y,
+                    z: r.z,
+                });
+            }
+            f += part;
         }
         Ok(f)
     }
@@ -104,6 +113,20 @@ mod tests {
             rows += 1;
         }
         assert!(rows >= 10);
+    }
+
+    #[test]
+    fn a_point_too_far_for_double_precision_is_an_error_not_a_nan() {
+        let m = canonical();
+        assert!(m.field(DVec3::new(1e9, 0.0, 0.0)).unwrap().is_finite());
+        assert!(matches!(
+            m.field(DVec3::new(1e300, 0.0, 0.0)),
+            Err(FieldError::NotFinite { sheet: 0, .. })
+        ));
+        assert!(matches!(
+            m.field(DVec3::new(0.0, 1e200, 0.0)),
+            Err(FieldError::NotFinite { .. })
+        ));
     }
 
     #[test]

@@ -220,6 +220,13 @@ pub fn load(text: &str, origin: &str, overrides: &[String]) -> Result<Scenario, 
     })?;
     scenario.validate().map_err(|(key, message)| {
         let (origin, line) = origin_of(&key, line_of_key(&text, &key));
+        // A check across keys can fail on a key the file holds because of a --set of another.
+        let message = if set_keys.is_empty() || origin.starts_with("--set") {
+            message
+        } else {
+            let edits: Vec<String> = set_keys.iter().map(|(_, ov)| format!("--set {ov}")).collect();
+            format!("{message} (with {})", edits.join(", "))
+        };
         ScenarioError {
             origin,
             line,
@@ -298,6 +305,9 @@ mod tests {
 
     #[test]
     fn errors_from_overrides_name_the_override() {
+        let e = err("", &["beads.radius_m=1e-3"]);
+        assert_eq!(e.key, "channel.width_m");
+        assert!(e.message.ends_with("(with --set beads.radius_m=1e-3)"), "{e}");
         let e = err("", &["beads.radius_m=-2"]);
         assert_eq!(e.origin, "--set beads.radius_m=-2");
         let e = err("", &["beads.radius_m"]);

@@ -6,10 +6,13 @@
 //! [`Scenario::flow`] build. Every key is optional and defaults to the canonical chip
 //! (`scenario.md`); [`DEFAULT_TOML`] is that default as a commented file.
 
+mod limits;
 mod load;
 mod validate;
 
+pub use limits::{LimitError, RunEstimate, MAX_BEADS};
 pub use load::{load, ScenarioError};
+pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::dipole::{DipoleSolver, DirectSum};
 use crate::dynamics::near::Walls;

@@ -8,11 +8,20 @@ fn fail(key: impl Into<String>, msg: impl Into<String>) -> Check {
     Err((key.into(), msg.into()))
 }
 
+/// A number as a user reads it: plain between 1e-4 and 1e6, in exponent form outside.
+pub fn show(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 fn positive(key: &str, v: f64) -> Check {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        fail(key, format!("must be a finite number > 0, got {v}"))
+        fail(key, format!("must be a finite number > 0, got {}", show(v)))
     }
 }
 
@@ -20,7 +29,7 @@ fn non_negative(key: &str, v: f64) -> Check {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        fail(key, format!("must be a finite number >= 0, got {v}"))
+        fail(key, format!("must be a finite number >= 0, got {}", show(v)))
     }
 }
 
@@ -28,6 +37,72 @@ fn finite3(key: &str, v: &[f64; 3]) -> Check {
     match v.iter().position(|x| !x.is_finite()) {
         Some(i) => fail(format!("{key}[{i}]"), "must be finite"),
         None => Ok(()),
+    }
+}
+
+/// Largest magnitude of a pole density, polarisation or bias, T: an order of magnitude above
+/// any permanent magnet or lab coil, far below where the field's arithmetic would overflow.
+pub const MAX_FLUX_T: f64 = 100.0;
+
+/// A flux density (a component or a pole density) within ±[`MAX_FLUX_T`].
+fn flux(key: &str, v: f64) -> Check {
+    if v.is_finite() && v.abs() <= MAX_FLUX_T {
+        Ok(())
+    } else {
+        fail(
+            key,
+            format!("must be a finite flux density within ±{MAX_FLUX_T} T, got {}", show(v)),
+        )
+    }
+}
+
+/// Three flux-density components, each within ±[`MAX_FLUX_T`].
+fn flux3(key: &str, v: &[f64; 3]) -> Check {
+    for (i, x) in v.iter().enumerate() {
+        flux(&format!("{key}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+/// Largest susceptibility accepted: far above any soft-magnetic bead (the sphere's effective
+/// χ saturates at 3 with demagnetisation).
+pub const MAX_SUSCEPTIBILITY: f64 = 1e6;
+
+/// Largest extent of the channel, m: far beyond any microfluidic chip.
+pub const MAX_CHANNEL_M: f64 = 1.0;
+/// Largest coordinate or size of a magnet's part, m.
+pub const MAX_MAGNET_M: f64 = 10.0;
+
+/// Three coordinates, each finite and within ±`limit` (m).
+fn within3(key: &str, v: &[f64; 3], limit: f64) -> Check {
+    finite3(key, v)?;
+    match v.iter().position(|x| x.abs() > limit) {
+        Some(i) => fail(
+            format!("{key}[{i}]"),
+            format!("must lie within ±{limit} m, got {}", show(v[i])),
+        ),
+        None => Ok(()),
+    }
+}
+
+/// A susceptibility in [0, [`MAX_SUSCEPTIBILITY`]].
+fn susceptibility(key: &str, v: f64) -> Check {
+    non_negative(key, v)?;
+    if v > MAX_SUSCEPTIBILITY {
+        return fail(key, format!("must be at most {MAX_SUSCEPTIBILITY:e}, got {}", show(v)));
+    }
+    Ok(())
+}
+
+/// Most entries of a list of study values (susceptibilities, biases).
+const MAX_LIST: usize = 10_000;
+
+/// A list of at most [`MAX_LIST`] entries.
+fn short_list(key: &str, len: usize) -> Check {
+    if len <= MAX_LIST {
+        Ok(())
+    } else {
+        fail(key, format!("has {len} entries, more than the limit of {MAX_LIST}"))
     }
 }
 
@@ -47,10 +122,19 @@ impl Scenario {
         positive("channel.width_m", c.width_m)?;
         positive("channel.length_m", c.length_m)?;
         positive("channel.height_m", c.height_m)?;
+        for (key, v) in [
+            ("channel.width_m", c.width_m),
+            ("channel.length_m", c.length_m),
+            ("channel.height_m", c.height_m),
+        ] {
+            if v > MAX_CHANNEL_M {
+                return fail(key, format!("must be at most {MAX_CHANNEL_M} m, got {}", show(v)));
+            }
+        }
 
         let b = &self.beads;
         positive("beads.radius_m", b.radius_m)?;
-        non_negative("beads.susceptibility", b.susceptibility)?;
+        susceptibility("beads.susceptibility", b.susceptibility)?;
         positive("beads.saturation_T", b.saturation_t)?;
         positive("beads.density_kg_per_m3", b.density_kg_per_m3)?;
         let diameter = 2.0 * b.radius_m;
@@ -65,11 +149,11 @@ impl Scenario {
         }
 
         let m = &self.magnet;
-        finite3("magnet.bias_T", &m.bias_t)?;
+        flux3("magnet.bias_T", &m.bias_t)?;
         for (i, s) in m.sheets.iter().enumerate() {
             let key = format!("magnet.sheets[{i}]");
-            finite3(&format!("{key}.center_m"), &s.center_m)?;
-            finite3(&format!("{key}.size_m"), &s.size_m)?;
+            within3(&format!("{key}.center_m"), &s.center_m, MAX_MAGNET_M)?;
+            within3(&format!("{key}.size_m"), &s.size_m, MAX_MAGNET_M)?;
             let zeros = s.size_m.iter().filter(|v| **v == 0.0).count();
             if zeros != 1 || s.size_m.iter().any(|v| *v < 0.0) {
                 return fail(
@@ -77,14 +161,13 @@ impl Scenario {
                     format!("a sheet needs exactly one zero extent (its normal) and two positive ones, got {:?}", s.size_m),
                 );
             }
-            if !s.pole_density_t.is_finite() {
-                return fail(format!("{key}.pole_density_T"), "must be finite");
-            }
+            flux(&format!("{key}.pole_density_T"), s.pole_density_t)?;
         }
         for (i, cub) in m.cuboids.iter().enumerate() {
             let key = format!("magnet.cuboids[{i}]");
-            finite3(&format!("{key}.center_m"), &cub.center_m)?;
-            finite3(&format!("{key}.polarization_T"), &cub.polarization_t)?;
+            within3(&format!("{key}.center_m"), &cub.center_m, MAX_MAGNET_M)?;
+            within3(&format!("{key}.size_m"), &cub.size_m, MAX_MAGNET_M)?;
+            flux3(&format!("{key}.polarization_T"), &cub.polarization_t)?;
             for (k, v) in cub.size_m.iter().enumerate() {
                 positive(&format!("{key}.size_m[{k}]"), *v)?;
             }
@@ -98,13 +181,13 @@ impl Scenario {
         }
 
         let e = &self.equilibrium;
+        short_list("equilibrium.susceptibilities", e.susceptibilities.len())?;
+        short_list("equilibrium.bias_T", e.bias_t.len())?;
         for (i, chi) in e.susceptibilities.iter().enumerate() {
-            non_negative(&format!("equilibrium.susceptibilities[{i}]"), *chi)?;
+            susceptibility(&format!("equilibrium.susceptibilities[{i}]"), *chi)?;
         }
         for (i, v) in e.bias_t.iter().enumerate() {
-            if !v.is_finite() {
-                return fail(format!("equilibrium.bias_T[{i}]"), "must be finite");
-            }
+            flux(&format!("equilibrium.bias_T[{i}]"), *v)?;
         }
         positive("equilibrium.step_m", e.step_m)?;
         if e.step_m > 0.05 * c.length_m {
@@ -129,7 +212,7 @@ impl Scenario {
         if !(r.bead_density >= 0.0 && r.bead_density < 0.5) {
             return fail(
                 "run.bead_density",
-                format!("must lie in [0, 0.5), got {}", r.bead_density),
+                format!("must lie in [0, 0.5), got {}", show(r.bead_density)),
             );
         }
         if r.box_y_m[0] >= r.box_y_m[1] || r.box_y_m.iter().any(|y| !y.is_finite()) {
@@ -157,7 +240,7 @@ impl Scenario {
         }
         for (i, p) in r.phases.iter().enumerate() {
             positive(&format!("run.phases[{i}].duration_s"), p.duration_s)?;
-            finite3(&format!("run.phases[{i}].bias_T"), &p.bias_t)?;
+            flux3(&format!("run.phases[{i}].bias_T"), &p.bias_t)?;
         }
         let d = &self.dynamics;
         positive(
@@ -186,7 +269,7 @@ impl Scenario {
         if d.near_cutoff.is_nan() || d.near_cutoff < 2.0 {
             return fail(
                 "dynamics.near_cutoff",
-                format!("must be at least 2 radii (contact), got {}", d.near_cutoff),
+                format!("must be at least 2 radii (contact), got {}", show(d.near_cutoff)),
             );
         }
         if d.watch_cutoff.is_nan() || d.watch_cutoff < d.near_cutoff {
@@ -214,22 +297,33 @@ impl Scenario {
             return fail("dynamics.local_damping", "must lie in [0, 1)");
         }
         let dp = &self.dipoles;
-        if !(dp.accuracy > 0.0 && dp.accuracy < 0.1) {
+        if !(dp.accuracy >= 1e-6 && dp.accuracy < 0.1) {
             return fail(
                 "dipoles.accuracy",
-                format!("must lie in (0, 0.1), got {}", dp.accuracy),
+                format!(
+                    "must lie in [1e-6, 0.1) (open-boundary P3M reaches about 1e-6), got {}",
+                    show(dp.accuracy)
+                ),
             );
         }
         positive("dipoles.retune", dp.retune)?;
         let ind = &self.induction;
-        positive("induction.tolerance", ind.tolerance)?;
+        if !(ind.tolerance >= 1e-13 && ind.tolerance < 1.0) {
+            return fail(
+                "induction.tolerance",
+                format!(
+                    "must lie in [1e-13, 1): below 1e-13 the relative change of the moments cannot fall under round-off, got {}",
+                    show(ind.tolerance)
+                ),
+            );
+        }
         if ind.max_iterations == 0 {
             return fail("induction.max_iterations", "must be at least 1");
         }
         if !(ind.relaxation > 0.0 && ind.relaxation <= 1.0) {
             return fail(
                 "induction.relaxation",
-                format!("must lie in (0, 1], got {}", ind.relaxation),
+                format!("must lie in (0, 1], got {}", show(ind.relaxation)),
             );
         }
         Ok(())
@@ -273,5 +367,21 @@ mod tests {
             "equilibrium.drift_fraction"
         );
         assert_eq!(key_of(|s| s.version = 2), "version");
+        assert_eq!(
+            key_of(|s| s.magnet.sheets[0].pole_density_t = 1e300),
+            "magnet.sheets[0].pole_density_T"
+        );
+        assert_eq!(
+            key_of(|s| s.run.phases[1].bias_t[2] = -101.0),
+            "run.phases[1].bias_T[2]"
+        );
+        assert_eq!(
+            key_of(|s| s.equilibrium.bias_t = vec![0.5; 1_000_000]),
+            "equilibrium.bias_T"
+        );
+        assert_eq!(
+            key_of(|s| s.induction.tolerance = 1e-300),
+            "induction.tolerance"
+        );
     }
 }

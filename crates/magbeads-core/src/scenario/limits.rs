@@ -1,0 +1,220 @@
+//! Resource limits checked before any work: the size of what a scenario asks for (beads,
+//! frames, steps, samples) and an estimate of its memory, against stated maxima. A request
+//! beyond a limit is refused with the key that caused it, the estimate and the limit.
+
+use super::Scenario;
+use crate::dynamics::Integrator;
+
+/// Most beads of a dynamic run.
+pub const MAX_BEADS: usize = 1_000_000;
+/// Most frames (output times) of a dynamic run.
+pub const MAX_FRAMES: f64 = 100_000.0;
+/// Most time steps a run may need at the least (duration over the largest step).
+pub const MAX_STEPS: f64 = 1e9;
+/// Most samples of one force curve of the equilibrium study.
+pub const MAX_CURVE_SAMPLES: f64 = 1e6;
+/// Most samples of all curves of the equilibrium study together.
+pub const MAX_STUDY_SAMPLES: f64 = 1e7;
+
+/// What a dynamic run will need, estimated from the resolved scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunEstimate {
+    /// Beads.
+    pub beads: usize,
+    /// Frames written.
+    pub frames: f64,
+    /// Fewest time steps the run can take (duration over the largest step).
+    pub min_steps: f64,
+    /// Memory, bytes.
+    pub memory_bytes: f64,
+}
+
+/// A limit a scenario exceeds: the key that caused it and a one-line explanation.
+pub type LimitError = (String, String);
+
+/// Bytes held per bead by the state, the evaluation, the Jacobian and the solver workspaces,
+/// plus the neighbour pairs within the watch cut-off at volume fraction `phi`.
+fn bytes_per_bead(watch_cutoff: f64, phi: f64) -> f64 {
+    let neighbours = phi.max(0.01) * watch_cutoff.powi(3);
+    2048.0 + 2.0 * 48.0 * neighbours
+}
+
+impl Scenario {
+    /// The run's needs, estimated for `beads` beads (the scenario's placement when `None`).
+    pub fn run_estimate(&self, beads: Option<usize>) -> RunEstimate {
+        let beads = beads.unwrap_or_else(|| self.bead_count_unbounded().min(usize::MAX as f64) as usize);
+        let duration: f64 = self.run.phases.iter().map(|p| p.duration_s).sum();
+        let d = &self.dynamics;
+        let largest_step = match d.integrator {
+            Integrator::Overdamped => d.dt_max_s,
+            Integrator::Inertial if d.inertial_dt_s > 0.0 => d.inertial_dt_s,
+            Integrator::Inertial => {
+                let b = &self.beads;
+                let mass = b.density_kg_per_m3 * crate::constants::sphere_volume(b.radius_m);
+                0.1 * (mass / d.contact_stiffness_n_per_m).sqrt()
+            }
+        };
+        RunEstimate {
+            beads,
+            frames: duration / self.run.output_interval_s + 1.0,
+            min_steps: duration / largest_step,
+            memory_bytes: beads as f64 * bytes_per_bead(d.watch_cutoff, self.run.bead_density),
+        }
+    }
+
+    /// Bead count of the random placement in f64 (no overflow for absurd densities or radii).
+    fn bead_count_unbounded(&self) -> f64 {
+        if self.run.bead_count > 0 {
+            return self.run.bead_count as f64;
+        }
+        let (lo, hi) = self.wrapping_box();
+        let v = (hi - lo).element_product();
+        (self.run.bead_density * v / crate::constants::sphere_volume(self.beads.radius_m)).round()
+    }
+
+    /// Checks a dynamic run of `beads` beads (the placement's when `None`) against the limits
+    /// and against `memory_limit_bytes`.
+    pub fn check_run_limits(
+        &self,
+        beads: Option<usize>,
+        memory_limit_bytes: f64,
+    ) -> Result<RunEstimate, LimitError> {
+        let count = match beads {
+            Some(n) => n as f64,
+            None => self.bead_count_unbounded(),
+        };
+        let count_key = match (beads, self.run.bead_count) {
+            (Some(_), _) => "run.positions_csv",
+            (None, 0) => "run.bead_density",
+            (None, _) => "run.bead_count",
+        };
+        if count > MAX_BEADS as f64 {
+            return Err((
+                count_key.into(),
+                format!("gives {count:.3e} beads, more than the limit of {MAX_BEADS}"),
+            ));
+        }
+        let e = self.run_estimate(Some(count as usize));
+        if e.memory_bytes > memory_limit_bytes {
+            return Err((
+                count_key.into(),
+                format!(
+                    "{} beads need about {:.2} GB of memory, more than the {:.2} GB available",
+                    e.beads,
+                    e.memory_bytes / 1e9,
+                    memory_limit_bytes / 1e9
+                ),
+            ));
+        }
+        if e.frames > MAX_FRAMES {
+            return Err((
+                "run.output_interval_s".into(),
+                format!(
+                    "gives {:.3e} frames over the run, more than the limit of {MAX_FRAMES:.0}",
+                    e.frames
+                ),
+            ));
+        }
+        if e.min_steps > MAX_STEPS {
+            let key = match self.dynamics.integrator {
+                Integrator::Overdamped => "dynamics.dt_max_s",
+                Integrator::Inertial => "dynamics.inertial_dt_s",
+            };
+            return Err((
+                key.into(),
+                format!(
+                    "the run needs at least {:.3e} steps (total duration over the largest step), more than the limit of {MAX_STEPS:.0e}",
+                    e.min_steps
+                ),
+            ));
+        }
+        Ok(e)
+    }
+
+    /// Checks the equilibrium study over `curves` force curves against the sample limits;
+    /// returns the samples per curve.
+    pub fn check_equilibrium_limits(&self, curves: usize) -> Result<f64, LimitError> {
+        let per_curve = 0.5 * self.channel.length_m / self.equilibrium.step_m;
+        if per_curve > MAX_CURVE_SAMPLES {
+            return Err((
+                "equilibrium.step_m".into(),
+                format!(
+                    "gives {per_curve:.3e} samples per curve (channel.length_m / 2 / step_m), more than the limit of {MAX_CURVE_SAMPLES:.0e}"
+                ),
+            ));
+        }
+        let total = per_curve * curves as f64;
+        if total > MAX_STUDY_SAMPLES {
+            return Err((
+                "equilibrium.bias_T".into(),
+                format!(
+                    "{curves} curves (susceptibilities × biases) of {per_curve:.0} samples each give {total:.3e} samples, more than the limit of {MAX_STUDY_SAMPLES:.0e}"
+                ),
+            ));
+        }
+        Ok(per_curve)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PLENTY: f64 = 1e12;
+
+    fn key_of(edit: impl FnOnce(&mut Scenario), beads: Option<usize>) -> String {
+        let mut s = Scenario::default();
+        edit(&mut s);
+        s.check_run_limits(beads, PLENTY).unwrap_err().0
+    }
+
+    #[test]
+    fn the_default_run_fits_and_its_estimate_is_counted_by_hand() {
+        let s = Scenario::default();
+        let e = s.check_run_limits(None, PLENTY).unwrap();
+        assert_eq!(e.beads, s.bead_count());
+        // 20.5 s of phases at 0.05 s per frame: 410 frames plus the first.
+        let duration: f64 = s.run.phases.iter().map(|p| p.duration_s).sum();
+        assert_eq!(e.frames, duration / s.run.output_interval_s + 1.0);
+        assert_eq!(e.min_steps, duration / s.dynamics.dt_max_s);
+        assert!(s.check_run_limits(None, 1e3).is_err(), "1 kB is too little");
+    }
+
+    #[test]
+    fn each_limit_names_the_key_that_caused_it() {
+        assert_eq!(
+            key_of(|s| s.run.bead_density = 0.4, Some(2_000_000)),
+            "run.positions_csv"
+        );
+        assert_eq!(
+            key_of(|s| s.beads.radius_m = 1e-9, None),
+            "run.bead_density"
+        );
+        assert_eq!(key_of(|s| s.run.bead_count = 5_000_000, None), "run.bead_count");
+        assert_eq!(
+            key_of(|s| s.run.output_interval_s = 1e-300, None),
+            "run.output_interval_s"
+        );
+        assert_eq!(key_of(|s| s.dynamics.dt_max_s = 1e-12, None), "dynamics.dt_max_s");
+        assert_eq!(
+            key_of(
+                |s| {
+                    s.dynamics.integrator = Integrator::Inertial;
+                    s.dynamics.inertial_dt_s = 1e-300;
+                },
+                None
+            ),
+            "dynamics.inertial_dt_s"
+        );
+        let mut s = Scenario::default();
+        s.equilibrium.step_m = 1e-12;
+        assert_eq!(s.check_equilibrium_limits(1).unwrap_err().0, "equilibrium.step_m");
+        let s = Scenario::default();
+        assert_eq!(
+            s.check_equilibrium_limits(1_000_000).unwrap_err().0,
+            "equilibrium.bias_T"
+        );
+        // Default: 5 mm / 10 µm = 500 samples per curve.
+        assert_eq!(s.check_equilibrium_limits(15).unwrap(), 500.0);
+    }
+}
