@@ -39,14 +39,19 @@ fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
         .map(|r| (DVec3::new(r[0], r[1], r[2]), DVec3::new(r[3], r[4], r[5])))
         .unzip();
     // Coincident: nearer than 1e-12 of the configuration's extent (exactly equal in practice).
-    if let Some(i) = pos.iter().position(|p| p.abs().max_element() > MAX_COORDINATE) {
+    if let Some(i) = pos
+        .iter()
+        .position(|p| p.abs().max_element() > MAX_COORDINATE)
+    {
         return Err(bad(format!(
             "{}:{}: coordinates must lie within ±{MAX_COORDINATE:e}",
             path.display(),
             csv.lines[i]
         )));
     }
-    let (lo, hi) = pos.iter().fold((pos[0], pos[0]), |(a, b), p| (a.min(*p), b.max(*p)));
+    let (lo, hi) = pos
+        .iter()
+        .fold((pos[0], pos[0]), |(a, b), p| (a.min(*p), b.max(*p)));
     let tiny = 1e-12 * (hi - lo).max_element();
     refuse_close_pairs(
         path,

@@ -17,21 +17,25 @@ pub struct Cli {
 pub enum Command {
     /// Dynamic simulation: beads chain up and drift; frames, observables, chains, summary, pictures.
     #[command(
+        allow_negative_numbers = true,
         after_help = "Example:\n  magbeads run --out chip1\n  magbeads run --out dense --set run.bead_density=0.07 --set beads.susceptibility=0.8\n  magbeads run --out chip1 --resume   # continue a stopped run"
     )]
     Run(RunArgs),
     /// Single-bead equilibrium position y0 and drift time on the channel axis.
     #[command(
+        allow_negative_numbers = true,
         after_help = "Example:\n  magbeads equilibrium --chi 0.2,0.4,0.8 --bias 0:1:0.25 --out eq\n  magbeads equilibrium --set fluid.profile=poiseuille --format json"
     )]
     Equilibrium(EquilibriumArgs),
     /// Sample B and its gradient of the scenario's magnet and bias.
     #[command(
+        allow_negative_numbers = true,
         after_help = "Example:\n  magbeads field --point 0,0.003,0\n  magbeads field --line 0,-0.006,0:0,0.006,0:121 --format csv > axis.csv"
     )]
     Field(FieldArgs),
     /// Print the default scenario or check a scenario file.
     #[command(
+        allow_negative_numbers = true,
         after_help = "Example:\n  magbeads scenario --print-default > chip.toml\n  magbeads scenario --check chip.toml --set beads.susceptibility=0.8"
     )]
     Scenario(ScenarioCmdArgs),
@@ -45,11 +49,13 @@ pub enum Command {
 pub enum BenchCommand {
     /// Time the dipolar solvers on an interchange CSV (header x,y,z,mx,my,mz).
     #[command(
+        allow_negative_numbers = true,
         after_help = "Example:\n  magbeads bench generate --count 10000 --seed 1 --out d.csv\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 45.6,45.6,18.2 --solver ewald"
     )]
     Dipoles(BenchDipolesArgs),
     /// Write random non-overlapping unit dipoles as an interchange CSV (input of `bench dipoles`).
     #[command(
+        allow_negative_numbers = true,
         after_help = "Example:\n  magbeads bench generate --count 10000 --seed 1 --out d.csv           # box 1:1:0.4 at phi 0.05\n  magbeads bench generate --count 60 --seed 5 --cubic --out c.csv\n  magbeads bench generate --count 80 --seed 9 --box 20,20,8 --out s.csv\n\nReduced units: sphere diameter 1, |m| = 1. Centres lie in [0.5, L - 0.5] of the box [0, L] and\nare pairwise at least 1 apart, so one file serves open, walled and periodic boundaries.\nA sidecar OUT.json records N, seed, phi, box_lo, box_hi and the generator."
     )]
     Generate(BenchGenerateArgs),

@@ -211,6 +211,69 @@ pub fn points_of(csv: &CsvRows) -> Vec<DVec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// A CSV cell as files hold them: numbers, special values, text, blanks.
+    fn cell() -> impl Strategy<Value = String> {
+        prop_oneof![
+            any::<f64>().prop_map(|v| format!("{v:e}")),
+            (-1e-3f64..1e-3).prop_map(|v| v.to_string()),
+            Just("nan".to_string()),
+            Just("inf".to_string()),
+            Just(String::new()),
+            "[a-z ]{0,6}",
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+        #[test]
+        fn random_csv_files_give_finite_rows_or_an_error_naming_the_file(
+            header in prop_oneof![Just("x,y,z".to_string()), Just("\u{feff}x,y,z".to_string()),
+                Just("z,x,id,y".to_string()), Just("x,y".to_string()), "[a-z,]{0,10}"],
+            rows in proptest::collection::vec(proptest::collection::vec(cell(), 0..5), 0..6),
+            tail in "\\PC{0,20}",
+        ) {
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("p.csv");
+            let mut text = header.clone();
+            text.push('\n');
+            for r in &rows {
+                text.push_str(&r.join(","));
+                text.push('\n');
+            }
+            text.push_str(&tail);
+            std::fs::write(&path, &text).unwrap();
+            match read_csv(&path, &["x", "y", "z"]) {
+                Ok(csv) => {
+                    prop_assert!(!csv.rows.is_empty());
+                    prop_assert_eq!(csv.rows.len(), csv.lines.len());
+                    for r in &csv.rows {
+                        prop_assert_eq!(r.len(), 3);
+                        prop_assert!(r.iter().all(|v| v.is_finite()));
+                    }
+                    let _ = refuse_close_pairs(&path, &csv, 2e-6, "beads", "test");
+                }
+                Err(e) => {
+                    let msg = format!("{e:#}");
+                    prop_assert!(msg.contains("p.csv"), "{}", msg);
+                    prop_assert!(!msg.contains('\n'), "{}", msg);
+                    prop_assert!(e.downcast_ref::<InputError>().is_some());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_byte_order_mark_and_line_numbers_are_handled() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.csv");
+        std::fs::write(&path, "\u{feff}x,y,z\n\n1,2,3\n4,5,6\n").unwrap();
+        let csv = read_csv(&path, &["x", "y", "z"]).unwrap();
+        assert_eq!(csv.lines, vec![3, 4]);
+        assert_eq!(csv.rows[1], vec![4.0, 5.0, 6.0]);
+    }
 
     #[test]
     fn ranges_include_their_end() {

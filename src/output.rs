@@ -14,9 +14,8 @@ impl OutDir {
     /// Creates the folder (and its parents) if needed and checks that it can be written to; a
     /// failure is the user's input error (exit code 2), naming `--out`.
     pub fn create(path: &Path) -> anyhow::Result<OutDir> {
-        let refuse = |what: &str, e: std::io::Error| {
-            bad(format!("--out {}: {what}: {e}", path.display()))
-        };
+        let refuse =
+            |what: &str, e: std::io::Error| bad(format!("--out {}: {what}: {e}", path.display()));
         std::fs::create_dir_all(path).map_err(|e| refuse("cannot create the folder", e))?;
         let probe = path.join(".magbeads-write-test");
         std::fs::write(&probe, b"").map_err(|e| refuse("cannot write into the folder", e))?;

@@ -2,13 +2,15 @@
 //! chain table, summary, pictures, progress, checkpoints and resume.
 
 use crate::cli::RunArgs;
-use crate::input::{bad, load_scenario, memory_limit_bytes, points_of, read_csv, refuse_close_pairs};
+use crate::input::{
+    bad, load_scenario, memory_limit_bytes, points_of, read_csv, refuse_close_pairs,
+};
 use crate::output::OutDir;
 use crate::plot::{draw_scatter, Scatter};
 use crate::vtk::{pvd, vtu, PointArray};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::analysis::{chains, ChainStats, Observables};
-use magbeads_core::dynamics::{Simulation, State};
+use magbeads_core::dynamics::{DynamicsError, Simulation, State};
 use magbeads_core::scenario::{self, Scenario};
 use magbeads_core::DVec3;
 use serde::{Deserialize, Serialize};
@@ -132,8 +134,12 @@ fn read_checkpoint(dir: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
             file.display()
         ))
     })?;
-    let s = scenario::load(&cp.scenario_toml, &format!("{}: scenario_toml", file.display()), &[])
-        .map_err(|e| bad(e.to_string()))?;
+    let s = scenario::load(
+        &cp.scenario_toml,
+        &format!("{}: scenario_toml", file.display()),
+        &[],
+    )
+    .map_err(|e| bad(e.to_string()))?;
     cp.check(&s)
         .map_err(|(field, msg)| bad(format!("{}: {field}: {msg}", file.display())))?;
     Ok((s, cp))
@@ -173,23 +179,30 @@ impl Checkpoint {
             ("state.last_delta", st.last_delta.len(), true),
         ] {
             if len != n && !(optional && len == 0) {
-                return fail(
-                    field,
-                    format!("has {len} entries, state.ids has {n}"),
-                );
+                return fail(field, format!("has {len} entries, state.ids has {n}"));
             }
         }
         if self.rows.len() != self.frames.len() {
             return fail(
                 "rows",
-                format!("{} observables rows for {} frames", self.rows.len(), self.frames.len()),
+                format!(
+                    "{} observables rows for {} frames",
+                    self.rows.len(),
+                    self.frames.len()
+                ),
             );
         }
         if !(st.time_s.is_finite() && st.time_s >= 0.0) {
-            return fail("state.time_s", format!("must be finite and >= 0, got {}", st.time_s));
+            return fail(
+                "state.time_s",
+                format!("must be finite and >= 0, got {}", st.time_s),
+            );
         }
         if !(st.dt_s.is_finite() && st.dt_s > 0.0) {
-            return fail("state.dt_s", format!("must be finite and > 0, got {}", st.dt_s));
+            return fail(
+                "state.dt_s",
+                format!("must be finite and > 0, got {}", st.dt_s),
+            );
         }
         for (field, values) in [
             ("state.pos", &st.pos),
@@ -223,8 +236,13 @@ impl Checkpoint {
 }
 
 /// Writes `summary.json` of a run that failed, with the reason, and returns the error.
-fn failed(out: &OutDir, sim: &Simulation, s: &Scenario, e: impl std::fmt::Display) -> anyhow::Error {
-    let reason = format!("at t = {:e} s: {e}", sim.state.time_s);
+fn failed(out: &OutDir, sim: &Simulation, s: &Scenario, e: DynamicsError) -> anyhow::Error {
+    let reason = match e {
+        DynamicsError::Field(_) | DynamicsError::Induction(_) => {
+            format!("at t = {:e} s: {e}", sim.state.time_s)
+        }
+        DynamicsError::NonFinite { .. } | DynamicsError::StepTooSmall { .. } => e.to_string(),
+    };
     let summary = json!({
         "status": "failed",
         "reason": reason,

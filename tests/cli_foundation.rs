@@ -219,3 +219,33 @@ fn field_on_a_sheet_edge_is_a_clear_error() {
         stderr(&o)
     );
 }
+
+#[test]
+fn negative_numbers_are_option_values() {
+    let o = magbeads(&[
+        "equilibrium",
+        "--chi",
+        "0.4",
+        "--bias",
+        "-0.5:0:0.5",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    let biases: Vec<f64> = v["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["bias_T"].as_f64().unwrap())
+        .collect();
+    assert_eq!(biases, vec![-0.5, 0.0]);
+}
+
+#[test]
+fn scenario_set_alone_checks_the_edited_default() {
+    let o = magbeads(&["scenario", "--set", "beads.susceptibility=0.8"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("susceptibility = 0.8"));
+    assert!(stderr(&o).contains("built-in default scenario: ok"));
+}

@@ -30,7 +30,9 @@ impl CellList {
         // them (counted in f64, so that a tiny cut-off cannot overflow the count).
         let budget = (8 * n + 1024) as f64;
         let cells_along = |c: f64| ((hi - lo) / c).floor() + DVec3::ONE;
-        let mut cell = cutoff.max((hi - lo).max_element() / budget).max(f64::MIN_POSITIVE);
+        let mut cell = cutoff
+            .max((hi - lo).max_element() / budget)
+            .max(f64::MIN_POSITIVE);
         while cells_along(cell).element_product() > budget {
             cell *= 1.5;
         }

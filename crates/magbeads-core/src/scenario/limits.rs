@@ -42,7 +42,8 @@ fn bytes_per_bead(watch_cutoff: f64, phi: f64) -> f64 {
 impl Scenario {
     /// The run's needs, estimated for `beads` beads (the scenario's placement when `None`).
     pub fn run_estimate(&self, beads: Option<usize>) -> RunEstimate {
-        let beads = beads.unwrap_or_else(|| self.bead_count_unbounded().min(usize::MAX as f64) as usize);
+        let beads =
+            beads.unwrap_or_else(|| self.bead_count_unbounded().min(usize::MAX as f64) as usize);
         let duration: f64 = self.run.phases.iter().map(|p| p.duration_s).sum();
         let d = &self.dynamics;
         let largest_step = match d.integrator {
@@ -190,12 +191,18 @@ mod tests {
             key_of(|s| s.beads.radius_m = 1e-9, None),
             "run.bead_density"
         );
-        assert_eq!(key_of(|s| s.run.bead_count = 5_000_000, None), "run.bead_count");
+        assert_eq!(
+            key_of(|s| s.run.bead_count = 5_000_000, None),
+            "run.bead_count"
+        );
         assert_eq!(
             key_of(|s| s.run.output_interval_s = 1e-300, None),
             "run.output_interval_s"
         );
-        assert_eq!(key_of(|s| s.dynamics.dt_max_s = 1e-12, None), "dynamics.dt_max_s");
+        assert_eq!(
+            key_of(|s| s.dynamics.dt_max_s = 1e-12, None),
+            "dynamics.dt_max_s"
+        );
         assert_eq!(
             key_of(
                 |s| {
@@ -208,13 +215,16 @@ mod tests {
         );
         let mut s = Scenario::default();
         s.equilibrium.step_m = 1e-12;
-        assert_eq!(s.check_equilibrium_limits(1).unwrap_err().0, "equilibrium.step_m");
+        assert_eq!(
+            s.check_equilibrium_limits(1).unwrap_err().0,
+            "equilibrium.step_m"
+        );
         let s = Scenario::default();
         assert_eq!(
             s.check_equilibrium_limits(1_000_000).unwrap_err().0,
             "equilibrium.bias_T"
         );
         // Default: 5 mm / 10 µm = 500 samples per curve.
-        assert_eq!(s.check_equilibrium_limits(15).unwrap(), 500.0);
+        assert!((s.check_equilibrium_limits(15).unwrap() - 500.0).abs() < 1e-9);
     }
 }

@@ -224,7 +224,10 @@ pub fn load(text: &str, origin: &str, overrides: &[String]) -> Result<Scenario, 
         let message = if set_keys.is_empty() || origin.starts_with("--set") {
             message
         } else {
-            let edits: Vec<String> = set_keys.iter().map(|(_, ov)| format!("--set {ov}")).collect();
+            let edits: Vec<String> = set_keys
+                .iter()
+                .map(|(_, ov)| format!("--set {ov}"))
+                .collect();
             format!("{message} (with {})", edits.join(", "))
         };
         ScenarioError {
@@ -307,7 +310,10 @@ mod tests {
     fn errors_from_overrides_name_the_override() {
         let e = err("", &["beads.radius_m=1e-3"]);
         assert_eq!(e.key, "channel.width_m");
-        assert!(e.message.ends_with("(with --set beads.radius_m=1e-3)"), "{e}");
+        assert!(
+            e.message.ends_with("(with --set beads.radius_m=1e-3)"),
+            "{e}"
+        );
         let e = err("", &["beads.radius_m=-2"]);
         assert_eq!(e.origin, "--set beads.radius_m=-2");
         let e = err("", &["beads.radius_m"]);

@@ -8,6 +8,8 @@
 
 mod limits;
 mod load;
+#[cfg(test)]
+mod proptests;
 mod validate;
 
 pub use limits::{LimitError, RunEstimate, MAX_BEADS};

@@ -8,9 +8,21 @@ fn fail(key: impl Into<String>, msg: impl Into<String>) -> Check {
     Err((key.into(), msg.into()))
 }
 
-/// A number as a user reads it: plain between 1e-4 and 1e6, in exponent form outside.
+/// A number as a user reads it: plain between 1e-4 and 1e6, in exponent form outside, and a
+/// non-finite value quoted as the user wrote it (`nan`, `inf`).
 pub fn show(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&v.abs()) {
+    if !v.is_finite() {
+        format!(
+            "`{}`",
+            if v.is_nan() {
+                "nan"
+            } else if v > 0.0 {
+                "inf"
+            } else {
+                "-inf"
+            }
+        )
+    } else if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
         format!("{v}")
     } else {
         format!("{v:e}")
@@ -29,7 +41,10 @@ fn non_negative(key: &str, v: f64) -> Check {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        fail(key, format!("must be a finite number >= 0, got {}", show(v)))
+        fail(
+            key,
+            format!("must be a finite number >= 0, got {}", show(v)),
+        )
     }
 }
 
@@ -51,7 +66,10 @@ fn flux(key: &str, v: f64) -> Check {
     } else {
         fail(
             key,
-            format!("must be a finite flux density within ±{MAX_FLUX_T} T, got {}", show(v)),
+            format!(
+                "must be a finite flux density within ±{MAX_FLUX_T} T, got {}",
+                show(v)
+            ),
         )
     }
 }
@@ -89,7 +107,10 @@ fn within3(key: &str, v: &[f64; 3], limit: f64) -> Check {
 fn susceptibility(key: &str, v: f64) -> Check {
     non_negative(key, v)?;
     if v > MAX_SUSCEPTIBILITY {
-        return fail(key, format!("must be at most {MAX_SUSCEPTIBILITY:e}, got {}", show(v)));
+        return fail(
+            key,
+            format!("must be at most {MAX_SUSCEPTIBILITY:e}, got {}", show(v)),
+        );
     }
     Ok(())
 }
@@ -102,7 +123,10 @@ fn short_list(key: &str, len: usize) -> Check {
     if len <= MAX_LIST {
         Ok(())
     } else {
-        fail(key, format!("has {len} entries, more than the limit of {MAX_LIST}"))
+        fail(
+            key,
+            format!("has {len} entries, more than the limit of {MAX_LIST}"),
+        )
     }
 }
 
@@ -128,7 +152,10 @@ impl Scenario {
             ("channel.height_m", c.height_m),
         ] {
             if v > MAX_CHANNEL_M {
-                return fail(key, format!("must be at most {MAX_CHANNEL_M} m, got {}", show(v)));
+                return fail(
+                    key,
+                    format!("must be at most {MAX_CHANNEL_M} m, got {}", show(v)),
+                );
             }
         }
 
@@ -269,7 +296,10 @@ impl Scenario {
         if d.near_cutoff.is_nan() || d.near_cutoff < 2.0 {
             return fail(
                 "dynamics.near_cutoff",
-                format!("must be at least 2 radii (contact), got {}", show(d.near_cutoff)),
+                format!(
+                    "must be at least 2 radii (contact), got {}",
+                    show(d.near_cutoff)
+                ),
             );
         }
         if d.watch_cutoff.is_nan() || d.watch_cutoff < d.near_cutoff {
