@@ -1,7 +1,8 @@
 //! Exact O(N²) dipolar sum, open boundaries. Every unordered pair is computed once (Newton's
 //! third law): the particles are cut into blocks, the upper triangle of block pairs is shared
-//! among parallel tasks (rayon), each task adds the partner's share into its own accumulator
-//! arrays, and the arrays are summed at the end. The inner loop runs over `LANES` sources at a
+//! among a fixed number of parallel tasks (rayon), each task adds the partner's share into its
+//! own accumulator arrays, and the arrays are summed at the end in task order: the result does
+//! not depend on the number of threads. The inner loop runs over `LANES` sources at a
 //! time without branches, so that it vectorises.
 
 use super::DipoleOutput;
@@ -14,8 +15,11 @@ const BLOCK: usize = 256;
 /// Fewest particles per block (smaller systems get smaller blocks, so that every thread has
 /// several block rows to work on).
 const MIN_BLOCK: usize = 32;
-/// Parallel tasks per thread, for load balance on a noisy machine.
-const TASKS_PER_THREAD: usize = 4;
+/// Parallel tasks, a fixed number whatever the thread count: each task's rows, and the order in
+/// which the tasks' partial sums are added, then depend only on the particles, so the result is
+/// bit for bit the same on any number of threads (and there are tasks enough to balance the
+/// load of up to 16 threads).
+const TASKS: usize = 32;
 
 /// Width of the per-lane accumulators: f64 sums cannot be reordered by the compiler, so the
 /// inner loop keeps `LANES` independent partial sums that map onto SIMD registers.
@@ -323,7 +327,7 @@ impl DirectSum {
     fn sweep(&mut self, pos: &[DVec3], mom: &[DVec3], with_force: bool) -> usize {
         self.soa.load(pos, mom);
         let ns = self.soa.len();
-        let tasks = rayon::current_num_threads() * TASKS_PER_THREAD;
+        let tasks = TASKS;
         let bs = (ns / (2 * tasks))
             .next_multiple_of(LANES)
             .clamp(MIN_BLOCK, BLOCK);
@@ -412,6 +416,30 @@ pub(crate) mod tests {
             .map(|_| DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5))
             .collect();
         (pos, mom)
+    }
+
+    #[test]
+    fn the_result_is_bitwise_the_same_on_one_two_and_five_threads() {
+        let (pos, mom) = random_config(2000, 11);
+        let results: Vec<DipoleOutput> = [1, 2, 5]
+            .iter()
+            .map(|&threads| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut out = DipoleOutput::default();
+                    DirectSum::new(1.0).compute(&pos, &mom, &mut out);
+                    out
+                })
+            })
+            .collect();
+        for r in &results[1..] {
+            assert_eq!(r.force, results[0].force);
+            assert_eq!(r.field, results[0].field);
+            assert_eq!(r.energy.to_bits(), results[0].energy.to_bits());
+        }
     }
 
     #[test]

@@ -340,3 +340,99 @@ fn friction_between_beads_is_equal_and_opposite_and_tangential() {
     );
     assert!(slide.y < 0.0 && slide.x.abs() < 1e-9 * normal);
 }
+
+/// The golden runs: the default scenario, and a small one with friction, gravity, the inertial
+/// integrator off and a bias step; 100 steps each.
+fn golden_runs() -> Vec<(&'static str, Scenario)> {
+    let mut rough = Scenario::default();
+    rough.run.bead_count = 60;
+    rough.run.box_y_m = [-15e-6, 15e-6];
+    rough.dynamics.friction_coefficient = 0.3;
+    rough.dynamics.gravity = true;
+    rough.magnet.bias_t = [0.0, 0.0, 0.3];
+    vec![
+        ("default", Scenario::default()),
+        ("friction_gravity", rough),
+    ]
+}
+
+/// State after 100 steps as CSV: a header line of time, step and counters, then one row per
+/// bead (id, position in m, moment in A·m²), in full precision.
+fn golden_text(s: &Scenario) -> String {
+    let mut sim = s.simulation(s.random_positions().unwrap());
+    for _ in 0..100 {
+        sim.step(f64::INFINITY).unwrap();
+    }
+    let st = &sim.state;
+    let mut out = format!(
+        "time_s={:?},dt_s={:?},steps={},rejected={},induction_iterations={}\nid,x,y,z,mx,my,mz\n",
+        st.time_s, st.dt_s, st.steps, st.rejected, st.induction_iterations
+    );
+    for i in 0..st.pos.len() {
+        let (p, m) = (st.pos[i], st.moment[i]);
+        out.push_str(&format!(
+            "{},{:?},{:?},{:?},{:?},{:?},{:?}\n",
+            st.ids[i], p.x, p.y, p.z, m.x, m.y, m.z
+        ));
+    }
+    out
+}
+
+/// The golden files were written by the code before the force terms and particle species were
+/// introduced (`MAGBEADS_WRITE_GOLDEN=1` writes them); the model must reproduce them to 1e-12
+/// relative (positions to 1e-12 of the channel height, moments to 1e-12 of the largest moment).
+#[test]
+fn the_first_100_steps_match_the_golden_files() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    for (name, s) in golden_runs() {
+        let path = dir.join(format!("golden_{name}_100_steps.csv"));
+        let text = golden_text(&s);
+        if std::env::var_os("MAGBEADS_WRITE_GOLDEN").is_some() {
+            std::fs::write(&path, &text).unwrap();
+            continue;
+        }
+        let want = std::fs::read_to_string(&path).expect("golden file");
+        let (mut got_lines, mut want_lines) = (text.lines(), want.lines());
+        let numbers = |l: &str| -> Vec<f64> {
+            l.split([',', '='])
+                .filter_map(|t| t.parse::<f64>().ok())
+                .collect()
+        };
+        let (g, w) = (
+            numbers(got_lines.next().unwrap()),
+            numbers(want_lines.next().unwrap()),
+        );
+        assert_eq!(g.len(), w.len());
+        for (a, b) in g.iter().zip(&w) {
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs(),
+                "{name}: header {g:?} vs {w:?}"
+            );
+        }
+        let rows = |l: std::str::Lines| -> Vec<Vec<f64>> { l.skip(1).map(numbers).collect() };
+        let (g, w) = (rows(got_lines), rows(want_lines));
+        assert_eq!(g.len(), w.len(), "{name}: bead count");
+        let m_max = w
+            .iter()
+            .map(|r| r[4].abs().max(r[5].abs()).max(r[6].abs()))
+            .fold(0.0, f64::max);
+        let h = s.channel.height_m;
+        for (a, b) in g.iter().zip(&w) {
+            assert_eq!(a[0], b[0], "{name}: ids");
+            for k in 1..4 {
+                assert!(
+                    (a[k] - b[k]).abs() <= 1e-12 * h,
+                    "{name}: bead {} position {a:?} vs {b:?}",
+                    b[0]
+                );
+            }
+            for k in 4..7 {
+                assert!(
+                    (a[k] - b[k]).abs() <= 1e-12 * m_max,
+                    "{name}: bead {} moment {a:?} vs {b:?}",
+                    b[0]
+                );
+            }
+        }
+    }
+}
