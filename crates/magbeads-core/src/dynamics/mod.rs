@@ -1,8 +1,9 @@
 //! Stage 4 — forces and integration: overdamped bead dynamics in physical time.
 //!
 //! Each step runs the stages in a fixed order, each with a timer: neighbours (Verlet list) →
-//! fields (magnet + bias at every bead) → moments (mutual induction) → forces (gradient,
-//! dipolar through the [`DipoleSolver`], contacts, walls, drag, optional gravity) → integrate.
+//! fields (magnet + bias at every bead) → moments (mutual induction) → forces (the list of
+//! [`forces::ForceTerm`]s: gradient, dipolar through the [`DipoleSolver`], walls, optional
+//! gravity, contacts) → drag (the velocity u + F/ζ) → integrate.
 //!
 //! Integrator (design note in `docs/INTEGRATOR.md`): inertialess v = u + F/ζ, advanced by a
 //! linearly implicit (Rosenbrock–Euler) step (I − dt/ζ·J) Δ = dt·v, where J is the sparse Jacobian
@@ -13,6 +14,7 @@
 //! motion relative to the median bead, the overlap — never by the common drift of the array.
 
 pub mod closing;
+pub mod forces;
 pub mod friction;
 pub mod implicit;
 mod inertial;
@@ -31,10 +33,6 @@ use glam::DVec3;
 use near::{Jacobian, Walls};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-
-/// Largest dt·S/ζ (S a pair's dipolar stiffness) at which a pair not in contact stays explicit;
-/// explicit Euler of a stable mode oscillates above 1 and diverges above 2.
-const EXPLICIT_LIMIT: f64 = 0.5;
 
 /// Settings of the integrator and the contact model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -275,6 +273,8 @@ pub struct Simulation {
     pub mass: f64,
     /// Buoyant weight along z, N (zero without gravity).
     pub weight: DVec3,
+    /// The force terms, run in this order by [`Simulation::evaluate`].
+    pub terms: Vec<Box<dyn forces::ForceTerm>>,
     /// Dipolar solver.
     pub solver: DipoleSolver,
     /// How the dipolar solver is chosen and tuned.
@@ -298,6 +298,7 @@ pub struct Simulation {
     pub limiter: &'static str,
     cells: neighbors::VerletList,
     jac: Jacobian,
+    pair_blocks: forces::PairBlocks,
     rhs: Vec<DVec3>,
     delta: Vec<DVec3>,
     cg: implicit::CgWorkspace,
@@ -306,8 +307,7 @@ pub struct Simulation {
     near_pairs: Vec<(u32, u32)>,
     moment_before: Vec<DVec3>,
     induction_ws: mutual::InductionWorkspace,
-    /// Per-bead scratch: moment magnitudes in `evaluate`, displacement components in the step
-    /// control.
+    /// Per-bead scratch: displacement components in the step control.
     scratch: Vec<f64>,
 }
 
@@ -360,6 +360,7 @@ impl Simulation {
             radius,
             mass,
             weight,
+            terms: forces::standard_terms(weight),
             solver,
             dipoles,
             solver_report: SolverReport::default(),
@@ -372,6 +373,7 @@ impl Simulation {
             limiter: "none",
             cells: neighbors::VerletList::default(),
             jac: Jacobian::default(),
+            pair_blocks: forces::PairBlocks::default(),
             rhs: Vec::new(),
             delta: Vec::new(),
             cg: implicit::CgWorkspace::default(),
@@ -523,87 +525,37 @@ impl Simulation {
         if !e.induction.forces {
             self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
         }
-        let k = self.settings.contact_stiffness_n_per_m;
         let zeta = self.flow.friction(a);
         e.force.clear();
+        e.force.resize(n, DVec3::ZERO);
         e.velocity.clear();
         self.jac.reset(n);
-        let mu = self.settings.friction_coefficient;
         self.contacts.clear();
-        for i in 0..n {
-            let (mut fw, mut jw) = self.walls.force(k, a, s.pos[i]);
-            if mu > 0.0 {
-                for (w, normal, overlap) in self.walls.contacts(a, s.pos[i]) {
-                    let key = (s.ids[i], friction::WALL_KEY + w);
-                    let s0 = friction::spring_of(&s.tangential_springs, key);
-                    let c = friction::Contact::new(i, None, i, key, normal, s0, k * overlap, k, mu);
-                    fw += c.force(k);
-                    if !c.sliding {
-                        jw += friction::tangential_block(k, normal);
-                    }
-                    self.contacts.push(c);
-                }
-            }
-            e.force.push(
-                e.samples[i].gradient_force(s.moment[i]) + e.dipoles.force[i] + fw + self.weight,
-            );
-            self.jac.diagonal[i] = jw;
+        self.pair_blocks.clear();
+        let input = forces::ForceInput {
+            pos: &s.pos,
+            ids: &s.ids,
+            moment: &s.moment,
+            samples: &e.samples,
+            dipoles: &e.dipoles,
+            pairs: &self.pairs,
+            walls: &self.walls,
+            radius: a,
+            zeta,
+            dt: s.dt_s,
+            settings: &self.settings,
+            springs: &s.tangential_springs,
+        };
+        let mut output = forces::ForceOutput {
+            force: &mut e.force,
+            diagonal: &mut self.jac.diagonal,
+            blocks: &mut self.pair_blocks,
+            contacts: &mut self.contacts,
+        };
+        for term in self.terms.iter_mut() {
+            term.add(&input, &mut output);
         }
-        let prefactor = crate::constants::MU0_OVER_4PI;
-        // A pair not in contact is implicit only when its dipolar stiffness (at most
-        // 24k|m_i||m_j|/r⁵, the axial one of aligned dipoles) would make an explicit step of
-        // the proposed size unstable or oscillating: dt·S/ζ > EXPLICIT_LIMIT.
-        let stiff = EXPLICIT_LIMIT * zeta / s.dt_s;
-        self.scratch.clear();
-        self.scratch.extend(s.moment.iter().map(|m| m.length()));
-        let moment_size = &self.scratch;
-        for &(i, j) in &self.pairs {
-            let (iu, ju) = (i as usize, j as usize);
-            let r = s.pos[iu] - s.pos[ju];
-            let d2 = r.length_squared();
-            if d2 >= 4.0 * a * a {
-                let bound =
-                    24.0 * prefactor * moment_size[iu] * moment_size[ju] / (d2 * d2 * d2.sqrt());
-                if bound < stiff {
-                    continue;
-                }
-            }
-            let mut block = near::dipole_block(prefactor, r, s.moment[iu], s.moment[ju]);
-            let mut tangential = glam::DMat3::ZERO;
-            if d2 < 4.0 * a * a {
-                let f = near::contact_force(k, r, 2.0 * a);
-                e.force[iu] += f;
-                e.force[ju] -= f;
-                block += near::contact_block(k, r);
-                if mu > 0.0 {
-                    let (normal, key) = (r / d2.sqrt(), (s.ids[iu], s.ids[ju]));
-                    let s0 = friction::spring_of(&s.tangential_springs, key);
-                    let index = self.jac.pairs.len();
-                    let c = friction::Contact::new(
-                        iu,
-                        Some(ju),
-                        index,
-                        key,
-                        normal,
-                        s0,
-                        f.length(),
-                        k,
-                        mu,
-                    );
-                    e.force[iu] += c.force(k);
-                    e.force[ju] -= c.force(k);
-                    if !c.sliding {
-                        tangential = friction::tangential_block(k, normal);
-                    }
-                    self.contacts.push(c);
-                }
-            }
-            // The tangential spring (negative semi-definite) outside the stable part, so that
-            // a contact that starts to slide can take it out again.
-            self.jac
-                .pairs
-                .push((i, j, near::stable_part(block) + tangential));
-        }
+        self.pair_blocks.assemble(&mut self.jac, &mut self.contacts);
         if self.settings.integrator == Integrator::Inertial && s.velocity.len() == n {
             e.velocity.extend_from_slice(&s.velocity);
         } else {

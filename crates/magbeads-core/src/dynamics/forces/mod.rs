@@ -1,0 +1,176 @@
+//! The force terms of an evaluation, one small type each, run by `Simulation::evaluate` in a
+//! fixed order: gradient (magnet), dipolar, walls (with their Coulomb friction), weight, bead
+//! contacts (with their friction), bonds. Each adds its forces (N) into the per-particle sum
+//! and, if it is stiff, its 3×3 Jacobian blocks ∂F/∂r (N/m) for the implicit step: per-particle
+//! diagonal blocks, and per-pair blocks collected in a [`PairBlocks`] list that is merged into
+//! the Jacobian in pair order after the last term. A new term is one more type and one more
+//! entry in the list; no other term changes.
+
+mod contacts;
+mod dipolar;
+mod gradient;
+mod walls;
+mod weight;
+
+pub use contacts::Contacts;
+pub use dipolar::{Dipolar, DipolarStiffness};
+pub use gradient::Gradient;
+pub use walls::WallContacts;
+pub use weight::Weight;
+
+use super::friction::{Contact, Spring};
+use super::near::{self, Jacobian, Walls};
+use super::DynamicsSettings;
+use crate::dipole::DipoleOutput;
+use crate::field::FieldSample;
+use glam::{DMat3, DVec3};
+
+/// What a force term reads: the particles, the fields and moments of this evaluation, the
+/// neighbour pairs, and the settings.
+pub struct ForceInput<'a> {
+    /// Particle centres, m.
+    pub pos: &'a [DVec3],
+    /// Stable particle ids.
+    pub ids: &'a [u32],
+    /// Moments, A·m².
+    pub moment: &'a [DVec3],
+    /// Applied field and gradient at each particle.
+    pub samples: &'a [FieldSample],
+    /// Dipolar field, force and torque of the particles on each other.
+    pub dipoles: &'a DipoleOutput,
+    /// Pairs (i < j) within the watch cut-off, sorted.
+    pub pairs: &'a [(u32, u32)],
+    /// Channel walls.
+    pub walls: &'a Walls,
+    /// Bead radius, m.
+    pub radius: f64,
+    /// Friction coefficient ζ of a bead, N·s/m.
+    pub zeta: f64,
+    /// The step the implicit solve will try, s.
+    pub dt: f64,
+    /// Integrator and contact settings.
+    pub settings: &'a DynamicsSettings,
+    /// Tangential springs of the frictional contacts after the last step, sorted by key.
+    pub springs: &'a [Spring],
+}
+
+/// Where a force term writes.
+pub struct ForceOutput<'a> {
+    /// Force on each particle, N (summed over the terms).
+    pub force: &'a mut [DVec3],
+    /// Diagonal Jacobian blocks ∂F_i/∂r_i of one-particle terms (walls), N/m.
+    pub diagonal: &'a mut [DMat3],
+    /// Pair Jacobian blocks.
+    pub blocks: &'a mut PairBlocks,
+    /// Frictional contacts (walls and pairs), for the friction active set of the step.
+    pub contacts: &'a mut Vec<Contact>,
+}
+
+/// One physical force of the model.
+pub trait ForceTerm: Send + Sync + std::fmt::Debug {
+    /// Short name, for timers and messages.
+    fn name(&self) -> &'static str;
+    /// Adds this term's forces and stiff Jacobian blocks at the state of `input`.
+    fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>);
+}
+
+/// The terms of a bead suspension in this order (its weight, N, only when non-zero).
+pub fn standard_terms(weight: DVec3) -> Vec<Box<dyn ForceTerm>> {
+    let mut terms: Vec<Box<dyn ForceTerm>> = vec![
+        Box::new(Gradient),
+        Box::new(Dipolar),
+        Box::new(WallContacts),
+    ];
+    if weight != DVec3::ZERO {
+        terms.push(Box::new(Weight(weight)));
+    }
+    terms.push(Box::new(DipolarStiffness::default()));
+    terms.push(Box::new(Contacts));
+    terms
+}
+
+/// One contribution to the Jacobian block of a pair.
+#[derive(Clone, Copy, Debug)]
+struct PairEntry {
+    i: u32,
+    j: u32,
+    /// Order of arrival, so that contributions to a block are summed in term order.
+    seq: u32,
+    /// Part of the block whose stable (positive semi-definite) part is taken, or added as is.
+    projected: bool,
+    block: DMat3,
+}
+
+/// Jacobian blocks of pairs as the terms add them, merged per pair after the last term: the
+/// stable part of the sum of the projected contributions plus the other contributions (the
+/// tangential springs of friction, which a sliding contact must be able to take out again).
+#[derive(Clone, Debug, Default)]
+pub struct PairBlocks {
+    entries: Vec<PairEntry>,
+}
+
+impl PairBlocks {
+    /// Forgets every block.
+    pub fn clear(&mut self) {
+        self.entries.clear();
+    }
+
+    fn push(&mut self, i: u32, j: u32, projected: bool, block: DMat3) {
+        let seq = self.entries.len() as u32;
+        self.entries.push(PairEntry {
+            i,
+            j,
+            seq,
+            projected,
+            block,
+        });
+    }
+
+    /// Adds `block` = ∂F_i/∂r_i of a pair force (i < j), whose stable part enters the Jacobian.
+    pub fn add(&mut self, i: u32, j: u32, block: DMat3) {
+        self.push(i, j, true, block);
+    }
+
+    /// Adds `block` to the pair's Jacobian block as it is (outside the stable part).
+    pub fn add_unprojected(&mut self, i: u32, j: u32, block: DMat3) {
+        self.push(i, j, false, block);
+    }
+
+    /// Merges the blocks into `jac.pairs` in (i, j) order, and points each pair contact of
+    /// `contacts` at its block there.
+    pub fn assemble(&mut self, jac: &mut Jacobian, contacts: &mut [Contact]) {
+        self.entries.sort_unstable_by_key(|e| (e.i, e.j, e.seq));
+        let mut k = 0;
+        while k < self.entries.len() {
+            let (i, j) = (self.entries[k].i, self.entries[k].j);
+            let (mut raw, mut extra, mut any_raw) = (DMat3::ZERO, DMat3::ZERO, false);
+            let mut first = true;
+            while k < self.entries.len() && (self.entries[k].i, self.entries[k].j) == (i, j) {
+                let e = &self.entries[k];
+                if e.projected {
+                    raw = if first { e.block } else { raw + e.block };
+                    first = false;
+                    any_raw = true;
+                } else {
+                    extra += e.block;
+                }
+                k += 1;
+            }
+            let block = if any_raw {
+                near::stable_part(raw) + extra
+            } else {
+                extra
+            };
+            jac.pairs.push((i, j, block));
+        }
+        for c in contacts.iter_mut() {
+            if let Some(j) = c.j {
+                let key = (c.i as u32, j as u32);
+                c.block = jac
+                    .pairs
+                    .binary_search_by(|p| (p.0, p.1).cmp(&key))
+                    .expect("a pair contact adds a block");
+            }
+        }
+    }
+}
