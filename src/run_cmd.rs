@@ -174,6 +174,7 @@ impl Checkpoint {
         for (field, len, optional) in [
             ("state.pos", st.pos.len(), false),
             ("state.moment", st.moment.len(), false),
+            ("state.species", st.species.len(), false),
             ("state.velocity", st.velocity.len(), true),
             ("state.moment_rate", st.moment_rate.len(), true),
             ("state.last_delta", st.last_delta.len(), true),
@@ -181,6 +182,16 @@ impl Checkpoint {
             if len != n && !(optional && len == 0) {
                 return fail(field, format!("has {len} entries, state.ids has {n}"));
             }
+        }
+        // The scenario of a run has one species, the beads.
+        if let Some(i) = st.species.iter().position(|&k| k != 0) {
+            return fail(
+                "state.species",
+                format!(
+                    "entry {i} names species {}, the scenario has only the beads (0)",
+                    st.species[i]
+                ),
+            );
         }
         if self.rows.len() != self.frames.len() {
             return fail(
@@ -400,7 +411,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
             let stats = chains(
                 &sim.state.pos,
-                sim.radius,
+                sim.bead_radius(),
                 sim.walls.half_height,
                 &sim.pairs,
             );
@@ -441,7 +452,7 @@ fn write_frame(
 ) -> anyhow::Result<(Observables, ChainStats)> {
     let stats = chains(
         &sim.state.pos,
-        sim.radius,
+        sim.bead_radius(),
         0.5 * s.channel.height_m,
         &sim.pairs,
     );
@@ -456,13 +467,17 @@ fn write_frame(
     let v3 = |v: &[DVec3]| v.iter().map(|x| x.to_array()).collect::<Vec<_>>();
     let e = &sim.eval;
     let drag: Vec<DVec3> = (0..n)
-        .map(|i| (sim.flow.velocity(sim.state.pos[i]) - e.velocity[i]) * sim.friction())
+        .map(|i| (sim.flow.velocity(sim.state.pos[i]) - e.velocity[i]) * sim.friction_of(i))
         .collect();
     let name = format!("frames/frame_{:06}.vtu", frames.len());
     let text = vtu(
         &v3(&sim.state.pos),
         &[
-            PointArray::Scalar("radius_m", vec![sim.radius; n]),
+            PointArray::Scalar("radius_m", (0..n).map(|i| sim.radius_of(i)).collect()),
+            PointArray::Int(
+                "species",
+                sim.state.species.iter().map(|&k| k as i32).collect(),
+            ),
             PointArray::Vector("moment_A_m2", v3(&sim.state.moment)),
             PointArray::Vector("force_N", v3(&e.force)),
             PointArray::Vector("drag_N", v3(&drag)),

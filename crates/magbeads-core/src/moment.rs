@@ -125,6 +125,33 @@ impl MomentLaw {
     pub fn saturation_moment(&self) -> f64 {
         self.volume * self.saturation / MU0
     }
+
+    /// The law of a non-magnetic particle: no moment in any field.
+    pub fn non_magnetic() -> Self {
+        MomentLaw {
+            volume: 0.0,
+            chi: 0.0,
+            saturation: 1.0,
+            model: Saturation::Clip,
+            demagnetization: false,
+        }
+    }
+}
+
+/// The moment laws of a set of particles: one law per species, and each particle's species.
+#[derive(Clone, Copy, Debug)]
+pub struct Materials<'a> {
+    /// Law of each species.
+    pub laws: &'a [MomentLaw],
+    /// Species of each particle (index into `laws`).
+    pub kind: &'a [u16],
+}
+
+impl Materials<'_> {
+    /// Moment of particle `i` in the local field `b` (T), A·m².
+    pub fn moment(&self, i: usize, b: DVec3) -> DVec3 {
+        self.laws[self.kind[i] as usize].moment(b)
+    }
 }
 
 #[cfg(test)]

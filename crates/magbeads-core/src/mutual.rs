@@ -11,7 +11,7 @@
 //! Picard to 2–3 per solve.
 
 use crate::dipole::DipoleSolver;
-use crate::moment::MomentLaw;
+use crate::moment::Materials;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -122,7 +122,7 @@ impl Divergence {
 /// One relaxed Picard update m ← m + ω(M(B_ext + B) − m) with `field(i)` the beads' field at
 /// bead i; returns the relative change max |Δm| / max |m|.
 fn update(
-    law: &MomentLaw,
+    law: Materials<'_>,
     omega: f64,
     b_ext: &[DVec3],
     field: impl Fn(usize) -> DVec3,
@@ -130,7 +130,7 @@ fn update(
 ) -> f64 {
     let (mut dmax, mut mmax) = (0.0f64, 0.0f64);
     for i in 0..moments.len() {
-        let target = law.moment(b_ext[i] + field(i));
+        let target = law.moment(i, b_ext[i] + field(i));
         let new = moments[i] + omega * (target - moments[i]);
         dmax = dmax.max((new - moments[i]).length());
         mmax = mmax.max(new.length());
@@ -154,7 +154,7 @@ pub struct InductionWorkspace {
 /// The relaxed Picard update m + ω(M(B_ext + B) − m) into `next`, without applying it; returns
 /// the relative change max |Δm| / max |m_next|.
 fn propose(
-    law: &MomentLaw,
+    law: Materials<'_>,
     omega: f64,
     b_ext: &[DVec3],
     field: &[DVec3],
@@ -186,7 +186,7 @@ fn near_field(prefactor: f64, pos: &[DVec3], m: &[DVec3], pairs: &[(u32, u32)], 
 #[allow(clippy::too_many_arguments)]
 pub fn solve(
     solver: &mut DipoleSolver,
-    law: &MomentLaw,
+    law: Materials<'_>,
     settings: &InductionSettings,
     pos: &[DVec3],
     b_ext: &[DVec3],
@@ -199,8 +199,8 @@ pub fn solve(
     let n = pos.len();
     moments.resize(n, DVec3::ZERO);
     if !settings.enabled || n < 2 {
-        for (m, b) in moments.iter_mut().zip(b_ext) {
-            *m = law.moment(*b);
+        for (i, (m, b)) in moments.iter_mut().zip(b_ext).enumerate() {
+            *m = law.moment(i, *b);
         }
         return Ok(InductionReport::default());
     }
@@ -267,7 +267,7 @@ mod tests {
     use super::*;
     use crate::constants::MU0_OVER_4PI;
     use crate::dipole::{DipoleOutput, DirectSum};
-    use crate::moment::Saturation;
+    use crate::moment::{MomentLaw, Saturation};
 
     fn run(
         chi: f64,
@@ -283,9 +283,14 @@ mod tests {
             tolerance: 1e-10,
             ..InductionSettings::default()
         };
+        let kind = vec![0u16; pos.len()];
+        let materials = Materials {
+            laws: &[law],
+            kind: &kind,
+        };
         let r = solve(
             &mut solver,
-            &law,
+            materials,
             &settings,
             pos,
             &b_ext,
@@ -371,9 +376,14 @@ mod tests {
                 tolerance,
                 ..InductionSettings::default()
             };
+            let kind = vec![0u16; pos.len()];
+            let materials = Materials {
+                laws: std::slice::from_ref(&law),
+                kind: &kind,
+            };
             let r = solve(
                 &mut solver,
-                &law,
+                materials,
                 &settings,
                 &pos,
                 &b_ext,

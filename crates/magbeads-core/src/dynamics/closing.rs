@@ -6,6 +6,7 @@
 //! no longer changes.
 
 use super::near::{Jacobian, Walls};
+use super::species::{pair_stiffness, Columns};
 use glam::{DMat3, DVec3};
 
 /// A contact open at the start of a step and predicted closed at its end.
@@ -49,20 +50,21 @@ impl ClosingSet {
     }
 
     /// Predicts the contacts open at `pos` and closed at `pos + delta` (pairs from `pairs`,
-    /// contact distance 2a) and returns whether that differs from the current set; if so the
-    /// prediction becomes the current set.
+    /// contact at the sum of the `radius` of both, m) and returns whether that differs from the
+    /// current set; if so the prediction becomes the current set.
     pub fn update(
         &mut self,
         pos: &[DVec3],
         delta: &[DVec3],
         pairs: &[(u32, u32)],
         walls: &Walls,
-        a: f64,
+        radius: &[f64],
     ) -> bool {
         self.next.clear();
-        let contact2 = 4.0 * a * a;
         for &(i, j) in pairs {
             let (iu, ju) = (i as usize, j as usize);
+            let contact = radius[iu] + radius[ju];
+            let contact2 = contact * contact;
             let r = pos[iu] - pos[ju];
             if r.length_squared() >= contact2
                 && (r + delta[iu] - delta[ju]).length_squared() < contact2
@@ -71,6 +73,7 @@ impl ClosingSet {
             }
         }
         for (i, (p, d)) in pos.iter().zip(delta).enumerate() {
+            let a = radius[i];
             for axis in [0, 2] {
                 for sign in [1.0, -1.0] {
                     if wall_penetration(walls, a, *p, axis, sign) <= 0.0
@@ -89,34 +92,36 @@ impl ClosingSet {
     }
 
     /// Puts the springs of the current set into `jac` (replacing an earlier set) and adds
-    /// `c` times their extended forces at `pos` to `rhs` (c = dt/ζ, m/N).
-    #[allow(clippy::too_many_arguments)]
+    /// each particle's mobility `c[i]` = dt/ζ_i (m/N) times their extended forces at `pos` to
+    /// `rhs`; radii and contact stiffnesses from `columns`.
     pub fn apply(
         &mut self,
         pos: &[DVec3],
-        k: f64,
-        a: f64,
+        columns: &Columns,
         walls: &Walls,
-        c: f64,
+        c: &[f64],
         jac: &mut Jacobian,
         rhs: &mut [DVec3],
     ) {
         self.restore(jac);
+        let (radius, stiffness) = (&columns.radius, &columns.stiffness);
         for &contact in &self.set {
             match contact {
                 Closing::Pair(i, j) => {
                     let (iu, ju) = (i as usize, j as usize);
+                    let k = pair_stiffness(stiffness[iu], stiffness[ju]);
                     let r = pos[iu] - pos[ju];
                     let d = r.length();
-                    let f = k * (2.0 * a - d) * r / d;
-                    rhs[iu] += c * f;
-                    rhs[ju] -= c * f;
+                    let f = k * (radius[iu] + radius[ju] - d) * r / d;
+                    rhs[iu] += c[iu] * f;
+                    rhs[ju] -= c[ju] * f;
                     jac.pairs.push((i, j, super::near::contact_block(k, r)));
                 }
                 Closing::Wall(i, axis, sign) => {
                     let iu = i as usize;
-                    let over = wall_penetration(walls, a, pos[iu], axis, sign);
-                    rhs[iu][axis] -= c * sign * k * over;
+                    let k = stiffness[iu];
+                    let over = wall_penetration(walls, radius[iu], pos[iu], axis, sign);
+                    rhs[iu][axis] -= c[iu] * sign * k * over;
                     self.saved_diagonal.push((i, jac.diagonal[iu]));
                     let mut e = DVec3::ZERO;
                     e[axis] = k;
@@ -153,7 +158,8 @@ mod tests {
     use crate::dynamics::implicit::{solve_blocks, CgWorkspace};
 
     /// Solve → predict → solve until the closing set stops changing (at most 4 solves), as a
-    /// step does; `free` are the displacements without springs (v·dt), `c` = dt/ζ.
+    /// step does; `free` are the displacements without springs (v·dt), `c` = dt/ζ, for beads
+    /// of radius `a` and stiffness `k`.
     fn solve_with_set(
         pos: &[DVec3],
         free: &[DVec3],
@@ -162,13 +168,20 @@ mod tests {
         jac: &mut Jacobian,
         set: &mut ClosingSet,
     ) -> Vec<DVec3> {
+        let n = pos.len();
+        let columns = Columns {
+            radius: vec![a; n],
+            stiffness: vec![k; n],
+            ..Columns::default()
+        };
+        let c = vec![c; n];
         set.start(jac);
         let (mut delta, mut ws) = (Vec::new(), CgWorkspace::default());
         for _ in 0..4 {
             let mut rhs = free.to_vec();
-            set.apply(pos, k, a, walls, c, jac, &mut rhs);
-            solve_blocks(jac, c, &rhs, &mut delta, &mut ws, 1e-12, 100).unwrap();
-            if !set.update(pos, &delta, pairs, walls, a) {
+            set.apply(pos, &columns, walls, &c, jac, &mut rhs);
+            solve_blocks(jac, &c, &rhs, &mut delta, &mut ws, 1e-12, 100).unwrap();
+            if !set.update(pos, &delta, pairs, walls, &columns.radius) {
                 break;
             }
         }

@@ -44,6 +44,8 @@ pub struct Contact {
     pub s: DVec3,
     /// Normal contact force, N.
     pub normal_force: f64,
+    /// Tangential spring stiffness k_t (the contact's normal stiffness), N/m.
+    pub kt: f64,
     /// Sliding now (force −µF_n·ŝ, no stiffness), or sticking (force −k_t·s, stiffness).
     pub sliding: bool,
     /// Whether it was sliding when the forces and the Jacobian were evaluated.
@@ -80,6 +82,7 @@ impl Contact {
             n,
             s,
             normal_force,
+            kt,
             sliding,
             sliding_at_evaluation: sliding,
             s_at_evaluation: s,
@@ -88,8 +91,8 @@ impl Contact {
 
     /// Tangential force on the bead at the start of the step, N (−k_t·s: a sliding spring sits
     /// at the cap, so this is −µF_n·ŝ).
-    pub fn force(&self, kt: f64) -> DVec3 {
-        -kt * self.s
+    pub fn force(&self) -> DVec3 {
+        -self.kt * self.s
     }
 
     /// Relative displacement of the bead against its partner in a step `delta`, tangential part.
@@ -113,8 +116,8 @@ pub fn tangential_block(kt: f64, n: DVec3) -> DMat3 {
 }
 
 /// Adds (`sign` = 1) or removes (−1) the tangential block of contact `c` in `jac`.
-fn add_block(jac: &mut Jacobian, c: &Contact, kt: f64, sign: f64) {
-    let b = sign * tangential_block(kt, c.n);
+fn add_block(jac: &mut Jacobian, c: &Contact, sign: f64) {
+    let b = sign * tangential_block(c.kt, c.n);
     match c.j {
         Some(_) => jac.pairs[c.block].2 += b,
         None => jac.diagonal[c.block] += b,
@@ -123,27 +126,21 @@ fn add_block(jac: &mut Jacobian, c: &Contact, kt: f64, sign: f64) {
 
 /// Brings `jac` (evaluated with each contact's `sliding_at_evaluation`) to the current sliding
 /// state (`sign` = 1), or back (`sign` = −1). With `sign` = 1 it also adds to `rhs` (m) the
-/// change of the contacts' forces since the evaluation times `c` = dt/ζ (m/N).
-pub fn apply(
-    contacts: &[Contact],
-    kt: f64,
-    jac: &mut Jacobian,
-    sign: f64,
-    c: f64,
-    rhs: &mut [DVec3],
-) {
+/// change of the contacts' forces since the evaluation times each particle's mobility
+/// `c[i]` = dt/ζ_i (m/N).
+pub fn apply(contacts: &[Contact], jac: &mut Jacobian, sign: f64, c: &[f64], rhs: &mut [DVec3]) {
     for ct in contacts
         .iter()
         .filter(|ct| ct.sliding != ct.sliding_at_evaluation || ct.s != ct.s_at_evaluation)
     {
         if ct.sliding != ct.sliding_at_evaluation {
-            add_block(jac, ct, kt, if ct.sliding { -sign } else { sign });
+            add_block(jac, ct, if ct.sliding { -sign } else { sign });
         }
         if sign > 0.0 {
-            let df = c * kt * (ct.s_at_evaluation - ct.s);
-            rhs[ct.i] += df;
+            let ds = ct.s_at_evaluation - ct.s;
+            rhs[ct.i] += c[ct.i] * ct.kt * ds;
             if let Some(j) = ct.j {
-                rhs[j] -= df;
+                rhs[j] -= c[j] * ct.kt * ds;
             }
         }
     }
@@ -152,11 +149,11 @@ pub fn apply(
 /// Updates the sliding state after a trial step `delta`: a sticking contact whose spring would
 /// pass µF_n/k_t slides along it; a sliding contact moving against its direction sticks, its
 /// spring at the cap. Returns whether any contact changed.
-pub fn update(contacts: &mut [Contact], delta: &[DVec3], kt: f64, mu: f64) -> bool {
+pub fn update(contacts: &mut [Contact], delta: &[DVec3], mu: f64) -> bool {
     let mut changed = false;
     for c in contacts.iter_mut() {
         let t = c.tangential(delta);
-        let cap = mu * c.normal_force.max(0.0) / kt;
+        let cap = mu * c.normal_force.max(0.0) / c.kt;
         if !c.sliding {
             let trial = c.s + t;
             if trial.length() > cap * (1.0 + 1e-9) {
@@ -204,7 +201,7 @@ mod tests {
         );
         assert!(!c.sliding);
         assert_eq!(c.s, DVec3::new(3e-10, 0.0, 0.0));
-        assert!((c.force(kt) - DVec3::new(-3e-8, 0.0, 0.0)).length() < 1e-20);
+        assert!((c.force() - DVec3::new(-3e-8, 0.0, 0.0)).length() < 1e-20);
         // Above it: the force is µF_n against the spring, which is shortened to the cap.
         let c = Contact::new(
             0,
@@ -218,7 +215,7 @@ mod tests {
             mu,
         );
         assert!(c.sliding);
-        assert!((c.force(kt).length() - mu * fnorm).abs() < 1e-20 && c.force(kt).y > 0.0);
+        assert!((c.force().length() - mu * fnorm).abs() < 1e-20 && c.force().y > 0.0);
         // A sticking contact pushed past the cap starts to slide; one pushed back sticks.
         let mut cs = [Contact::new(
             0,
@@ -231,10 +228,10 @@ mod tests {
             kt,
             mu,
         )];
-        assert!(!update(&mut cs, &[DVec3::new(0.5e-10, 0.0, 0.0)], kt, mu));
-        assert!(update(&mut cs, &[DVec3::new(2e-10, 0.0, 0.0)], kt, mu));
+        assert!(!update(&mut cs, &[DVec3::new(0.5e-10, 0.0, 0.0)], mu));
+        assert!(update(&mut cs, &[DVec3::new(2e-10, 0.0, 0.0)], mu));
         assert!(cs[0].sliding && (cs[0].s.x - 5e-10).abs() < 1e-22);
-        assert!(update(&mut cs, &[DVec3::new(-1e-10, 0.0, 0.0)], kt, mu));
+        assert!(update(&mut cs, &[DVec3::new(-1e-10, 0.0, 0.0)], mu));
         assert!(!cs[0].sliding);
     }
 
@@ -242,7 +239,7 @@ mod tests {
     fn the_block_is_the_derivative_of_the_spring_force_and_springs_advance() {
         let n = DVec3::new(1.0, 2.0, -0.5).normalize();
         let (kt, s0) = (80.0, DVec3::new(1e-10, -2e-10, 0.0));
-        let force = |d: DVec3| Contact::new(0, None, 0, (0, 1), n, s0 + d, 1.0, kt, 1.0).force(kt);
+        let force = |d: DVec3| Contact::new(0, None, 0, (0, 1), n, s0 + d, 1.0, kt, 1.0).force();
         let k = tangential_block(kt, n);
         for a in 0..3 {
             let mut e = DVec3::ZERO;

@@ -1,6 +1,10 @@
 //! The linear system of a linearly implicit (Rosenbrock–Euler) overdamped step,
-//! (I − dt/ζ · J) Δ = dt · v. J couples only beads in contact or close enough to be stiff at
-//! the step, so the system splits into independent blocks, one per connected cluster (chains):
+//! (I − C·J) Δ = dt · v with C = diag(c_i), c_i = dt/ζ_i the mobility of each particle over
+//! the step, solved in the symmetric form (D − c·J) Δ = D·dt·v with c the largest c_i and
+//! D = diag(c/c_i) (the force balance ζΔ/dt = ζv + JΔ times c/dt; D = I when all particles
+//! have one mobility).
+//! J couples only particles in contact, bonded, or close enough to be stiff at the step, so the
+//! system splits into independent blocks, one per connected cluster (chains):
 //! each is solved by a dense Cholesky factorisation (nalgebra), the clusters in parallel;
 //! clusters larger than [`DENSE_LIMIT`] beads by
 //! conjugate gradients preconditioned with the inverse 3×3 diagonal blocks (block Jacobi),
@@ -37,14 +41,15 @@ pub struct CgWorkspace {
     members: Vec<Vec<u32>>,
     local: Vec<usize>,
     block_pairs: Vec<Vec<usize>>,
+    scale: Vec<f64>,
 }
 
-/// Solves (I − c·J) x = rhs cluster by cluster: dense Cholesky for clusters up to
-/// [`DENSE_LIMIT`] beads, conjugate gradients (on the whole system) if any cluster is larger.
-/// Returns the CG iterations used (0 for dense solves).
+/// Solves (I − C·J) x = rhs, C = diag(`mobility`) (dt/ζ_i, m/N), cluster by cluster: dense
+/// Cholesky for clusters up to [`DENSE_LIMIT`] particles, conjugate gradients (on the whole
+/// system) if any cluster is larger. Returns the CG iterations used (0 for dense solves).
 pub fn solve_blocks(
     jac: &Jacobian,
-    c: f64,
+    c: &[f64],
     rhs: &[DVec3],
     x: &mut Vec<DVec3>,
     ws: &mut CgWorkspace,
@@ -71,6 +76,8 @@ pub fn solve_blocks(
     if ws.members.iter().any(|m| m.len() > DENSE_LIMIT) {
         return solve(jac, c, rhs, x, ws, tol, max_iter);
     }
+    let mut scale = std::mem::take(&mut ws.scale);
+    let c_ref = scales(c, &mut scale);
     for b in ws.block_pairs.iter_mut() {
         b.clear();
     }
@@ -82,20 +89,22 @@ pub fn solve_blocks(
     x.clear();
     x.resize(n, DVec3::ZERO);
     let roots: Vec<usize> = (0..n).filter(|&r| !ws.members[r].is_empty()).collect();
-    let ws = &*ws;
-    let solutions: Vec<Vec<DVec3>> = roots
+    let wsr = &*ws;
+    let solutions: Result<Vec<Vec<DVec3>>, _> = roots
         .par_iter()
         .map(|&root| {
             solve_cluster(
                 jac,
-                c,
+                (c_ref, &scale),
                 rhs,
-                &ws.members[root],
-                &ws.block_pairs[root],
-                &ws.local,
+                &wsr.members[root],
+                &wsr.block_pairs[root],
+                &wsr.local,
             )
         })
-        .collect::<Result<_, _>>()?;
+        .collect();
+    ws.scale = scale;
+    let solutions = solutions?;
     for (root, sol) in roots.iter().zip(solutions) {
         for (&i, v) in ws.members[*root].iter().zip(sol) {
             x[i as usize] = v;
@@ -104,10 +113,22 @@ pub fn solve_blocks(
     Ok(0)
 }
 
-/// Inverse of the 3×3 block I − c·d, or an error if it is not positive definite (leading
+/// The reference mobility c = max c_i and the row scales D_i = c/c_i of the symmetric form.
+fn scales(mobility: &[f64], scale: &mut Vec<f64>) -> f64 {
+    let c = mobility.iter().copied().fold(0.0, f64::max);
+    scale.clear();
+    scale.extend(mobility.iter().map(|ci| c / ci));
+    c
+}
+
+/// Inverse of the 3×3 block D_i·I − c·d, or an error if it is not positive definite (leading
 /// minors).
-fn inverse_spd_block(c: f64, d: glam::DMat3) -> Result<glam::DMat3, NotPositiveDefinite> {
-    let a = glam::DMat3::IDENTITY - c * d;
+fn inverse_spd_block(
+    scale: f64,
+    c: f64,
+    d: glam::DMat3,
+) -> Result<glam::DMat3, NotPositiveDefinite> {
+    let a = glam::DMat3::from_diagonal(DVec3::splat(scale)) - c * d;
     let minor2 = a.x_axis.x * a.y_axis.y - a.y_axis.x * a.x_axis.y;
     if a.x_axis.x <= 0.0 || minor2 <= 0.0 || a.determinant() <= 0.0 {
         return Err(NotPositiveDefinite);
@@ -119,7 +140,7 @@ fn inverse_spd_block(c: f64, d: glam::DMat3) -> Result<glam::DMat3, NotPositiveD
 /// `jac.pairs`), `local[i]` the position of bead i among its cluster's members.
 fn solve_cluster(
     jac: &Jacobian,
-    c: f64,
+    (c, scale): (f64, &[f64]),
     rhs: &[DVec3],
     members: &[u32],
     pairs: &[usize],
@@ -128,12 +149,15 @@ fn solve_cluster(
     let k = members.len();
     if k == 1 {
         let i = members[0] as usize;
-        return Ok(vec![inverse_spd_block(c, jac.diagonal[i])? * rhs[i]]);
+        return Ok(vec![
+            inverse_spd_block(scale[i], c, jac.diagonal[i])? * (scale[i] * rhs[i]),
+        ]);
     }
-    let mut a = nalgebra::DMatrix::<f64>::identity(3 * k, 3 * k);
+    let mut a = nalgebra::DMatrix::<f64>::zeros(3 * k, 3 * k);
     for (li, &i) in members.iter().enumerate() {
         let d = jac.diagonal[i as usize];
         for (col, axis) in [d.x_axis, d.y_axis, d.z_axis].iter().enumerate() {
+            a[(3 * li + col, 3 * li + col)] = scale[i as usize];
             for row in 0..3 {
                 a[(3 * li + row, 3 * li + col)] -= c * axis[row];
             }
@@ -155,7 +179,7 @@ fn solve_cluster(
     let mut b = nalgebra::DVector::<f64>::zeros(3 * k);
     for (li, &i) in members.iter().enumerate() {
         for row in 0..3 {
-            b[3 * li + row] = rhs[i as usize][row];
+            b[3 * li + row] = scale[i as usize] * rhs[i as usize][row];
         }
     }
     let chol = nalgebra::linalg::Cholesky::new(a).ok_or(NotPositiveDefinite)?;
@@ -169,11 +193,13 @@ fn dot(a: &[DVec3], b: &[DVec3]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x.dot(*y)).sum()
 }
 
-/// Solves (I − c·J) x = rhs for x, c = dt/ζ (m/N·…), to relative residual `tol`, starting
-/// from `x` when it has one entry per bead (from zero otherwise); returns the iterations used.
+/// Solves (I − C·J) x = rhs for x, C = diag(`c`) (dt/ζ_i, m/N), in the symmetric form
+/// (D − c_max·J) x = D·rhs by conjugate gradients preconditioned with the inverse 3×3 diagonal
+/// blocks, to relative residual `tol`, starting from `x` when it has one entry per particle
+/// (from zero otherwise); returns the iterations used.
 pub fn solve(
     jac: &Jacobian,
-    c: f64,
+    c: &[f64],
     rhs: &[DVec3],
     x: &mut Vec<DVec3>,
     ws: &mut CgWorkspace,
@@ -189,19 +215,26 @@ pub fn solve(
         v.clear();
         v.resize(n, DVec3::ZERO);
     }
+    let c_ref = scales(c, &mut ws.scale);
+    let (scale, c) = (&ws.scale, c_ref);
     jac.diagonal_blocks(&mut ws.diag);
-    for d in ws.diag.iter_mut() {
+    for (d, &si) in ws.diag.iter_mut().zip(scale) {
         // A diagonal block of a positive definite matrix is positive definite.
-        *d = inverse_spd_block(c, *d)?;
+        *d = inverse_spd_block(si, c, *d)?;
     }
-    let norm0 = dot(rhs, rhs).sqrt();
+    // The right-hand side of the symmetric form, D·rhs (scratch in `ws.z` until the first
+    // preconditioning overwrites it).
+    for i in 0..n {
+        ws.z[i] = scale[i] * rhs[i];
+    }
+    let norm0 = dot(&ws.z, &ws.z).sqrt();
     if norm0 == 0.0 {
         x.fill(DVec3::ZERO);
         return Ok(0);
     }
     jac.apply(x, &mut ws.jp);
     for i in 0..n {
-        ws.r[i] = rhs[i] - (x[i] - c * ws.jp[i]);
+        ws.r[i] = ws.z[i] - (scale[i] * x[i] - c * ws.jp[i]);
     }
     if dot(&ws.r, &ws.r).sqrt() <= tol * norm0 {
         return Ok(0);
@@ -213,8 +246,8 @@ pub fn solve(
     let mut rz = dot(&ws.r, &ws.z);
     for it in 1..=max_iter {
         jac.apply(&ws.p, &mut ws.jp);
-        for i in 0..n {
-            ws.ap[i] = ws.p[i] - c * ws.jp[i];
+        for (((ap, p), jp), si) in ws.ap.iter_mut().zip(&ws.p).zip(&ws.jp).zip(scale) {
+            *ap = *si * *p - c * *jp;
         }
         let pap = dot(&ws.p, &ws.ap);
         if pap <= 0.0 {
@@ -265,27 +298,30 @@ mod tests {
             DVec3::new(0.0, 0.0, -2.0),
         ];
         let (mut x, mut ws) = (Vec::new(), CgWorkspace::default());
-        let c = 0.1;
-        solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
-        let mut jx = vec![DVec3::ZERO; 3];
-        jac.apply(&x, &mut jx);
-        for i in 0..3 {
-            assert!((x[i] - c * jx[i] - rhs[i]).length() < 1e-9);
+        // Uniform mobility, and particles of three mobilities (a cell node beside beads).
+        for c in [vec![0.1; 3], vec![0.1, 0.02, 0.5]] {
+            solve(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
+            let mut jx = vec![DVec3::ZERO; 3];
+            jac.apply(&x, &mut jx);
+            for i in 0..3 {
+                assert!((x[i] - c[i] * jx[i] - rhs[i]).length() < 1e-9);
+            }
+            // The dense cluster solve gives the same answer.
+            let mut xd = Vec::new();
+            solve_blocks(&jac, &c, &rhs, &mut xd, &mut ws, 1e-12, 100).unwrap();
+            for i in 0..3 {
+                assert!((xd[i] - x[i]).length() < 1e-9 * x[i].length().max(1.0));
+            }
         }
-        // The dense cluster solve gives the same answer.
-        let mut xd = Vec::new();
-        solve_blocks(&jac, c, &rhs, &mut xd, &mut ws, 1e-12, 100).unwrap();
-        for i in 0..3 {
-            assert!((xd[i] - x[i]).length() < 1e-9 * x[i].length().max(1.0));
-        }
+        let c = vec![0.1; 3];
         // An attractive (unstable) mode with c·λ > 1 makes the matrix indefinite.
         jac.pairs[0].2 = DMat3::from_diagonal(DVec3::new(0.0, 0.0, 1e3));
         assert_eq!(
-            solve(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100),
+            solve(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100),
             Err(NotPositiveDefinite)
         );
         assert_eq!(
-            solve_blocks(&jac, c, &rhs, &mut x, &mut ws, 1e-12, 100),
+            solve_blocks(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100),
             Err(NotPositiveDefinite)
         );
     }

@@ -11,13 +11,17 @@ use super::{DynamicsError, Simulation};
 use std::time::Instant;
 
 impl Simulation {
-    /// The fixed step of the inertial integrator, s.
+    /// The fixed step of the inertial integrator, s: `inertial_dt_s`, or a tenth of the
+    /// shortest contact oscillation time √(m/k) over the species.
     pub fn inertial_dt(&self) -> f64 {
         let set = &self.settings;
         if set.inertial_dt_s > 0.0 {
             set.inertial_dt_s
         } else {
-            0.1 * (self.mass / set.contact_stiffness_n_per_m).sqrt()
+            self.species
+                .iter()
+                .map(|s| 0.1 * (s.mass_kg / s.contact_stiffness_n_per_m).sqrt())
+                .fold(f64::INFINITY, f64::min)
         }
     }
 
@@ -40,11 +44,12 @@ impl Simulation {
         } else {
             (remaining, true)
         };
-        let (m, zeta, lambda) = (self.mass, self.friction(), self.settings.local_damping);
-        let damp = dt * zeta / (2.0 * m);
+        let lambda = self.settings.local_damping;
         let s = &mut self.state;
         self.delta.clear();
         for i in 0..n {
+            let (m, zeta) = (self.columns.mass[i], self.columns.friction[i]);
+            let damp = dt * zeta / (2.0 * m);
             let mut f = self.eval.force[i];
             if lambda > 0.0 {
                 let v = s.velocity[i];
@@ -97,7 +102,7 @@ mod tests {
         let s = inertial(0.0, 460e-6);
         let mut sim = s.simulation(vec![DVec3::ZERO]);
         sim.state.velocity = vec![DVec3::ZERO];
-        let tau = sim.mass / sim.friction();
+        let tau = sim.species[0].mass_kg / sim.species[0].friction_n_s_per_m;
         let dt = sim.inertial_dt();
         assert!(dt < 0.2 * tau, "dt {dt:e} vs τ {tau:e}");
         while sim.state.time_s < 2.0 * tau {

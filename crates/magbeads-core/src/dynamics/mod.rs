@@ -21,13 +21,14 @@ mod inertial;
 pub mod near;
 pub mod neighbors;
 pub mod placement;
+pub mod species;
 #[cfg(test)]
 mod tests;
 
 use crate::dipole::{DipoleOutput, DipoleSolver};
 use crate::field::{FieldError, FieldSample, Magnet};
 use crate::fluid::Flow;
-use crate::moment::MomentLaw;
+use crate::moment::{Materials, MomentLaw};
 use crate::mutual::{self, InductionError, InductionReport, InductionSettings};
 use glam::DVec3;
 use near::{Jacobian, Walls};
@@ -119,8 +120,11 @@ pub struct State {
     pub time_s: f64,
     /// Proposed next step, s.
     pub dt_s: f64,
-    /// Stable bead ids (index at placement).
+    /// Stable particle ids (index at placement).
     pub ids: Vec<u32>,
+    /// Species of each particle (index into `Simulation::species`).
+    #[serde(default)]
+    pub species: Vec<u16>,
     /// Bead centres, m.
     pub pos: Vec<DVec3>,
     /// Bead moments, A·m² (warm start of the next mutual-induction solve).
@@ -259,20 +263,14 @@ pub struct Evaluation {
 pub struct Simulation {
     /// Magnet with the current phase's bias.
     pub magnet: Magnet,
-    /// Bead moment law.
-    pub law: MomentLaw,
     /// Flow.
     pub flow: Flow,
     /// Channel walls.
     pub walls: Walls,
     /// Half length of the channel (open ends at y = ±half_length), m.
     pub half_length: f64,
-    /// Bead radius, m.
-    pub radius: f64,
-    /// Bead mass, kg (used by the inertial integrator only).
-    pub mass: f64,
-    /// Buoyant weight along z, N (zero without gravity).
-    pub weight: DVec3,
+    /// The species of the particles (`State::species` indexes this table).
+    pub species: Vec<species::Species>,
     /// The force terms, run in this order by [`Simulation::evaluate`].
     pub terms: Vec<Box<dyn forces::ForceTerm>>,
     /// Dipolar solver.
@@ -297,6 +295,9 @@ pub struct Simulation {
     /// The step criterion that limited the last accepted step.
     pub limiter: &'static str,
     cells: neighbors::VerletList,
+    columns: species::Columns,
+    laws: Vec<MomentLaw>,
+    mobility: Vec<f64>,
     jac: Jacobian,
     pair_blocks: forces::PairBlocks,
     rhs: Vec<DVec3>,
@@ -312,17 +313,16 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// A simulation of beads at `pos` (m) at time 0.
+    /// A simulation of particles at `pos` (m) of species `kind` (indices into `species`) at
+    /// time 0.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         magnet: Magnet,
-        law: MomentLaw,
         flow: Flow,
         walls: Walls,
         half_length: f64,
-        radius: f64,
-        mass: f64,
-        weight: DVec3,
+        species: Vec<species::Species>,
+        kind: Vec<u16>,
         solver: DipoleSolver,
         dipoles: crate::scenario::DipolesSpec,
         induction: InductionSettings,
@@ -330,10 +330,12 @@ impl Simulation {
         pos: Vec<DVec3>,
     ) -> Simulation {
         let n = pos.len();
+        assert_eq!(kind.len(), n, "one species per particle");
         let state = State {
             time_s: 0.0,
             dt_s: settings.dt_initial_s,
             ids: (0..n as u32).collect(),
+            species: kind,
             pos,
             moment: vec![DVec3::ZERO; n],
             washed_out: 0,
@@ -353,14 +355,11 @@ impl Simulation {
         };
         Simulation {
             magnet,
-            law,
             flow,
             walls,
             half_length,
-            radius,
-            mass,
-            weight,
-            terms: forces::standard_terms(weight),
+            species,
+            terms: forces::standard_terms(),
             solver,
             dipoles,
             solver_report: SolverReport::default(),
@@ -372,6 +371,9 @@ impl Simulation {
             pairs: Vec::new(),
             limiter: "none",
             cells: neighbors::VerletList::default(),
+            columns: species::Columns::default(),
+            laws: Vec::new(),
+            mobility: Vec::new(),
             jac: Jacobian::default(),
             pair_blocks: forces::PairBlocks::default(),
             rhs: Vec::new(),
@@ -386,9 +388,31 @@ impl Simulation {
         }
     }
 
-    /// Friction coefficient ζ = 6πηa, N·s/m.
-    pub fn friction(&self) -> f64 {
-        self.flow.friction(self.radius)
+    /// Radius of particle `i`, m.
+    pub fn radius_of(&self, i: usize) -> f64 {
+        self.species[self.state.species[i] as usize].radius_m
+    }
+
+    /// Friction coefficient ζ of particle `i`, N·s/m.
+    pub fn friction_of(&self, i: usize) -> f64 {
+        self.species[self.state.species[i] as usize].friction_n_s_per_m
+    }
+
+    /// Radius of the magnetic particles, m (the chain analysis assumes one magnetic species:
+    /// the first).
+    pub fn bead_radius(&self) -> f64 {
+        self.species
+            .iter()
+            .find(|s| s.is_magnetic())
+            .unwrap_or(&self.species[0])
+            .radius_m
+    }
+
+    /// Refreshes the per-particle columns and the moment laws from the species table.
+    fn refresh_columns(&mut self) {
+        self.columns.refresh(&self.species, &self.state.species);
+        self.laws.clear();
+        self.laws.extend(self.species.iter().map(|s| s.law));
     }
 
     /// Chooses (and re-tunes when the system changed by more than `dipoles.retune`) the dipolar
@@ -421,19 +445,25 @@ impl Simulation {
         let changed = r.name != "p3m-open"
             || (n as f64 - n0 as f64).abs() > self.dipoles.retune * n0 as f64
             || (0..3).any(|d| {
-                (ext[d] - e0[d]).abs() > self.dipoles.retune * e0[d].max(2.0 * self.radius)
+                (ext[d] - e0[d]).abs()
+                    > self.dipoles.retune * e0[d].max(2.0 * self.columns.max_radius)
             });
         if !changed {
             return;
         }
+        let materials = Materials {
+            laws: &self.laws,
+            kind: &self.state.species,
+        };
         let mom: Vec<DVec3> = self
             .state
             .pos
             .iter()
-            .map(|p| {
+            .enumerate()
+            .map(|(i, p)| {
                 self.magnet
                     .field(*p)
-                    .map(|f| self.law.moment(f.b))
+                    .map(|f| materials.moment(i, f.b))
                     .unwrap_or(DVec3::ZERO)
             })
             .collect();
@@ -461,8 +491,9 @@ impl Simulation {
 
     /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current state.
     pub fn evaluate(&mut self) -> Result<(), DynamicsError> {
+        self.refresh_columns();
         self.choose_solver();
-        let a = self.radius;
+        let a = self.columns.max_radius;
         let s = &mut self.state;
         let n = s.pos.len();
         let t0 = Instant::now();
@@ -497,7 +528,10 @@ impl Simulation {
         }
         e.induction = mutual::solve(
             &mut self.solver,
-            &self.law,
+            Materials {
+                laws: &self.laws,
+                kind: &s.species,
+            },
             &self.induction,
             &s.pos,
             &e.b_ext,
@@ -525,7 +559,6 @@ impl Simulation {
         if !e.induction.forces {
             self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
         }
-        let zeta = self.flow.friction(a);
         e.force.clear();
         e.force.resize(n, DVec3::ZERO);
         e.velocity.clear();
@@ -540,8 +573,11 @@ impl Simulation {
             dipoles: &e.dipoles,
             pairs: &self.pairs,
             walls: &self.walls,
-            radius: a,
-            zeta,
+            kind: &s.species,
+            species: &self.species,
+            radius: &self.columns.radius,
+            friction: &self.columns.friction,
+            stiffness: &self.columns.stiffness,
             dt: s.dt_s,
             settings: &self.settings,
             springs: &s.tangential_springs,
@@ -561,7 +597,7 @@ impl Simulation {
         } else {
             for i in 0..n {
                 e.velocity
-                    .push(self.flow.velocity(s.pos[i]) + e.force[i] / zeta);
+                    .push(self.flow.velocity(s.pos[i]) + e.force[i] / self.columns.friction[i]);
             }
         }
         for (what, values) in [("force", &e.force), ("velocity", &e.velocity)] {
@@ -584,7 +620,7 @@ impl Simulation {
     /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
     /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
     fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, &'static str) {
-        let a = self.radius;
+        let radius = &self.columns.radius;
         let s = &self.state;
         let set = &self.settings;
         let mut worst = (0.0f64, "none");
@@ -597,12 +633,14 @@ impl Simulation {
         for &(i, j) in &self.pairs {
             let (iu, ju) = (i as usize, j as usize);
             let d = (s.pos[iu] - s.pos[ju]).length();
+            // Lengths in units of the smaller radius; contact at the sum of the radii.
+            let (a, contact) = (radius[iu].min(radius[ju]), radius[iu] + radius[ju]);
             // A pair whose contact closes in this step (solved with its spring) may close the
             // whole gap; others a fraction of it, so that a collision is approached and seen.
             let limit = if closing.contains(&(i, j)) {
-                d - 2.0 * a + (set.max_overlap + set.max_relative_displacement) * a
+                d - contact + (set.max_overlap + set.max_relative_displacement) * a
             } else {
-                set.max_gap_closure * (d - 2.0 * a)
+                set.max_gap_closure * (d - contact)
             }
             .max(set.max_relative_displacement * a);
             take(
@@ -610,13 +648,13 @@ impl Simulation {
                 "neighbour approach",
             );
             // An overlap may not grow beyond the limit (or beyond what it already was).
-            let overlap = 2.0 * a - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
+            let overlap = contact - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
             take(
-                overlap / (set.max_overlap * a).max(2.0 * a - d),
+                overlap / (set.max_overlap * a).max(contact - d),
                 "bead overlap",
             );
         }
-        for (p, d) in s.pos.iter().zip(delta) {
+        for ((p, d), &a) in s.pos.iter().zip(delta).zip(radius) {
             take(d.length() / set.max_displacement_m, "absolute displacement");
             let allowed = (set.max_overlap * a).max(self.walls.overlap(a, *p));
             take(self.walls.overlap(a, *p + *d) / allowed, "wall overlap");
@@ -630,7 +668,7 @@ impl Simulation {
                 let mid = self.scratch.len() / 2;
                 median[c] = *self.scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
             }
-            for d in delta {
+            for (d, &a) in delta.iter().zip(radius) {
                 take(
                     (*d - median).length() / (set.max_deviation * a),
                     "deviation from the median bead",
@@ -721,8 +759,10 @@ impl Simulation {
         delta: &mut Vec<DVec3>,
     ) -> Result<usize, implicit::NotPositiveDefinite> {
         const CLOSING_ITERATIONS: usize = 4;
-        let c = dt / self.friction();
-        let (a, k) = (self.radius, self.settings.contact_stiffness_n_per_m);
+        self.mobility.clear();
+        self.mobility
+            .extend(self.columns.friction.iter().map(|zeta| dt / zeta));
+        let c = &self.mobility;
         self.closing.start(&self.jac);
         // The last trial's displacements, rescaled to this dt, start the iterative solver.
         delta.clear();
@@ -735,12 +775,18 @@ impl Simulation {
             self.rhs.clear();
             self.rhs.extend(self.eval.velocity.iter().map(|v| *v * dt));
             let pos = &self.state.pos;
-            self.closing
-                .apply(pos, k, a, &self.walls, c, &mut self.jac, &mut self.rhs);
-            friction::apply(&self.contacts, k, &mut self.jac, 1.0, c, &mut self.rhs);
+            self.closing.apply(
+                pos,
+                &self.columns,
+                &self.walls,
+                c,
+                &mut self.jac,
+                &mut self.rhs,
+            );
+            friction::apply(&self.contacts, &mut self.jac, 1.0, c, &mut self.rhs);
             let solved =
                 implicit::solve_blocks(&self.jac, c, &self.rhs, delta, &mut self.cg, 1e-10, 500);
-            friction::apply(&self.contacts, k, &mut self.jac, -1.0, c, &mut self.rhs);
+            friction::apply(&self.contacts, &mut self.jac, -1.0, c, &mut self.rhs);
             match solved {
                 Ok(it) => iterations += it,
                 Err(e) => {
@@ -748,9 +794,11 @@ impl Simulation {
                     return Err(e);
                 }
             }
-            let closing = self.closing.update(pos, delta, &self.pairs, &self.walls, a);
+            let closing =
+                self.closing
+                    .update(pos, delta, &self.pairs, &self.walls, &self.columns.radius);
             let mu = self.settings.friction_coefficient;
-            let sliding = friction::update(&mut self.contacts, delta, k, mu);
+            let sliding = friction::update(&mut self.contacts, delta, mu);
             if !closing && !sliding {
                 break;
             }
@@ -777,6 +825,8 @@ impl Simulation {
         s.moment.retain(|_| *it.next().unwrap());
         let mut it = keep.iter();
         s.ids.retain(|_| *it.next().unwrap());
+        let mut it = keep.iter();
+        s.species.retain(|_| *it.next().unwrap());
         if s.velocity.len() == keep.len() {
             let mut it = keep.iter();
             s.velocity.retain(|_| *it.next().unwrap());
@@ -787,16 +837,19 @@ impl Simulation {
         s.moment_rate.clear();
     }
 
-    /// Largest bead–bead or bead–wall overlap of the current state, m.
+    /// Largest particle–particle or particle–wall overlap of the current state, m.
     pub fn max_overlap(&self) -> f64 {
-        let (s, a) = (&self.state, self.radius);
+        let s = &self.state;
         let mut worst = s
             .pos
             .iter()
-            .map(|p| self.walls.overlap(a, *p))
+            .enumerate()
+            .map(|(i, p)| self.walls.overlap(self.radius_of(i), *p))
             .fold(0.0, f64::max);
         for &(i, j) in &self.pairs {
-            worst = worst.max(2.0 * a - (s.pos[i as usize] - s.pos[j as usize]).length());
+            let (iu, ju) = (i as usize, j as usize);
+            let contact = self.radius_of(iu) + self.radius_of(ju);
+            worst = worst.max(contact - (s.pos[iu] - s.pos[ju]).length());
         }
         worst
     }

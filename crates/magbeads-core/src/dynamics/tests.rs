@@ -82,7 +82,7 @@ fn pair_forces_obey_newtons_third_law_and_no_bead_passes_a_wall() {
     let mut sim = s.simulation(pos);
     for _ in 0..200 {
         sim.step(1.0).unwrap();
-        let a = sim.radius;
+        let a = sim.bead_radius();
         for p in &sim.state.pos {
             assert!(
                 p.x.abs() + a <= 25e-6 + 0.01 * a && p.z.abs() + a <= 10e-6 + 0.01 * a,
@@ -183,7 +183,7 @@ fn chain_summary(sim: &mut Simulation) -> crate::analysis::ChainStats {
     sim.evaluate().unwrap();
     crate::analysis::chains(
         &sim.state.pos,
-        sim.radius,
+        sim.bead_radius(),
         sim.walls.half_height,
         &sim.pairs,
     )
@@ -288,7 +288,12 @@ fn bead_on_the_floor(mu: f64) -> (f64, f64, f64) {
     let y0 = sim.state.pos[0].y;
     run_until(&mut sim, 0.02);
     let v = (sim.state.pos[0].y - y0) / 0.01;
-    (v, u - mu * sim.weight.length() / sim.friction(), u)
+    let bead = &sim.species[0];
+    (
+        v,
+        u - mu * bead.weight_n.length() / bead.friction_n_s_per_m,
+        u,
+    )
 }
 
 #[test]
@@ -435,4 +440,64 @@ fn the_first_100_steps_match_the_golden_files() {
             }
         }
     }
+}
+
+/// A non-magnetic species of radius 0.25 µm, friction 2e-9 N·s/m and weight 1e-12 N along −z.
+fn small_heavy_species(k: f64) -> super::species::Species {
+    super::species::Species {
+        name: "node".into(),
+        radius_m: 0.25e-6,
+        law: crate::moment::MomentLaw::non_magnetic(),
+        friction_n_s_per_m: 2e-9,
+        mass_kg: 1e-16,
+        weight_n: DVec3::new(0.0, 0.0, -1e-12),
+        contact_stiffness_n_per_m: k,
+    }
+}
+
+#[test]
+fn a_second_species_drifts_with_its_own_friction_and_carries_no_moment() {
+    let s = uniform_field(0.5);
+    let mut sim = s.simulation(vec![DVec3::ZERO, DVec3::new(0.0, 0.0, 6e-6)]);
+    sim.species.push(small_heavy_species(100.0));
+    sim.state.species[1] = 1;
+    sim.evaluate().unwrap();
+    // Far from the bead and the walls: only its weight, so v = W/ζ exactly (no flow).
+    let v = sim.eval.velocity[1];
+    assert_eq!(v, DVec3::new(0.0, 0.0, -1e-12 / 2e-9));
+    assert_eq!(sim.state.moment[1], DVec3::ZERO);
+    assert!(sim.state.moment[0].z > 0.0);
+    assert_eq!(sim.radius_of(1), 0.25e-6);
+}
+
+#[test]
+fn particles_of_two_species_touch_at_the_sum_of_their_radii() {
+    // A small heavy particle settles onto a bead that rests on the bottom wall: at rest the
+    // contact spring (harmonic-mean stiffness 2·100·20/120 N/m) carries its weight, and the
+    // wall carries both.
+    let mut s = uniform_field(0.0);
+    s.induction.enabled = false;
+    let h = 0.5 * s.channel.height_m;
+    let mut sim = s.simulation(vec![
+        DVec3::new(0.0, 0.0, -h + 1e-6),
+        DVec3::new(0.0, 0.0, -h + 2.6e-6),
+    ]);
+    sim.species.push(small_heavy_species(20.0));
+    sim.state.species[1] = 1;
+    run_until(&mut sim, 0.05);
+    let d = (sim.state.pos[1] - sim.state.pos[0]).length();
+    let k = super::species::pair_stiffness(100.0, 20.0);
+    let overlap = 1.25e-6 - d;
+    assert!(
+        (overlap - 1e-12 / k).abs() < 1e-3 * 1e-12 / k,
+        "overlap {overlap:e} vs W/k = {:e}",
+        1e-12 / k
+    );
+    // The bead is pressed into the wall by the particle's weight: overlap W/k_bead.
+    let wall_overlap = sim.walls.overlap(1e-6, sim.state.pos[0]);
+    assert!(
+        (wall_overlap - 1e-12 / 100.0).abs() < 1e-3 * 1e-14,
+        "{wall_overlap:e}"
+    );
+    assert!(sim.state.pos[1].x.abs() < 1e-12 && sim.state.pos[1].y.abs() < 1e-12);
 }

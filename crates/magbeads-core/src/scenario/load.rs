@@ -240,8 +240,15 @@ pub fn load(text: &str, origin: &str, overrides: &[String]) -> Result<Scenario, 
     Ok(scenario)
 }
 
+/// A parser's message on one line; never empty (the TOML parser gives none for some inputs,
+/// such as a key with no value at the end of the file).
 fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
+    let line = s.split_whitespace().collect::<Vec<_>>().join(" ");
+    if line.is_empty() {
+        "not valid TOML here (a key without a value, or an unfinished line?)".into()
+    } else {
+        line
+    }
 }
 
 #[cfg(test)]
@@ -308,6 +315,9 @@ mod tests {
 
     #[test]
     fn errors_from_overrides_name_the_override() {
+        let e = err("a=", &[]);
+        assert_eq!(e.key, "(syntax)");
+        assert!(e.message.contains("not valid TOML"), "{e}");
         let e = err("", &["beads.radius_m=1e-3"]);
         assert_eq!(e.key, "channel.width_m");
         assert!(

@@ -18,6 +18,7 @@ pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::dipole::{DipoleSolver, DirectSum};
 use crate::dynamics::near::Walls;
+use crate::dynamics::species::Species;
 use crate::dynamics::{placement, DynamicsSettings, Simulation};
 use crate::field::{cuboid_sheets, ChargeSheet, Magnet};
 use crate::fluid::{Flow, FlowProfile};
@@ -413,17 +414,12 @@ impl Scenario {
         placement::random(self.bead_count(), lo, hi, self.beads.radius_m, self.seed)
     }
 
-    /// A simulation of beads at `pos` (m), with the bias of the first phase.
-    pub fn simulation(&self, pos: Vec<DVec3>) -> Simulation {
-        let bias = self
-            .run
-            .phases
-            .first()
-            .map(|p| DVec3::from_array(p.bias_t))
-            .unwrap_or(DVec3::from_array(self.magnet.bias_t));
+    /// The beads as a particle species (radius, moment law, Stokes friction 6πηa, mass,
+    /// buoyant weight when `dynamics.gravity`, contact stiffness).
+    pub fn bead_species(&self) -> Species {
         let b = &self.beads;
+        let v = crate::constants::sphere_volume(b.radius_m);
         let weight = if self.dynamics.gravity {
-            let v = crate::constants::sphere_volume(b.radius_m);
             DVec3::new(
                 0.0,
                 0.0,
@@ -434,15 +430,33 @@ impl Scenario {
         } else {
             DVec3::ZERO
         };
+        Species {
+            name: "bead".into(),
+            radius_m: b.radius_m,
+            law: self.moment_law(),
+            friction_n_s_per_m: self.flow().friction(b.radius_m),
+            mass_kg: b.density_kg_per_m3 * v,
+            weight_n: weight,
+            contact_stiffness_n_per_m: self.dynamics.contact_stiffness_n_per_m,
+        }
+    }
+
+    /// A simulation of beads at `pos` (m), with the bias of the first phase.
+    pub fn simulation(&self, pos: Vec<DVec3>) -> Simulation {
+        let bias = self
+            .run
+            .phases
+            .first()
+            .map(|p| DVec3::from_array(p.bias_t))
+            .unwrap_or(DVec3::from_array(self.magnet.bias_t));
+        let kind = vec![0; pos.len()];
         Simulation::new(
             self.magnet().with_bias(bias),
-            self.moment_law(),
             self.flow(),
             self.walls(),
             0.5 * self.channel.length_m,
-            b.radius_m,
-            b.density_kg_per_m3 * crate::constants::sphere_volume(b.radius_m),
-            weight,
+            vec![self.bead_species()],
+            kind,
             DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
             self.dipoles.clone(),
             self.induction,

@@ -1,5 +1,5 @@
 //! Property tests of the scenario loader: random `--set` edits of every key and random text
-//! never panic; the loader gives either a scenario that validates, fits or refuses the limits
+//! never panic (a fixed seed, so that CI sees the same cases every run); the loader gives either a scenario that validates, fits or refuses the limits
 //! and round-trips through its TOML, or one error line that names a key.
 
 use super::{load, Scenario, DEFAULT_TOML};
@@ -72,7 +72,12 @@ fn judge(result: Result<Scenario, super::ScenarioError>) -> Result<(), TestCaseE
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 400,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_121_201),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn random_set_edits_give_a_scenario_or_an_error_naming_a_key(

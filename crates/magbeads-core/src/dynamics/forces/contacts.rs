@@ -2,6 +2,7 @@
 //! Coulomb friction (a tangential spring, `friction.rs`).
 
 use super::{ForceInput, ForceOutput, ForceTerm};
+use crate::dynamics::species::pair_stiffness;
 use crate::dynamics::{friction, near};
 
 /// Contact forces of overlapping pairs and their Jacobian blocks, N and N/m.
@@ -14,16 +15,17 @@ impl ForceTerm for Contacts {
     }
 
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
-        let (k, a) = (input.settings.contact_stiffness_n_per_m, input.radius);
         let mu = input.settings.friction_coefficient;
         for &(i, j) in input.pairs {
             let (iu, ju) = (i as usize, j as usize);
             let r = input.pos[iu] - input.pos[ju];
             let d2 = r.length_squared();
-            if d2 >= 4.0 * a * a {
+            let contact = input.radius[iu] + input.radius[ju];
+            if d2 >= contact * contact {
                 continue;
             }
-            let f = near::contact_force(k, r, 2.0 * a);
+            let k = pair_stiffness(input.stiffness[iu], input.stiffness[ju]);
+            let f = near::contact_force(k, r, contact);
             out.force[iu] += f;
             out.force[ju] -= f;
             out.blocks.add(i, j, near::contact_block(k, r));
@@ -32,8 +34,8 @@ impl ForceTerm for Contacts {
                 let s0 = friction::spring_of(input.springs, key);
                 // The block index is set when the Jacobian is assembled.
                 let c = friction::Contact::new(iu, Some(ju), 0, key, normal, s0, f.length(), k, mu);
-                out.force[iu] += c.force(k);
-                out.force[ju] -= c.force(k);
+                out.force[iu] += c.force();
+                out.force[ju] -= c.force();
                 if !c.sliding {
                     out.blocks
                         .add_unprojected(i, j, friction::tangential_block(k, normal));

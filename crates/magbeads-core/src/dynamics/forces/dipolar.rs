@@ -41,15 +41,17 @@ impl ForceTerm for DipolarStiffness {
 
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
         let prefactor = crate::constants::MU0_OVER_4PI;
-        let a = input.radius;
-        let stiff = EXPLICIT_LIMIT * input.zeta / input.dt;
+        let (radius, zeta) = (input.radius, input.friction);
         self.size.clear();
         self.size.extend(input.moment.iter().map(|m| m.length()));
         for &(i, j) in input.pairs {
             let (iu, ju) = (i as usize, j as usize);
             let r = input.pos[iu] - input.pos[ju];
             let d2 = r.length_squared();
-            if d2 >= 4.0 * a * a {
+            let contact = radius[iu] + radius[ju];
+            if d2 >= contact * contact {
+                // The more mobile particle of the pair sets the limit.
+                let stiff = EXPLICIT_LIMIT * zeta[iu].min(zeta[ju]) / input.dt;
                 let bound =
                     24.0 * prefactor * self.size[iu] * self.size[ju] / (d2 * d2 * d2.sqrt());
                 if bound < stiff {

@@ -20,6 +20,7 @@ pub use weight::Weight;
 
 use super::friction::{Contact, Spring};
 use super::near::{self, Jacobian, Walls};
+use super::species::Species;
 use super::DynamicsSettings;
 use crate::dipole::DipoleOutput;
 use crate::field::FieldSample;
@@ -42,10 +43,16 @@ pub struct ForceInput<'a> {
     pub pairs: &'a [(u32, u32)],
     /// Channel walls.
     pub walls: &'a Walls,
-    /// Bead radius, m.
-    pub radius: f64,
-    /// Friction coefficient ζ of a bead, N·s/m.
-    pub zeta: f64,
+    /// Species of each particle (index into `species`).
+    pub kind: &'a [u16],
+    /// The species table.
+    pub species: &'a [Species],
+    /// Radius of each particle, m.
+    pub radius: &'a [f64],
+    /// Friction coefficient ζ of each particle, N·s/m.
+    pub friction: &'a [f64],
+    /// Contact stiffness of each particle, N/m.
+    pub stiffness: &'a [f64],
     /// The step the implicit solve will try, s.
     pub dt: f64,
     /// Integrator and contact settings.
@@ -74,19 +81,16 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>);
 }
 
-/// The terms of a bead suspension in this order (its weight, N, only when non-zero).
-pub fn standard_terms(weight: DVec3) -> Vec<Box<dyn ForceTerm>> {
-    let mut terms: Vec<Box<dyn ForceTerm>> = vec![
+/// The terms of a suspension, in this order.
+pub fn standard_terms() -> Vec<Box<dyn ForceTerm>> {
+    vec![
         Box::new(Gradient),
         Box::new(Dipolar),
         Box::new(WallContacts),
-    ];
-    if weight != DVec3::ZERO {
-        terms.push(Box::new(Weight(weight)));
-    }
-    terms.push(Box::new(DipolarStiffness::default()));
-    terms.push(Box::new(Contacts));
-    terms
+        Box::new(Weight),
+        Box::new(DipolarStiffness::default()),
+        Box::new(Contacts),
+    ]
 }
 
 /// One contribution to the Jacobian block of a pair.

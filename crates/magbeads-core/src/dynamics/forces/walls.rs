@@ -14,16 +14,16 @@ impl ForceTerm for WallContacts {
     }
 
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
-        let (k, a) = (input.settings.contact_stiffness_n_per_m, input.radius);
         let mu = input.settings.friction_coefficient;
         for (i, &p) in input.pos.iter().enumerate() {
+            let (k, a) = (input.stiffness[i], input.radius[i]);
             let (mut fw, mut jw) = input.walls.force(k, a, p);
             if mu > 0.0 {
                 for (w, normal, overlap) in input.walls.contacts(a, p) {
                     let key = (input.ids[i], friction::WALL_KEY + w);
                     let s0 = friction::spring_of(input.springs, key);
                     let c = friction::Contact::new(i, None, i, key, normal, s0, k * overlap, k, mu);
-                    fw += c.force(k);
+                    fw += c.force();
                     if !c.sliding {
                         jw += friction::tangential_block(k, normal);
                     }

@@ -1,20 +1,19 @@
-//! Gravity and buoyancy: the buoyant weight of a bead.
+//! Gravity and buoyancy: the buoyant weight of each particle's species.
 
 use super::{ForceInput, ForceOutput, ForceTerm};
-use glam::DVec3;
 
-/// A constant force on every particle, N (the buoyant weight (ρ_b − ρ_f)·V·g along −z).
-#[derive(Clone, Copy, Debug)]
-pub struct Weight(pub DVec3);
+/// The buoyant weight (ρ_p − ρ_f)·V·g of each particle's species, N.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Weight;
 
 impl ForceTerm for Weight {
     fn name(&self) -> &'static str {
         "weight"
     }
 
-    fn add(&mut self, _input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
-        for f in out.force.iter_mut() {
-            *f += self.0;
+    fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
+        for (f, k) in out.force.iter_mut().zip(input.kind) {
+            *f += input.species[*k as usize].weight_n;
         }
     }
 }
