@@ -6,12 +6,14 @@
 //! the Jacobian in pair order after the last term. A new term is one more type and one more
 //! entry in the list; no other term changes.
 
+mod bonds;
 mod contacts;
 mod dipolar;
 mod gradient;
 mod walls;
 mod weight;
 
+pub use bonds::{Bond, Bonds};
 pub use contacts::Contacts;
 pub use dipolar::{Dipolar, DipolarStiffness};
 pub use gradient::Gradient;
@@ -81,7 +83,7 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>);
 }
 
-/// The terms of a suspension, in this order.
+/// The terms of a suspension, in this order; a body with bonds appends a [`Bonds`] term.
 pub fn standard_terms() -> Vec<Box<dyn ForceTerm>> {
     vec![
         Box::new(Gradient),
