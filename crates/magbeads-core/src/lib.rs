@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod cell;
 pub mod constants;
 pub mod dipole;
 pub mod dynamics;

@@ -1,0 +1,8 @@
+//! The red blood cell: its resting shape (Evans–Fung) and the mesh of nodes and springs that
+//! models it.
+
+pub mod mesh;
+pub mod shape;
+
+pub use mesh::Mesh;
+pub use shape::EvansFung;
