@@ -39,6 +39,12 @@ pub enum Command {
         after_help = "Example:\n  magbeads scenario --print-default > chip.toml\n  magbeads scenario --check chip.toml --set beads.susceptibility=0.8"
     )]
     Scenario(ScenarioCmdArgs),
+    /// Optical-tweezers stretch test of the red blood cell model against Mills et al. (2004).
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Example:\n  magbeads stretch                                   # the paper's law, 0-200 pN in 10 pN steps\n  magbeads stretch --law linear-quadratic --forces 0,20e-12,50e-12 --format json\n  magbeads stretch --ks-scale 2 --out stretch1       # table, CSV, JSON summary and a PNG against the data\n\nThe cell: the Evans-Fung shape meshed at --spacing (a triangulation, docs/CELL.md), one bond per\nedge at its rest length with f = k1*delta + ks*delta*|delta| (paper: k1 = 0, ks = 500, 400, 300,\n200 N/m^2 in four zones from the centre to the rim, times --ks-scale). The nodes within 1 um of\nthe rim points (+-R, 0, 0) are pulled apart with +-F; each force is relaxed until the largest\nnode speed is below --tolerance-m-per-s."
+    )]
+    Stretch(StretchArgs),
     /// Benchmarks that print a table.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -71,7 +77,7 @@ pub struct BenchGenerateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Volume fraction that sets the box volume (ignored with --box).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
     pub phi: f64,
     /// Cubic box (edge ratios 1:1:1) instead of the channel-like 1:1:0.4.
     #[arg(long, conflicts_with = "box_size")]
@@ -119,7 +125,7 @@ pub struct BenchDipolesArgs {
     #[arg(long, value_enum, default_value = "auto")]
     pub solver: BenchSolver,
     /// Target rms force error relative to the rms force.
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
     pub accuracy: f64,
     /// Periodic box [0,LX) x [0,LY) x [0,LZ) (default: open boundaries).
     #[arg(long, value_name = "LX,LY,LZ", allow_hyphen_values = true)]
@@ -200,6 +206,68 @@ pub struct RunArgs {
     /// as Ctrl-C does (for tests and for splitting long jobs).
     #[arg(long, value_name = "N")]
     pub stop_after_steps: Option<u64>,
+}
+
+/// Spring law of the cell model.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CellLaw {
+    /// The paper's F = ks·δ|δ| (no stiffness at rest).
+    Paper,
+    /// F = k1·δ + ks·δ|δ| (a finite small-strain modulus).
+    LinearQuadratic,
+}
+
+/// Options of `magbeads stretch`.
+#[derive(Args, Debug)]
+pub struct StretchArgs {
+    /// Forces per patch in newtons: a list `0,20e-12` or a range `START:STOP:STEP` (inclusive).
+    #[arg(
+        long,
+        value_name = "LIST|START:STOP:STEP",
+        default_value = "0:200e-12:10e-12",
+        allow_hyphen_values = true
+    )]
+    pub forces: String,
+    /// Spring law.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub law: CellLaw,
+    /// Factor on the paper's zone constants ks = 500, 400, 300, 200 N/m².
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub ks_scale: f64,
+    /// Linear constant k1 of `linear-quadratic`, N/m (default 5.8e-6: a triangular network of
+    /// linear springs has µ = √3·k1/4, so this is Hénon's 2.5 µN/m).
+    #[arg(
+        long,
+        value_name = "N_PER_M",
+        default_value_t = 5.8e-6,
+        allow_hyphen_values = true
+    )]
+    pub k1: f64,
+    /// Node spacing of the mesh, m.
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.5e-6,
+        allow_hyphen_values = true
+    )]
+    pub spacing: f64,
+    /// A force is relaxed when the largest node speed is below this, m/s.
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 1e-7,
+        allow_hyphen_values = true
+    )]
+    pub tolerance_m_per_s: f64,
+    /// Write stretch.csv, summary.json and stretch.png into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Format of the results on standard output.
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Options of `magbeads field`.

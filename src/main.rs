@@ -10,6 +10,7 @@ mod output;
 mod plot;
 mod run_cmd;
 mod scenario_cmd;
+mod stretch_cmd;
 mod vtk;
 
 use clap::Parser;
@@ -22,6 +23,7 @@ fn main() -> ExitCode {
         cli::Command::Equilibrium(a) => equilibrium_cmd::run(&a),
         cli::Command::Field(a) => field_cmd::run(&a),
         cli::Command::Scenario(a) => scenario_cmd::run(&a),
+        cli::Command::Stretch(a) => stretch_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Dipoles(a)) => bench_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Generate(a)) => bench_generate::run(&a),
     };

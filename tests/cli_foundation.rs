@@ -249,3 +249,40 @@ fn scenario_set_alone_checks_the_edited_default() {
     assert!(stdout(&o).contains("susceptibility = 0.8"));
     assert!(stderr(&o).contains("built-in default scenario: ok"));
 }
+
+#[test]
+fn stretch_json_has_the_documented_keys_and_a_monotonic_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("st");
+    let o = magbeads(&[
+        "stretch",
+        "--spacing",
+        "1e-6",
+        "--forces",
+        "0,20e-12,40e-12",
+        "--law",
+        "linear-quadratic",
+        "--format",
+        "json",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    for key in ["law", "constants", "mu_N_per_m", "residual_m", "points"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["law"], "linear-quadratic");
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    let axial: Vec<f64> = points
+        .iter()
+        .map(|p| p["axial_m"].as_f64().unwrap())
+        .collect();
+    assert!(axial[0] < axial[1] && axial[1] < axial[2], "{axial:?}");
+    assert!(v["mu_N_per_m"].as_f64().unwrap() > 0.0);
+    for f in ["stretch.csv", "summary.json", "stretch.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}

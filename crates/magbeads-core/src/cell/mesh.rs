@@ -93,9 +93,11 @@ impl Mesh {
         let mut nodes = Vec::new();
         // Ring k of the upper face (k = 0 the centre node, k = rings the rim), then the lower
         // face's rings k = rings − 1 … 0, sharing the rim.
+        // An even number of nodes per ring, and the rim ring unturned: the mesh is then
+        // symmetric under x → −x and y → −y, with nodes at (±R, 0, 0).
         let ring_of = |r: f64, z: f64, phase: f64, nodes: &mut Vec<DVec3>| -> Vec<(u32, f64)> {
-            let count = ((std::f64::consts::TAU * r / spacing).round() as usize).max(1);
-            let count = if r == 0.0 { 1 } else { count.max(6) };
+            let count = 2 * ((std::f64::consts::PI * r / spacing).round() as usize).max(3);
+            let count = if r == 0.0 { 1 } else { count };
             (0..count)
                 .map(|m| {
                     let t = (m as f64 + phase) * std::f64::consts::TAU / count as f64;
@@ -104,7 +106,7 @@ impl Mesh {
                 })
                 .collect()
         };
-        let phase = |k: usize| if k % 2 == 0 { 0.0 } else { 0.5 };
+        let phase = |k: usize| if (rings - k) % 2 == 0 { 0.0 } else { 0.5 };
         let upper: Vec<Vec<(u32, f64)>> = (0..=rings)
             .map(|k| ring_of(profile[k].0, profile[k].1, phase(k), &mut nodes))
             .collect();

@@ -557,7 +557,12 @@ impl Simulation {
         s.moment_time_s = s.time_s;
         let t3 = Instant::now();
         if !e.induction.forces {
-            self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
+            if self.species.iter().any(|sp| sp.is_magnetic()) {
+                self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
+            } else {
+                // No moments anywhere: no dipolar field, force or torque to compute.
+                e.dipoles.reset(n);
+            }
         }
         e.force.clear();
         e.force.resize(n, DVec3::ZERO);

@@ -1,3 +1,4 @@
 //! Studies: analyses that combine the pipeline's stages into the paper's results.
 
 pub mod equilibrium;
+pub mod stretch;

@@ -9,6 +9,7 @@
 mod bonds;
 mod contacts;
 mod dipolar;
+mod external;
 mod gradient;
 mod walls;
 mod weight;
@@ -16,6 +17,7 @@ mod weight;
 pub use bonds::{Bond, Bonds};
 pub use contacts::Contacts;
 pub use dipolar::{Dipolar, DipolarStiffness};
+pub use external::External;
 pub use gradient::Gradient;
 pub use walls::WallContacts;
 pub use weight::Weight;

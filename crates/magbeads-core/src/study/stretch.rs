@@ -1,0 +1,339 @@
+//! The optical-tweezers stretch test of the red blood cell (Hénon et al. 1999, Mills et al. 2004):
+//! the meshed cell is held by two opposite patches at its rim, the nodes within a bead radius
+//! of the rim points (±R, 0, 0), pulled apart with ±F shared equally among each patch's nodes,
+//! and relaxed to rest at each force (largest node speed below a tolerance) by the overdamped
+//! dynamics with the cell's bonds as the only internal force (an isolated cell: no contacts,
+//! no walls, no magnet, still fluid). The axial diameter is the extent of the node centres
+//! along the force, the transverse one across it in the disc plane.
+
+use crate::cell::{EvansFung, Mesh};
+use crate::dipole::{DipoleSolver, DirectSum};
+use crate::dynamics::forces::{Bond, Bonds, External};
+use crate::dynamics::near::Walls;
+use crate::dynamics::species::Species;
+use crate::dynamics::{DynamicsError, DynamicsSettings, Simulation};
+use crate::field::Magnet;
+use crate::fluid::{Flow, FlowProfile};
+use crate::moment::MomentLaw;
+use crate::mutual::InductionSettings;
+use glam::DVec3;
+
+/// The cell model and the test's settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StretchModel {
+    /// Resting shape.
+    pub shape: EvansFung,
+    /// Node spacing of the mesh, m.
+    pub spacing_m: f64,
+    /// Quadratic spring constants k_s of the four concentric zones from the centre to the rim
+    /// (by the distance of a bond's midpoint from the axis, in quarters of the rim radius),
+    /// N/m² (the paper: 500, 400, 300, 200).
+    pub ks_n_per_m2: [f64; 4],
+    /// Linear spring constant k₁ of every bond, N/m (0: the paper's law).
+    pub k1_n_per_m: f64,
+    /// Radius of the patch of nodes each bead holds, m (the 2 µm beads of the experiment).
+    pub patch_radius_m: f64,
+    /// Viscosity of the fluid, Pa·s (sets the time scale of the relaxation, not its end state).
+    pub viscosity_pa_s: f64,
+    /// Relaxed when the largest node speed falls below this, m/s.
+    pub tolerance_m_per_s: f64,
+    /// Most steps per force before giving up.
+    pub max_steps: u64,
+}
+
+impl Default for StretchModel {
+    fn default() -> Self {
+        StretchModel {
+            shape: EvansFung::default(),
+            spacing_m: 0.5e-6,
+            ks_n_per_m2: [500.0, 400.0, 300.0, 200.0],
+            k1_n_per_m: 0.0,
+            patch_radius_m: 1e-6,
+            viscosity_pa_s: 1e-3,
+            tolerance_m_per_s: 1e-7,
+            max_steps: 200_000,
+        }
+    }
+}
+
+/// The cell at one force.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StretchPoint {
+    /// Force on each patch, N.
+    pub force_n: f64,
+    /// Diameter along the force, m.
+    pub axial_m: f64,
+    /// Diameter across it in the disc plane, m.
+    pub transverse_m: f64,
+    /// Steps taken to relax.
+    pub steps: u64,
+    /// Largest node speed at the end, m/s.
+    pub speed_m_per_s: f64,
+}
+
+/// The relaxation did not reach the tolerance.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StretchError {
+    /// The dynamics failed.
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    /// Too many steps.
+    #[error("the cell did not relax at F = {force_n:e} N within {steps} steps (largest node speed {speed:e} m/s, tolerance {tolerance:e} m/s)")]
+    NotRelaxed {
+        /// Force, N.
+        force_n: f64,
+        /// Steps taken.
+        steps: u64,
+        /// Largest node speed, m/s.
+        speed: f64,
+        /// Tolerance, m/s.
+        tolerance: f64,
+    },
+}
+
+/// The bonds of the mesh edges at their rest lengths, with the zone constants of `model`.
+pub fn cell_bonds(mesh: &Mesh, model: &StretchModel) -> Vec<Bond> {
+    let rim = model.shape.radius();
+    mesh.edges
+        .iter()
+        .map(|&(i, j)| {
+            let (p, q) = (mesh.nodes[i as usize], mesh.nodes[j as usize]);
+            let mid = 0.5 * (p + q);
+            let zone = ((mid.truncate().length() / rim * 4.0) as usize).min(3);
+            Bond {
+                a: i,
+                b: j,
+                rest_m: (p - q).length(),
+                k1_n_per_m: model.k1_n_per_m,
+                ks_n_per_m2: model.ks_n_per_m2[zone],
+            }
+        })
+        .collect()
+}
+
+/// Node indices of the two patches: within `patch_radius_m` of (−R, 0, 0) and (R, 0, 0).
+pub fn patches(mesh: &Mesh, model: &StretchModel) -> [Vec<u32>; 2] {
+    let rim = model.shape.radius();
+    [-1.0, 1.0].map(|side| {
+        let at = DVec3::new(side * rim, 0.0, 0.0);
+        (0..mesh.nodes.len() as u32)
+            .filter(|&i| (mesh.nodes[i as usize] - at).length() <= model.patch_radius_m)
+            .collect()
+    })
+}
+
+/// The simulation of the isolated cell: node species (radius half the spacing, Stokes drag of
+/// that radius, non-magnetic), the bonds and the patch forces as its only terms.
+fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
+    let radius = 0.5 * model.spacing_m;
+    let far = 1e-3;
+    let flow = Flow::new(
+        model.viscosity_pa_s,
+        1000.0,
+        0.0,
+        FlowProfile::Uniform,
+        far,
+        far,
+    );
+    let node = Species {
+        name: "cell node".into(),
+        radius_m: radius,
+        law: MomentLaw::non_magnetic(),
+        friction_n_s_per_m: flow.friction(radius),
+        mass_kg: 1e-17,
+        weight_n: DVec3::ZERO,
+        contact_stiffness_n_per_m: 1e-3,
+    };
+    // Static end states only: steps may move neighbours by a fifth of a node radius, and no
+    // overlap criterion applies (the model has no contacts).
+    let settings = DynamicsSettings {
+        max_relative_displacement: 0.2,
+        max_overlap: 1e9,
+        dt_max_s: 1.0,
+        ..DynamicsSettings::default()
+    };
+    let induction = InductionSettings {
+        enabled: false,
+        ..InductionSettings::default()
+    };
+    let mut sim = Simulation::new(
+        Magnet {
+            sheets: Vec::new(),
+            bias: DVec3::ZERO,
+        },
+        flow,
+        Walls {
+            half_width: far,
+            half_height: far,
+        },
+        1.0,
+        vec![node],
+        vec![0; mesh.nodes.len()],
+        DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
+        crate::scenario::DipolesSpec {
+            solver: crate::scenario::SolverChoice::Direct,
+            ..Default::default()
+        },
+        induction,
+        settings,
+        mesh.nodes.clone(),
+    );
+    sim.terms = vec![
+        Box::new(Bonds {
+            list: cell_bonds(mesh, model),
+        }),
+        Box::new(External::default()),
+    ];
+    sim
+}
+
+/// Extent of the node centres along `axis`, m.
+fn extent(pos: &[DVec3], axis: usize) -> f64 {
+    let (lo, hi) = pos
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[axis]), b.max(p[axis]))
+        });
+    hi - lo
+}
+
+/// Relaxes the cell at each force of `forces` (N per patch, in the order given, each from the
+/// last one's rest state); `progress` is called after each force.
+pub fn stretch(
+    model: &StretchModel,
+    forces: &[f64],
+    mut progress: impl FnMut(&StretchPoint),
+) -> Result<Vec<StretchPoint>, StretchError> {
+    let mesh = Mesh::evans_fung(&model.shape, model.spacing_m);
+    let [left, right] = patches(&mesh, model);
+    let mut sim = cell_simulation(&mesh, model);
+    let mut out = Vec::with_capacity(forces.len());
+    for &f in forces {
+        let pull: Vec<(u32, DVec3)> = left
+            .iter()
+            .map(|&i| (i, DVec3::new(-f / left.len() as f64, 0.0, 0.0)))
+            .chain(
+                right
+                    .iter()
+                    .map(|&i| (i, DVec3::new(f / right.len() as f64, 0.0, 0.0))),
+            )
+            .collect();
+        sim.terms[1] = Box::new(External { forces: pull });
+        let start = sim.state.steps;
+        let speed = loop {
+            sim.evaluate()?;
+            let speed = sim
+                .eval
+                .velocity
+                .iter()
+                .map(|v| v.length())
+                .fold(0.0, f64::max);
+            let steps = sim.state.steps - start;
+            if speed < model.tolerance_m_per_s {
+                break speed;
+            }
+            if steps >= model.max_steps {
+                return Err(StretchError::NotRelaxed {
+                    force_n: f,
+                    steps,
+                    speed,
+                    tolerance: model.tolerance_m_per_s,
+                });
+            }
+            sim.step(f64::INFINITY)?;
+        };
+        let point = StretchPoint {
+            force_n: f,
+            axial_m: extent(&sim.state.pos, 0),
+            transverse_m: extent(&sim.state.pos, 1),
+            steps: sim.state.steps - start,
+            speed_m_per_s: speed,
+        };
+        progress(&point);
+        out.push(point);
+    }
+    Ok(out)
+}
+
+/// Shear modulus µ (N/m) of the fit D_T = D_T(0) − F/(2πµ) to the points with 0 < F ≤
+/// `max_force_n` (least squares through the zero-force diameter); `None` with no such point
+/// or no shrinking.
+pub fn shear_modulus(points: &[StretchPoint], max_force_n: f64) -> Option<f64> {
+    let d0 = points.iter().find(|p| p.force_n == 0.0)?.transverse_m;
+    let (mut sff, mut sfd) = (0.0, 0.0);
+    for p in points
+        .iter()
+        .filter(|p| p.force_n > 0.0 && p.force_n <= max_force_n)
+    {
+        sff += p.force_n * p.force_n;
+        sfd += p.force_n * (d0 - p.transverse_m);
+    }
+    if sff == 0.0 || sfd <= 0.0 {
+        return None;
+    }
+    // d0 − D_T = F·s with s = sfd/sff = 1/(2πµ).
+    Some(sff / (2.0 * std::f64::consts::PI * sfd))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_patches_sit_at_the_rim_and_every_zone_has_bonds() {
+        let model = StretchModel::default();
+        let mesh = Mesh::evans_fung(&model.shape, model.spacing_m);
+        let [l, r] = patches(&mesh, &model);
+        assert!(
+            l.len() >= 4 && l.len() == r.len(),
+            "{} {}",
+            l.len(),
+            r.len()
+        );
+        let bonds = cell_bonds(&mesh, &model);
+        for k in model.ks_n_per_m2 {
+            assert!(bonds.iter().any(|b| b.ks_n_per_m2 == k));
+        }
+        assert!(bonds.iter().all(|b| b.rest_m > 0.0));
+    }
+
+    #[test]
+    fn zero_load_keeps_the_rest_shape_and_the_curve_is_monotonic_and_centred() {
+        // A coarse mesh (1 µm spacing) keeps the test short.
+        let model = StretchModel {
+            k1_n_per_m: 2e-6,
+            spacing_m: 1e-6,
+            ..StretchModel::default()
+        };
+        let points = stretch(&model, &[0.0, 20e-12, 60e-12], |p| println!("{p:?}")).unwrap();
+        assert_eq!(points[0].steps, 0, "at rest from the start");
+        assert!((points[0].axial_m - 7.82e-6).abs() < 1e-12);
+        for w in points.windows(2) {
+            assert!(w[1].axial_m > w[0].axial_m, "{:?}", w);
+            assert!(w[1].transverse_m < w[0].transverse_m, "{:?}", w);
+        }
+        // Pulled by ±F, the cell stays centred: no net force, no drift.
+        for p in &points {
+            assert!(p.speed_m_per_s < model.tolerance_m_per_s);
+        }
+    }
+
+    #[test]
+    fn the_shear_modulus_fit_recovers_a_linear_curve() {
+        // D_T = 7.8 µm − F/(2π·2.5 µN/m) exactly.
+        let mu = 2.5e-6;
+        let points: Vec<StretchPoint> = [0.0, 10e-12, 20e-12, 30e-12, 100e-12]
+            .iter()
+            .map(|&f| StretchPoint {
+                force_n: f,
+                axial_m: 0.0,
+                transverse_m: 7.8e-6 - f / (2.0 * std::f64::consts::PI * mu)
+                    + if f > 50e-12 { 1e-6 } else { 0.0 },
+                steps: 0,
+                speed_m_per_s: 0.0,
+            })
+            .collect();
+        let fitted = shear_modulus(&points, 40e-12).unwrap();
+        assert!((fitted / mu - 1.0).abs() < 1e-9, "{fitted:e}");
+    }
+}

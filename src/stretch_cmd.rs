@@ -1,0 +1,237 @@
+//! `magbeads stretch`: the optical-tweezers stretch test of the cell model, its table, CSV,
+//! JSON, and a plot against the measured data of Mills et al. (2004).
+
+use crate::cli::{CellLaw, Format, StretchArgs};
+use crate::input::{bad, parse_range_or_list};
+use crate::output::OutDir;
+use crate::plot::{draw_panels, Panel, Series};
+use magbeads_core::cell::mills::{interpolate, mills2004, MeasuredPoint};
+use magbeads_core::study::stretch::{shear_modulus, stretch, StretchModel, StretchPoint};
+use serde_json::json;
+
+/// Largest force of the small-strain fit D_T = D0 − F/(2πµ), N (Hénon's linear regime).
+const LINEAR_REGIME_N: f64 = 40e-12;
+/// Most forces of one curve.
+const MAX_FORCES: usize = 1000;
+
+/// The model of the options.
+fn model_of(a: &StretchArgs) -> anyhow::Result<StretchModel> {
+    if !(a.ks_scale.is_finite() && a.ks_scale > 0.0) {
+        return Err(bad(format!(
+            "--ks-scale must be a finite number > 0, got {}",
+            a.ks_scale
+        )));
+    }
+    if a.law == CellLaw::LinearQuadratic && !(a.k1.is_finite() && a.k1 > 0.0) {
+        return Err(bad(format!(
+            "--k1 must be a finite number > 0, got {}",
+            a.k1
+        )));
+    }
+    if !(a.spacing >= 0.2e-6 && a.spacing <= 2e-6) {
+        return Err(bad(format!(
+            "--spacing must lie in [2e-7, 2e-6] m (about 50 to 4000 nodes), got {}",
+            a.spacing
+        )));
+    }
+    if !(a.tolerance_m_per_s.is_finite() && a.tolerance_m_per_s > 0.0) {
+        return Err(bad("--tolerance-m-per-s must be a finite number > 0"));
+    }
+    let base = StretchModel::default();
+    Ok(StretchModel {
+        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * a.ks_scale),
+        k1_n_per_m: if a.law == CellLaw::Paper { 0.0 } else { a.k1 },
+        spacing_m: a.spacing,
+        tolerance_m_per_s: a.tolerance_m_per_s,
+        ..base
+    })
+}
+
+/// Root-mean-square distance (m) of the model's diameters from the measured ones, over the
+/// measured forces inside the model's force range (both diameters), and the points used.
+fn residual(points: &[StretchPoint], data: &[MeasuredPoint]) -> (Option<f64>, usize) {
+    let axial: Vec<(f64, f64)> = points.iter().map(|p| (p.force_n, p.axial_m)).collect();
+    let transverse: Vec<(f64, f64)> = points.iter().map(|p| (p.force_n, p.transverse_m)).collect();
+    let (mut sum, mut count) = (0.0, 0);
+    for d in data {
+        if let (Some(a), Some(t)) = (
+            interpolate(&axial, d.force_n),
+            interpolate(&transverse, d.force_n),
+        ) {
+            sum += (a - d.axial_m.0).powi(2) + (t - d.transverse_m.0).powi(2);
+            count += 1;
+        }
+    }
+    (
+        (count > 0).then(|| (sum / (2 * count) as f64).sqrt()),
+        count,
+    )
+}
+
+/// Runs the subcommand.
+pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
+    let model = model_of(a)?;
+    let mut forces = parse_range_or_list(&a.forces, "--forces")?;
+    if forces.len() > MAX_FORCES {
+        return Err(bad(format!("--forces: more than {MAX_FORCES} forces")));
+    }
+    if let Some(f) = forces.iter().find(|f| !(**f >= 0.0 && **f <= 1e-9)) {
+        return Err(bad(format!(
+            "--forces: each force must lie in [0, 1e-9] N (optical tweezers reach a few hundred pN), got {f:e}"
+        )));
+    }
+    // Relaxed in increasing order, each from the last rest state.
+    forces.sort_by(f64::total_cmp);
+    forces.dedup();
+    let out = a.out.as_deref().map(OutDir::create).transpose()?;
+    let started = std::time::Instant::now();
+    let points = stretch(&model, &forces, |p| {
+        if !a.quiet {
+            eprintln!(
+                "F = {:6.1} pN: axial {:.3} µm, transverse {:.3} µm ({} steps, {:.1} s)",
+                p.force_n * 1e12,
+                p.axial_m * 1e6,
+                p.transverse_m * 1e6,
+                p.steps,
+                started.elapsed().as_secs_f64()
+            );
+        }
+    })?;
+    let data = mills2004();
+    let mu = shear_modulus(&points, LINEAR_REGIME_N);
+    let (res, used) = residual(&points, &data);
+    let law = match a.law {
+        CellLaw::Paper => "paper",
+        CellLaw::LinearQuadratic => "linear-quadratic",
+    };
+    let summary = json!({
+        "law": law,
+        "constants": {
+            "ks_N_per_m2": model.ks_n_per_m2,
+            "k1_N_per_m": model.k1_n_per_m,
+            "spacing_m": model.spacing_m,
+            "patch_radius_m": model.patch_radius_m,
+            "tolerance_m_per_s": model.tolerance_m_per_s,
+        },
+        "mu_N_per_m": mu,
+        "mu_henon_N_per_m": 2.5e-6,
+        "residual_m": res,
+        "residual_points": used,
+        "wall_time_s": started.elapsed().as_secs_f64(),
+        "magbeads_version": env!("CARGO_PKG_VERSION"),
+        "points": points.iter().map(|p| json!({
+            "force_N": p.force_n,
+            "axial_m": p.axial_m,
+            "transverse_m": p.transverse_m,
+            "steps": p.steps,
+        })).collect::<Vec<_>>(),
+    });
+    let csv = {
+        let mut s = String::from("force_N,axial_m,transverse_m,steps\n");
+        for p in &points {
+            s.push_str(&format!(
+                "{:e},{:e},{:e},{}\n",
+                p.force_n, p.axial_m, p.transverse_m, p.steps
+            ));
+        }
+        s
+    };
+    if let Some(out) = &out {
+        out.write("stretch.csv", csv.as_bytes())?;
+        out.write("summary.json", format!("{summary:#}\n").as_bytes())?;
+        out.write_png("stretch.png", |p| {
+            draw_panels(p, &[plot(&points, &data, law)], 900, 600)
+        })?;
+    }
+    match a.format {
+        Format::Json => println!("{summary}"),
+        Format::Csv => print!("{csv}"),
+        Format::Table => {
+            println!(
+                "law {law}, ks {:?} N/m², k1 {:e} N/m",
+                model.ks_n_per_m2, model.k1_n_per_m
+            );
+            println!(
+                "{:>10} {:>12} {:>16} {:>8}",
+                "force_pN", "axial_um", "transverse_um", "steps"
+            );
+            for p in &points {
+                println!(
+                    "{:>10.1} {:>12.3} {:>16.3} {:>8}",
+                    p.force_n * 1e12,
+                    p.axial_m * 1e6,
+                    p.transverse_m * 1e6,
+                    p.steps
+                );
+            }
+            match mu {
+                Some(mu) => println!(
+                    "shear modulus from D_T = D0 - F/(2 pi mu), F <= {:.0} pN: {:.3} uN/m (Henon et al. 1999: 2.5 +- 0.4 uN/m)",
+                    LINEAR_REGIME_N * 1e12,
+                    mu * 1e6
+                ),
+                None => println!("shear modulus: no force in (0, {:.0} pN] shrinks the cell", LINEAR_REGIME_N * 1e12),
+            }
+            match res {
+                Some(r) => println!(
+                    "rms distance from Mills et al. 2004 (both diameters, {used} forces): {:.3} um",
+                    r * 1e6
+                ),
+                None => println!("rms distance from Mills et al. 2004: no measured force inside the computed range"),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The model's diameters against the measured ones and their bands, µm against pN.
+fn plot(points: &[StretchPoint], data: &[MeasuredPoint], law: &str) -> Panel {
+    let model = |f: fn(&StretchPoint) -> f64| {
+        points
+            .iter()
+            .map(|p| (p.force_n * 1e12, f(p) * 1e6))
+            .collect()
+    };
+    let measured = |f: fn(&MeasuredPoint) -> f64| {
+        data.iter()
+            .map(|d| (d.force_n * 1e12, f(d) * 1e6))
+            .collect()
+    };
+    Panel {
+        title: format!("red blood cell stretch: model ({law}) against Mills et al. 2004"),
+        x_label: "force per patch (pN)".into(),
+        y_label: "diameter (um)".into(),
+        series: vec![
+            Series {
+                label: "model axial".into(),
+                points: model(|p| p.axial_m),
+                reference: false,
+            },
+            Series {
+                label: "model transverse".into(),
+                points: model(|p| p.transverse_m),
+                reference: false,
+            },
+            Series {
+                label: "Mills axial".into(),
+                points: measured(|d| d.axial_m.0),
+                reference: true,
+            },
+            Series {
+                label: "Mills transverse".into(),
+                points: measured(|d| d.transverse_m.0),
+                reference: true,
+            },
+            Series {
+                label: "Mills axial, top of band".into(),
+                points: measured(|d| d.axial_m.1[1]),
+                reference: false,
+            },
+            Series {
+                label: "Mills transverse, bottom of band".into(),
+                points: measured(|d| d.transverse_m.1[0]),
+                reference: false,
+            },
+        ],
+    }
+}
