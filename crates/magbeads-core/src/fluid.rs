@@ -176,6 +176,39 @@ mod tests {
     }
 
     #[test]
+    fn the_canonical_duct_has_the_reference_profile() {
+        // physics.md §5.3 (series computed independently): for 50 × 20 µm, u_max/u_mean =
+        // 1.924, and a bead touching the top wall (centre 1 µm from it) sees 0.37 u_mean.
+        let f = duct(25e-6, 10e-6);
+        assert!((f.max_speed() - 1.924).abs() < 5e-4, "{}", f.max_speed());
+        let near_wall = f.velocity(DVec3::new(0.0, 0.0, 9e-6)).y;
+        assert!((near_wall - 0.37).abs() < 5e-3, "{near_wall}");
+    }
+
+    #[test]
+    fn the_series_vanishes_linearly_at_the_walls() {
+        // Just inside each wall (where the series runs, not the on-wall shortcut) the velocity
+        // falls linearly to zero: u(ε)/ε is the same at ε = 1 nm and 2 nm, and u(ε) → 0.
+        let f = duct(25e-6, 10e-6);
+        let u = |p: DVec3| f.velocity(p).y;
+        for (wall, inward) in [
+            (DVec3::new(0.0, 0.0, 10e-6), DVec3::new(0.0, 0.0, -1.0)),
+            (DVec3::new(0.0, 0.0, -10e-6), DVec3::new(0.0, 0.0, 1.0)),
+            (DVec3::new(25e-6, 0.0, 3e-6), DVec3::new(-1.0, 0.0, 0.0)),
+            (DVec3::new(-25e-6, 0.0, -5e-6), DVec3::new(1.0, 0.0, 0.0)),
+        ] {
+            let (u1, u2) = (u(wall + 1e-9 * inward), u(wall + 2e-9 * inward));
+            assert!(u1 > 0.0 && u1 < 1e-3, "{wall}: {u1}");
+            assert!(
+                (u1 / 1e-9 - u2 / 2e-9).abs() < 1e-3 * (u2 / 2e-9),
+                "{wall}: slopes {} {}",
+                u1 / 1e-9,
+                u2 / 2e-9
+            );
+        }
+    }
+
+    #[test]
     fn mean_over_the_cross_section_is_the_mean_velocity() {
         let f = duct(25e-6, 10e-6);
         let n = 200;
@@ -218,8 +251,9 @@ mod tests {
     #[test]
     fn dimensionless_numbers() {
         let f = Flow::new(0.015, 1055.0, 460e-6, FlowProfile::Uniform, 25e-6, 10e-6);
+        // By hand: 2a·ρ·u/η = 2e-6 · 1055 · 460e-6 / 0.015 = 6.4707e-5 (physics.md §5.1: 6.5e-5).
         let re = f.particle_reynolds(1e-6);
-        assert!((re - 2e-6 * 1055.0 * 460e-6 / 0.015).abs() < 1e-15);
+        assert!((re - 6.4707e-5).abs() < 1e-9, "{re:e}");
         let tau = f.relaxation_time(1e-6, 1055.0);
         assert!((f.stokes_number(1e-6, 1055.0) - tau * 460e-6 / 2e-6).abs() < 1e-18);
     }

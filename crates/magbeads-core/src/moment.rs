@@ -163,6 +163,30 @@ mod tests {
     }
 
     #[test]
+    fn langevin_law_at_several_fields_matches_its_closed_form() {
+        // J = Js·L(3χb/Js), L(x) = coth x − 1/x, written here with exponentials; no demagnetisation.
+        let (chi, js) = (0.4, 1.0);
+        let law = MomentLaw::sphere(1e-6, chi, js, Saturation::Langevin, false);
+        let v = crate::constants::sphere_volume(1e-6);
+        for b in [0.05, 0.3, 1.0, 2.5, 8.0] {
+            let x: f64 = 3.0 * chi * b / js;
+            let coth = ((2.0 * x).exp() + 1.0) / ((2.0 * x).exp() - 1.0);
+            let j = js * (coth - 1.0 / x);
+            let m = law.moment(DVec3::new(0.0, b, 0.0));
+            let expected = v * j / crate::constants::MU0;
+            assert!(
+                (m.y - expected).abs() < 1e-12 * expected,
+                "b = {b}: {} vs {expected}",
+                m.y
+            );
+            assert!(m.x == 0.0 && m.z == 0.0);
+        }
+        // By hand at 1 T: L(1.2) = coth 1.2 − 1/1.2 = 0.36621 T (a tanh law would give 0.834 T).
+        let m = law.moment(DVec3::new(0.0, 1.0, 0.0)).y;
+        assert!((m * crate::constants::MU0 / v - 0.36621).abs() < 1e-5);
+    }
+
+    #[test]
     fn clip_is_linear_then_saturates_along_the_field() {
         let l = law(Saturation::Clip, false);
         let b = DVec3::new(0.3, -0.4, 1.2);

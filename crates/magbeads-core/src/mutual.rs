@@ -326,6 +326,49 @@ mod tests {
     }
 
     #[test]
+    fn chains_of_10_and_50_match_the_independent_enhancements() {
+        // physics.md §3.3 (computed there independently): moment enhancement over a single
+        // bead, demagnetisation-corrected, B0 = 1 T along a touching chain of r = 1 µm beads,
+        // to the 0.1 % they are quoted at: chain of 10 (mean, middle bead), chain of 50 (mean).
+        let b0 = DVec3::new(0.0, 0.0, 1.0);
+        let chain = |n: usize| -> Vec<DVec3> {
+            (0..n)
+                .map(|k| DVec3::new(0.0, 0.0, 2e-6 * k as f64))
+                .collect()
+        };
+        let cases = [
+            (0.2, 3.4, 3.8, 3.8),
+            (0.4, 6.6, 7.5, 7.4),
+            (0.8, 12.4, 14.2, 14.1),
+        ];
+        for (chi, mean10, middle10, mean50) in cases {
+            let chi_e = 3.0 * chi / (3.0 + chi);
+            let single = crate::constants::sphere_volume(1e-6) * chi_e / crate::constants::MU0;
+            let percent = |m: f64| 100.0 * (m / single - 1.0);
+            let (m, _) = run(chi, true, &chain(10), b0).unwrap();
+            let mean = m.iter().map(|v| v.z).sum::<f64>() / 10.0;
+            assert!(
+                (percent(mean) - mean10).abs() <= 0.05,
+                "χ {chi}: chain of 10 mean {:.3} %",
+                percent(mean)
+            );
+            assert!(
+                (percent(m[4].z) - middle10).abs() <= 0.05,
+                "χ {chi}: middle {:.3} %",
+                percent(m[4].z)
+            );
+            assert!((m[4].z - m[5].z).abs() < 1e-12 * m[4].z, "symmetric chain");
+            let (m, _) = run(chi, true, &chain(50), b0).unwrap();
+            let mean = m.iter().map(|v| v.z).sum::<f64>() / 50.0;
+            assert!(
+                (percent(mean) - mean50).abs() <= 0.05,
+                "χ {chi}: chain of 50 mean {:.3} %",
+                percent(mean)
+            );
+        }
+    }
+
+    #[test]
     fn moments_are_parallel_to_the_local_field_so_torques_vanish() {
         let pos: Vec<DVec3> = (0..6)
             .map(|k| {

@@ -330,6 +330,7 @@ mod tests {
                 cmom.push(DVec3::new(0.02 * c as f64, 0.0, 1.0));
             }
         }
+        let mut others = Vec::new();
         for (name, p, m) in [("random", &pos, &mom), ("chains", &cpos, &cmom)] {
             let mut exact = DipoleOutput::default();
             DirectSum::new(1.0).compute(p, m, &mut exact);
@@ -339,7 +340,15 @@ mod tests {
                 s.compute(p, m, &mut out);
                 let measured = rel_rms(&out.force, &exact.force);
                 let tor = rel_rms(&out.torque, &exact.torque);
-                println!("{name} {acc:e}: measured {measured:.3e} (self {self_measured:.3e}) estimate {estimate:.3e} torque {tor:.3e} params {:?}", s.parameters());
+                let field = rel_rms(&out.field, &exact.field);
+                let energy = (out.energy - exact.energy).abs() / exact.energy.abs();
+                println!("{name} {acc:e}: measured {measured:.3e} (self {self_measured:.3e}) estimate {estimate:.3e} torque {tor:.3e} field {field:.3e} energy {energy:.3e} params {:?}", s.parameters());
+                // The field (mutual induction iterates on it) within the target too.
+                assert!(
+                    field < acc,
+                    "{name}: field error {field:e} at target {acc:e}"
+                );
+                others.push((name, acc, tor, energy));
                 assert!(
                     measured < acc,
                     "{name}: target {acc:e} measured {measured:e}"
@@ -352,6 +361,19 @@ mod tests {
                     "{name}: clone differs"
                 );
             }
+        }
+        // The tuner aims at the force error only; torque and energy follow it within small
+        // factors (measured: torque up to 1.75× the target on the chains at 1e-4, energy up to
+        // 2.5× on the random set at 1e-3). These bounds hold that until the tuner judges them.
+        for (name, acc, tor, energy) in others {
+            assert!(
+                tor < 2.0 * acc,
+                "{name}: torque error {tor:e} at target {acc:e}"
+            );
+            assert!(
+                energy < 3.0 * acc,
+                "{name}: energy error {energy:e} at target {acc:e}"
+            );
         }
     }
 }

@@ -208,6 +208,34 @@ mod tests {
     }
 
     #[test]
+    fn f64_exp_and_erfc_against_libm_over_the_range_the_kernel_uses() {
+        // The real space evaluates erfc(αr) for αr up to about 4 (erfc(4) = 1.5e-8, below
+        // every target) and e^x for x ≥ −αr_c² ≈ −16.
+        let (mut exp_worst, mut erfc_abs, mut erfc_rel3) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..=20_000 {
+            let x = -20.0 * k as f64 / 20_000.0;
+            exp_worst = exp_worst.max((exp_neg(x) - libm::exp(x)).abs() / libm::exp(x));
+            let y = 4.5 * k as f64 / 20_000.0;
+            let fast = erfc_as_t(1.0 / (1.0 + ERFC_P * y), libm::exp(-y * y));
+            let exact = libm::erfc(y);
+            erfc_abs = erfc_abs.max((fast - exact).abs());
+            if y <= 3.0 {
+                erfc_rel3 = erfc_rel3.max((fast - exact).abs() / exact);
+            }
+        }
+        println!(
+            "worst relative error of exp on [−20, 0]: {exp_worst:.2e}; A&S erfc on [0, 4.5]: \
+             absolute {erfc_abs:.2e}, relative on [0, 3] {erfc_rel3:.2e}"
+        );
+        assert!(exp_worst < 1e-14, "exp {exp_worst:e}");
+        // Abramowitz & Stegun 7.1.26 bound their formula by 1.5e-7 in absolute value.
+        assert!(erfc_abs <= 1.5e-7, "erfc absolute {erfc_abs:e}");
+        // Its relative error grows where erfc is small (measured 6.6e-4 at αr = 3, where
+        // erfc = 2.2e-5): it is the absolute error that enters the force, scaled by the term.
+        assert!(erfc_rel3 < 7e-4, "erfc relative {erfc_rel3:e}");
+    }
+
+    #[test]
     fn f32_erfc_matches_the_f64_approximation() {
         for k in 1..400 {
             let x = 4.0 * k as f64 / 400.0;

@@ -149,21 +149,59 @@ impl Walls {
 mod tests {
     use super::*;
 
-    #[test]
-    fn blocks_match_finite_differences_of_the_forces() {
-        let (mi, mj) = (
-            DVec3::new(0.1, 0.0, 1.2e-12),
-            DVec3::new(0.0, 0.2e-12, 1.1e-12),
-        );
-        let r = DVec3::new(0.4e-6, -0.3e-6, 2.1e-6);
-        let k = dipole_block(1e-7, r, mi, mj);
-        let h = 1e-11;
-        for a in 0..3 {
+    /// ∂F_i/∂r_i of the dipolar pair force F = 3k/r⁵·[(m_i·r)m_j + (m_j·r)m_i + (m_i·m_j)r
+    /// − 5(m_i·r)(m_j·r)r/r²], differentiated by hand (not by differences of `dipole_force`).
+    fn closed_form_dipole_block(k: f64, r: DVec3, mi: DVec3, mj: DVec3) -> DMat3 {
+        let (a, b, c) = (mi.dot(r), mj.dot(r), mi.dot(mj));
+        let d2 = r.length_squared();
+        let (r5, r7, r9) = (d2.powf(-2.5), d2.powf(-3.5), d2.powf(-4.5));
+        let mut cols = [DVec3::ZERO; 3];
+        for (bi, col) in cols.iter_mut().enumerate() {
             let mut e = DVec3::ZERO;
-            e[a] = h;
-            let fd =
-                (dipole_force(1e-7, r + e, mi, mj) - dipole_force(1e-7, r - e, mi, mj)) / (2.0 * h);
-            assert!((fd - k.col(a)).length() < 1e-5 * k.col(a).length().max(1e-3));
+            e[bi] = 1.0;
+            let t1 = -5.0 * r7 * r[bi] * (a * mj + b * mi + c * r);
+            let t2 = r5 * (mi[bi] * mj + mj[bi] * mi + c * e);
+            let t3 = -5.0
+                * (-7.0 * r9 * r[bi] * a * b * r
+                    + r7 * (mi[bi] * b * r + a * mj[bi] * r + a * b * e));
+            *col = 3.0 * k * (t1 + t2 + t3);
+        }
+        DMat3::from_cols(cols[0], cols[1], cols[2])
+    }
+
+    #[test]
+    fn blocks_match_the_closed_form_pair_jacobian() {
+        // Moments of beads (1e-12 A·m²), touching and at a few radii, general orientations.
+        let cases = [
+            (
+                DVec3::new(0.1e-12, 0.0, 1.2e-12),
+                DVec3::new(0.0, 0.2e-12, 1.1e-12),
+                DVec3::new(0.4e-6, -0.3e-6, 2.1e-6),
+            ),
+            (
+                DVec3::new(0.0, 0.0, 1.4e-12),
+                DVec3::new(0.0, 0.0, 1.4e-12),
+                DVec3::new(0.0, 0.0, 2e-6),
+            ),
+            (
+                DVec3::new(0.7e-12, -0.5e-12, 0.2e-12),
+                DVec3::new(-0.3e-12, 0.9e-12, 0.4e-12),
+                DVec3::new(-3.1e-6, 1.2e-6, 0.8e-6),
+            ),
+        ];
+        for (mi, mj, r) in cases {
+            let k = dipole_block(1e-7, r, mi, mj);
+            let exact = closed_form_dipole_block(1e-7, r, mi, mj);
+            let exact = 0.5 * (exact + exact.transpose());
+            let scale = exact.col(0).length() + exact.col(1).length() + exact.col(2).length();
+            for a in 0..3 {
+                assert!(
+                    (k.col(a) - exact.col(a)).length() < 1e-6 * scale,
+                    "column {a}: {} vs {}",
+                    k.col(a),
+                    exact.col(a)
+                );
+            }
         }
         let rc = DVec3::new(0.0, 0.0, 1.99e-6);
         let kc = contact_block(100.0, rc);
