@@ -86,7 +86,13 @@ fn p3m_meets_its_target_in_both_modes_and_reports_its_stages() {
         assert_eq!(v["n"], 2500);
         let measured = v["measured_rms_force_error"].as_f64().unwrap();
         assert!(measured < 1e-3, "{periodic:?}: measured {measured}");
-        assert!(v["estimated_rms_force_error"].as_f64().unwrap() > 0.0);
+        // The tuner picks the cheapest parameters whose estimate meets the target, so the
+        // estimate lies below it and, for a mesh that is not wildly oversized, not far below.
+        let estimate = v["estimated_rms_force_error"].as_f64().unwrap();
+        assert!(
+            estimate <= 1e-3 && estimate > 1e-5,
+            "{periodic:?}: estimate {estimate:e}"
+        );
         assert!(v["seconds_per_eval"].as_f64().unwrap() > 0.0);
         assert!(v["tuning_seconds"].as_f64().unwrap() > 0.0);
         for stage in [

@@ -17,11 +17,17 @@ const SMALL: [&str; 10] = [
 ];
 
 fn run(out: &Path, extra: &[&str]) -> Output {
+    run_on(out, extra, 2)
+}
+
+/// The small run on `threads` rayon threads.
+fn run_on(out: &Path, extra: &[&str], threads: usize) -> Output {
     let mut args = vec!["run", "--quiet", "--out", out.to_str().unwrap()];
     args.extend_from_slice(&SMALL);
     args.extend_from_slice(extra);
     Command::new(env!("CARGO_BIN_EXE_magbeads"))
         .args(&args)
+        .env("RAYON_NUM_THREADS", threads.to_string())
         .output()
         .unwrap()
 }
@@ -78,6 +84,9 @@ fn a_small_run_writes_every_output() {
     assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
 }
 
+/// Stopped on two threads and resumed on one, a run equals the uninterrupted two-thread run bit
+/// for bit (the direct sum's work split does not depend on the thread count), and so does a run
+/// on one thread from the start.
 #[test]
 fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
     let dir = tempfile::tempdir().unwrap();
@@ -99,6 +108,7 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
             "--out",
             parts.to_str().unwrap(),
         ])
+        .env("RAYON_NUM_THREADS", "1")
         .output()
         .unwrap();
     assert!(
@@ -117,5 +127,11 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
     assert_eq!(
         read(&whole.join("chains.csv")),
         read(&parts.join("chains.csv"))
+    );
+    let single = dir.path().join("single");
+    assert!(run_on(&single, &[], 1).status.success());
+    assert_eq!(
+        read(&whole.join("observables.csv")),
+        read(&single.join("observables.csv"))
     );
 }

@@ -211,4 +211,55 @@ mod tests {
         assert_eq!(fft_size(49), 50);
         assert_eq!(fft_size(97), 100);
     }
+
+    #[test]
+    fn minimum_meshes_match_the_independent_table() {
+        // physics.md §4.4 (computed there by an independent script from the same ESPResSo
+        // formulas): N = 1000 unit dipoles in L = 10; the smallest even mesh at which the
+        // combined estimate √(real² + k-space²) reaches the target, for cao 3 to 7 (None: not
+        // within 128).
+        let table: [(f64, f64, f64, [Option<usize>; 5]); 5] = [
+            (
+                1e-3,
+                3.0,
+                1.073,
+                [Some(74), Some(40), Some(30), Some(26), Some(24)],
+            ),
+            (
+                1e-4,
+                2.5,
+                1.477,
+                [None, Some(112), Some(70), Some(54), Some(46)],
+            ),
+            (
+                1e-4,
+                3.0,
+                1.207,
+                [None, Some(82), Some(52), Some(42), Some(36)],
+            ),
+            (
+                1e-4,
+                4.0,
+                0.875,
+                [Some(108), Some(50), Some(34), Some(28), Some(24)],
+            ),
+            (
+                1e-5,
+                4.0,
+                0.966,
+                [None, Some(100), Some(58), Some(42), Some(34)],
+            ),
+        ];
+        let l = DVec3::splat(10.0);
+        for (target, rc, alpha, meshes) in table {
+            let real = real_space_error(1000.0, 1000, 1000.0, alpha, rc);
+            for (cao, want) in (3..=7).zip(meshes) {
+                let got = (2..=64).map(|h| 2 * h).find(|&m| {
+                    let k = kspace_error(1000.0, 1000, l, [m, m, m], cao, alpha);
+                    (real * real + k * k).sqrt() <= target
+                });
+                assert_eq!(got, want, "target {target:e}, r_c {rc}, cao {cao}");
+            }
+        }
+    }
 }

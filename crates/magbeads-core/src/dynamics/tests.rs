@@ -564,3 +564,67 @@ fn a_stretched_bond_relaxes_to_its_rest_length_about_a_fixed_centre() {
         "stretch {delta:e} at t = {t:e} s, closed form {d1:e}"
     );
 }
+
+#[test]
+fn the_bead_species_by_hand() {
+    // ρ = 1800 kg/m³, a = 1 µm: m = 1800 · 4.18879e-18 = 7.53982e-15 kg; buoyant weight with
+    // blood of 1055 kg/m³: 745 · 4.18879e-18 · 9.80665 = 3.06031e-14 N; ζ = 6π · 0.015 · 1e-6 =
+    // 2.82743e-7 N·s/m.
+    let mut s = Scenario::default();
+    s.dynamics.gravity = true;
+    let b = s.bead_species();
+    assert!((b.mass_kg - 7.53982e-15).abs() < 1e-19, "{:e}", b.mass_kg);
+    assert!(
+        (b.weight_n.z + 3.06031e-14).abs() < 1e-18,
+        "{:e}",
+        b.weight_n.z
+    );
+    assert!(b.weight_n.x == 0.0 && b.weight_n.y == 0.0);
+    assert!((b.friction_n_s_per_m - 2.82743e-7).abs() < 1e-11);
+    s.dynamics.gravity = false;
+    assert_eq!(s.bead_species().weight_n, DVec3::ZERO);
+}
+
+#[test]
+fn washed_out_beads_are_removed_in_order_and_counted() {
+    let s = uniform_field(0.0);
+    let h = 0.5 * s.channel.length_m;
+    let mut sim = s.simulation(vec![
+        DVec3::new(0.0, -h - 1e-6, 0.0),
+        DVec3::new(1e-6, 0.0, 0.0),
+        DVec3::new(2e-6, h + 3e-6, 0.0),
+        DVec3::new(3e-6, h, 0.0),
+    ]);
+    sim.state.species = vec![0, 0, 0, 0];
+    sim.remove_washed_out();
+    assert_eq!(sim.state.ids, vec![1, 3]);
+    assert_eq!(sim.state.washed_out, 2);
+    assert_eq!(
+        sim.state.pos,
+        vec![DVec3::new(1e-6, 0.0, 0.0), DVec3::new(3e-6, h, 0.0)]
+    );
+    assert_eq!(sim.state.species.len(), 2);
+    assert_eq!(sim.state.moment.len(), 2);
+}
+
+#[test]
+fn observables_of_two_free_beads_by_hand() {
+    // No field, plug flow of 460 µm/s: two beads far apart move with the fluid; no chain, so
+    // no gap, thickness or chain position.
+    let mut s = uniform_field(0.0);
+    s.fluid.mean_velocity_m_per_s = 460e-6;
+    let mut sim = s.simulation(vec![DVec3::ZERO, DVec3::new(0.0, 40e-6, 0.0)]);
+    sim.evaluate().unwrap();
+    let stats = crate::analysis::chains(&sim.state.pos, 1e-6, 10e-6, &sim.pairs);
+    let o = crate::analysis::Observables::of(&sim, &stats);
+    assert_eq!((o.beads, o.washed_out, o.chains, o.singles), (2, 0, 0, 2));
+    assert!((o.mean_speed_m_per_s - 460e-6).abs() < 1e-18);
+    assert_eq!(o.mean_gap_m, None);
+    assert_eq!(o.mean_thickness, None);
+    assert_eq!(o.mean_chain_y_m, None);
+    assert_eq!(o.max_overlap_m, 0.0);
+    assert_eq!(o.time_s, 0.0);
+    let row = o.csv_row();
+    assert_eq!(row.split(',').count(), 15);
+    assert!(!row.contains("NaN"));
+}

@@ -174,6 +174,8 @@ mod tests {
                     f.grad.col(l)
                 );
             }
+            // Symmetric and traceless by construction of the block (a guard, not a check of
+            // the physics); the finite differences above are the independent check.
             let g = f.grad;
             let asym = (g - g.transpose())
                 .to_cols_array()
@@ -195,6 +197,45 @@ mod tests {
             let div = c[0].x + c[1].y + c[2].z;
             let curl = DVec3::new(c[1].z - c[2].y, c[2].x - c[0].z, c[0].y - c[1].x);
             assert!(div.abs() < 1e-6 * scale && curl.abs().max_element() < 1e-6 * scale);
+        }
+    }
+
+    #[test]
+    fn a_cuboid_with_all_three_face_normals_has_a_consistent_gradient() {
+        // Oblique polarisation: charged faces normal to x, y and z. Gradient against central
+        // differences of B; div B and curl B from the differences alone (outside the magnet).
+        let m = Magnet {
+            sheets: cuboid_sheets(
+                DVec3::new(0.0, 0.0, -3e-3),
+                DVec3::new(2e-3, 3e-3, 1e-3),
+                DVec3::new(0.4, -0.7, 1.1),
+            ),
+            bias: DVec3::ZERO,
+        };
+        assert_eq!(m.sheets.len(), 6);
+        for r in [
+            DVec3::new(1.7e-3, 0.4e-3, -2.2e-3),
+            DVec3::new(-0.3e-3, 2.1e-3, -3.1e-3),
+            DVec3::new(1.2e-3, -1.9e-3, -4e-3),
+            DVec3::new(0.2e-3, 0.1e-3, 1e-3),
+        ] {
+            let f = m.field(r).unwrap();
+            let c: Vec<DVec3> = (0..3).map(|l| fd_column(&m, r, l, 1e-8)).collect();
+            let scale = c.iter().map(|v| v.abs().max_element()).fold(1.0, f64::max);
+            for (l, fd) in c.iter().enumerate() {
+                let err = (*fd - f.grad.col(l)).abs().max_element();
+                assert!(
+                    err < 1e-6 * scale,
+                    "at {r}: col {l} fd {fd} analytic {}",
+                    f.grad.col(l)
+                );
+            }
+            let div = c[0].x + c[1].y + c[2].z;
+            let curl = DVec3::new(c[1].z - c[2].y, c[2].x - c[0].z, c[0].y - c[1].x);
+            assert!(
+                div.abs() < 1e-6 * scale && curl.abs().max_element() < 1e-6 * scale,
+                "at {r}"
+            );
         }
     }
 
