@@ -228,6 +228,20 @@ impl Checkpoint {
         }
         let (walls, a) = (s.walls(), s.beads.radius_m);
         let (half_len, slack) = (0.5 * s.channel.length_m, s.dynamics.max_overlap * a);
+        // Beads may overlap by the contact model's own limit, never coincide or sink into each
+        // other beyond it (the run would start from forces it never produces).
+        let closest = 2.0 * a - 2.0 * slack;
+        if let Some((i, j, d)) =
+            magbeads_core::dynamics::neighbors::closest_pair_within(&st.pos, closest)
+        {
+            return fail(
+                "state.pos",
+                format!(
+                    "beads {} and {} are {d:e} m apart, less than 2·beads.radius_m·(1 − 2·dynamics.max_overlap) = {closest:e} m",
+                    st.ids[i], st.ids[j]
+                ),
+            );
+        }
         if let Some(i) = st
             .pos
             .iter()

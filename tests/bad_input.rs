@@ -18,7 +18,7 @@ struct Corpus {
     case: Vec<Case>,
 }
 
-/// One case: files to write, commands to prepare it, an edit of a JSON file, the command, and
+/// One case: files to write, commands to prepare it, edits of a JSON file, the command, and
 /// what it must give. `{dir}` in any string is the case's scratch folder.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -30,6 +30,9 @@ struct Case {
     setup: Vec<Vec<String>>,
     #[serde(default)]
     edit: Option<JsonEdit>,
+    /// More edits, applied after `edit`, in order.
+    #[serde(default)]
+    edits: Vec<JsonEdit>,
     args: Vec<String>,
     exit: i32,
     contains: Vec<String>,
@@ -140,7 +143,7 @@ fn check(case: &Case) -> Result<(), String> {
             return Err(format!("setup {args:?} failed: {:?} {}", o.code, o.stderr));
         }
     }
-    if let Some(e) = &case.edit {
+    for e in case.edit.iter().chain(&case.edits) {
         let path = PathBuf::from(sub(&e.file));
         let mut v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
