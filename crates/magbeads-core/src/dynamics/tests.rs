@@ -510,18 +510,13 @@ fn particles_of_two_species_touch_at_the_sum_of_their_radii() {
     assert!(sim.state.pos[1].x.abs() < 1e-12 && sim.state.pos[1].y.abs() < 1e-12);
 }
 
-#[test]
-fn a_stretched_bond_relaxes_to_its_rest_length_about_a_fixed_centre() {
-    // Two weightless non-magnetic particles bonded at rest length 0.5 µm, released 0.8 µm
-    // apart in still fluid: overdamped, ζ dδ/dt = −2(k₁δ + k_sδ|δ|).
-    let mut s = uniform_field(0.0);
-    s.fluid.mean_velocity_m_per_s = 0.0;
+/// Two weightless non-magnetic particles 0.8 µm apart on z, bonded at rest length 0.5 µm.
+fn bonded_pair(s: &Scenario, k1: f64, ks: f64) -> Simulation {
     let mut sim = s.simulation(vec![
         DVec3::new(0.0, 0.0, -0.4e-6),
         DVec3::new(0.0, 0.0, 0.4e-6),
     ]);
     sim.species = vec![small_species(100.0)];
-    let (k1, ks) = (1e-6, 300.0);
     sim.terms.push(Box::new(super::forces::Bonds {
         list: vec![super::forces::Bond {
             a: 0,
@@ -531,34 +526,31 @@ fn a_stretched_bond_relaxes_to_its_rest_length_about_a_fixed_centre() {
             ks_n_per_m2: ks,
         }],
     }));
+    sim
+}
+
+#[test]
+fn a_stretched_bond_relaxes_to_its_rest_length_about_a_fixed_centre() {
+    // Released in still fluid: overdamped, ζ dδ/dt = −2(k₁δ + k_sδ|δ|).
+    let mut s = uniform_field(0.0);
+    s.fluid.mean_velocity_m_per_s = 0.0;
+    let (k1, ks) = (1e-6, 300.0);
+    let mut sim = bonded_pair(&s, k1, ks);
     // Time constant of the linear part: ζ/(2k₁) = 1 ms; run 20 of them.
     run_until(&mut sim, 0.02);
     let d = (sim.state.pos[1] - sim.state.pos[0]).length();
     assert!((d - 0.5e-6).abs() < 1e-3 * 0.5e-6, "length {d:e}");
     assert!((sim.state.pos[0] + sim.state.pos[1]).length() < 1e-15);
-    // Half way there the stretch follows the closed form of the quadratic-plus-linear decay:
+    // On the way the stretch follows the closed form of the quadratic-plus-linear decay:
     // t(δ) = ζ/(2k₁)·ln[(δ₀/δ)·(k₁ + k_sδ)/(k₁ + k_sδ₀)].
-    let mut sim2 = s.simulation(vec![
-        DVec3::new(0.0, 0.0, -0.4e-6),
-        DVec3::new(0.0, 0.0, 0.4e-6),
-    ]);
-    sim2.species = vec![small_species(100.0)];
-    sim2.terms.push(Box::new(super::forces::Bonds {
-        list: vec![super::forces::Bond {
-            a: 0,
-            b: 1,
-            rest_m: 0.5e-6,
-            k1_n_per_m: k1,
-            ks_n_per_m2: ks,
-        }],
-    }));
+    let mut sim = bonded_pair(&s, k1, ks);
     // The step control watches approaching pairs, not the stretch of a bond, so the steps are
     // capped here well below the fastest decay time ζ/(2k_sδ₀) = 11 µs (first order in dt).
-    sim2.settings.dt_max_s = 1e-7;
+    sim.settings.dt_max_s = 1e-7;
     let (d0, d1, zeta) = (0.3e-6, 0.01e-6, 2e-9);
     let t = zeta / (2.0 * k1) * ((d0 / d1) * (k1 + ks * d1) / (k1 + ks * d0)).ln();
-    run_until(&mut sim2, t);
-    let delta = (sim2.state.pos[1] - sim2.state.pos[0]).length() - 0.5e-6;
+    run_until(&mut sim, t);
+    let delta = (sim.state.pos[1] - sim.state.pos[0]).length() - 0.5e-6;
     assert!(
         (delta - d1).abs() < 0.03 * d1,
         "stretch {delta:e} at t = {t:e} s, closed form {d1:e}"
