@@ -208,6 +208,7 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         Some((
             rel_rms(&out.force, &r.force),
             rel_rms(&out.torque, &r.torque),
+            rel_rms(&out.field, &r.field),
         ))
     } else {
         None
@@ -249,9 +250,10 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                 "threads": rayon::current_num_threads(),
                 "pair_interactions_per_second": if solver_kind == BenchSolver::Direct { (n * (n - 1)) as f64 / median } else { 0.0 },
             });
-            if let Some((f, t)) = measured {
+            if let Some((f, t, b)) = measured {
                 v["measured_rms_force_error"] = f.into();
                 v["measured_rms_torque_error"] = t.into();
+                v["measured_rms_field_error"] = b.into();
                 v["check_reference"] = reference_name(periodic, n).into();
             }
             if let Some(sc) = self_check {
@@ -300,10 +302,11 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                 };
                 println!("tuning self-check error    {sc:.3e} (against {against})");
             }
-            if let Some((f, t)) = measured {
+            if let Some((f, t, b)) = measured {
                 println!("check reference            {}", reference_name(periodic, n));
                 println!("measured rms force error   {f:.3e}");
                 println!("measured rms torque error  {t:.3e}");
+                println!("measured rms field error   {b:.3e}");
             }
             println!("energy                     {:.12e}", out.energy);
         }

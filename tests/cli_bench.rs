@@ -86,6 +86,8 @@ fn p3m_meets_its_target_in_both_modes_and_reports_its_stages() {
         assert_eq!(v["n"], 2500);
         let measured = v["measured_rms_force_error"].as_f64().unwrap();
         assert!(measured < 1e-3, "{periodic:?}: measured {measured}");
+        let field = v["measured_rms_field_error"].as_f64().unwrap();
+        assert!(field < 1e-3, "{periodic:?}: field error {field}");
         // The tuner picks the cheapest parameters whose estimate meets the target, so the
         // estimate lies below it and, for a mesh that is not wildly oversized, not far below.
         let estimate = v["estimated_rms_force_error"].as_f64().unwrap();
