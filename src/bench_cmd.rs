@@ -149,6 +149,7 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
     };
     let tune_start = Instant::now();
     let mut self_check = None;
+    let mut self_check_field: Option<f64> = None;
     let (mut solver, estimated) = match (solver_kind, periodic) {
         (BenchSolver::Ewald, Some(l)) => (
             DipoleSolver::Ewald(Ewald::with_exponent(
@@ -164,14 +165,16 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
             (DipoleSolver::P3m(Box::new(p)), estimate)
         }
         (BenchSolver::P3m, None) => {
-            let (p, estimate, measured) = OpenP3m::tuned_checked(prefactor, &pos, &mom, a.accuracy);
-            self_check = Some(measured);
+            let (p, estimate, check) = OpenP3m::tuned_checked(prefactor, &pos, &mom, a.accuracy);
+            self_check = Some(check.force);
+            self_check_field = Some(check.field);
             (DipoleSolver::OpenP3m(Box::new(p)), estimate)
         }
         _ => (DipoleSolver::Direct(DirectSum::new(prefactor)), 0.0),
     };
     let tuning = tune_start.elapsed().as_secs_f64();
-    if let Some(measured) = self_check.filter(|m| *m > MISSED_TARGET * a.accuracy) {
+    let worst_check = self_check.map(|f| f.max(self_check_field.unwrap_or(0.0)));
+    if let Some(measured) = worst_check.filter(|m| *m > MISSED_TARGET * a.accuracy) {
         return Err(anyhow::anyhow!(
             "P3M could not reach --accuracy {:e}: its tuning self-check measured {measured:.3e}; P3M reaches about 1e-6 with open boundaries and 1e-9 periodic",
             a.accuracy
@@ -259,6 +262,9 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
             if let Some(sc) = self_check {
                 v["tuning_self_check_rms_force_error"] = sc.into();
             }
+            if let Some(sc) = self_check_field {
+                v["tuning_self_check_rms_field_error"] = sc.into();
+            }
             println!("{v}");
         }
         _ => {
@@ -301,6 +307,9 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                     "the exact direct sum"
                 };
                 println!("tuning self-check error    {sc:.3e} (against {against})");
+            }
+            if let Some(sc) = self_check_field {
+                println!("tuning self-check field    {sc:.3e}");
             }
             if let Some((f, t, b)) = measured {
                 println!("check reference            {}", reference_name(periodic, n));

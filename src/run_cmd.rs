@@ -571,6 +571,7 @@ fn write_final(
             "parameters": sim.solver_report.parameters.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
             "estimated_rms_force_error": sim.solver_report.estimated_rms_force_error,
             "measured_rms_force_error": sim.solver_report.measured_rms_force_error,
+            "measured_rms_field_error": sim.solver_report.measured_rms_field_error,
             "spot_check": if sim.solver_report.name == "direct" { "exact direct sum: no approximation error" } else { "measured against the exact direct sum at each tuning" },
             "tunings": sim.solver_report.tunings,
         },

@@ -25,7 +25,7 @@ pub mod tune;
 pub use direct::DirectSum;
 pub use ewald::Ewald;
 pub use p3m::{P3m, P3mParams, P3mTimes};
-pub use p3m_open::OpenP3m;
+pub use p3m_open::{OpenP3m, SelfCheck};
 
 use glam::DVec3;
 

@@ -12,6 +12,16 @@ use super::{dipole_field, dipole_force, DipoleOutput, RealKernel};
 use glam::DVec3;
 use rayon::prelude::*;
 
+/// What the tuner's self-check measured against the exact direct sum on a sample of the
+/// particles: relative rms errors of the force and of the field (NaN when no plan was checked).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelfCheck {
+    /// Relative rms force error.
+    pub force: f64,
+    /// Relative rms error of the field of the other dipoles.
+    pub field: f64,
+}
+
 /// A planned open-boundary P3M solver for particles inside a given region.
 #[derive(Clone, Debug)]
 pub struct OpenP3m {
@@ -137,7 +147,7 @@ impl OpenP3m {
         pos: &[DVec3],
         mom: &[DVec3],
         accuracy: f64,
-    ) -> (OpenP3m, f64, f64) {
+    ) -> (OpenP3m, f64, SelfCheck) {
         let n = pos.len();
         let (lo, hi) = bounds(pos);
         let m2: f64 = mom.iter().map(|m| m.length_squared()).sum();
@@ -145,9 +155,19 @@ impl OpenP3m {
             .cbrt()
             .max(1e-300);
         let sample = check_sample(n);
-        let (f_ref, _) = exact_at(pos, mom, &sample);
+        let (f_ref, b_ref) = exact_at(pos, mom, &sample);
         let f_rms =
             (f_ref.iter().map(|f| f.length_squared()).sum::<f64>() / sample.len() as f64).sqrt();
+        // Relative rms error of `got` against the reference values at the sample.
+        let relative = |got: &[DVec3], reference: &[DVec3]| -> f64 {
+            let num: f64 = sample
+                .iter()
+                .zip(reference)
+                .map(|(&i, r)| (got[i] - *r).length_squared())
+                .sum();
+            let den: f64 = reference.iter().map(|r| r.length_squared()).sum();
+            (num / den).sqrt()
+        };
         let rc_max = 8.0 * spacing;
         let mut target = accuracy;
         let mut out = DipoleOutput::default();
@@ -164,18 +184,17 @@ impl OpenP3m {
                 break;
             };
             solver.compute(pos, mom, &mut out);
-            let num: f64 = sample
-                .iter()
-                .zip(&f_ref)
-                .map(|(&i, r)| (out.force[i] - *r).length_squared())
-                .sum();
-            let den: f64 = f_ref.iter().map(|r| r.length_squared()).sum();
-            let measured = (num / den).sqrt();
-            last = Some((solver.params, request, estimate / f_rms, measured));
-            if measured <= accuracy {
+            let check = SelfCheck {
+                force: relative(&out.force, &f_ref),
+                field: relative(&out.field, &b_ref),
+            };
+            last = Some((solver.params, request, estimate / f_rms, check));
+            // Both the force and the field (on which mutual induction iterates) must meet it.
+            let worst = check.force.max(check.field);
+            if worst <= accuracy {
                 break;
             }
-            target *= accuracy / measured / 1.3;
+            target *= accuracy / worst / 1.3;
         }
         let Some((params, request, estimate, measured)) = last else {
             let params = P3mParams {
@@ -185,7 +204,11 @@ impl OpenP3m {
                 r_cut: rc_max,
             };
             let solver = OpenP3m::new(prefactor, lo, hi, params, Self::taper_for(accuracy));
-            return (solver, f64::NAN, f64::NAN);
+            let unknown = SelfCheck {
+                force: f64::NAN,
+                field: f64::NAN,
+            };
+            return (solver, f64::NAN, unknown);
         };
         let mut solver = OpenP3m::new(prefactor, lo, hi, params, request.taper);
         solver.inner.kernel = request.kernel;
@@ -335,7 +358,13 @@ mod tests {
             let mut exact = DipoleOutput::default();
             DirectSum::new(1.0).compute(p, m, &mut exact);
             for acc in [1e-3, 1e-4, 1e-5] {
-                let (mut s, estimate, self_measured) = OpenP3m::tuned_checked(1.0, p, m, acc);
+                let (mut s, estimate, check) = OpenP3m::tuned_checked(1.0, p, m, acc);
+                let self_measured = check.force;
+                assert!(
+                    check.field <= acc,
+                    "{name}: self-checked field {:e}",
+                    check.field
+                );
                 let mut out = DipoleOutput::default();
                 s.compute(p, m, &mut out);
                 let measured = rel_rms(&out.force, &exact.force);

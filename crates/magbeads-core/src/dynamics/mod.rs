@@ -224,6 +224,9 @@ pub struct SolverReport {
     pub estimated_rms_force_error: f64,
     /// Relative rms force error measured against the direct sum at the last tuning (0 for direct).
     pub measured_rms_force_error: f64,
+    /// Relative rms error of the dipolar field (on which mutual induction iterates), measured
+    /// likewise (0 for direct).
+    pub measured_rms_field_error: f64,
     /// Times the solver was (re-)tuned.
     pub tunings: u32,
     /// Bead count and bounding-box extent (m) of the last tuning.
@@ -482,7 +485,8 @@ impl Simulation {
             name: "p3m-open".into(),
             parameters: solver.parameters(),
             estimated_rms_force_error: estimate,
-            measured_rms_force_error: measured,
+            measured_rms_force_error: measured.force,
+            measured_rms_field_error: measured.field,
             tunings: r.tunings + 1,
             tuned_for: (n, ext),
         };
