@@ -85,19 +85,25 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     forces.dedup();
     let out = a.out.as_deref().map(OutDir::create).transpose()?;
     let started = std::time::Instant::now();
-    let points = stretch(&model, &forces, |p| {
-        if !a.quiet {
-            eprintln!(
-                "F = {:6.1} pN: axial {:.3} µm, transverse {:.3} µm ({} steps, {:.1} s)",
-                p.force_n * 1e12,
-                p.axial_m * 1e6,
-                p.transverse_m * 1e6,
-                p.steps,
-                started.elapsed().as_secs_f64()
-            );
-        }
-    })?;
     let data = mills2004();
+    let (model, points, calibration) = if a.calibrate {
+        let (scale, model, points) = calibrate(&model, &forces, &data, a.quiet)?;
+        (model, points, Some(scale))
+    } else {
+        let points = stretch(&model, &forces, |p| {
+            if !a.quiet {
+                eprintln!(
+                    "F = {:6.1} pN: axial {:.3} µm, transverse {:.3} µm ({} steps, {:.1} s)",
+                    p.force_n * 1e12,
+                    p.axial_m * 1e6,
+                    p.transverse_m * 1e6,
+                    p.steps,
+                    started.elapsed().as_secs_f64()
+                );
+            }
+        })?;
+        (model, points, None)
+    };
     let mu = shear_modulus(&points, LINEAR_REGIME_N);
     let (res, used) = residual(&points, &data);
     let law = match a.law {
@@ -117,6 +123,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         "mu_henon_N_per_m": 2.5e-6,
         "residual_m": res,
         "residual_points": used,
+        "calibrated_scale": calibration,
         "wall_time_s": started.elapsed().as_secs_f64(),
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "points": points.iter().map(|p| json!({
@@ -151,6 +158,11 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
                 "law {law}, ks {:?} N/m², k1 {:e} N/m",
                 model.ks_n_per_m2, model.k1_n_per_m
             );
+            if let Some(scale) = calibration {
+                println!(
+                    "calibrated: the stiffnesses scaled by {scale:.4} (zone ratios 5:4:3:2 kept) minimise the rms distance from the data"
+                );
+            }
             println!(
                 "{:>10} {:>12} {:>16} {:>8}",
                 "force_pN", "axial_um", "transverse_um", "steps"
@@ -182,6 +194,62 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Curves a calibration computes (golden-section steps on the logarithm of the scale).
+const CALIBRATION_EVALUATIONS: usize = 12;
+/// Range of the stiffness scale searched by `--calibrate`.
+const CALIBRATION_RANGE: (f64, f64) = (0.05, 20.0);
+
+/// The stiffness scale s (every ks and k1 times s) in [`CALIBRATION_RANGE`] whose curve is
+/// nearest the data (rms over both diameters), by golden-section search on ln s (the distance
+/// is not smooth in s where folds of the mesh give way, so this finds a good scale, not always
+/// the best), with s = 1 as a candidate too; returns the scale, the scaled model and its curve.
+fn calibrate(
+    base: &StretchModel,
+    forces: &[f64],
+    data: &[MeasuredPoint],
+    quiet: bool,
+) -> anyhow::Result<(f64, StretchModel, Vec<StretchPoint>)> {
+    let scaled = |s: f64| StretchModel {
+        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * s),
+        k1_n_per_m: base.k1_n_per_m * s,
+        ..base.clone()
+    };
+    let mut best: Option<(f64, f64, Vec<StretchPoint>)> = None;
+    let mut cost = |ln_s: f64| -> anyhow::Result<f64> {
+        let s = ln_s.exp();
+        let points = stretch(&scaled(s), forces, |_| {})?;
+        let r = residual(&points, data).0.ok_or_else(|| {
+            bad("--calibrate: no measured force lies inside --forces (the data span 0-193 pN)")
+        })?;
+        if !quiet {
+            eprintln!("scale {s:.4}: rms distance {:.3} um", r * 1e6);
+        }
+        if best.as_ref().map_or(true, |b| r < b.1) {
+            best = Some((s, r, points));
+        }
+        Ok(r)
+    };
+    // The given constants are a candidate too, so a calibration is never worse than them.
+    cost(0.0)?;
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut lo, mut hi) = (CALIBRATION_RANGE.0.ln(), CALIBRATION_RANGE.1.ln());
+    let (mut x1, mut x2) = (hi - golden * (hi - lo), lo + golden * (hi - lo));
+    let (mut f1, mut f2) = (cost(x1)?, cost(x2)?);
+    for _ in 2..CALIBRATION_EVALUATIONS {
+        if f1 < f2 {
+            (hi, x2, f2) = (x2, x1, f1);
+            x1 = hi - golden * (hi - lo);
+            f1 = cost(x1)?;
+        } else {
+            (lo, x1, f1) = (x1, x2, f2);
+            x2 = lo + golden * (hi - lo);
+            f2 = cost(x2)?;
+        }
+    }
+    let (s, _, points) = best.expect("at least two evaluations");
+    Ok((s, scaled(s), points))
 }
 
 /// The model's diameters against the measured ones and their bands, µm against pN.

@@ -286,3 +286,38 @@ fn stretch_json_has_the_documented_keys_and_a_monotonic_curve() {
         assert!(out.join(f).exists(), "{f}");
     }
 }
+
+#[test]
+fn stretch_calibration_reports_its_scale_and_beats_the_paper_constants() {
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "stretch",
+            "--spacing",
+            "2e-6",
+            "--forces",
+            "0:200e-12:50e-12",
+            "--format",
+            "json",
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        let o = magbeads(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str::<serde_json::Value>(stdout(&o).trim()).unwrap()
+    };
+    let plain = run(&[]);
+    let fitted = run(&["--calibrate"]);
+    let scale = fitted["calibrated_scale"].as_f64().unwrap();
+    assert!((0.05..=20.0).contains(&scale), "{scale}");
+    assert!(plain["calibrated_scale"].is_null());
+    // The given constants are one of the candidates, so the calibration is never worse.
+    let (r_plain, r_fit) = (
+        plain["residual_m"].as_f64().unwrap(),
+        fitted["residual_m"].as_f64().unwrap(),
+    );
+    println!("rms distance: paper {r_plain:e} m, calibrated {r_fit:e} m at scale {scale}");
+    assert!(
+        r_fit <= r_plain,
+        "calibrated {r_fit:e} vs paper {r_plain:e}"
+    );
+}
