@@ -338,6 +338,33 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_plan_follows_particles_that_leave_its_region() {
+        // Tuned on one configuration, then evaluated after every particle moved and the set
+        // spread to twice its extent along x: the solver re-plans (same spacing, order, α,
+        // cut-off) and stays near its target against the direct sum of the new configuration.
+        let (pos, mom) = config("slab80.csv");
+        let (mut s, _, _) = OpenP3m::tuned_checked(1.0, &pos, &mom, 1e-4);
+        let before = s.fft_mesh();
+        let moved: Vec<DVec3> = pos
+            .iter()
+            .enumerate()
+            .map(|(i, p)| DVec3::new(2.0 * p.x + 0.1 * (i % 3) as f64, p.y + 0.37, p.z))
+            .collect();
+        let mut out = DipoleOutput::default();
+        s.compute(&moved, &mom, &mut out);
+        assert_ne!(s.fft_mesh(), before, "a new plan for the wider set");
+        let mut exact = DipoleOutput::default();
+        DirectSum::new(1.0).compute(&moved, &mom, &mut exact);
+        let force = rel_rms(&out.force, &exact.force);
+        let field = rel_rms(&out.field, &exact.field);
+        println!("after the re-plan: force error {force:.3e}, field error {field:.3e}");
+        assert!(
+            force < 3e-4 && field < 3e-4,
+            "force {force:e}, field {field:e}"
+        );
+    }
+
+    #[test]
     fn open_p3m_matches_the_direct_sum_at_three_targets() {
         let (pos, mom) = config("slab80.csv");
         // A chain-like inhomogeneous set too: columns of touching dipoles.
