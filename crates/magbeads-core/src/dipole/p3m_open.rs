@@ -341,7 +341,7 @@ mod tests {
     fn a_plan_follows_particles_that_leave_its_region() {
         // Tuned on one configuration, then evaluated after every particle moved and the set
         // spread to twice its extent along x: the solver re-plans (same spacing, order, α,
-        // cut-off) and stays near its target against the direct sum of the new configuration.
+        // cut-off) and stays within its target against the direct sum of the new configuration.
         let (pos, mom) = config("slab80.csv");
         let (mut s, _, _) = OpenP3m::tuned_checked(1.0, &pos, &mom, 1e-4);
         let before = s.fft_mesh();
