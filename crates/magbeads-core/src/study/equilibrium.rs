@@ -220,6 +220,65 @@ pub fn holding_bias(s: &Scenario, chi: f64, max_bias: f64) -> Result<Option<f64>
 mod tests {
     use super::*;
 
+    /// B_z (T) on the channel axis at y (m) of the canonical magnet, written here from the
+    /// solid angle Ω of a rectangle seen from a point at height d (not from the field module):
+    /// each sheet contributes σΩ/4π, both along +z, Ω = Σ ±atan(XY / (d√(X² + Y² + d²))) over the
+    /// corners. Plus the bias.
+    fn axis_field(y: f64, bias: f64) -> f64 {
+        let (half, d, sigma) = (5e-3, 2.01e-3, 1.6);
+        let mut omega = 0.0;
+        for (xs, sx) in [(half, 1.0), (-half, -1.0)] {
+            for (ys, sy) in [(half - y, 1.0), (-half - y, -1.0)] {
+                let r = (xs * xs + ys * ys + d * d).sqrt();
+                omega += sx * sy * (xs * ys / (d * r)).atan();
+            }
+        }
+        2.0 * sigma * omega / (4.0 * std::f64::consts::PI) + bias
+    }
+
+    #[test]
+    fn y0_agrees_with_a_field_written_independently_from_solid_angles() {
+        // The clip law m = V·min(χB, Js)/µ0 along z, the gradient force m·dB_z/dy (central
+        // differences of the solid-angle field), the plug-flow drag 6πηa·u, and bisection.
+        let s = Scenario::default();
+        let (a, eta, u, js) = (1e-6, 0.015, 460e-6, 1.0);
+        let v = 4.0 / 3.0 * std::f64::consts::PI * a * a * a;
+        let drag = 6.0 * std::f64::consts::PI * eta * a * u;
+        for (chi, bias) in [(0.4, 0.0), (0.4, 0.5), (0.8, 1.0), (0.2, 0.25)] {
+            let net = |y: f64| {
+                let b = axis_field(y, bias);
+                let m = v * (chi * b).min(js) / crate::constants::MU0;
+                let h = 1e-7;
+                m * (axis_field(y + h, bias) - axis_field(y - h, bias)) / (2.0 * h) + drag
+            };
+            // The first sign change downstream of the centre, on a 10 µm scan, then bisection.
+            let mut y = 0.0;
+            while net(y + 10e-6) > 0.0 {
+                y += 10e-6;
+                assert!(y < 5e-3, "washed out in the independent model");
+            }
+            let (mut lo, mut hi) = (y, y + 10e-6);
+            while hi - lo > 1e-12 {
+                let mid = 0.5 * (lo + hi);
+                if net(mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let y0 = solve(&s, chi, bias).unwrap().y0_m.expect("held");
+            println!(
+                "χ {chi}, bias {bias} T: y0 {:.4} mm (independent {:.4} mm)",
+                y0 * 1e3,
+                lo * 1e3
+            );
+            assert!(
+                (y0 - lo).abs() < 1e-6 * lo,
+                "χ {chi}, bias {bias} T: study {y0:e} m vs independent {lo:e} m"
+            );
+        }
+    }
+
     #[test]
     fn y0_agrees_with_an_independent_secant_root_find() {
         let s = Scenario::default();
