@@ -28,9 +28,7 @@ struct Case {
     files: BTreeMap<String, String>,
     #[serde(default)]
     setup: Vec<Vec<String>>,
-    #[serde(default)]
-    edit: Option<JsonEdit>,
-    /// More edits, applied after `edit`, in order.
+    /// Edits of JSON files the setup wrote, applied in order.
     #[serde(default)]
     edits: Vec<JsonEdit>,
     args: Vec<String>,
@@ -143,7 +141,7 @@ fn check(case: &Case) -> Result<(), String> {
             return Err(format!("setup {args:?} failed: {:?} {}", o.code, o.stderr));
         }
     }
-    for e in case.edit.iter().chain(&case.edits) {
+    for e in &case.edits {
         let path = PathBuf::from(sub(&e.file));
         let mut v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();

@@ -42,17 +42,16 @@ fn bytes_per_bead(watch_cutoff: f64, phi: f64) -> f64 {
 impl Scenario {
     /// The run's needs, estimated for `beads` beads (the scenario's placement when `None`).
     pub fn run_estimate(&self, beads: Option<usize>) -> RunEstimate {
-        let beads =
-            beads.unwrap_or_else(|| self.bead_count_unbounded().min(usize::MAX as f64) as usize);
+        let beads = beads.unwrap_or_else(|| self.bead_count());
         let duration: f64 = self.run.phases.iter().map(|p| p.duration_s).sum();
         let d = &self.dynamics;
         let largest_step = match d.integrator {
             Integrator::Overdamped => d.dt_max_s,
             Integrator::Inertial if d.inertial_dt_s > 0.0 => d.inertial_dt_s,
             Integrator::Inertial => {
-                let b = &self.beads;
-                let mass = b.density_kg_per_m3 * crate::constants::sphere_volume(b.radius_m);
-                0.1 * (mass / d.contact_stiffness_n_per_m).sqrt()
+                // As `Simulation::inertial_dt`: a tenth of the contact oscillation time.
+                let bead = self.bead_species();
+                0.1 * (bead.mass_kg / bead.contact_stiffness_n_per_m).sqrt()
             }
         };
         RunEstimate {
@@ -64,7 +63,7 @@ impl Scenario {
     }
 
     /// Bead count of the random placement in f64 (no overflow for absurd densities or radii).
-    fn bead_count_unbounded(&self) -> f64 {
+    pub(super) fn bead_count_unbounded(&self) -> f64 {
         if self.run.bead_count > 0 {
             return self.run.bead_count as f64;
         }

@@ -399,13 +399,7 @@ impl Scenario {
     /// Number of beads of the random placement: `bead_count`, or the density times the box volume
     /// over the bead volume, rounded.
     pub fn bead_count(&self) -> usize {
-        if self.run.bead_count > 0 {
-            return self.run.bead_count;
-        }
-        let (lo, hi) = self.wrapping_box();
-        let v = (hi - lo).x * (hi - lo).y * (hi - lo).z;
-        (self.run.bead_density * v / crate::constants::sphere_volume(self.beads.radius_m)).round()
-            as usize
+        self.bead_count_unbounded() as usize
     }
 
     /// Random non-overlapping initial positions from the scenario's seed.

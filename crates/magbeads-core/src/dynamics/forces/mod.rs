@@ -151,24 +151,17 @@ impl PairBlocks {
         let mut k = 0;
         while k < self.entries.len() {
             let (i, j) = (self.entries[k].i, self.entries[k].j);
-            let (mut raw, mut extra, mut any_raw) = (DMat3::ZERO, DMat3::ZERO, false);
-            let mut first = true;
+            let (mut raw, mut extra): (Option<DMat3>, DMat3) = (None, DMat3::ZERO);
             while k < self.entries.len() && (self.entries[k].i, self.entries[k].j) == (i, j) {
                 let e = &self.entries[k];
                 if e.projected {
-                    raw = if first { e.block } else { raw + e.block };
-                    first = false;
-                    any_raw = true;
+                    raw = Some(raw.map_or(e.block, |r| r + e.block));
                 } else {
                     extra += e.block;
                 }
                 k += 1;
             }
-            let block = if any_raw {
-                near::stable_part(raw) + extra
-            } else {
-                extra
-            };
+            let block = raw.map_or(extra, |r| near::stable_part(r) + extra);
             jac.pairs.push((i, j, block));
         }
         for c in contacts.iter_mut() {
