@@ -45,6 +45,13 @@ pub enum Command {
         after_help = "Example:\n  magbeads stretch                                   # the paper's law, 0-200 pN in 10 pN steps\n  magbeads stretch --law linear-quadratic --forces 0,20e-12,50e-12 --format json\n  magbeads stretch --ks-scale 2 --out stretch1       # table, CSV, JSON summary and a PNG against the data\n\nThe cell: the Evans-Fung shape meshed at --spacing (a triangulation, docs/CELL.md), one bond per\nedge at its rest length with f = k1*delta + ks*delta*|delta| (paper: k1 = 0, ks = 500, 400, 300,\n200 N/m^2 in four zones from the centre to the rim, times --ks-scale). The nodes within 1 um of\nthe rim points (+-R, 0, 0) are pulled apart with +-F; each force is relaxed until the largest\nnode speed is below --tolerance-m-per-s."
     )]
     Stretch(StretchArgs),
+    /// Many runs: axes over scenario keys and seeds, branching at shared phases, in parallel,
+    /// sharded over cluster jobs; one table, plots and a JSON of the final observables.
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Example:\n  magbeads sweep studies/gap_vs_bias.toml --out gap --jobs 4\n  magbeads sweep studies/gap_vs_bias.toml --out gap --resume          # after a stop or a crash\n  magbeads sweep studies/gap_vs_bias.toml --out part1 --shard 1/2     # on one cluster job\n  magbeads sweep --merge part1 part2 --out gap\n\nA sweep file (TOML):\n  scenario = \"\"                        # base scenario file (relative to this file); \"\" = the built-in default\n  set = [\"run.bead_count=40\"]          # edits of the base, as --set takes them\n  seeds = 3                            # repeats with seed, seed+1, ...\n  [[axes]]\n  key = \"beads.susceptibility\"\n  values = [0.4, 0.8]\n  [[axes]]\n  key = \"run.phases[1].bias_T.2\"\n  range = [0.0, 1.0, 0.125]            # start, stop (inclusive), step\n\nPoints that agree in everything but their later phases share one run of the common phases\nand continue from its checkpoint (bit for bit the run they would be alone; --no-branch turns it off)."
+    )]
+    Sweep(SweepArgs),
     /// Benchmarks that print a table.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -206,6 +213,35 @@ pub struct RunArgs {
     /// as Ctrl-C does (for tests and for splitting long jobs).
     #[arg(long, value_name = "N")]
     pub stop_after_steps: Option<u64>,
+}
+
+/// Options of `magbeads sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// The sweep file (not with --merge).
+    #[arg(value_name = "SWEEP.toml", required_unless_present = "merge")]
+    pub file: Option<PathBuf>,
+    /// Output folder (default: sweeps/<file stem>); must be empty unless --resume.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Runs at the same time (default: the cores); each gets cores/N threads.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Run only the K-th of N disjoint slices of the sweep (a cluster job array), e.g. 2/8.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Continue a stopped sweep in --out: complete runs are kept, stopped ones resumed.
+    #[arg(long, requires = "out")]
+    pub resume: bool,
+    /// Run every point from the start, no shared phases.
+    #[arg(long)]
+    pub no_branch: bool,
+    /// No progress bar and no per-run lines.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Combine the folders of shards of one sweep into --out.
+    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["file", "shard", "resume", "jobs", "no_branch"], requires = "out")]
+    pub merge: Vec<PathBuf>,
 }
 
 /// Spring law of the cell model.

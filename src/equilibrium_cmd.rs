@@ -225,6 +225,7 @@ fn force_panels(results: &[EquilibriumResult], chis: &[f64]) -> Vec<Panel> {
                         .map(|(y, g)| (y * 1e3, -g * 1e12))
                         .collect(),
                     reference: false,
+                    error_bars: Vec::new(),
                 })
                 .collect();
             if let Some(r) = mine.first() {
@@ -238,6 +239,7 @@ fn force_panels(results: &[EquilibriumResult], chis: &[f64]) -> Vec<Panel> {
                         .map(|(y, d)| (y * 1e3, d * 1e12))
                         .collect(),
                     reference: true,
+                    error_bars: Vec::new(),
                 });
             }
             Panel {
@@ -265,6 +267,7 @@ fn y0_panel(results: &[EquilibriumResult], chis: &[f64]) -> Panel {
                     .filter_map(|r| r.y0_m.map(|y| (r.bias_t, y * 1e3)))
                     .collect(),
                 reference: false,
+                error_bars: Vec::new(),
             })
             .collect(),
     }

@@ -11,6 +11,7 @@ mod plot;
 mod run_cmd;
 mod scenario_cmd;
 mod stretch_cmd;
+mod sweep;
 mod vtk;
 
 use clap::Parser;
@@ -24,6 +25,7 @@ fn main() -> ExitCode {
         cli::Command::Field(a) => field_cmd::run(&a),
         cli::Command::Scenario(a) => scenario_cmd::run(&a),
         cli::Command::Stretch(a) => stretch_cmd::run(&a),
+        cli::Command::Sweep(a) => sweep::run(&a),
         cli::Command::Bench(cli::BenchCommand::Dipoles(a)) => bench_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Generate(a)) => bench_generate::run(&a),
     };

@@ -13,6 +13,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw as a thick black reference line instead of a palette colour.
     pub reference: bool,
+    /// Half-heights of vertical error bars at the points (empty: none).
+    pub error_bars: Vec<f64>,
 }
 
 /// One chart.
@@ -36,14 +38,19 @@ fn register_font() {
 }
 
 fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
-    let pts = panel.series.iter().flat_map(|s| s.points.iter());
+    let pts = panel.series.iter().flat_map(|s| {
+        s.points.iter().enumerate().flat_map(|(i, &(x, y))| {
+            let e = s.error_bars.get(i).copied().unwrap_or(0.0);
+            [(x, y - e), (x, y + e)]
+        })
+    });
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
-    for &(x, y) in pts {
+    for (x, y) in pts {
         x0 = x0.min(x);
         x1 = x1.max(x);
         y0 = y0.min(y);
@@ -98,6 +105,14 @@ pub fn draw_panels(path: &Path, panels: &[Panel], width: u32, height: u32) -> an
                 .map_err(|e| anyhow!("{e}"))?
                 .label(&s.label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            chart
+                .draw_series(
+                    s.points
+                        .iter()
+                        .zip(&s.error_bars)
+                        .map(|(&(x, y), &e)| ErrorBar::new_vertical(x, y - e, y, y + e, style, 8)),
+                )
+                .map_err(|e| anyhow!("{e}"))?;
         }
         chart
             .configure_series_labels()

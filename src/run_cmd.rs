@@ -24,7 +24,7 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// Everything needed to continue a run exactly where it stopped.
 #[derive(Serialize, Deserialize)]
-struct Checkpoint {
+pub struct Checkpoint {
     /// Layout of this file ([`CHECKPOINT_FORMAT`]; 0 in files from before it was recorded).
     #[serde(default)]
     format: u32,
@@ -53,14 +53,14 @@ fn default_out() -> PathBuf {
     PathBuf::from("runs").join(format!("run-{secs}"))
 }
 
-fn is_nonempty_dir(p: &Path) -> bool {
+pub fn is_nonempty_dir(p: &Path) -> bool {
     std::fs::read_dir(p)
         .map(|mut d| d.next().is_some())
         .unwrap_or(false)
 }
 
 /// The run's sizes against the resource limits, for `beads` beads (the placement's if `None`).
-fn check_limits(s: &Scenario, beads: Option<usize>) -> anyhow::Result<()> {
+pub fn check_limits(s: &Scenario, beads: Option<usize>) -> anyhow::Result<()> {
     s.check_run_limits(beads, memory_limit_bytes())
         .map(|_| ())
         .map_err(|(key, msg)| bad(format!("{key}: {msg}")))
@@ -110,7 +110,7 @@ fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
 }
 
 /// Reads and checks the checkpoint of the run in `dir`.
-fn read_checkpoint(dir: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
+pub fn read_checkpoint(dir: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
     let file = dir.join(CHECKPOINT);
     if !file.exists() {
         return Err(bad(if dir.is_dir() {
@@ -122,7 +122,12 @@ fn read_checkpoint(dir: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
             format!("{}: no such folder, so nothing to resume", dir.display())
         }));
     }
-    let text = std::fs::read_to_string(&file).map_err(|e| {
+    read_checkpoint_file(&file)
+}
+
+/// Reads and checks the checkpoint `file`.
+fn read_checkpoint_file(file: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
+    let text = std::fs::read_to_string(file).map_err(|e| {
         bad(format!(
             "{}: cannot read the checkpoint to resume: {e}",
             file.display()
@@ -283,15 +288,111 @@ fn failed(out: &OutDir, sim: &Simulation, s: &Scenario, e: DynamicsError) -> any
     anyhow::anyhow!("{reason} (summary.json marks the run failed)")
 }
 
+/// How a run begins.
+pub enum Start {
+    /// From the scenario's initial positions.
+    Fresh,
+    /// From a checkpoint (of this run, or of a run of the scenario's first phases).
+    Checkpoint(Box<Checkpoint>),
+}
+
+/// One run: its scenario, its folder and how it begins.
+pub struct RunJob {
+    /// The resolved scenario.
+    pub scenario: Scenario,
+    /// The run's folder.
+    pub out: PathBuf,
+    /// How the run begins.
+    pub start: Start,
+    /// No progress bar and no closing line.
+    pub quiet: bool,
+    /// Write a checkpoint and stop after this many steps (tests of resume).
+    pub stop_after_steps: Option<u64>,
+    /// Also write [`BRANCH_POINT`]: the state at the end before its last frame, from which a
+    /// run with more phases continues (its own frame there has the next phase's bias).
+    pub save_branch_point: bool,
+}
+
+/// Checkpoint of a run at its end, before the last frame: where longer runs branch off.
+pub const BRANCH_POINT: &str = "branch_point.json";
+
+/// How a run ended.
+pub enum RunEnd {
+    /// Simulated to the end of its last phase; results written.
+    Complete,
+    /// Stopped by Ctrl-C or `stop_after_steps`; a checkpoint is written.
+    Stopped,
+}
+
+/// Whether Ctrl-C was pressed (the run loops then stop at their next step).
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+/// Makes Ctrl-C request a stop at the next step instead of killing the process.
+pub fn catch_interrupt() {
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+}
+
+/// The start of a run of `full` from the branch point of a finished run in `prefix` of the same
+/// scenario cut after its first phases: the prefix's frames before its end are linked into
+/// `out` and the state continues under `full` exactly as the uncut run would at that time (the
+/// cut run's frames are the first frames of the whole run, and a phase always starts with a
+/// frame, which the branch writes with its own phase's bias).
+pub fn branch_start(prefix: &Path, full: &Scenario, out: &Path) -> anyhow::Result<Start> {
+    let (s, cp) = read_checkpoint_file(&prefix.join(BRANCH_POINT))?;
+    let k = s.run.phases.len();
+    let mut cut = full.clone();
+    cut.run.phases.truncate(k);
+    if cut != s || full.run.phases.len() <= k {
+        return Err(anyhow::anyhow!(
+            "{}: not a run of the first phases of this scenario",
+            prefix.display()
+        ));
+    }
+    let end = *s.run.phase_ends().last().expect("validated: a phase");
+    if (cp.state.time_s - end).abs() > 1e-12 * end {
+        return Err(anyhow::anyhow!(
+            "{}: stopped at t = {} s before its end at {end} s",
+            prefix.display(),
+            cp.state.time_s
+        ));
+    }
+    std::fs::create_dir_all(out.join("frames"))?;
+    for (_, name) in &cp.frames {
+        let (from, to) = (prefix.join(name), out.join(name));
+        if !to.exists() && std::fs::hard_link(&from, &to).is_err() {
+            std::fs::copy(&from, &to).map_err(|e| {
+                anyhow::anyhow!("cannot copy {} to {}: {e}", from.display(), to.display())
+            })?;
+        }
+    }
+    Ok(Start::Checkpoint(Box::new(cp)))
+}
+
+/// Whether the run folder `dir` holds a complete run (its summary.json says so; written last).
+pub fn is_complete(dir: &Path) -> bool {
+    std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| v["status"] == "complete")
+}
+
 /// Runs the subcommand.
 pub fn run(a: &RunArgs) -> anyhow::Result<()> {
     let out_path = a.out.clone().unwrap_or_else(default_out);
-    let (s, checkpoint) = if a.resume {
+    let (scenario, start) = if a.resume {
         if a.scenario.scenario.is_some() || !a.scenario.set.is_empty() {
             return Err(bad("--resume continues with the scenario stored in the checkpoint: drop --scenario and --set"));
         }
+        if is_complete(&out_path) {
+            return Err(bad(format!(
+                "{}: the run there is complete (summary.json), nothing to resume",
+                out_path.display()
+            )));
+        }
         let (s, cp) = read_checkpoint(&out_path)?;
-        (s, Some(cp))
+        (s, Start::Checkpoint(Box::new(cp)))
     } else {
         if is_nonempty_dir(&out_path) {
             return Err(bad(format!(
@@ -299,16 +400,48 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
                 out_path.display()
             )));
         }
-        (load_scenario(&a.scenario)?, None)
+        (load_scenario(&a.scenario)?, Start::Fresh)
     };
+    catch_interrupt();
+    let job = RunJob {
+        scenario,
+        out: out_path.clone(),
+        start,
+        quiet: a.quiet,
+        stop_after_steps: a.stop_after_steps,
+        save_branch_point: false,
+    };
+    match execute(job)? {
+        RunEnd::Complete => Ok(()),
+        RunEnd::Stopped => {
+            eprintln!(
+                "checkpoint written: continue with `magbeads run --out {} --resume`",
+                out_path.display()
+            );
+            std::process::exit(130);
+        }
+    }
+}
+
+/// Runs one job to its end or to a stop, writing its folder.
+pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
+    let RunJob {
+        scenario: s,
+        out: out_path,
+        start: begin,
+        quiet,
+        stop_after_steps,
+        save_branch_point,
+    } = job;
     let mut sim: Simulation;
-    let (mut frames, mut rows, mut next_frame, wall_before) = match checkpoint {
-        Some(cp) => {
+    let (mut frames, mut rows, mut next_frame, wall_before) = match begin {
+        Start::Checkpoint(cp) => {
+            let cp = *cp;
             sim = s.simulation(Vec::new());
             sim.state = cp.state;
             (cp.frames, cp.rows, cp.next_frame, cp.wall_s)
         }
-        None => {
+        Start::Fresh => {
             sim = s.simulation(initial_positions(&s)?);
             (Vec::new(), Vec::new(), 0, 0.0)
         }
@@ -316,23 +449,12 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
     let out = OutDir::create(&out_path)?;
     std::fs::create_dir_all(out.file("frames"))
         .map_err(|e| bad(format!("--out: cannot create the frames folder: {e}")))?;
-    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
 
-    let phase_ends: Vec<f64> = s
-        .run
-        .phases
-        .iter()
-        .scan(0.0, |t, p| {
-            *t += p.duration_s;
-            Some(*t)
-        })
-        .collect();
+    let phase_ends = s.run.phase_ends();
     let total = *phase_ends.last().expect("validated: at least one phase");
-    let interval = s.run.output_interval_s;
-    let frame_time = |k: usize| (k as f64 * interval).min(total);
+    let frame_times = s.run.frame_times();
     let eps = 1e-12 * total;
-
-    let bar = if a.quiet {
+    let bar = if quiet {
         ProgressBar::hidden()
     } else {
         ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(4))
@@ -344,10 +466,11 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     let mut last_checkpoint = Instant::now();
     let mut steps_this_session = 0u64;
-    let save = |sim: &Simulation,
-                frames: &Vec<(f64, String)>,
-                rows: &Vec<String>,
-                next_frame: usize|
+    let save_as = |file: &str,
+                   sim: &Simulation,
+                   frames: &Vec<(f64, String)>,
+                   rows: &Vec<String>,
+                   next_frame: usize|
      -> anyhow::Result<()> {
         let cp = Checkpoint {
             format: CHECKPOINT_FORMAT,
@@ -359,7 +482,10 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             next_frame,
             wall_s: wall_before + start.elapsed().as_secs_f64(),
         };
-        out.write(CHECKPOINT, serde_json::to_string(&cp)?.as_bytes())
+        out.write(file, serde_json::to_string(&cp)?.as_bytes())
+    };
+    let save = |sim: &Simulation, frames: &Vec<(f64, String)>, rows: &Vec<String>, next: usize| {
+        save_as(CHECKPOINT, sim, frames, rows, next)
     };
     let mut last: Option<(Observables, ChainStats)> = None;
     loop {
@@ -369,22 +495,33 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             .position(|end| time < end - eps)
             .unwrap_or(phase_ends.len() - 1);
         sim.magnet.bias = DVec3::from_array(s.run.phases[phase].bias_t);
-        let at_end = time >= total - eps;
-        // A frame at each output time and at the end, never twice at the same time.
-        if (time >= frame_time(next_frame) - eps || at_end)
-            && frames.last().map(|f| f.0 < time - eps).unwrap_or(true)
+        // Written once: a run resumed from its final checkpoint is past this point already.
+        if save_branch_point && time >= total - eps && !out.file(BRANCH_POINT).exists() {
+            save_as(BRANCH_POINT, &sim, &frames, &rows, next_frame)?;
+        }
+        // A frame at each frame time (each phase's start among them) and at the end.
+        if frame_times
+            .get(next_frame)
+            .is_some_and(|&t| time >= t - eps)
         {
             sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
             let (obs, stats) = write_frame(&out, &sim, &s, &mut frames, &mut rows)?;
             last = Some((obs, stats));
-            while frame_time(next_frame) <= time + eps && frame_time(next_frame) < total {
+            while frame_times
+                .get(next_frame)
+                .is_some_and(|&t| t <= time + eps)
+            {
                 next_frame += 1;
             }
         }
-        if at_end {
+        if time >= total - eps {
             break;
         }
-        let t_limit = frame_time(next_frame).min(phase_ends[phase]).min(total);
+        let t_limit = frame_times
+            .get(next_frame)
+            .copied()
+            .unwrap_or(total)
+            .min(phase_ends[phase]);
         sim.step(t_limit).map_err(|e| failed(&out, &sim, &s, e))?;
         steps_this_session += 1;
         bar.set_position((1000.0 * sim.state.time_s / total) as u64);
@@ -396,21 +533,21 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             sim.state.pos.len(),
             steps_this_session as f64 / start.elapsed().as_secs_f64().max(1e-9)
         ));
-        let stop_requested = a.stop_after_steps.is_some_and(|n| steps_this_session >= n);
-        if INTERRUPTED.load(Ordering::SeqCst) || stop_requested {
+        let stop_requested = stop_after_steps.is_some_and(|n| steps_this_session >= n);
+        if interrupted() || stop_requested {
             save(&sim, &frames, &rows, next_frame)?;
             bar.abandon();
-            eprintln!(
-                "steps limited by: {:?}; rejected by: {:?}",
-                sim.state.step_limiters, sim.state.step_rejections
-            );
-            eprintln!(
-                "stopped at t = {:.6e} s after {} steps; checkpoint written: continue with `magbeads run --out {} --resume`",
-                sim.state.time_s,
-                sim.state.steps,
-                out_path.display()
-            );
-            std::process::exit(130);
+            if !quiet {
+                eprintln!(
+                    "steps limited by: {:?}; rejected by: {:?}",
+                    sim.state.step_limiters, sim.state.step_rejections
+                );
+                eprintln!(
+                    "stopped at t = {:.6e} s after {} steps",
+                    sim.state.time_s, sim.state.steps,
+                );
+            }
+            return Ok(RunEnd::Stopped);
         }
         if last_checkpoint.elapsed() > Duration::from_secs_f64(s.run.checkpoint_interval_s) {
             save(&sim, &frames, &rows, next_frame)?;
@@ -418,7 +555,6 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
         }
     }
     bar.finish_and_clear();
-    save(&sim, &frames, &rows, next_frame)?;
     let (obs, stats) = match last {
         Some(l) => l,
         None => {
@@ -440,7 +576,10 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
         &stats,
         wall_before + start.elapsed().as_secs_f64(),
     )?;
-    if !a.quiet {
+    // After the summary: a checkpoint at the end exists only beside a complete summary, so a
+    // run killed before it resumes from a state whose last frame is still to be written.
+    save(&sim, &frames, &rows, next_frame)?;
+    if !quiet {
         eprintln!(
             "done: t = {:.3} s in {} steps; {} chains ({}), {} beads, {} washed out; results in {}",
             obs.time_s,
@@ -452,7 +591,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
             out_path.display()
         );
     }
-    Ok(())
+    Ok(RunEnd::Complete)
 }
 
 /// Analyses the current (evaluated) state, writes its VTU file, updates the collection and the
@@ -526,7 +665,7 @@ fn chain_words(obs: &Observables) -> String {
     }
 }
 
-/// Chain table, summary and pictures of the final frame.
+/// Chain table, pictures and summary of the final frame (the summary last).
 fn write_final(
     out: &OutDir,
     sim: &Simulation,
@@ -583,10 +722,6 @@ fn write_final(
         "final": obs,
         "scenario_toml": s.to_toml(),
     });
-    out.write(
-        "summary.json",
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
     let mut colour = vec![-1i64; st.pos.len()];
     for (c, ch) in stats.chains.iter().enumerate() {
         for &i in &ch.members {
@@ -643,5 +778,10 @@ fn write_final(
     let width = ((y1 - y0) / (2.0 * w) * 300.0).clamp(700.0, 2400.0) as u32;
     out.write_png("top_view.png", |p| draw_scatter(p, &top, width, 420))?;
     out.write_png("side_view.png", |p| draw_scatter(p, &side, width, 300))?;
+    // Last: a complete summary.json marks a complete run folder.
+    out.write(
+        "summary.json",
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
     Ok(())
 }

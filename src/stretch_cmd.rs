@@ -274,31 +274,37 @@ fn plot(points: &[StretchPoint], data: &[MeasuredPoint], law: &str) -> Panel {
                 label: "model axial".into(),
                 points: model(|p| p.axial_m),
                 reference: false,
+                error_bars: Vec::new(),
             },
             Series {
                 label: "model transverse".into(),
                 points: model(|p| p.transverse_m),
                 reference: false,
+                error_bars: Vec::new(),
             },
             Series {
                 label: "Mills axial".into(),
                 points: measured(|d| d.axial_m.0),
                 reference: true,
+                error_bars: Vec::new(),
             },
             Series {
                 label: "Mills transverse".into(),
                 points: measured(|d| d.transverse_m.0),
                 reference: true,
+                error_bars: Vec::new(),
             },
             Series {
                 label: "Mills axial, top of band".into(),
                 points: measured(|d| d.axial_m.1[1]),
                 reference: false,
+                error_bars: Vec::new(),
             },
             Series {
                 label: "Mills transverse, bottom of band".into(),
                 points: measured(|d| d.transverse_m.1[0]),
                 reference: false,
+                error_bars: Vec::new(),
             },
         ],
     }

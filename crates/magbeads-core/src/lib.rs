@@ -16,6 +16,7 @@ pub mod field;
 pub mod fluid;
 pub mod moment;
 pub mod mutual;
+pub mod response;
 pub mod scenario;
 pub mod study;
 mod union_find;

@@ -92,6 +92,7 @@ mod tests {
         s.run.phases = vec![PhaseSpec {
             duration_s: 1.0,
             bias_t: [0.0, 0.0, bias],
+            output_interval_s: None,
         }];
         s.dynamics.integrator = Integrator::Inertial;
         s

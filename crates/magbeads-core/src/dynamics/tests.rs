@@ -11,6 +11,7 @@ fn uniform_field(bias: f64) -> Scenario {
     s.run.phases = vec![crate::scenario::PhaseSpec {
         duration_s: 1.0,
         bias_t: [0.0, 0.0, bias],
+        output_interval_s: None,
     }];
     s
 }

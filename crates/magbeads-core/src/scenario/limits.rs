@@ -56,7 +56,10 @@ impl Scenario {
         };
         RunEstimate {
             beads,
-            frames: duration / self.run.output_interval_s + 1.0,
+            frames: (0..self.run.phases.len())
+                .map(|i| self.run.phases[i].duration_s / self.run.frame_interval(i))
+                .sum::<f64>()
+                + 1.0,
             min_steps: duration / largest_step,
             memory_bytes: beads as f64 * bytes_per_bead(d.watch_cutoff, self.run.bead_density),
         }

@@ -114,6 +114,52 @@ pub struct RunSpec {
     pub phases: Vec<PhaseSpec>,
 }
 
+impl RunSpec {
+    /// Simulated time at the end of each phase, s.
+    pub fn phase_ends(&self) -> Vec<f64> {
+        self.phases
+            .iter()
+            .scan(0.0, |t, p| {
+                *t += p.duration_s;
+                Some(*t)
+            })
+            .collect()
+    }
+
+    /// Frame interval of phase `i`, s.
+    pub fn frame_interval(&self, i: usize) -> f64 {
+        self.phases[i]
+            .output_interval_s
+            .unwrap_or(self.output_interval_s)
+    }
+
+    /// Times of the frames, s: each phase from its start in steps of its interval, and the end
+    /// of the run. A phase's start is always a frame, so the frames of a run cut after phase k
+    /// are the first frames of the whole run (what lets a sweep branch at a phase).
+    pub fn frame_times(&self) -> Vec<f64> {
+        let ends = self.phase_ends();
+        let total = *ends.last().unwrap_or(&0.0);
+        let eps = 1e-12 * total;
+        let mut times = Vec::new();
+        let mut start = 0.0;
+        for (i, end) in ends.iter().enumerate() {
+            let dt = self.frame_interval(i);
+            let mut k = 0usize;
+            loop {
+                let t = start + k as f64 * dt;
+                if t >= end - eps {
+                    break;
+                }
+                times.push(t);
+                k += 1;
+            }
+            start = *end;
+        }
+        times.push(total);
+        times
+    }
+}
+
 /// One phase of a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -123,6 +169,9 @@ pub struct PhaseSpec {
     /// Bias flux density during the phase, T (replaces magnet.bias_T).
     #[serde(rename = "bias_T")]
     pub bias_t: [f64; 3],
+    /// Simulated time between frames in this phase, s (`None`: `run.output_interval_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_interval_s: Option<f64>,
 }
 
 /// Channel centred on the origin; walls at x = ±width/2 and z = ±height/2, open ends at y = ±length/2.
@@ -256,10 +305,12 @@ impl Default for RunSpec {
                 PhaseSpec {
                     duration_s: 20.0,
                     bias_t: [0.0; 3],
+                    output_interval_s: None,
                 },
                 PhaseSpec {
                     duration_s: 0.5,
                     bias_t: [0.0, 0.0, 0.5],
+                    output_interval_s: None,
                 },
             ],
         }
@@ -497,5 +548,31 @@ mod tests {
     fn canonical_centre_field() {
         let b = Scenario::default().magnet().field(DVec3::ZERO).unwrap().b;
         assert!((b.z - 1.056).abs() < 1e-3);
+    }
+
+    #[test]
+    fn frames_start_each_phase_and_end_the_run() {
+        let mut s = Scenario::default();
+        s.run.output_interval_s = 0.3;
+        s.run.phases[0].duration_s = 1.0;
+        s.run.phases[1].duration_s = 0.25;
+        s.run.phases[1].output_interval_s = Some(0.1);
+        let t = s.run.frame_times();
+        let expect = [0.0, 0.3, 0.6, 0.9, 1.0, 1.1, 1.2, 1.25];
+        assert_eq!(t.len(), expect.len(), "{t:?}");
+        for (a, b) in t.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-12, "{t:?}");
+        }
+        // Cut after the first phase, the frames are the first frames of the whole run.
+        let mut cut = s.clone();
+        cut.run.phases.truncate(1);
+        let c = cut.run.frame_times();
+        assert_eq!(c[..], t[..c.len()]);
+        assert_eq!(
+            s.run_estimate(Some(10)).frames,
+            1.0 / 0.3 + 0.25 / 0.1 + 1.0
+        );
+        let back = load(&s.to_toml(), "resolved.toml", &[]).unwrap();
+        assert_eq!(back, s);
     }
 }

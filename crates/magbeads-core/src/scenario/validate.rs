@@ -268,6 +268,9 @@ impl Scenario {
         for (i, p) in r.phases.iter().enumerate() {
             positive(&format!("run.phases[{i}].duration_s"), p.duration_s)?;
             flux3(&format!("run.phases[{i}].bias_T"), &p.bias_t)?;
+            if let Some(dt) = p.output_interval_s {
+                positive(&format!("run.phases[{i}].output_interval_s"), dt)?;
+            }
         }
         let d = &self.dynamics;
         positive(

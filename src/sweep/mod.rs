@@ -1,0 +1,339 @@
+//! `magbeads sweep`: the points of a sweep file run in parallel, each in its own folder written
+//! atomically (`runs/NNNNN.partial` renamed to `runs/NNNNN` when it ends); points that share
+//! their first phases run them once (`shared/`) and branch from its checkpoint; a stopped sweep
+//! resumes; a shard runs a disjoint slice; `--merge` combines shards.
+
+pub mod spec;
+pub mod table;
+
+use crate::cli::SweepArgs;
+use crate::input::{bad, memory_limit_bytes, InputError};
+use crate::output::OutDir;
+use crate::run_cmd::{self, RunEnd, RunJob, Start};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use magbeads_core::scenario::Scenario;
+use rayon::prelude::*;
+use serde_json::json;
+use spec::{Point, Sweep, Unit};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use table::{Plan, PLAN};
+
+/// How one run of the sweep ended.
+enum Outcome {
+    /// Complete (now or before).
+    Done,
+    /// Failed; its folder records why.
+    Failed(String),
+    /// Stopped by Ctrl-C; resumable.
+    Stopped,
+}
+
+/// Shared state of the workers: where, how many threads per run, progress.
+struct Workers {
+    out: PathBuf,
+    threads: usize,
+    bar: ProgressBar,
+    finished: AtomicUsize,
+    failed: AtomicUsize,
+}
+
+/// Runs the subcommand.
+pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
+    if !a.merge.is_empty() {
+        let out = a.out.as_ref().expect("clap: --merge requires --out");
+        return table::merge(&a.merge, out);
+    }
+    let file = a.file.as_ref().expect("clap: a file unless --merge");
+    let sweep = spec::load(file)?;
+    let shard = a
+        .shard
+        .as_deref()
+        .map(spec::parse_shard)
+        .transpose()
+        .map_err(bad)?;
+    let branch = !a.no_branch;
+    let all_units = spec::units(&sweep.points, branch);
+    let units: Vec<Unit> = all_units
+        .into_iter()
+        .enumerate()
+        .filter(|(u, _)| shard.map_or(true, |(k, n)| u % n == k - 1))
+        .map(|(_, u)| u)
+        .collect();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = a.jobs.unwrap_or(cores);
+    if jobs == 0 || jobs > 4096 {
+        return Err(bad(format!("--jobs: must be 1 to 4096, got {jobs}")));
+    }
+    let memory = memory_limit_bytes() / jobs.min(units.len().max(1)) as f64;
+    for p in &sweep.points {
+        p.scenario
+            .check_run_limits(None, memory)
+            .map_err(|(key, msg)| {
+                bad(format!(
+                    "{}: point {}: {key}: {msg} (memory shared by --jobs {jobs})",
+                    file.display(),
+                    p.index
+                ))
+            })?;
+    }
+    let plan = Plan::of(&sweep, &units, shard, branch);
+    let out_path = a.out.clone().unwrap_or_else(|| {
+        let stem = file
+            .file_stem()
+            .map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
+        PathBuf::from("sweeps").join(stem)
+    });
+    if a.resume {
+        let stored = Plan::read(&out_path)?;
+        if stored.sweep_hash != plan.sweep_hash
+            || stored.shard != plan.shard
+            || stored.branch != plan.branch
+        {
+            return Err(bad(format!(
+                "{}: holds another sweep, shard or branching (sweep hash {}, shard {:?}); resume with the same file and options, or use a new --out",
+                out_path.display(),
+                &stored.sweep_hash[..12],
+                stored.shard
+            )));
+        }
+    } else if run_cmd::is_nonempty_dir(&out_path) {
+        return Err(bad(format!(
+            "{} is not empty: continue a stopped sweep there with --resume, or choose another --out",
+            out_path.display()
+        )));
+    }
+    let out = OutDir::create(&out_path)?;
+    out.write(PLAN, serde_json::to_string_pretty(&plan)?.as_bytes())?;
+    for d in ["runs", "shared"] {
+        std::fs::create_dir_all(out.file(d))
+            .map_err(|e| bad(format!("--out: cannot create {d}: {e}")))?;
+    }
+    run_cmd::catch_interrupt();
+    let n_points = plan.points.len();
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(n_points as u64), ProgressDrawTarget::stderr_with_hz(2))
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}, ETA {eta}]",
+        )
+        .expect("valid template"),
+    );
+    let workers = Workers {
+        out: out_path.clone(),
+        threads: (cores / jobs).max(1),
+        bar,
+        finished: AtomicUsize::new(0),
+        failed: AtomicUsize::new(0),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start {jobs} workers: {e}"))?;
+    let outcomes: Vec<Vec<Outcome>> = pool.install(|| {
+        units
+            .par_iter()
+            .map(|u| workers.unit(&sweep, u))
+            .collect::<anyhow::Result<Vec<_>>>()
+    })?;
+    workers.bar.finish_and_clear();
+    let stopped = outcomes
+        .iter()
+        .flatten()
+        .any(|o| matches!(o, Outcome::Stopped));
+    if stopped {
+        eprintln!(
+            "stopped; continue with `magbeads sweep {} --out {} --resume{}`",
+            file.display(),
+            out_path.display(),
+            a.shard
+                .as_ref()
+                .map(|s| format!(" --shard {s}"))
+                .unwrap_or_default()
+        );
+        std::process::exit(130);
+    }
+    let rows: Vec<table::Row> = plan
+        .points
+        .iter()
+        .map(|p| table::row_of(p, &out.file("runs").join(&p.run)))
+        .collect();
+    table::write_results(&out, &plan, &rows)?;
+    let failed = rows.iter().filter(|r| r.status != "complete").count();
+    if !a.quiet {
+        eprintln!(
+            "done: {} runs ({} failed); sweep.csv, sweep.json and plots in {}",
+            rows.len(),
+            failed,
+            out_path.display()
+        );
+    }
+    if failed > 0 {
+        return Err(anyhow::anyhow!(
+            "{failed} of {} runs failed: sweep.csv marks them, their summary.json says why",
+            rows.len()
+        ));
+    }
+    Ok(())
+}
+
+impl Workers {
+    /// Runs a unit: its shared first phases once, then each point from there (or alone).
+    fn unit(&self, sweep: &Sweep, u: &Unit) -> anyhow::Result<Vec<Outcome>> {
+        let points: Vec<&Point> = u.points.iter().map(|&i| &sweep.points[i]).collect();
+        if u.shared_phases == 0 {
+            return points.iter().map(|p| self.point(p, None)).collect();
+        }
+        let mut cut = points[0].scenario.clone();
+        cut.run.phases.truncate(u.shared_phases);
+        let name = format!("{}-phases{}", points[0].name(), u.shared_phases);
+        let shared = self.out.join("shared").join(&name);
+        let prefix = if points
+            .iter()
+            .all(|p| self.out.join("runs").join(p.name()).is_dir())
+        {
+            Outcome::Done
+        } else {
+            self.execute(&cut, &shared, None, true)?
+        };
+        match prefix {
+            Outcome::Done => points
+                .par_iter()
+                .map(|p| self.point(p, Some(&shared)))
+                .collect(),
+            Outcome::Stopped => Ok(points.iter().map(|_| Outcome::Stopped).collect()),
+            Outcome::Failed(why) => points
+                .iter()
+                .map(|p| {
+                    let reason = format!("the shared first phases ({name}) failed: {why}");
+                    let dir = self.out.join("runs").join(p.name());
+                    if !dir.is_dir() {
+                        self.record_failure(&p.scenario, &dir, &reason)?;
+                    }
+                    self.report(p, &Outcome::Failed(reason.clone()));
+                    Ok(Outcome::Failed(reason))
+                })
+                .collect(),
+        }
+    }
+
+    /// Runs one point (from the end of the shared run in `branch_from`, if given).
+    fn point(&self, p: &Point, branch_from: Option<&Path>) -> anyhow::Result<Outcome> {
+        let dir = self.out.join("runs").join(p.name());
+        let outcome = self.execute(&p.scenario, &dir, branch_from, false)?;
+        self.report(p, &outcome);
+        Ok(outcome)
+    }
+
+    /// One line per finished run above the progress bar.
+    fn report(&self, p: &Point, o: &Outcome) {
+        let what = match o {
+            Outcome::Done => "complete".to_string(),
+            Outcome::Failed(why) => {
+                self.failed.fetch_add(1, Ordering::SeqCst);
+                format!("FAILED: {why}")
+            }
+            Outcome::Stopped => return,
+        };
+        let n = self.finished.fetch_add(1, Ordering::SeqCst) + 1;
+        self.bar.set_position(n as u64);
+        self.bar
+            .set_message(format!("({} failed)", self.failed.load(Ordering::SeqCst)));
+        self.bar.println(format!("run {} {what}", p.name()));
+    }
+
+    /// Runs `s` in `dir` unless complete there: resumed from `dir.partial`'s checkpoint if one
+    /// is there, else from the start or from the shared run; renamed to `dir` when it ends.
+    fn execute(
+        &self,
+        s: &Scenario,
+        dir: &Path,
+        branch_from: Option<&Path>,
+        save_branch_point: bool,
+    ) -> anyhow::Result<Outcome> {
+        if dir.is_dir() {
+            return Ok(match table::status_of(dir) {
+                (status, _) if status == "complete" => Outcome::Done,
+                (_, reason) => {
+                    Outcome::Failed(reason.unwrap_or_else(|| "no reason recorded".into()))
+                }
+            });
+        }
+        if run_cmd::interrupted() {
+            return Ok(Outcome::Stopped);
+        }
+        let partial = partial_of(dir);
+        // Killed after its summary (written last) but before the rename: complete.
+        if run_cmd::is_complete(&partial) {
+            std::fs::rename(&partial, dir)?;
+            return Ok(Outcome::Done);
+        }
+        let resumable = run_cmd::read_checkpoint(&partial)
+            .ok()
+            .filter(|(stored, _)| stored == s);
+        let start = match resumable {
+            Some((_, cp)) => Start::Checkpoint(Box::new(cp)),
+            None => {
+                if partial.exists() {
+                    std::fs::remove_dir_all(&partial)?;
+                }
+                match branch_from {
+                    Some(shared) => run_cmd::branch_start(shared, s, &partial)?,
+                    None => Start::Fresh,
+                }
+            }
+        };
+        let job = RunJob {
+            scenario: s.clone(),
+            out: partial.clone(),
+            start,
+            quiet: true,
+            stop_after_steps: None,
+            save_branch_point,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads)
+            .build()
+            .map_err(|e| anyhow::anyhow!("cannot start {} threads: {e}", self.threads))?;
+        match pool.install(|| run_cmd::execute(job)) {
+            Ok(RunEnd::Complete) => {
+                std::fs::rename(&partial, dir)?;
+                Ok(Outcome::Done)
+            }
+            Ok(RunEnd::Stopped) => Ok(Outcome::Stopped),
+            Err(e) => {
+                let reason = format!("{e:#}");
+                let input = e.downcast_ref::<InputError>().is_some();
+                if input || !partial.join("summary.json").exists() {
+                    self.record_failure(s, &partial, &reason)?;
+                }
+                std::fs::rename(&partial, dir)?;
+                Ok(Outcome::Failed(reason))
+            }
+        }
+    }
+
+    /// Writes a `summary.json` of a failed run into `dir`.
+    fn record_failure(&self, s: &Scenario, dir: &Path, reason: &str) -> anyhow::Result<()> {
+        let out = OutDir::create(dir)?;
+        let summary = json!({
+            "status": "failed",
+            "reason": reason,
+            "magbeads_version": env!("CARGO_PKG_VERSION"),
+            "seed": s.seed,
+            "scenario_toml": s.to_toml(),
+        });
+        out.write("summary.json", format!("{summary:#}").as_bytes())
+    }
+}
+
+/// `DIR.partial` beside `DIR`.
+fn partial_of(dir: &Path) -> PathBuf {
+    let name = dir
+        .file_name()
+        .map_or("run".into(), |n| n.to_string_lossy().into_owned());
+    dir.with_file_name(format!("{name}.partial"))
+}

@@ -1,0 +1,451 @@
+//! The results of a sweep: the plan stored in its folder, one row per point read from the run
+//! folders, and `sweep.csv`, `sweep.json` and the summary plots; also the merge of shards.
+
+use crate::input::bad;
+use crate::output::OutDir;
+use crate::plot::{draw_panels, Panel, Series};
+use crate::sweep::spec::{value_text, Sweep, Unit};
+use magbeads_core::analysis::Observables;
+use magbeads_core::response::settle_time;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// File of the plan in a sweep folder.
+pub const PLAN: &str = "plan.json";
+/// Layout version of [`PLAN`].
+const PLAN_FORMAT: u32 = 1;
+/// Band of the settle time: within this fraction of the final change.
+pub const SETTLE_FRACTION: f64 = 0.1;
+
+/// One axis of a stored plan.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct AxisPlan {
+    /// Dotted scenario key.
+    pub key: String,
+    /// Its values.
+    pub values: Vec<toml::Value>,
+}
+
+/// One point of a stored plan.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct PointPlan {
+    /// Name of the run folder (`runs/NAME`).
+    pub run: String,
+    /// Position in the whole sweep.
+    pub index: usize,
+    /// Index into each axis's values.
+    pub coords: Vec<usize>,
+    /// Seed repeat (0-based).
+    pub repeat: usize,
+    /// The scenario's seed.
+    pub seed: u64,
+}
+
+/// What a sweep folder holds: the resolved sweep's identity and this folder's points.
+#[derive(Serialize, Deserialize, Clone, Debug)]
+pub struct Plan {
+    /// Layout of this file.
+    pub format: u32,
+    /// SHA-256 of the resolved sweep (the magbeads version and every point's scenario).
+    pub sweep_hash: String,
+    /// Version of magbeads that planned it.
+    pub magbeads_version: String,
+    /// The sweep file as given.
+    pub sweep_file: String,
+    /// The axes.
+    pub axes: Vec<AxisPlan>,
+    /// Seed repeats.
+    pub seeds: usize,
+    /// Points of the whole sweep.
+    pub total_points: usize,
+    /// `[K, N]` of a shard, `None` for the whole sweep.
+    pub shard: Option<[usize; 2]>,
+    /// Whether points branch from shared first phases.
+    pub branch: bool,
+    /// The points of this folder.
+    pub points: Vec<PointPlan>,
+}
+
+impl Plan {
+    /// The plan of `units` of `sweep` (a shard's or all).
+    pub fn of(sweep: &Sweep, units: &[Unit], shard: Option<(usize, usize)>, branch: bool) -> Plan {
+        let mut idx: Vec<usize> = units.iter().flat_map(|u| u.points.clone()).collect();
+        idx.sort_unstable();
+        Plan {
+            format: PLAN_FORMAT,
+            sweep_hash: sweep.hash.clone(),
+            magbeads_version: env!("CARGO_PKG_VERSION").into(),
+            sweep_file: sweep.file.display().to_string(),
+            axes: sweep
+                .axes
+                .iter()
+                .map(|a| AxisPlan {
+                    key: a.key.clone(),
+                    values: a.values.clone(),
+                })
+                .collect(),
+            seeds: sweep.seeds,
+            total_points: sweep.points.len(),
+            shard: shard.map(|(k, n)| [k, n]),
+            branch,
+            points: idx
+                .into_iter()
+                .map(|i| {
+                    let p = &sweep.points[i];
+                    PointPlan {
+                        run: p.name(),
+                        index: p.index,
+                        coords: p.coords.clone(),
+                        repeat: p.repeat,
+                        seed: p.scenario.seed,
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// Reads the plan of the sweep folder `dir`.
+    pub fn read(dir: &Path) -> anyhow::Result<Plan> {
+        let file = dir.join(PLAN);
+        let text = std::fs::read_to_string(&file).map_err(|e| {
+            bad(format!(
+                "{}: no readable {PLAN} ({e}): not a magbeads sweep folder",
+                dir.display()
+            ))
+        })?;
+        let plan: Plan = serde_json::from_str(&text)
+            .map_err(|e| bad(format!("{}: not a sweep plan: {e}", file.display())))?;
+        if plan.format != PLAN_FORMAT {
+            return Err(bad(format!(
+                "{}: plan format {} (this magbeads reads {PLAN_FORMAT})",
+                file.display(),
+                plan.format
+            )));
+        }
+        Ok(plan)
+    }
+}
+
+/// The result of one point, read from its run folder.
+#[derive(Serialize, Clone, Debug)]
+pub struct Row {
+    /// The point.
+    #[serde(flatten)]
+    pub point: PointPlan,
+    /// `complete`, `failed` or `missing`.
+    pub status: String,
+    /// Why a run failed.
+    pub reason: Option<String>,
+    /// The last observables row (a complete run).
+    #[serde(rename = "final")]
+    pub last: Option<Observables>,
+    /// That row as written in `observables.csv`.
+    #[serde(skip)]
+    pub last_csv: String,
+    /// Mean gap at the start of the last phase (the bias step), m.
+    pub gap_before_step_m: Option<f64>,
+    /// Time from the start of the last phase until the mean gap stays within 10 % of its
+    /// change around its final value, s (resolution: the phase's frame interval).
+    pub settle_time_s: Option<f64>,
+    /// The run's folder.
+    pub folder: String,
+}
+
+/// (time, mean gap) of each frame in a run's `observables.csv` with a defined gap.
+pub fn gap_curve(dir: &Path) -> Vec<(f64, f64)> {
+    let Ok(text) = std::fs::read_to_string(dir.join("observables.csv")) else {
+        return Vec::new();
+    };
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(t), Some(g)) = (col("time_s"), col("mean_gap_m")) else {
+        return Vec::new();
+    };
+    lines
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            Some((cells.get(t)?.parse().ok()?, cells.get(g)?.parse().ok()?))
+        })
+        .collect()
+}
+
+/// The `summary.json` of the run in `dir`, if it is there and JSON.
+fn summary_of(dir: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Status (`complete`, `failed`, `missing`) and reason of the run in `dir`.
+pub fn status_of(dir: &Path) -> (String, Option<String>) {
+    match summary_of(dir) {
+        Some(s) => (
+            s["status"].as_str().unwrap_or("missing").to_string(),
+            s["reason"].as_str().map(str::to_string),
+        ),
+        None => ("missing".into(), None),
+    }
+}
+
+/// The row of `point` from its run folder `dir`.
+pub fn row_of(point: &PointPlan, dir: &Path) -> Row {
+    let mut row = Row {
+        point: point.clone(),
+        status: "missing".into(),
+        reason: None,
+        last: None,
+        last_csv: String::new(),
+        gap_before_step_m: None,
+        settle_time_s: None,
+        folder: dir.display().to_string(),
+    };
+    let Some(summary) = summary_of(dir) else {
+        return row;
+    };
+    (row.status, row.reason) = status_of(dir);
+    row.last = serde_json::from_value(summary["final"].clone()).ok();
+    row.last_csv = row.last.as_ref().map(|o| o.csv_row()).unwrap_or_default();
+    let scenario = summary["scenario_toml"]
+        .as_str()
+        .and_then(|t| magbeads_core::scenario::load(t, "summary.json", &[]).ok());
+    if let Some(s) = scenario.filter(|s| s.run.phases.len() >= 2) {
+        let ends = s.run.phase_ends();
+        let t_step = ends[ends.len() - 2];
+        let curve = gap_curve(dir);
+        row.gap_before_step_m = curve
+            .iter()
+            .find(|(t, _)| (t - t_step).abs() <= 1e-9 * t_step)
+            .map(|p| p.1);
+        row.settle_time_s = settle_time(&curve, t_step, SETTLE_FRACTION);
+    }
+    row
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:e}")).unwrap_or_default()
+}
+
+/// `sweep.csv`: run, axis values, seed, status, the final observables and the extras.
+pub fn csv(plan: &Plan, rows: &[Row]) -> String {
+    let mut out = String::from("run");
+    for a in &plan.axes {
+        out.push(',');
+        out.push_str(&a.key);
+    }
+    out.push_str(",seed,status,");
+    out.push_str(Observables::HEADER);
+    out.push_str(",gap_before_step_m,settle_time_s\n");
+    let empty_obs = ",".repeat(Observables::HEADER.matches(',').count());
+    for r in rows {
+        out.push_str(&r.point.run);
+        for (a, &c) in plan.axes.iter().zip(&r.point.coords) {
+            out.push(',');
+            out.push_str(&value_text(&a.values[c]));
+        }
+        let obs = if r.last_csv.is_empty() {
+            &empty_obs
+        } else {
+            &r.last_csv
+        };
+        out.push_str(&format!(
+            ",{},{},{obs},{},{}\n",
+            r.point.seed,
+            r.status,
+            opt(r.gap_before_step_m),
+            opt(r.settle_time_s)
+        ));
+    }
+    out
+}
+
+/// Writes `sweep.csv`, `sweep.json` and the summary plots of `rows` into `out`.
+pub fn write_results(out: &OutDir, plan: &Plan, rows: &[Row]) -> anyhow::Result<Vec<String>> {
+    out.write("sweep.csv", csv(plan, rows).as_bytes())?;
+    let doc = json!({
+        "sweep_hash": plan.sweep_hash,
+        "magbeads_version": plan.magbeads_version,
+        "sweep_file": plan.sweep_file,
+        "axes": plan.axes,
+        "seeds": plan.seeds,
+        "shard": plan.shard,
+        "total_points": plan.total_points,
+        "settle_fraction": SETTLE_FRACTION,
+        "rows": rows,
+    });
+    out.write("sweep.json", serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    let mut pictures = Vec::new();
+    for (k, axis) in plan.axes.iter().enumerate() {
+        let Some((label, xs)) = numeric_axis(axis) else {
+            continue;
+        };
+        let name = format!("sweep_axis{k}.png");
+        let panels = [
+            axis_panel(plan, rows, k, &xs, &label, "mean gap (µm)", |r| {
+                r.last.as_ref().and_then(|o| o.mean_gap_m).map(|g| g * 1e6)
+            }),
+            axis_panel(plan, rows, k, &xs, &label, "chain array y (mm)", |r| {
+                r.last
+                    .as_ref()
+                    .and_then(|o| o.mean_chain_y_m)
+                    .map(|y| y * 1e3)
+            }),
+            axis_panel(plan, rows, k, &xs, &label, "settle time (s)", |r| {
+                r.settle_time_s
+            }),
+        ];
+        out.write_png(&name, |p| draw_panels(p, &panels, 1500, 450))?;
+        pictures.push(name);
+    }
+    Ok(pictures)
+}
+
+/// The axis as numbers: its values, or the first component that varies of array values.
+fn numeric_axis(axis: &AxisPlan) -> Option<(String, Vec<f64>)> {
+    let num = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    if let Some(xs) = axis.values.iter().map(num).collect::<Option<Vec<f64>>>() {
+        return Some((axis.key.clone(), xs));
+    }
+    let arrays: Vec<Vec<f64>> = axis
+        .values
+        .iter()
+        .map(|v| v.as_array()?.iter().map(num).collect::<Option<Vec<f64>>>())
+        .collect::<Option<Vec<_>>>()?;
+    let n = arrays.first()?.len();
+    let c = (0..n)
+        .find(|&c| arrays.iter().any(|a| a.get(c) != arrays[0].get(c)))
+        .unwrap_or(0);
+    let xs = arrays
+        .iter()
+        .map(|a| a.get(c).copied())
+        .collect::<Option<Vec<f64>>>()?;
+    Some((format!("{}[{c}]", axis.key), xs))
+}
+
+/// Mean and standard deviation over seeds of `y` against axis `k`, one series per combination
+/// of the other axes.
+fn axis_panel(
+    plan: &Plan,
+    rows: &[Row],
+    k: usize,
+    xs: &[f64],
+    x_label: &str,
+    y_label: &str,
+    y: impl Fn(&Row) -> Option<f64>,
+) -> Panel {
+    let others = |r: &Row| {
+        r.point
+            .coords
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != k)
+            .map(|(_, c)| *c)
+            .collect::<Vec<_>>()
+    };
+    let mut combos: Vec<Vec<usize>> = rows.iter().map(others).collect();
+    combos.sort();
+    combos.dedup();
+    let series = combos
+        .iter()
+        .map(|combo| {
+            let mut points = Vec::new();
+            let mut bars = Vec::new();
+            for (c, &x) in xs.iter().enumerate() {
+                let ys: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| r.point.coords[k] == c && others(r) == *combo)
+                    .filter_map(&y)
+                    .collect();
+                if ys.is_empty() {
+                    continue;
+                }
+                let n = ys.len() as f64;
+                let mean = ys.iter().sum::<f64>() / n;
+                let var = ys.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+                points.push((x, mean));
+                bars.push(var.sqrt());
+            }
+            let label = plan
+                .axes
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != k)
+                .zip(combo)
+                .map(|((_, a), &c)| format!("{} = {}", a.key, value_text(&a.values[c])))
+                .collect::<Vec<_>>()
+                .join(", ");
+            Series {
+                label: if label.is_empty() {
+                    format!("mean ± sd over {} seeds", plan.seeds)
+                } else {
+                    label
+                },
+                points,
+                reference: false,
+                error_bars: bars,
+            }
+        })
+        .collect();
+    Panel {
+        title: format!("{y_label} against {x_label}"),
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        series,
+    }
+}
+
+/// `magbeads sweep --merge DIR… --out DIR`: the shards of one sweep in one table.
+pub fn merge(dirs: &[PathBuf], out_path: &Path) -> anyhow::Result<()> {
+    let plans: Vec<Plan> = dirs
+        .iter()
+        .map(|d| Plan::read(d))
+        .collect::<Result<_, _>>()?;
+    let first = &plans[0];
+    for (d, p) in dirs.iter().zip(&plans).skip(1) {
+        if p.sweep_hash != first.sweep_hash {
+            return Err(bad(format!(
+                "--merge: {} holds a different sweep than {} (sweep hash {} against {}): merge only shards of one sweep file",
+                d.display(),
+                dirs[0].display(),
+                &p.sweep_hash[..12],
+                &first.sweep_hash[..12]
+            )));
+        }
+    }
+    if crate::run_cmd::is_nonempty_dir(out_path) {
+        return Err(bad(format!(
+            "--out {}: not empty; merge into a new folder",
+            out_path.display()
+        )));
+    }
+    let mut rows: Vec<Row> = Vec::new();
+    for (d, p) in dirs.iter().zip(&plans) {
+        for point in &p.points {
+            if rows.iter().any(|r| r.point.index == point.index) {
+                continue;
+            }
+            rows.push(row_of(point, &d.join("runs").join(&point.run)));
+        }
+    }
+    rows.sort_by_key(|r| r.point.index);
+    let missing = first.total_points - rows.len();
+    let mut plan = first.clone();
+    plan.shard = None;
+    plan.points = rows.iter().map(|r| r.point.clone()).collect();
+    let out = OutDir::create(out_path)?;
+    out.write(PLAN, serde_json::to_string_pretty(&plan)?.as_bytes())?;
+    write_results(&out, &plan, &rows)?;
+    eprintln!(
+        "merged {} shard folders: {} of {} points{}; results in {}",
+        dirs.len(),
+        rows.len(),
+        first.total_points,
+        if missing > 0 {
+            format!(" ({missing} not in any shard given)")
+        } else {
+            String::new()
+        },
+        out_path.display()
+    );
+    Ok(())
+}
