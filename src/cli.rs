@@ -52,6 +52,18 @@ pub enum Command {
         after_help = "Example:\n  magbeads sweep studies/gap_vs_bias.toml --out gap --jobs 4\n  magbeads sweep studies/gap_vs_bias.toml --out gap --resume          # after a stop or a crash\n  magbeads sweep studies/gap_vs_bias.toml --out part1 --shard 1/2     # on one cluster job\n  magbeads sweep --merge part1 part2 --out gap\n\nA sweep file (TOML):\n  scenario = \"\"                        # base scenario file (relative to this file); \"\" = the built-in default\n  set = [\"run.bead_count=40\"]          # edits of the base, as --set takes them\n  seeds = 3                            # repeats with seed, seed+1, ...\n  [[axes]]\n  key = \"beads.susceptibility\"\n  values = [0.4, 0.8]\n  [[axes]]\n  key = \"run.phases[1].bias_T.2\"\n  range = [0.0, 1.0, 0.125]            # start, stop (inclusive), step\n\nPoints that agree in everything but their later phases share one run of the common phases\nand continue from its checkpoint (bit for bit the run they would be alone; --no-branch turns it off)."
     )]
     Sweep(SweepArgs),
+    /// Run the paper's studies and write a self-contained HTML report (and Markdown) with the
+    /// paper's claims beside magbeads' numbers.
+    #[command(
+        after_help = "Example:\n  magbeads reproduce --quick --out report-quick   # under 10 minutes on 2 cores\n  magbeads reproduce --out report                 # the full studies (about an hour on 2 cores)\n  magbeads reproduce --out report --resume        # after a stop: finished studies are kept\n\nWrites DIR/index.html (images embedded; opens from disk), DIR/report.md, the study files\nDIR/studies/*.toml and every run folder (ParaView: runs/*/beads.pvd)."
+    )]
+    Reproduce(ReproduceArgs),
+    /// Which bias field gives a target mean gap between chains (bisection over branching runs).
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Example:\n  magbeads design --target-gap 20e-6 --chi 0.4\n  magbeads design --target-gap 20e-6 --seeds 3 --set run.phases[1].duration_s=2 --format json\n\nThe phases before the last run once per seed (in --out/scenario-<hash>/shared); each candidate\nbias (along z, in the last phase) continues from there, on the --bias grid first, then by\nregula falsi between the two grid points that bracket the target. Runs are kept and reused by\nlater questions about the same scenario. The answer is the evaluated bias whose mean gap is\nclosest to the target; `reachable` is false when no grid interval brackets it."
+    )]
+    Design(DesignArgs),
     /// Benchmarks that print a table.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -242,6 +254,64 @@ pub struct SweepArgs {
     /// Combine the folders of shards of one sweep into --out.
     #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["file", "shard", "resume", "jobs", "no_branch"], requires = "out")]
     pub merge: Vec<PathBuf>,
+}
+
+/// Options of `magbeads design`.
+#[derive(Args, Debug)]
+pub struct DesignArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// The mean gap between chains to reach, m.
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub target_gap: f64,
+    /// Bead susceptibility (sets beads.susceptibility).
+    #[arg(long, allow_hyphen_values = true)]
+    pub chi: Option<f64>,
+    /// Seeds per candidate bias (the gap is their mean).
+    #[arg(long, default_value_t = 3)]
+    pub seeds: usize,
+    /// First grid of biases in tesla: a list or START:STOP:STEP.
+    #[arg(long, default_value = "0:1:0.25", allow_hyphen_values = true)]
+    pub bias: String,
+    /// Regula-falsi steps after the grid.
+    #[arg(long, default_value_t = 4)]
+    pub iterations: usize,
+    /// Stop when the mean gap is this close to the target, m.
+    #[arg(long, default_value_t = 0.25e-6, allow_hyphen_values = true)]
+    pub tolerance_m: f64,
+    /// Folder of the runs, kept and reused (default: designs).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Format of the answer on standard output.
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Options of `magbeads reproduce`.
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Fewer seeds, coarser axes, shorter phases (studies/quick/*.toml).
+    #[arg(long)]
+    pub quick: bool,
+    /// A few beads for milliseconds: checks that every section and figure is made (seconds;
+    /// its numbers mean nothing).
+    #[arg(long, conflicts_with = "quick")]
+    pub smoke: bool,
+    /// Report folder (default: report); must be empty unless --resume.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Runs at a time in the sweeps (default: the cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Continue a stopped report in --out: finished sweeps are kept, stopped ones resumed.
+    #[arg(long, requires = "out")]
+    pub resume: bool,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Spring law of the cell model.

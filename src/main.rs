@@ -3,11 +3,13 @@
 mod bench_cmd;
 mod bench_generate;
 mod cli;
+mod design_cmd;
 mod equilibrium_cmd;
 mod field_cmd;
 mod input;
 mod output;
 mod plot;
+mod reproduce;
 mod run_cmd;
 mod scenario_cmd;
 mod stretch_cmd;
@@ -26,6 +28,8 @@ fn main() -> ExitCode {
         cli::Command::Scenario(a) => scenario_cmd::run(&a),
         cli::Command::Stretch(a) => stretch_cmd::run(&a),
         cli::Command::Sweep(a) => sweep::run(&a),
+        cli::Command::Reproduce(a) => reproduce::run(&a),
+        cli::Command::Design(a) => design_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Dipoles(a)) => bench_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Generate(a)) => bench_generate::run(&a),
     };

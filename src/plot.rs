@@ -181,3 +181,41 @@ pub fn draw_scatter(path: &Path, view: &Scatter, width: u32, height: u32) -> any
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
+
+/// Top (x-y) and side (y-z) views of beads at `pos` (m) coloured by `colour` (chain index,
+/// negative: none) in `channel`, titled `title`, and the picture width in pixels that keeps the
+/// aspect (the views span the beads along y with 10 µm to spare).
+pub fn bead_views(
+    pos: &[[f64; 3]],
+    colour: &[i64],
+    channel: &magbeads_core::scenario::Channel,
+    title: &str,
+) -> (Scatter, Scatter, u32) {
+    let (w, h) = (0.5 * channel.width_m * 1e6, 0.5 * channel.height_m * 1e6);
+    let (y0, y1) = pos
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[1] * 1e6), b.max(p[1] * 1e6))
+        });
+    let (y0, y1) = if y0.is_finite() {
+        (y0 - 10.0, y1 + 10.0)
+    } else {
+        (-50.0, 50.0)
+    };
+    let view = |name: &str, y_label: &str, y_range: (f64, f64), k: usize| Scatter {
+        title: format!("{name}, {title}"),
+        x_label: "y along the channel (µm)".into(),
+        y_label: y_label.into(),
+        x_range: (y0, y1),
+        y_range,
+        points: pos
+            .iter()
+            .zip(colour)
+            .map(|(p, c)| (p[1] * 1e6, p[k] * 1e6, *c))
+            .collect(),
+    };
+    let top = view("top view (x-y)", "x across (µm)", (-w, w), 0);
+    let side = view("side view (y-z)", "z height (µm)", (-h, h), 2);
+    let width = ((y1 - y0) / (2.0 * w) * 300.0).clamp(700.0, 2400.0) as u32;
+    (top, side, width)
+}

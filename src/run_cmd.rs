@@ -6,7 +6,7 @@ use crate::input::{
     bad, load_scenario, memory_limit_bytes, points_of, read_csv, refuse_close_pairs,
 };
 use crate::output::OutDir;
-use crate::plot::{draw_scatter, Scatter};
+use crate::plot::{bead_views, draw_scatter};
 use crate::vtk::{pvd, vtu, PointArray};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::analysis::{chains, ChainStats, Observables};
@@ -728,54 +728,14 @@ fn write_final(
             colour[i] = c as i64;
         }
     }
-    let (w, h) = (
-        0.5 * s.channel.width_m * 1e6,
-        0.5 * s.channel.height_m * 1e6,
-    );
-    let ys: Vec<f64> = st.pos.iter().map(|p| p.y * 1e6).collect();
-    let (y0, y1) = ys
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-            (a.min(*y), b.max(*y))
-        });
-    let (y0, y1) = if y0.is_finite() {
-        (y0 - 10.0, y1 + 10.0)
-    } else {
-        (-50.0, 50.0)
-    };
     let title = format!(
         "t = {:.3} s: {} chains, {}",
         obs.time_s,
         obs.chains,
         chain_words(obs)
     );
-    let top = Scatter {
-        title: format!("top view (x-y), {title}"),
-        x_label: "y along the channel (µm)".into(),
-        y_label: "x across (µm)".into(),
-        x_range: (y0, y1),
-        y_range: (-w, w),
-        points: st
-            .pos
-            .iter()
-            .zip(&colour)
-            .map(|(p, c)| (p.y * 1e6, p.x * 1e6, *c))
-            .collect(),
-    };
-    let side = Scatter {
-        title: format!("side view (y-z), {title}"),
-        x_label: "y along the channel (µm)".into(),
-        y_label: "z height (µm)".into(),
-        x_range: (y0, y1),
-        y_range: (-h, h),
-        points: st
-            .pos
-            .iter()
-            .zip(&colour)
-            .map(|(p, c)| (p.y * 1e6, p.z * 1e6, *c))
-            .collect(),
-    };
-    let width = ((y1 - y0) / (2.0 * w) * 300.0).clamp(700.0, 2400.0) as u32;
+    let pos: Vec<[f64; 3]> = st.pos.iter().map(|p| p.to_array()).collect();
+    let (top, side, width) = bead_views(&pos, &colour, &s.channel, &title);
     out.write_png("top_view.png", |p| draw_scatter(p, &top, width, 420))?;
     out.write_png("side_view.png", |p| draw_scatter(p, &side, width, 300))?;
     // Last: a complete summary.json marks a complete run folder.

@@ -81,3 +81,45 @@ pub fn pvd(frames: &[(f64, String)]) -> String {
     s.push_str("</Collection>\n</VTKFile>\n");
     s
 }
+
+/// Positions (m) and the Int32 point array `name` of a `.vtu` file written by [`vtu`].
+pub fn read_vtu(text: &str, name: &str) -> Option<(Vec<[f64; 3]>, Vec<i64>)> {
+    let body = |start: &str| -> Option<&str> {
+        let i = text.find(start)? + start.len();
+        let rest = &text[i..];
+        let open = rest.find('>')? + 1;
+        let close = rest.find("</DataArray>")?;
+        rest.get(open..close)
+    };
+    let ints = body(&format!("Name=\"{name}\""))?
+        .split_whitespace()
+        .map(|t| t.parse().ok())
+        .collect::<Option<Vec<i64>>>()?;
+    let coords = body("<Points>\n<DataArray")?
+        .split_whitespace()
+        .map(|t| t.parse().ok())
+        .collect::<Option<Vec<f64>>>()?;
+    let points: Vec<[f64; 3]> = coords.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    (points.len() == ints.len()).then_some((points, ints))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_written_frame_reads_back() {
+        let pts = [[1e-6, -2.5e-6, 3.0], [0.0, 1.0, -1e-9]];
+        let text = vtu(
+            &pts,
+            &[
+                PointArray::Scalar("radius_m", vec![1e-6, 2e-6]),
+                PointArray::Int("chain_id", vec![-1, 4]),
+            ],
+        );
+        let (p, c) = read_vtu(&text, "chain_id").unwrap();
+        assert_eq!(p, pts.to_vec());
+        assert_eq!(c, vec![-1, 4]);
+        assert!(read_vtu(&text, "missing").is_none());
+    }
+}

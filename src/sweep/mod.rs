@@ -19,8 +19,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use table::{Plan, PLAN};
 
-/// How one run of the sweep ended.
-enum Outcome {
+/// How one run of a sweep ended.
+pub enum Outcome {
     /// Complete (now or before).
     Done,
     /// Failed; its folder records why.
@@ -245,8 +245,7 @@ impl Workers {
         self.bar.println(format!("run {} {what}", p.name()));
     }
 
-    /// Runs `s` in `dir` unless complete there: resumed from `dir.partial`'s checkpoint if one
-    /// is there, else from the start or from the shared run; renamed to `dir` when it ends.
+    /// Runs `s` in `dir` (see [`run_in`]) on this sweep's threads per run.
     fn execute(
         &self,
         s: &Scenario,
@@ -254,80 +253,97 @@ impl Workers {
         branch_from: Option<&Path>,
         save_branch_point: bool,
     ) -> anyhow::Result<Outcome> {
-        if dir.is_dir() {
-            return Ok(match table::status_of(dir) {
-                (status, _) if status == "complete" => Outcome::Done,
-                (_, reason) => {
-                    Outcome::Failed(reason.unwrap_or_else(|| "no reason recorded".into()))
-                }
-            });
-        }
-        if run_cmd::interrupted() {
-            return Ok(Outcome::Stopped);
-        }
-        let partial = partial_of(dir);
-        // Killed after its summary (written last) but before the rename: complete.
-        if run_cmd::is_complete(&partial) {
-            std::fs::rename(&partial, dir)?;
-            return Ok(Outcome::Done);
-        }
-        let resumable = run_cmd::read_checkpoint(&partial)
-            .ok()
-            .filter(|(stored, _)| stored == s);
-        let start = match resumable {
-            Some((_, cp)) => Start::Checkpoint(Box::new(cp)),
-            None => {
-                if partial.exists() {
-                    std::fs::remove_dir_all(&partial)?;
-                }
-                match branch_from {
-                    Some(shared) => run_cmd::branch_start(shared, s, &partial)?,
-                    None => Start::Fresh,
-                }
-            }
-        };
-        let job = RunJob {
-            scenario: s.clone(),
-            out: partial.clone(),
-            start,
-            quiet: true,
-            stop_after_steps: None,
-            save_branch_point,
-        };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(self.threads)
-            .build()
-            .map_err(|e| anyhow::anyhow!("cannot start {} threads: {e}", self.threads))?;
-        match pool.install(|| run_cmd::execute(job)) {
-            Ok(RunEnd::Complete) => {
-                std::fs::rename(&partial, dir)?;
-                Ok(Outcome::Done)
-            }
-            Ok(RunEnd::Stopped) => Ok(Outcome::Stopped),
-            Err(e) => {
-                let reason = format!("{e:#}");
-                let input = e.downcast_ref::<InputError>().is_some();
-                if input || !partial.join("summary.json").exists() {
-                    self.record_failure(s, &partial, &reason)?;
-                }
-                std::fs::rename(&partial, dir)?;
-                Ok(Outcome::Failed(reason))
-            }
-        }
+        run_in(s, dir, branch_from, save_branch_point, self.threads)
     }
 
     /// Writes a `summary.json` of a failed run into `dir`.
     fn record_failure(&self, s: &Scenario, dir: &Path, reason: &str) -> anyhow::Result<()> {
-        let out = OutDir::create(dir)?;
-        let summary = json!({
-            "status": "failed",
-            "reason": reason,
-            "magbeads_version": env!("CARGO_PKG_VERSION"),
-            "seed": s.seed,
-            "scenario_toml": s.to_toml(),
-        });
-        out.write("summary.json", format!("{summary:#}").as_bytes())
+        record_failure(s, dir, reason)
     }
+}
+
+/// Runs `s` in `dir` on `threads` threads unless complete there: resumed from
+/// `dir.partial`'s checkpoint if one is there, else from the start or from the branch point of
+/// the shared run `branch_from`; renamed to `dir` when it ends (complete or failed). With
+/// `save_branch_point` it also leaves the state from which longer runs branch off.
+pub fn run_in(
+    s: &Scenario,
+    dir: &Path,
+    branch_from: Option<&Path>,
+    save_branch_point: bool,
+    threads: usize,
+) -> anyhow::Result<Outcome> {
+    if dir.is_dir() {
+        return Ok(match table::status_of(dir) {
+            (status, _) if status == "complete" => Outcome::Done,
+            (_, reason) => Outcome::Failed(reason.unwrap_or_else(|| "no reason recorded".into())),
+        });
+    }
+    if run_cmd::interrupted() {
+        return Ok(Outcome::Stopped);
+    }
+    let partial = partial_of(dir);
+    // Killed after its summary (written last) but before the rename: complete.
+    if run_cmd::is_complete(&partial) {
+        std::fs::rename(&partial, dir)?;
+        return Ok(Outcome::Done);
+    }
+    let resumable = run_cmd::read_checkpoint(&partial)
+        .ok()
+        .filter(|(stored, _)| stored == s);
+    let start = match resumable {
+        Some((_, cp)) => Start::Checkpoint(Box::new(cp)),
+        None => {
+            if partial.exists() {
+                std::fs::remove_dir_all(&partial)?;
+            }
+            match branch_from {
+                Some(shared) => run_cmd::branch_start(shared, s, &partial)?,
+                None => Start::Fresh,
+            }
+        }
+    };
+    let job = RunJob {
+        scenario: s.clone(),
+        out: partial.clone(),
+        start,
+        quiet: true,
+        stop_after_steps: None,
+        save_branch_point,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start {} threads: {e}", threads))?;
+    match pool.install(|| run_cmd::execute(job)) {
+        Ok(RunEnd::Complete) => {
+            std::fs::rename(&partial, dir)?;
+            Ok(Outcome::Done)
+        }
+        Ok(RunEnd::Stopped) => Ok(Outcome::Stopped),
+        Err(e) => {
+            let reason = format!("{e:#}");
+            let input = e.downcast_ref::<InputError>().is_some();
+            if input || !partial.join("summary.json").exists() {
+                record_failure(s, &partial, &reason)?;
+            }
+            std::fs::rename(&partial, dir)?;
+            Ok(Outcome::Failed(reason))
+        }
+    }
+}
+
+/// Writes a `summary.json` of a failed run into `dir`.
+fn record_failure(s: &Scenario, dir: &Path, reason: &str) -> anyhow::Result<()> {
+    let out = OutDir::create(dir)?;
+    let summary = json!({
+        "status": "failed",
+        "reason": reason,
+        "magbeads_version": env!("CARGO_PKG_VERSION"),
+        "seed": s.seed,
+        "scenario_toml": s.to_toml(),
+    });
+    out.write("summary.json", format!("{summary:#}").as_bytes())
 }
 
 /// `DIR.partial` beside `DIR`.

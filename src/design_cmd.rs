@@ -1,0 +1,330 @@
+//! `magbeads design`: the bias field (along z, in the last phase) that gives a target mean gap
+//! between chains. The phases before the last run once per seed; each candidate bias branches
+//! from them (so every candidate sees the same chains: common random numbers), on a coarse grid
+//! first, then by regula falsi inside the bracket. Completed runs are kept in the folder and
+//! reused by later questions about the same scenario.
+
+use crate::cli::{DesignArgs, Format};
+use crate::input::{bad, load_scenario_from, memory_limit_bytes, parse_range_or_list};
+use crate::sweep::{run_in, Outcome};
+use magbeads_core::response::settle_time;
+use magbeads_core::scenario::Scenario;
+use rayon::prelude::*;
+use serde_json::json;
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// One evaluated bias: the mean gap over seeds and its spread.
+#[derive(Clone, Debug)]
+struct Evaluation {
+    bias_t: f64,
+    /// Gaps of the seeds that have one (two or more chains), m.
+    gaps: Vec<f64>,
+    /// Settle times of the seeds, s.
+    settles: Vec<f64>,
+    seeds: usize,
+}
+
+impl Evaluation {
+    fn gap(&self) -> Option<f64> {
+        (!self.gaps.is_empty()).then(|| self.gaps.iter().sum::<f64>() / self.gaps.len() as f64)
+    }
+    fn spread(&self) -> Option<f64> {
+        let m = self.gap()?;
+        let n = self.gaps.len() as f64;
+        Some((self.gaps.iter().map(|g| (g - m).powi(2)).sum::<f64>() / n).sqrt())
+    }
+    fn settle(&self) -> Option<f64> {
+        (!self.settles.is_empty())
+            .then(|| self.settles.iter().sum::<f64>() / self.settles.len() as f64)
+    }
+}
+
+/// Runs and reads the candidates of one scenario.
+struct Design {
+    base: Scenario,
+    seeds: usize,
+    dir: PathBuf,
+    threads: usize,
+    quiet: bool,
+}
+
+impl Design {
+    fn seeded(&self, k: usize) -> Scenario {
+        let mut s = self.base.clone();
+        s.seed = self.base.seed + k as u64;
+        s
+    }
+
+    /// The shared first phases of seed `k` (run once).
+    fn shared(&self, k: usize) -> anyhow::Result<PathBuf> {
+        let mut cut = self.seeded(k);
+        cut.run.phases.pop();
+        let dir = self.dir.join("shared").join(format!("seed{k}"));
+        match run_in(&cut, &dir, None, true, self.threads)? {
+            Outcome::Done => Ok(dir),
+            Outcome::Failed(why) => Err(anyhow::anyhow!(
+                "the first phases of seed {k} failed: {why}"
+            )),
+            Outcome::Stopped => Err(anyhow::anyhow!("stopped")),
+        }
+    }
+
+    /// Runs (or reads) every seed at `bias` (T along z in the last phase).
+    fn evaluate(&self, bias: f64, shared: &[PathBuf]) -> anyhow::Result<Evaluation> {
+        let results: Vec<(Option<f64>, Option<f64>)> = (0..self.seeds)
+            .into_par_iter()
+            .map(|k| {
+                let mut s = self.seeded(k);
+                let last = s.run.phases.len() - 1;
+                s.run.phases[last].bias_t[2] = bias;
+                let dir = self.dir.join("runs").join(format!("bias{bias:.6}_seed{k}"));
+                match run_in(&s, &dir, Some(&shared[k]), false, self.threads)? {
+                    Outcome::Done => {}
+                    Outcome::Failed(why) => {
+                        return Err(anyhow::anyhow!(
+                            "the run at {bias} T, seed {k} failed: {why}"
+                        ))
+                    }
+                    Outcome::Stopped => return Err(anyhow::anyhow!("stopped")),
+                }
+                let summary: serde_json::Value =
+                    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+                let gap = summary["final"]["mean_gap_m"].as_f64();
+                let ends = s.run.phase_ends();
+                let curve = crate::sweep::table::gap_curve(&dir);
+                Ok((
+                    gap,
+                    settle_time(&curve, ends[last - 1], crate::sweep::table::SETTLE_FRACTION),
+                ))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        let e = Evaluation {
+            bias_t: bias,
+            gaps: results.iter().filter_map(|r| r.0).collect(),
+            settles: results.iter().filter_map(|r| r.1).collect(),
+            seeds: self.seeds,
+        };
+        if !self.quiet {
+            eprintln!(
+                "design: bias {bias:.4} T -> gap {}",
+                e.gap()
+                    .map_or("none (fewer than two chains)".into(), |g| format!(
+                        "{:.2} µm",
+                        g * 1e6
+                    ))
+            );
+        }
+        Ok(e)
+    }
+}
+
+/// Runs the subcommand.
+pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
+    if !(a.target_gap.is_finite() && a.target_gap > 0.0 && a.target_gap < 1e-3) {
+        return Err(bad(format!(
+            "--target-gap: must be a gap in metres in (0, 1e-3), got {}",
+            a.target_gap
+        )));
+    }
+    if a.seeds == 0 || a.seeds > 100 {
+        return Err(bad(format!("--seeds: must be 1 to 100, got {}", a.seeds)));
+    }
+    if a.iterations > 50 {
+        return Err(bad(format!(
+            "--iterations: at most 50, got {}",
+            a.iterations
+        )));
+    }
+    if !(a.tolerance_m.is_finite() && a.tolerance_m > 0.0) {
+        return Err(bad(format!(
+            "--tolerance-m: must be > 0, got {}",
+            a.tolerance_m
+        )));
+    }
+    let grid = parse_range_or_list(&a.bias, "--bias")?;
+    if grid.len() < 2 || grid.len() > 101 || grid.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(bad(
+            "--bias: give 2 to 101 increasing values (a list or START:STOP:STEP)",
+        ));
+    }
+    if grid.iter().any(|b| b.abs() > 100.0) {
+        return Err(bad("--bias: values beyond ±100 T"));
+    }
+    let mut edits = a.scenario.set.clone();
+    if let Some(chi) = a.chi {
+        edits.push(format!("beads.susceptibility={chi}"));
+    }
+    let base = load_scenario_from(a.scenario.scenario.as_deref(), &edits)?;
+    if base.run.phases.len() < 2 {
+        return Err(bad(
+            "run.phases: design needs at least two phases (the bias goes into the last one)",
+        ));
+    }
+    base.check_run_limits(None, memory_limit_bytes() / a.seeds as f64)
+        .map_err(|(key, msg)| bad(format!("{key}: {msg}")))?;
+    let hash: String = Sha256::digest(base.to_toml().as_bytes())
+        .iter()
+        .take(6)
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let root = a.out.clone().unwrap_or_else(|| PathBuf::from("designs"));
+    let dir = root.join(format!("scenario-{hash}"));
+    for d in ["shared", "runs"] {
+        std::fs::create_dir_all(dir.join(d))
+            .map_err(|e| bad(format!("--out {}: cannot create {d}: {e}", root.display())))?;
+    }
+    std::fs::write(dir.join("scenario.toml"), base.to_toml())?;
+    crate::run_cmd::catch_interrupt();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let design = Design {
+        base,
+        seeds: a.seeds,
+        dir: dir.clone(),
+        threads: (cores / a.seeds).max(1),
+        quiet: a.quiet || a.format == Format::Json,
+    };
+    let shared: Vec<PathBuf> = (0..a.seeds)
+        .into_par_iter()
+        .map(|k| design.shared(k))
+        .collect::<anyhow::Result<_>>()?;
+    let target = a.target_gap;
+    let mut evals: Vec<Evaluation> = Vec::new();
+    for &b in &grid {
+        evals.push(design.evaluate(b, &shared)?);
+    }
+    // The bracket: adjacent grid points with defined gaps on both sides of the target.
+    let bracket = evals.windows(2).find_map(|w| {
+        let (g0, g1) = (w[0].gap()?, w[1].gap()?);
+        ((g0 - target) * (g1 - target) <= 0.0).then(|| (w[0].clone(), w[1].clone()))
+    });
+    let reachable = bracket.is_some();
+    if let Some((mut lo, mut hi)) = bracket {
+        for _ in 0..a.iterations {
+            let (g_lo, g_hi) = (lo.gap().unwrap_or(target), hi.gap().unwrap_or(target));
+            if (g_lo - target).abs() <= a.tolerance_m || (g_hi - target).abs() <= a.tolerance_m {
+                break;
+            }
+            let t = ((target - g_lo) / (g_hi - g_lo)).clamp(0.1, 0.9);
+            let b = lo.bias_t + t * (hi.bias_t - lo.bias_t);
+            let e = design.evaluate(b, &shared)?;
+            evals.push(e.clone());
+            match e.gap() {
+                Some(g) if (g - target) * (g_lo - target) > 0.0 => lo = e,
+                Some(_) => hi = e,
+                None => break,
+            }
+        }
+    }
+    evals.sort_by(|x, y| x.bias_t.total_cmp(&y.bias_t));
+    let closest = evals
+        .iter()
+        .filter(|e| e.gap().is_some())
+        .min_by(|x, y| {
+            let d = |e: &Evaluation| (e.gap().unwrap_or(f64::INFINITY) - target).abs();
+            d(x).total_cmp(&d(y))
+        })
+        .cloned();
+    let defined: Vec<f64> = evals.iter().filter_map(|e| e.gap()).collect();
+    let advice = if reachable {
+        String::new()
+    } else if defined.is_empty() {
+        format!(
+            "no bias in [{}, {}] T gives two or more chains: the beads are washed out or gather in one chain; raise χ (or the magnet) or the bead density",
+            grid[0],
+            grid[grid.len() - 1]
+        )
+    } else if defined.iter().all(|g| *g > target) {
+        format!(
+            "every bias in [{}, {}] T gives gaps above the target (smallest {:.2} µm): smaller gaps need a lower χ or a higher bead density",
+            grid[0],
+            grid[grid.len() - 1],
+            defined.iter().cloned().fold(f64::INFINITY, f64::min) * 1e6
+        )
+    } else {
+        format!(
+            "every bias in [{}, {}] T gives gaps below the target (largest {:.2} µm): larger gaps need a higher χ, a lower bead density, or a bias beyond the range",
+            grid[0],
+            grid[grid.len() - 1],
+            defined.iter().cloned().fold(f64::NEG_INFINITY, f64::max) * 1e6
+        )
+    };
+    let runs = evals.len() * a.seeds;
+    let answer = closest.as_ref();
+    let doc = json!({
+        "target_gap_m": target,
+        "bias_T": answer.map(|e| e.bias_t),
+        "gap_m": answer.and_then(Evaluation::gap),
+        "gap_spread_m": answer.and_then(Evaluation::spread),
+        "settle_time_s": answer.and_then(Evaluation::settle),
+        "runs": runs,
+        "reachable": reachable,
+        "advice": if reachable { serde_json::Value::Null } else { json!(advice) },
+        "folder": dir.display().to_string(),
+        "evaluations": evals.iter().map(|e| json!({
+            "bias_T": e.bias_t,
+            "gap_m": e.gap(),
+            "gap_spread_m": e.spread(),
+            "seeds_with_gap": e.gaps.len(),
+            "seeds": e.seeds,
+            "settle_time_s": e.settle(),
+        })).collect::<Vec<_>>(),
+    });
+    match a.format {
+        Format::Json => println!("{doc}"),
+        Format::Csv => {
+            println!("bias_T,gap_m,gap_spread_m,seeds_with_gap,settle_time_s");
+            let o = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
+            for e in &evals {
+                println!(
+                    "{:e},{},{},{},{}",
+                    e.bias_t,
+                    o(e.gap()),
+                    o(e.spread()),
+                    e.gaps.len(),
+                    o(e.settle())
+                );
+            }
+        }
+        Format::Table => print_table(target, &evals, answer, reachable, &advice, runs, &dir),
+    }
+    Ok(())
+}
+
+fn print_table(
+    target: f64,
+    evals: &[Evaluation],
+    answer: Option<&Evaluation>,
+    reachable: bool,
+    advice: &str,
+    runs: usize,
+    dir: &Path,
+) {
+    println!(
+        "{:>10} {:>12} {:>12} {:>9} {:>12}",
+        "bias_T", "gap_um", "spread_um", "seeds", "settle_s"
+    );
+    let o = |v: Option<f64>, k: f64, p: usize| v.map_or("-".into(), |x| format!("{:.*}", p, x * k));
+    for e in evals {
+        println!(
+            "{:>10.4} {:>12} {:>12} {:>9} {:>12}",
+            e.bias_t,
+            o(e.gap(), 1e6, 2),
+            o(e.spread(), 1e6, 2),
+            format!("{}/{}", e.gaps.len(), e.seeds),
+            o(e.settle(), 1.0, 3)
+        );
+    }
+    match (reachable, answer) {
+        (true, Some(e)) => println!(
+            "target gap {:.2} µm: bias {:.4} T gives {} ± {} µm (settle time {} s); {runs} runs in {}",
+            target * 1e6,
+            e.bias_t,
+            o(e.gap(), 1e6, 2),
+            o(e.spread(), 1e6, 2),
+            o(e.settle(), 1.0, 3),
+            dir.display()
+        ),
+        _ => println!("target gap {:.2} µm not reachable: {advice}", target * 1e6),
+    }
+}

@@ -1,0 +1,180 @@
+//! `magbeads reproduce`: runs the paper's studies (the shipped sweep files of `studies/`, the
+//! equilibrium and the stretch test) and writes a self-contained HTML report and a Markdown
+//! one with the paper's claims beside magbeads' numbers.
+
+pub mod report;
+pub mod studies;
+
+use crate::cli::ReproduceArgs;
+use crate::input::bad;
+use crate::output::OutDir;
+use magbeads_core::scenario::Scenario;
+use report::{Header, Section};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use studies::Runner;
+
+/// Size of the studies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// The shipped study files (`studies/*.toml`).
+    Full,
+    /// `studies/quick/*.toml`: fewer seeds, coarser axes, shorter phases.
+    Quick,
+    /// The quick files cut to a few beads and milliseconds (tests of the report itself).
+    Smoke,
+}
+
+/// The shipped sweep files: (name, full, quick).
+const STUDIES: [(&str, &str, &str); 3] = [
+    (
+        "timeline",
+        include_str!("../../studies/timeline.toml"),
+        include_str!("../../studies/quick/timeline.toml"),
+    ),
+    (
+        "gap_vs_bias",
+        include_str!("../../studies/gap_vs_bias.toml"),
+        include_str!("../../studies/quick/gap_vs_bias.toml"),
+    ),
+    (
+        "density",
+        include_str!("../../studies/density.toml"),
+        include_str!("../../studies/quick/density.toml"),
+    ),
+];
+
+/// Edits that cut a quick study to a smoke test: few beads, a short box, milliseconds.
+fn smoke_edits(name: &str) -> Vec<String> {
+    let mut e = vec![
+        "run.box_y_m=[-12e-6, 12e-6]".to_string(),
+        "run.checkpoint_interval_s=1.0".to_string(),
+    ];
+    if name == "timeline" {
+        e.push("run.phases=[{ duration_s = 0.001, bias_T = [0.0, 0.0, 0.0], output_interval_s = 0.0001 }, { duration_s = 0.003, bias_T = [0.0, 0.0, 0.0], output_interval_s = 0.001 }, { duration_s = 0.002, bias_T = [0.0, 0.0, 0.5], output_interval_s = 0.0005 }]".into());
+    } else {
+        e.extend([
+            "run.phases[0].duration_s=0.004".into(),
+            "run.phases[0].output_interval_s=0.001".into(),
+            "run.phases[1].duration_s=0.002".into(),
+            "run.phases[1].output_interval_s=0.0005".into(),
+        ]);
+    }
+    if name == "density" {
+        e.push("run.box_y_m=[-8e-6, 8e-6]".into());
+    }
+    e
+}
+
+/// The text of study `name` at `level`.
+fn study_text(name: &str, full: &str, quick: &str, level: Level) -> anyhow::Result<String> {
+    Ok(match level {
+        Level::Full => full.to_string(),
+        Level::Quick => quick.to_string(),
+        Level::Smoke => {
+            let mut doc: toml_edit::DocumentMut = quick.parse()?;
+            let set = doc["set"]
+                .as_array_mut()
+                .ok_or_else(|| anyhow::anyhow!("studies/quick/{name}.toml: no set list"))?;
+            for e in smoke_edits(name) {
+                set.push(e);
+            }
+            format!(
+                "# Smoke test of studies/quick/{name}.toml (magbeads reproduce --smoke).\n{doc}"
+            )
+        }
+    })
+}
+
+/// SHA-256 (hex) of `text`.
+fn sha256(text: &str) -> String {
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Runs the subcommand.
+pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
+    let level = match (a.quick, a.smoke) {
+        (_, true) => Level::Smoke,
+        (true, _) => Level::Quick,
+        _ => Level::Full,
+    };
+    let root: PathBuf = a.out.clone().unwrap_or_else(|| PathBuf::from("report"));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = a.jobs.unwrap_or(cores);
+    if jobs == 0 || jobs > 4096 {
+        return Err(bad(format!("--jobs: must be 1 to 4096, got {jobs}")));
+    }
+    if crate::run_cmd::is_nonempty_dir(&root) && !a.resume {
+        return Err(bad(format!(
+            "{} is not empty: continue a stopped report there with --resume (finished studies are kept), or choose another --out",
+            root.display()
+        )));
+    }
+    let out = OutDir::create(&root)?;
+    std::fs::create_dir_all(root.join("studies"))
+        .map_err(|e| bad(format!("--out: cannot create studies/: {e}")))?;
+    let mut files = Vec::new();
+    for (name, full, quick) in STUDIES {
+        let text = study_text(name, full, quick, level)?;
+        let file = root.join("studies").join(format!("{name}.toml"));
+        out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
+        files.push(file);
+    }
+    let runner = Runner {
+        root: root.clone(),
+        jobs,
+        quiet: a.quiet,
+        level,
+    };
+    let start = Instant::now();
+    let mut sections: Vec<Section> = Vec::new();
+    let mut timed = |name: &str, f: &dyn Fn() -> anyhow::Result<Section>| -> anyhow::Result<()> {
+        if !a.quiet {
+            eprintln!("reproduce: {name} …");
+        }
+        let t = Instant::now();
+        let mut s = f()?;
+        s.wall_s = t.elapsed().as_secs_f64();
+        if !a.quiet {
+            eprintln!("reproduce: {name} done in {:.0} s", s.wall_s);
+        }
+        sections.push(s);
+        Ok(())
+    };
+    let file = |k: usize| -> &Path { &files[k] };
+    timed("equilibrium", &|| studies::equilibrium(&runner))?;
+    timed("timeline", &|| studies::timeline(&runner, &out, file(0)))?;
+    timed("gap against bias", &|| {
+        studies::gap_vs_bias(&runner, &out, file(1))
+    })?;
+    timed("bead density", &|| studies::density(&runner, &out, file(2)))?;
+    timed("blood cell", &|| studies::blood_cell(&runner))?;
+    let header = Header {
+        level: format!("{level:?}").to_lowercase(),
+        scenario_hash: sha256(&Scenario::default().to_toml()),
+        cores,
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    report::write(&out, &root, &header, &sections)?;
+    let (agree, disagree, unchecked) =
+        sections
+            .iter()
+            .flat_map(|s| &s.claims)
+            .fold((0, 0, 0), |(a, d, u), c| match c.verdict {
+                report::Verdict::Agree => (a + 1, d, u),
+                report::Verdict::Disagree => (a, d + 1, u),
+                report::Verdict::NotChecked => (a, d, u + 1),
+            });
+    if !a.quiet {
+        eprintln!(
+            "done in {:.0} s: {agree} claims agree, {disagree} disagree, {unchecked} not checked; open {}",
+            header.wall_s,
+            root.join("index.html").display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,170 @@
+//! End to end: `magbeads reproduce --smoke` writes a report with every section, every figure
+//! embedded and nothing fetched from the network; `magbeads design` answers and says when a
+//! target is out of reach.
+
+use std::process::Command;
+
+fn magbeads(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_smoke_report_has_every_section_and_figure() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("report");
+    let o = magbeads(&[
+        "reproduce",
+        "--smoke",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for section in [
+        "Single-bead equilibrium position",
+        "Timeline: chaining, drift, bias step",
+        "Gap against bias field and susceptibility",
+        "Bead density",
+        "Blood cell",
+    ] {
+        assert!(
+            html.contains(&format!("<h2>{section}</h2>")),
+            "html: {section}"
+        );
+        assert!(md.contains(&format!("## {section}")), "md: {section}");
+    }
+    for head in [
+        "magbeads version",
+        "scenario (built-in default) SHA-256",
+        "cores",
+        "wall time",
+    ] {
+        assert!(html.contains(head), "header: {head}");
+    }
+    // Every figure of the Markdown report is a file, and embedded in the HTML as a data URI.
+    let figures: Vec<&str> = md
+        .lines()
+        .filter_map(|l| l.strip_prefix("!["))
+        .filter_map(|l| l.rsplit_once("](")?.1.strip_suffix(')'))
+        .collect();
+    assert!(figures.len() >= 14, "{} figures", figures.len());
+    for f in &figures {
+        let meta = std::fs::metadata(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(meta.len() > 1000, "{f} is nearly empty");
+    }
+    let images = html.matches("<img ").count();
+    assert_eq!(images, figures.len());
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), images);
+    assert!(
+        !html.contains("http"),
+        "the report must not reference the network"
+    );
+    // The claims table has a verdict in each row.
+    let rows = html.matches("<tr class=\"").count();
+    assert!(rows >= 10, "{rows} claims");
+    // The cell on a chain is not built: its claim is marked, not hidden.
+    assert!(html.contains("<tr class=\"not-checked\""));
+    // The study files are beside the report.
+    for s in ["timeline", "gap_vs_bias", "density"] {
+        assert!(out.join(format!("studies/{s}.toml")).exists());
+    }
+    // A second report into the same folder needs --resume, which keeps the finished studies.
+    let again = magbeads(&[
+        "reproduce",
+        "--smoke",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(again.status.code(), Some(2));
+    let resumed = magbeads(&[
+        "reproduce",
+        "--smoke",
+        "--quiet",
+        "--resume",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(resumed.status.success());
+}
+
+const TINY: [&str; 10] = [
+    "--set",
+    "run.bead_count=24",
+    "--set",
+    "run.phases[0].duration_s=0.004",
+    "--set",
+    "run.phases[1].duration_s=0.002",
+    "--set",
+    "run.output_interval_s=0.001",
+    "--set",
+    "run.box_y_m=[-15e-6, 15e-6]",
+];
+
+fn design(dir: &std::path::Path, target: &str) -> serde_json::Value {
+    let mut args = vec![
+        "design",
+        "--target-gap",
+        target,
+        "--seeds",
+        "2",
+        "--bias",
+        "0,0.5,1",
+        "--iterations",
+        "3",
+        "--format",
+        "json",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(&TINY);
+    let o = magbeads(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim()).unwrap()
+}
+
+#[test]
+fn design_finds_a_bracketed_gap_and_names_an_unreachable_one() {
+    let d = tempfile::tempdir().unwrap();
+    // Half a millimetre is out of reach: the advice says which way to go.
+    let far = design(d.path(), "5e-4");
+    assert_eq!(far["reachable"], false);
+    assert!(far["advice"].as_str().unwrap().contains("larger gaps need"));
+    let gaps: Vec<f64> = far["evaluations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|e| e["gap_m"].as_f64())
+        .collect();
+    assert_eq!(gaps.len(), 3, "{far}");
+    let (lo, hi) = gaps
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), g| (a.min(*g), b.max(*g)));
+    // The grid's gaps bracket their own midpoint, so that target is reachable.
+    if hi - lo > 1e-8 {
+        let mid = 0.5 * (lo + hi);
+        let near = design(d.path(), &format!("{mid:e}"));
+        assert_eq!(near["reachable"], true, "{near}");
+        for key in ["target_gap_m", "bias_T", "gap_m", "gap_spread_m", "runs"] {
+            assert!(!near[key].is_null(), "{key}: {near}");
+        }
+        // The answer is no farther from the target than the closest grid point.
+        let best_grid = gaps
+            .iter()
+            .map(|g| (g - mid).abs())
+            .fold(f64::MAX, f64::min);
+        assert!((near["gap_m"].as_f64().unwrap() - mid).abs() <= best_grid + 1e-15);
+    }
+    // The first phases ran once per seed and are reused: two shared folders in all.
+    let scen: Vec<_> = std::fs::read_dir(d.path()).unwrap().flatten().collect();
+    assert_eq!(scen.len(), 1);
+    let shared = std::fs::read_dir(scen[0].path().join("shared"))
+        .unwrap()
+        .count();
+    assert_eq!(shared, 2);
+}
