@@ -9,7 +9,6 @@ use crate::input::{bad, load_scenario_from, memory_limit_bytes, parse_range_or_l
 use crate::sweep::{run_in, Outcome};
 use magbeads_core::response::settle_time;
 use magbeads_core::scenario::Scenario;
-use rayon::prelude::*;
 use serde_json::json;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -72,33 +71,30 @@ impl Design {
 
     /// Runs (or reads) every seed at `bias` (T along z in the last phase).
     fn evaluate(&self, bias: f64, shared: &[PathBuf]) -> anyhow::Result<Evaluation> {
-        let results: Vec<(Option<f64>, Option<f64>)> = (0..self.seeds)
-            .into_par_iter()
-            .map(|k| {
-                let mut s = self.seeded(k);
-                let last = s.run.phases.len() - 1;
-                s.run.phases[last].bias_t[2] = bias;
-                let dir = self.dir.join("runs").join(format!("bias{bias:.6}_seed{k}"));
-                match run_in(&s, &dir, Some(&shared[k]), false, self.threads)? {
-                    Outcome::Done => {}
-                    Outcome::Failed(why) => {
-                        return Err(anyhow::anyhow!(
-                            "the run at {bias} T, seed {k} failed: {why}"
-                        ))
-                    }
-                    Outcome::Stopped => return Err(anyhow::anyhow!("stopped")),
+        let results: Vec<(Option<f64>, Option<f64>)> = per_seed(self.seeds, |k| {
+            let mut s = self.seeded(k);
+            let last = s.run.phases.len() - 1;
+            s.run.phases[last].bias_t[2] = bias;
+            let dir = self.dir.join("runs").join(format!("bias{bias:.6}_seed{k}"));
+            match run_in(&s, &dir, Some(&shared[k]), false, self.threads)? {
+                Outcome::Done => {}
+                Outcome::Failed(why) => {
+                    return Err(anyhow::anyhow!(
+                        "the run at {bias} T, seed {k} failed: {why}"
+                    ))
                 }
-                let summary: serde_json::Value =
-                    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
-                let gap = summary["final"]["mean_gap_m"].as_f64();
-                let ends = s.run.phase_ends();
-                let curve = crate::sweep::table::gap_curve(&dir);
-                Ok((
-                    gap,
-                    settle_time(&curve, ends[last - 1], crate::sweep::table::SETTLE_FRACTION),
-                ))
-            })
-            .collect::<anyhow::Result<_>>()?;
+                Outcome::Stopped => return Err(anyhow::anyhow!("stopped")),
+            }
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+            let gap = summary["final"]["mean_gap_m"].as_f64();
+            let ends = s.run.phase_ends();
+            let curve = crate::sweep::table::gap_curve(&dir);
+            Ok((
+                gap,
+                settle_time(&curve, ends[last - 1], crate::sweep::table::SETTLE_FRACTION),
+            ))
+        })?;
         let e = Evaluation {
             bias_t: bias,
             gaps: results.iter().filter_map(|r| r.0).collect(),
@@ -117,6 +113,28 @@ impl Design {
         }
         Ok(e)
     }
+}
+
+/// `f` of every seed, each on a thread of its own (each run has its own rayon pool).
+fn per_seed<T: Send>(
+    seeds: usize,
+    f: impl Fn(usize) -> anyhow::Result<T> + Sync,
+) -> anyhow::Result<Vec<T>> {
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..seeds)
+            .map(|k| {
+                let f = &f;
+                scope.spawn(move || f(k))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a run panicked")))
+            })
+            .collect()
+    })
 }
 
 /// Runs the subcommand.
@@ -184,10 +202,7 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
         threads: (cores / a.seeds).max(1),
         quiet: a.quiet || a.format == Format::Json,
     };
-    let shared: Vec<PathBuf> = (0..a.seeds)
-        .into_par_iter()
-        .map(|k| design.shared(k))
-        .collect::<anyhow::Result<_>>()?;
+    let shared: Vec<PathBuf> = per_seed(a.seeds, |k| design.shared(k))?;
     let target = a.target_gap;
     let mut evals: Vec<Evaluation> = Vec::new();
     for &b in &grid {

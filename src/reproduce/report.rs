@@ -96,6 +96,21 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// Escaped text with `code` spans as <code>.
+fn text_html(s: &str) -> String {
+    esc(s)
+        .split('`')
+        .enumerate()
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                format!("<code>{part}</code>")
+            } else {
+                part.to_string()
+            }
+        })
+        .collect()
+}
+
 fn anchor(title: &str) -> String {
     title
         .chars()
@@ -170,7 +185,7 @@ fn html(root: &Path, h: &Header, sections: &[Section]) -> anyhow::Result<String>
             "<section id=\"{}\">\n<h2>{}</h2>\n<p>{}</p>",
             anchor(&sec.title),
             esc(&sec.title),
-            esc(&sec.text)
+            text_html(&sec.text)
         );
         if !sec.claims.is_empty() {
             s.push_str("<table class=\"claims\">\n<tr><th>the paper's claim</th><th>paper</th><th>magbeads</th><th>verdict</th><th>tolerance; why they differ</th></tr>\n");

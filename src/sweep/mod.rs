@@ -12,11 +12,12 @@ use crate::output::OutDir;
 use crate::run_cmd::{self, RunEnd, RunJob, Start};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::scenario::Scenario;
-use rayon::prelude::*;
 use serde_json::json;
 use spec::{Point, Sweep, Unit};
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Condvar, Mutex};
 use table::{Plan, PLAN};
 
 /// How one run of a sweep ended.
@@ -36,6 +37,21 @@ struct Workers {
     bar: ProgressBar,
     finished: AtomicUsize,
     failed: AtomicUsize,
+    stopped: AtomicBool,
+}
+
+/// Work of the sweep: a unit (its shared phases, or its one point), or a point that branches
+/// from a finished shared run.
+enum Task {
+    Unit(Unit),
+    Branch { point: usize, shared: PathBuf },
+}
+
+/// The tasks left and how many are running; the first error stops the workers.
+struct Queue {
+    state: Mutex<(VecDeque<Task>, usize)>,
+    ready: Condvar,
+    error: Mutex<Option<anyhow::Error>>,
 }
 
 /// Runs the subcommand.
@@ -128,22 +144,23 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
         bar,
         finished: AtomicUsize::new(0),
         failed: AtomicUsize::new(0),
+        stopped: AtomicBool::new(false),
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| anyhow::anyhow!("cannot start {jobs} workers: {e}"))?;
-    let outcomes: Vec<Vec<Outcome>> = pool.install(|| {
-        units
-            .par_iter()
-            .map(|u| workers.unit(&sweep, u))
-            .collect::<anyhow::Result<Vec<_>>>()
-    })?;
+    let queue = Queue {
+        state: Mutex::new((units.iter().map(|u| Task::Unit(u.clone())).collect(), 0)),
+        ready: Condvar::new(),
+        error: Mutex::new(None),
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| workers.work(&sweep, &queue));
+        }
+    });
+    if let Some(e) = queue.error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
     workers.bar.finish_and_clear();
-    let stopped = outcomes
-        .iter()
-        .flatten()
-        .any(|o| matches!(o, Outcome::Stopped));
+    let stopped = workers.stopped.load(Ordering::SeqCst);
     if stopped {
         eprintln!(
             "stopped; continue with `magbeads sweep {} --out {} --resume{}`",
@@ -181,11 +198,59 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
 }
 
 impl Workers {
-    /// Runs a unit: its shared first phases once, then each point from there (or alone).
-    fn unit(&self, sweep: &Sweep, u: &Unit) -> anyhow::Result<Vec<Outcome>> {
+    /// A worker: takes tasks until none is left or running (a running unit may add its
+    /// branches); each task's run gets a rayon pool of its own, so `--jobs` bounds the runs.
+    fn work(&self, sweep: &Sweep, queue: &Queue) {
+        loop {
+            let task = {
+                let mut g = queue.state.lock().unwrap_or_else(|p| p.into_inner());
+                loop {
+                    if queue.error.lock().map_or(true, |e| e.is_some()) {
+                        break None;
+                    }
+                    if let Some(t) = g.0.pop_front() {
+                        g.1 += 1;
+                        break Some(t);
+                    }
+                    if g.1 == 0 {
+                        break None;
+                    }
+                    g = queue.ready.wait(g).unwrap_or_else(|p| p.into_inner());
+                }
+            };
+            let Some(task) = task else {
+                queue.ready.notify_all();
+                return;
+            };
+            let result = match task {
+                Task::Unit(u) => self.unit(sweep, &u),
+                Task::Branch { point, shared } => self
+                    .point(&sweep.points[point], Some(&shared))
+                    .map(|_| Vec::new()),
+            };
+            let mut g = queue.state.lock().unwrap_or_else(|p| p.into_inner());
+            match result {
+                // Branches go first: a unit's points finish before the next unit starts.
+                Ok(more) => more.into_iter().rev().for_each(|t| g.0.push_front(t)),
+                Err(e) => {
+                    let mut slot = queue.error.lock().unwrap_or_else(|p| p.into_inner());
+                    slot.get_or_insert(e);
+                }
+            }
+            g.1 -= 1;
+            queue.ready.notify_all();
+        }
+    }
+
+    /// Runs a unit: a point alone, or the shared first phases, whose points it returns as
+    /// branch tasks.
+    fn unit(&self, sweep: &Sweep, u: &Unit) -> anyhow::Result<Vec<Task>> {
         let points: Vec<&Point> = u.points.iter().map(|&i| &sweep.points[i]).collect();
         if u.shared_phases == 0 {
-            return points.iter().map(|p| self.point(p, None)).collect();
+            for p in points {
+                self.point(p, None)?;
+            }
+            return Ok(Vec::new());
         }
         let mut cut = points[0].scenario.clone();
         cut.run.phases.truncate(u.shared_phases);
@@ -200,23 +265,28 @@ impl Workers {
             self.execute(&cut, &shared, None, true)?
         };
         match prefix {
-            Outcome::Done => points
-                .par_iter()
-                .map(|p| self.point(p, Some(&shared)))
-                .collect(),
-            Outcome::Stopped => Ok(points.iter().map(|_| Outcome::Stopped).collect()),
-            Outcome::Failed(why) => points
+            Outcome::Done => Ok(points
                 .iter()
-                .map(|p| {
+                .map(|p| Task::Branch {
+                    point: p.index,
+                    shared: shared.clone(),
+                })
+                .collect()),
+            Outcome::Stopped => {
+                self.stopped.store(true, Ordering::SeqCst);
+                Ok(Vec::new())
+            }
+            Outcome::Failed(why) => {
+                for p in points {
                     let reason = format!("the shared first phases ({name}) failed: {why}");
                     let dir = self.out.join("runs").join(p.name());
                     if !dir.is_dir() {
                         self.record_failure(&p.scenario, &dir, &reason)?;
                     }
-                    self.report(p, &Outcome::Failed(reason.clone()));
-                    Ok(Outcome::Failed(reason))
-                })
-                .collect(),
+                    self.report(p, &Outcome::Failed(reason));
+                }
+                Ok(Vec::new())
+            }
         }
     }
 
@@ -236,7 +306,10 @@ impl Workers {
                 self.failed.fetch_add(1, Ordering::SeqCst);
                 format!("FAILED: {why}")
             }
-            Outcome::Stopped => return,
+            Outcome::Stopped => {
+                self.stopped.store(true, Ordering::SeqCst);
+                return;
+            }
         };
         let n = self.finished.fetch_add(1, Ordering::SeqCst) + 1;
         self.bar.set_position(n as u64);
