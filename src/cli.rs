@@ -64,6 +64,13 @@ pub enum Command {
         after_help = "Example:\n  magbeads design --target-gap 20e-6 --chi 0.4\n  magbeads design --target-gap 20e-6 --seeds 3 --set run.phases[1].duration_s=2 --format json\n\nThe phases before the last run once per seed (in --out/scenario-<hash>/shared); each candidate\nbias (along z, in the last phase) continues from there, on the --bias grid first, then by\nregula falsi between the two grid points that bracket the target. Runs are kept and reused by\nlater questions about the same scenario. The answer is the evaluated bias whose mean gap is\nclosest to the target; `reachable` is false when no grid interval brackets it."
     )]
     Design(DesignArgs),
+    /// A red blood cell carried by the flow onto a chain of beads: the force on each bead.
+    #[command(
+        name = "cell-on-chain",
+        allow_negative_numbers = true,
+        after_help = "Example:\n  magbeads cell-on-chain --out coc                      # fixed chain, spheroid drag\n  magbeads cell-on-chain --chain free --drag per-node --format json\n\nA chain of 10 beads along z spans the channel height on its axis at the scenario's single-bead\nequilibrium position y0; the cell (the stretch test's mesh and springs) starts --upstream-m\nupstream, offset --offset-x-m across, disc normal --normal, and the flow carries it. Nodes touch\nbeads and walls through the ordinary contacts; node drag is scaled to the oblate spheroid's\nStokes drag (--drag spheroid) or 6*pi*eta*r per node (--drag per-node, the paper's)."
+    )]
+    CellOnChain(CellChainArgs),
     /// Benchmarks that print a table.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -254,6 +261,73 @@ pub struct SweepArgs {
     /// Combine the folders of shards of one sweep into --out.
     #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["file", "shard", "resume", "jobs", "no_branch"], requires = "out")]
     pub merge: Vec<PathBuf>,
+}
+
+/// How the chain of `cell-on-chain` is held.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChainMode {
+    /// Beads fixed in space (the paper's set-up).
+    Fixed,
+    /// Beads held only by the magnet and their neighbours.
+    Free,
+}
+
+/// Drag model of the cell's nodes.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DragModel {
+    /// Node drag scaled to the oblate spheroid's Stokes drag of the cell.
+    Spheroid,
+    /// 6πη·r_n per node (the paper's model).
+    PerNode,
+}
+
+/// Options of `magbeads cell-on-chain`.
+#[derive(Args, Debug)]
+pub struct CellChainArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// How the chain is held.
+    #[arg(long, value_enum, default_value = "fixed")]
+    pub chain: ChainMode,
+    /// Drag of the cell's nodes.
+    #[arg(long, value_enum, default_value = "spheroid")]
+    pub drag: DragModel,
+    /// Spring law of the cell.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub law: CellLaw,
+    /// Factor on the paper's zone constants k_s.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub ks_scale: f64,
+    /// Linear constant k1 of linear-quadratic, N/m.
+    #[arg(long, default_value_t = 5.8e-6, allow_hyphen_values = true)]
+    pub k1: f64,
+    /// Node spacing of the mesh, m.
+    #[arg(long, default_value_t = 0.5e-6, allow_hyphen_values = true)]
+    pub spacing: f64,
+    /// Release distance of the cell's centre upstream of the chain, m.
+    #[arg(long, default_value_t = 20e-6, allow_hyphen_values = true)]
+    pub upstream_m: f64,
+    /// Offset of the cell's centre across the channel, m (0: head-on).
+    #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
+    pub offset_x_m: f64,
+    /// Unit normal of the disc plane, X,Y,Z (default along the flow).
+    #[arg(long, default_value = "0,1,0", allow_hyphen_values = true)]
+    pub normal: String,
+    /// Simulated time, s (ends earlier once the cell has passed).
+    #[arg(long, default_value_t = 0.3, allow_hyphen_values = true)]
+    pub duration_s: f64,
+    /// Time between samples of the force, s.
+    #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
+    pub sample_interval_s: f64,
+    /// Write force.csv, force.png, summary.json and the VTK series (cell.pvd) here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Format of the results on standard output.
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
+    /// No progress line.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Options of `magbeads design`.

@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod bench_generate;
+mod cell_chain_cmd;
 mod cli;
 mod design_cmd;
 mod equilibrium_cmd;
@@ -30,6 +31,7 @@ fn main() -> ExitCode {
         cli::Command::Sweep(a) => sweep::run(&a),
         cli::Command::Reproduce(a) => reproduce::run(&a),
         cli::Command::Design(a) => design_cmd::run(&a),
+        cli::Command::CellOnChain(a) => cell_chain_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Dipoles(a)) => bench_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Generate(a)) => bench_generate::run(&a),
     };

@@ -15,10 +15,24 @@ pub enum PointArray<'a> {
 
 /// The `.vtu` text of beads at `points` (m) with `arrays`.
 pub fn vtu(points: &[[f64; 3]], arrays: &[PointArray<'_>]) -> String {
+    vtu_with_lines(points, arrays, &[])
+}
+
+/// The `.vtu` text of particles at `points` (m) with `arrays`, each a vertex cell, and `lines`
+/// (pairs of point indices: the bonds of a cell's mesh) as line cells.
+pub fn vtu_with_lines(
+    points: &[[f64; 3]],
+    arrays: &[PointArray<'_>],
+    lines: &[(u32, u32)],
+) -> String {
     let n = points.len();
+    let cells = n + lines.len();
     let mut s = String::with_capacity(200 * n + 1000);
     s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
-    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
+    let _ = writeln!(
+        s,
+        "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{cells}\">"
+    );
     s.push_str("<PointData>\n");
     for a in arrays {
         match a {
@@ -57,13 +71,22 @@ pub fn vtu(points: &[[f64; 3]], arrays: &[PointArray<'_>]) -> String {
     for i in 0..n {
         let _ = write!(s, "{i} ");
     }
+    for (a, b) in lines {
+        let _ = write!(s, "{a} {b} ");
+    }
     s.push_str("\n</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n");
     for i in 0..n {
         let _ = write!(s, "{} ", i + 1);
     }
+    for k in 0..lines.len() {
+        let _ = write!(s, "{} ", n + 2 * (k + 1));
+    }
     s.push_str("\n</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
     for _ in 0..n {
         s.push_str("1 ");
+    }
+    for _ in lines {
+        s.push_str("3 ");
     }
     s.push_str("\n</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
     s
@@ -121,5 +144,18 @@ mod tests {
         assert_eq!(p, pts.to_vec());
         assert_eq!(c, vec![-1, 4]);
         assert!(read_vtu(&text, "missing").is_none());
+    }
+
+    #[test]
+    fn bonds_are_line_cells_after_the_vertices() {
+        let text = vtu_with_lines(
+            &[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            &[],
+            &[(0, 1), (1, 2)],
+        );
+        assert!(text.contains("NumberOfCells=\"5\""));
+        assert!(text.contains("0 1 2 0 1 1 2 \n"), "connectivity");
+        assert!(text.contains("1 2 3 5 7 \n"), "offsets");
+        assert!(text.contains("1 1 1 3 3 \n"), "types");
     }
 }

@@ -52,7 +52,7 @@ fn the_smoke_report_has_every_section_and_figure() {
         .filter_map(|l| l.strip_prefix("!["))
         .filter_map(|l| l.rsplit_once("](")?.1.strip_suffix(')'))
         .collect();
-    assert!(figures.len() >= 14, "{} figures", figures.len());
+    assert!(figures.len() >= 16, "{} figures", figures.len());
     for f in &figures {
         let meta = std::fs::metadata(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(meta.len() > 1000, "{f} is nearly empty");
@@ -67,8 +67,7 @@ fn the_smoke_report_has_every_section_and_figure() {
     // The claims table has a verdict in each row.
     let rows = html.matches("<tr class=\"").count();
     assert!(rows >= 10, "{rows} claims");
-    // The cell on a chain is not built: its claim is marked, not hidden.
-    assert!(html.contains("<tr class=\"not-checked\""));
+    assert!(html.contains("<tr class=\"disagree\""));
     // The study files are beside the report.
     for s in ["timeline", "gap_vs_bias", "density"] {
         assert!(out.join(format!("studies/{s}.toml")).exists());

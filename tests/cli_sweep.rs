@@ -178,7 +178,12 @@ fn a_killed_sweep_resumes_to_the_same_table() {
             // --jobs 1 runs one run at a time: one folder in progress.
             let partials: usize = ["runs", "shared"]
                 .iter()
-                .flat_map(|d| std::fs::read_dir(out.join(d)).into_iter().flatten().flatten())
+                .flat_map(|d| {
+                    std::fs::read_dir(out.join(d))
+                        .into_iter()
+                        .flatten()
+                        .flatten()
+                })
                 .filter(|e| e.file_name().to_string_lossy().ends_with(".partial"))
                 .count();
             assert_eq!(partials, 1, "runs in progress at once with --jobs 1");

@@ -747,7 +747,7 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
     })
 }
 
-/// The blood cell: the stretch test against Mills et al.; the cell on a chain is not built yet.
+/// The blood cell: the stretch test against Mills et al. and the force of a cell on a chain.
 pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     let dir = r.root.join("stretch");
     let mut args: Vec<String> = vec![
@@ -787,16 +787,65 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             verdict: verdict(residual.is_some_and(|d| d <= 0.5e-6)),
             why: "Tolerance: the rms distance of axial and transverse diameters from the data is at most 0.5 µm. Without area and volume constraints the triangulated model collapses transversally (docs/CELL.md).".into(),
         },
-        not_checked(
-            "The force of a cell on a chain bead is 1000 times smaller than the drag or the gradient force",
-            "1/1000 of 1.3e-10 N",
-            "magbeads cell-on-chain is not built yet (the blood-cell issue): no number.",
-        ),
     ];
+    let mut claims = claims;
+    let mut figures = vec![figure("stretch/stretch.png", "Axial and transverse diameter (µm) against the stretching force (pN): the model (paper's constants) against the data of Mills et al. 2004 and its band.")];
+    let mut ratios = Vec::new();
+    for (drag, name) in [
+        ("spheroid", "cell_on_chain"),
+        ("per-node", "cell_on_chain_per_node"),
+    ] {
+        let dir = r.root.join(name);
+        let mut args: Vec<String> = vec![
+            "cell-on-chain".into(),
+            "--drag".into(),
+            drag.into(),
+            "--out".into(),
+            dir.display().to_string(),
+            "--format".into(),
+            "json".into(),
+            "--quiet".into(),
+        ];
+        if r.level == Level::Smoke {
+            args.extend([
+                "--upstream-m".into(),
+                "5.5e-6".into(),
+                "--duration-s".into(),
+                "0.004".into(),
+            ]);
+        }
+        r.magbeads(&args, false)?;
+        let s = json(&dir.join("summary.json"))?;
+        ratios.push((
+            drag,
+            s["peak_force_over_drag"].as_f64(),
+            s["peak_force_N"].as_f64(),
+        ));
+        figures.push(figure(
+            &format!("{name}/force.png"),
+            &format!("Force of the cell on the chain beads (log10 N, 1 ms means) against time (ms), node drag {drag}, fixed chain; black: the bead's drag and its peak gradient force."),
+        ));
+    }
+    let words: Vec<String> = ratios
+        .iter()
+        .map(|(d, q, f)| match (q, f) {
+            (Some(q), Some(f)) => {
+                format!("{d} drag: largest {f:.2e} N per bead = {q:.2} × the drag")
+            }
+            _ => format!("{d} drag: —"),
+        })
+        .collect();
+    claims.push(Claim {
+        claim: "The force of a cell on a chain bead is 1000 times smaller than the drag or the gradient force".into(),
+        paper: "1/1000 of the bead drag (1.3e-10 N)".into(),
+        magbeads: words.join("; "),
+        verdict: verdict(ratios.iter().all(|(_, q, _)| q.is_some_and(|q| q <= 2e-3))),
+        why: "Tolerance: a ratio of at most 2e-3. The cell pressed on a fixed chain by the flow pushes it with about its whole drag (spheroid: 4.5e-10 N for the cell), shared by the few beads it touches, so the force per bead is of the order of a bead's drag, not a thousandth of it; the paper does not say how it averaged or which force it compared.".into(),
+    });
     Ok(Section {
         title: "Blood cell".into(),
-        text: "`magbeads stretch`: the Evans–Fung cell, triangulated, pulled at two rim patches with ±F and relaxed at each force; the transverse diameter gives the shear modulus.".into(),
-        figures: vec![figure("stretch/stretch.png", "Axial and transverse diameter (µm) against the stretching force (pN): the model (paper's constants) against the data of Mills et al. 2004 and its band.")],
+        text: "`magbeads stretch`: the Evans–Fung cell, triangulated, pulled at two rim patches with ±F and relaxed at each force; the transverse diameter gives the shear modulus. `magbeads cell-on-chain`: the same cell carried by the flow onto a fixed chain of 10 beads at y0, with the node drag scaled to the oblate spheroid's (spheroid) or 6πη·r per node (per-node, the paper's).".into(),
+        figures,
         tables: Vec::new(),
         claims,
         wall_s: 0.0,

@@ -503,6 +503,13 @@ impl Simulation {
         let t0 = Instant::now();
         self.cells
             .pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
+        if self.species.iter().any(|k| !k.touches_own_kind) {
+            let (kind, species) = (&s.species, &self.species);
+            self.pairs.retain(|&(i, j)| {
+                let (ki, kj) = (kind[i as usize], kind[j as usize]);
+                ki != kj || species[ki as usize].touches_own_kind
+            });
+        }
         let t1 = Instant::now();
         let e = &mut self.eval;
         e.samples.clear();
@@ -667,6 +674,12 @@ impl Simulation {
             take(d.length() / set.max_displacement_m, "absolute displacement");
             let allowed = (set.max_overlap * a).max(self.walls.overlap(a, *p));
             take(self.walls.overlap(a, *p + *d) / allowed, "wall overlap");
+        }
+        for term in &self.terms {
+            take(
+                term.step_ratio(&s.pos, delta, radius, set),
+                "obstacle approach",
+            );
         }
         // Motion relative to the median bead (componentwise median of the displacements).
         if !delta.is_empty() {

@@ -24,6 +24,10 @@ pub struct Species {
     pub weight_n: DVec3,
     /// Normal stiffness of its contacts, N/m.
     pub contact_stiffness_n_per_m: f64,
+    /// Whether two particles of this species touch (false for the nodes of a cell, which
+    /// its bonds hold apart: such pairs leave the pair list, so no contact, closing contact or
+    /// overlap criterion sees them).
+    pub touches_own_kind: bool,
 }
 
 impl Species {
@@ -90,6 +94,7 @@ mod tests {
             mass_kg: 1e-15,
             weight_n: DVec3::ZERO,
             contact_stiffness_n_per_m: k,
+            touches_own_kind: true,
         }
     }
 

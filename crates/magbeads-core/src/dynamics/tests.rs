@@ -461,6 +461,7 @@ fn small_species(k: f64) -> super::species::Species {
         mass_kg: 1e-16,
         weight_n: DVec3::ZERO,
         contact_stiffness_n_per_m: k,
+        touches_own_kind: true,
     }
 }
 

@@ -483,6 +483,7 @@ impl Scenario {
             mass_kg: b.density_kg_per_m3 * v,
             weight_n: weight,
             contact_stiffness_n_per_m: self.dynamics.contact_stiffness_n_per_m,
+            touches_own_kind: true,
         }
     }
 

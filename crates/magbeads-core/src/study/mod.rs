@@ -1,4 +1,5 @@
 //! Studies: analyses that combine the pipeline's stages into the paper's results.
 
+pub mod cell_chain;
 pub mod equilibrium;
 pub mod stretch;

@@ -11,6 +11,7 @@ mod contacts;
 mod dipolar;
 mod external;
 mod gradient;
+mod obstacles;
 mod walls;
 mod weight;
 
@@ -19,6 +20,7 @@ pub use contacts::Contacts;
 pub use dipolar::{Dipolar, DipolarStiffness};
 pub use external::External;
 pub use gradient::Gradient;
+pub use obstacles::Obstacles;
 pub use walls::WallContacts;
 pub use weight::Weight;
 
@@ -83,6 +85,18 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
     fn name(&self) -> &'static str;
     /// Adds this term's forces and stiff Jacobian blocks at the state of `input`.
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>);
+    /// For a term with contacts outside the pair list (fixed obstacles): the largest ratio of
+    /// the trial displacements `delta` (m) of particles at `pos` (m) of radii `radius` (m) to
+    /// the term's step limits (≤ 1 accepts), by the criteria of `settings`; 0 by default.
+    fn step_ratio(
+        &self,
+        _pos: &[DVec3],
+        _delta: &[DVec3],
+        _radius: &[f64],
+        _settings: &DynamicsSettings,
+    ) -> f64 {
+        0.0
+    }
 }
 
 /// The terms of a suspension, in this order; a body with bonds appends a [`Bonds`] term.

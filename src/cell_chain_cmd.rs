@@ -1,0 +1,351 @@
+//! `magbeads cell-on-chain`: a red blood cell carried by the flow onto a chain of beads; the
+//! force of the cell on each chain bead over time, against the drag and the gradient force.
+
+use crate::cli::{CellChainArgs, CellLaw, ChainMode, DragModel, Format};
+use crate::input::{bad, load_scenario, parse_point};
+use crate::output::OutDir;
+use crate::plot::{draw_panels, Panel, Series};
+use crate::vtk::{pvd, vtu_with_lines, PointArray};
+use magbeads_core::study::cell_chain::{
+    self, CellChainError, CellChainSetup, CellSample, ChainHold, NodeDrag,
+};
+use magbeads_core::study::stretch::StretchModel;
+use magbeads_core::DVec3;
+use serde_json::json;
+
+/// One millisecond of samples.
+struct Bin<'a> {
+    /// Centre of the millisecond, s.
+    t: f64,
+    /// Mean |F| on each bead, N.
+    force: Vec<f64>,
+    /// Mean of the summed force component along the flow, N.
+    net_y: f64,
+    /// Its last sample.
+    last: &'a CellSample,
+}
+
+/// Per-millisecond means of the samples.
+fn per_ms(samples: &[CellSample]) -> Vec<Bin<'_>> {
+    let ms = |s: &CellSample| (s.time_s / 1e-3).floor();
+    let mut out = Vec::new();
+    let mut start = 0;
+    for i in 1..=samples.len() {
+        if i == samples.len() || ms(&samples[i]) != ms(&samples[start]) {
+            let bin = &samples[start..i];
+            let last = &samples[i - 1];
+            let mean = (0..last.force_n.len())
+                .map(|b| bin.iter().map(|s| s.force_n[b].length()).sum::<f64>() / bin.len() as f64)
+                .collect();
+            let net_y = bin
+                .iter()
+                .map(|s| s.force_n.iter().map(|f| f.y).sum::<f64>())
+                .sum::<f64>()
+                / bin.len() as f64;
+            out.push(Bin {
+                t: (ms(last) + 0.5) * 1e-3,
+                force: mean,
+                net_y,
+                last,
+            });
+            start = i;
+        }
+    }
+    out
+}
+
+/// Runs the subcommand.
+pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
+    let s = load_scenario(&a.scenario)?;
+    let normal = DVec3::from_array(parse_point(&a.normal, "--normal")?);
+    if (normal.length() - 1.0).abs() > 1e-6 {
+        return Err(bad(format!(
+            "--normal: must be a unit vector, got length {}",
+            normal.length()
+        )));
+    }
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(bad(format!("{name}: must be a finite number > 0, got {v}")))
+        }
+    };
+    positive("--ks-scale", a.ks_scale)?;
+    positive("--spacing", a.spacing)?;
+    positive("--duration-s", a.duration_s)?;
+    positive("--sample-interval-s", a.sample_interval_s)?;
+    positive("--upstream-m", a.upstream_m)?;
+    if a.law == CellLaw::LinearQuadratic {
+        positive("--k1", a.k1)?;
+    }
+    if !(0.2e-6..=2e-6).contains(&a.spacing) {
+        return Err(bad(format!(
+            "--spacing: must be in [0.2e-6, 2e-6] m, got {}",
+            a.spacing
+        )));
+    }
+    if a.duration_s > 10.0 || a.duration_s / a.sample_interval_s > 1e6 {
+        return Err(bad("--duration-s: at most 10 s and 1e6 samples"));
+    }
+    if !a.offset_x_m.is_finite() || a.offset_x_m.abs() > 0.5 * s.channel.width_m {
+        return Err(bad("--offset-x-m: must lie inside the channel width"));
+    }
+    let base = StretchModel::default();
+    let model = StretchModel {
+        spacing_m: a.spacing,
+        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * a.ks_scale),
+        k1_n_per_m: if a.law == CellLaw::LinearQuadratic {
+            a.k1
+        } else {
+            0.0
+        },
+        viscosity_pa_s: s.fluid.viscosity_pa_s,
+        ..base
+    };
+    let setup = CellChainSetup {
+        model,
+        hold: match a.chain {
+            ChainMode::Fixed => ChainHold::Fixed,
+            ChainMode::Free => ChainHold::Free,
+        },
+        drag: match a.drag {
+            DragModel::Spheroid => NodeDrag::Spheroid,
+            DragModel::PerNode => NodeDrag::PerNode,
+        },
+        upstream_m: a.upstream_m,
+        offset_x_m: a.offset_x_m,
+        normal,
+        duration_s: a.duration_s,
+        sample_interval_s: a.sample_interval_s,
+        ..CellChainSetup::default()
+    };
+    let refuse = |e: CellChainError| match e {
+        CellChainError::Overlap(_) | CellChainError::WashedOut => {
+            bad(format!("cell-on-chain: {e}"))
+        }
+        e => anyhow::anyhow!("cell-on-chain: {e}"),
+    };
+    cell_chain::check(&s, &setup).map_err(refuse)?;
+    let out = a.out.as_ref().map(|p| OutDir::create(p)).transpose()?;
+    if let Some(o) = &out {
+        std::fs::create_dir_all(o.file("frames"))
+            .map_err(|e| bad(format!("--out: cannot create frames: {e}")))?;
+    }
+    let start = std::time::Instant::now();
+    let mut frames: Vec<(f64, String)> = Vec::new();
+    let mut next_frame = 0.0;
+    let mut edges: Vec<(u32, u32)> = Vec::new();
+    let n_chain = setup.chain_beads;
+    let mut write_error: Option<anyhow::Error> = None;
+    let mut shown = 0.0;
+    let result = cell_chain::run(&s, &setup, |smp, pos| {
+        if !a.quiet && a.format != Format::Json && smp.time_s >= shown {
+            shown = smp.time_s + 1e-3;
+            eprint!(
+                "\rt = {:.4} s, cell centre y − chain = {:+.2} µm, speed {:.0} µm/s, {} nodes touching   ",
+                smp.time_s,
+                (smp.centre_m.y - pos[0].y) * 1e6,
+                smp.cell_velocity_m_per_s.y * 1e6,
+                smp.contacts
+            );
+        }
+        if let Some(o) = &out {
+            if smp.time_s >= next_frame - 1e-12 && write_error.is_none() {
+                if edges.is_empty() {
+                    edges = magbeads_core::cell::Mesh::evans_fung(
+                        &setup.model.shape,
+                        setup.model.spacing_m,
+                    )
+                    .edges
+                    .iter()
+                    .map(|&(i, j)| (i + n_chain as u32, j + n_chain as u32))
+                    .collect();
+                }
+                let name = format!("frames/cell_{:06}.vtu", frames.len());
+                let species: Vec<i32> = (0..pos.len()).map(|i| i32::from(i >= n_chain)).collect();
+                let pts: Vec<[f64; 3]> = pos.iter().map(|p| p.to_array()).collect();
+                let text = vtu_with_lines(&pts, &[PointArray::Int("species", species)], &edges);
+                if let Err(e) = o.write(&name, text.as_bytes()) {
+                    write_error = Some(e);
+                }
+                frames.push((smp.time_s, name));
+                next_frame += 1e-3;
+            }
+        }
+    });
+    if !a.quiet && a.format != Format::Json {
+        eprintln!();
+    }
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    let r = result.map_err(refuse)?;
+    let bins = per_ms(&r.samples);
+    let beads = n_chain;
+    let peak: Vec<f64> = (0..beads)
+        .map(|b| bins.iter().map(|x| x.force[b]).fold(0.0, f64::max))
+        .collect();
+    let touching: Vec<&Bin> = bins.iter().filter(|x| x.last.contacts > 0).collect();
+    let mean: Vec<f64> = (0..beads)
+        .map(|b| {
+            if touching.is_empty() {
+                0.0
+            } else {
+                touching.iter().map(|x| x.force[b]).sum::<f64>() / touching.len() as f64
+            }
+        })
+        .collect();
+    let contact_time = r
+        .samples
+        .windows(2)
+        .filter(|w| w[0].contacts > 0)
+        .map(|w| w[1].time_s - w[0].time_s)
+        .sum::<f64>();
+    let peak_max = peak.iter().cloned().fold(0.0, f64::max);
+    // The net push along the flow on the whole chain (1 ms means): at most the cell's drag
+    // in a quasi-static balance; the magnitudes per bead add the squeeze across it.
+    let peak_net_y = bins.iter().map(|b| b.net_y).fold(0.0, f64::max);
+    let peak_balance_y = r
+        .samples
+        .iter()
+        .map(|x| x.drag_balance_n.y)
+        .fold(0.0, f64::max);
+    let mean_max = mean.iter().cloned().fold(0.0, f64::max);
+    let cell_friction = r.node_friction_n_s_per_m * (r.final_positions_m.len() - beads) as f64;
+    let summary = json!({
+        "status": "complete",
+        "magbeads_version": env!("CARGO_PKG_VERSION"),
+        "seed": s.seed,
+        "chain": format!("{:?}", a.chain).to_lowercase(),
+        "drag": match a.drag { DragModel::Spheroid => "spheroid", DragModel::PerNode => "per-node" },
+        "law": match a.law { CellLaw::Paper => "paper", CellLaw::LinearQuadratic => "linear-quadratic" },
+        "chain_y_m": r.chain_y_m,
+        "bead_drag_N": r.bead_drag_n,
+        "peak_gradient_force_N": r.peak_gradient_n,
+        "node_friction_N_s_per_m": r.node_friction_n_s_per_m,
+        "cell_friction_N_s_per_m": cell_friction,
+        "peak_force_per_bead_N": peak,
+        "mean_force_per_bead_N": mean,
+        "peak_force_N": peak_max,
+        "peak_net_force_along_flow_N": peak_net_y,
+        "peak_drag_balance_along_flow_N": peak_balance_y,
+        "cell_drag_at_rest_N": cell_friction * s.fluid.mean_velocity_m_per_s,
+        "peak_force_over_drag": peak_max / r.bead_drag_n,
+        "mean_force_over_drag": mean_max / r.bead_drag_n,
+        "passed": r.passed,
+        "contact_time_s": contact_time,
+        "simulated_s": r.samples.last().map(|x| x.time_s),
+        "largest_chain_shift_m": r.samples.iter().map(|x| x.chain_shift_m).fold(0.0, f64::max),
+        "beads_off_chain": r.beads_off_chain,
+        "wall_time_s": start.elapsed().as_secs_f64(),
+        "scenario_toml": s.to_toml(),
+    });
+    if let Some(o) = &out {
+        let mut csv = String::from("time_s");
+        for b in 0..beads {
+            csv.push_str(&format!(",force_bead{b}_N"));
+        }
+        csv.push_str(",net_force_along_flow_N,cell_x_m,cell_y_m,cell_z_m,axial_m,transverse_m,contacts,chain_shift_m\n");
+        for b in &bins {
+            csv.push_str(&format!("{:e}", b.t));
+            for v in &b.force {
+                csv.push_str(&format!(",{v:e}"));
+            }
+            let (last, c) = (b.last, b.last.centre_m);
+            csv.push_str(&format!(
+                ",{:e},{:e},{:e},{:e},{:e},{:e},{},{:e}\n",
+                b.net_y,
+                c.x,
+                c.y,
+                c.z,
+                last.axial_m,
+                last.transverse_m,
+                last.contacts,
+                last.chain_shift_m
+            ));
+        }
+        o.write("force.csv", csv.as_bytes())?;
+        o.write("cell.pvd", pvd(&frames).as_bytes())?;
+        let log = |v: f64| v.max(1e-30).log10();
+        let t_end = bins.last().map_or(1e-3, |x| x.t);
+        let panel = Panel {
+            title: "force of the cell on the chain beads (1 ms means)".into(),
+            x_label: "time (ms)".into(),
+            y_label: "log10 force (N)".into(),
+            series: vec![
+                Series {
+                    label: "largest per bead".into(),
+                    points: bins
+                        .iter()
+                        .filter(|x| x.force.iter().any(|f| *f > 0.0))
+                        .map(|x| (x.t * 1e3, log(x.force.iter().cloned().fold(0.0, f64::max))))
+                        .collect(),
+                    reference: false,
+                    error_bars: Vec::new(),
+                },
+                Series {
+                    label: "net push along the flow, whole chain".into(),
+                    points: bins
+                        .iter()
+                        .filter(|x| x.net_y > 0.0)
+                        .map(|x| (x.t * 1e3, log(x.net_y)))
+                        .collect(),
+                    reference: false,
+                    error_bars: Vec::new(),
+                },
+                Series {
+                    label: format!("bead drag {:.2e} N", r.bead_drag_n),
+                    points: vec![(0.0, log(r.bead_drag_n)), (t_end * 1e3, log(r.bead_drag_n))],
+                    reference: true,
+                    error_bars: Vec::new(),
+                },
+                Series {
+                    label: format!("peak gradient force {:.2e} N", r.peak_gradient_n),
+                    points: vec![
+                        (0.0, log(r.peak_gradient_n)),
+                        (t_end * 1e3, log(r.peak_gradient_n)),
+                    ],
+                    reference: true,
+                    error_bars: Vec::new(),
+                },
+            ],
+        };
+        o.write_png("force.png", |p| draw_panels(p, &[panel], 1000, 500))?;
+        o.write(
+            "summary.json",
+            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        )?;
+    }
+    match a.format {
+        Format::Json => println!("{summary}"),
+        _ => {
+            println!(
+                "chain of {beads} beads at y = {:.4} mm ({:?}); cell drag {:?}: {:.3e} N·s/m per node, {:.3e} N·s/m in all",
+                r.chain_y_m * 1e3,
+                a.chain,
+                a.drag,
+                r.node_friction_n_s_per_m,
+                cell_friction
+            );
+            println!(
+                "largest force on one chain bead {:.3e} N (1 ms mean) = {:.2e} × the bead drag {:.3e} N; peak gradient force {:.3e} N",
+                peak_max,
+                peak_max / r.bead_drag_n,
+                r.bead_drag_n,
+                r.peak_gradient_n
+            );
+            println!(
+                "largest net push of the cell on the whole chain along the flow {:.3e} N (the cell's drag when held: {:.3e} N)",
+                peak_net_y,
+                cell_friction * s.fluid.mean_velocity_m_per_s
+            );
+            println!(
+                "in contact for {:.4} s; the cell {} the chain",
+                contact_time,
+                if r.passed { "passed" } else { "did not pass" }
+            );
+        }
+    }
+    Ok(())
+}
