@@ -54,7 +54,11 @@ fn a_short_cell_on_chain_run_writes_every_output() {
     let header = csv.lines().next().unwrap();
     assert!(header.starts_with("time_s,force_bead0_N,"));
     assert!(header.ends_with(",net_force_along_flow_N,cell_x_m,cell_y_m,cell_z_m,axial_m,transverse_m,contacts,chain_shift_m"));
-    assert_eq!(csv.lines().count(), 1 + 13, "one row per millisecond, 0 to 12 ms");
+    assert_eq!(
+        csv.lines().count(),
+        1 + 13,
+        "one row per millisecond, 0 to 12 ms"
+    );
     assert!(out.join("force.png").metadata().unwrap().len() > 1000);
     let pvd = std::fs::read_to_string(out.join("cell.pvd")).unwrap();
     assert!(pvd.contains("frames/cell_000000.vtu"));

@@ -791,10 +791,9 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     let mut claims = claims;
     let mut figures = vec![figure("stretch/stretch.png", "Axial and transverse diameter (µm) against the stretching force (pN): the model (paper's constants) against the data of Mills et al. 2004 and its band.")];
     let mut ratios = Vec::new();
-    for (drag, name) in [
-        ("spheroid", "cell_on_chain"),
-        ("per-node", "cell_on_chain_per_node"),
-    ] {
+    // The spheroid drag only: with the paper's per-node drag (40 times more) the cell pressed
+    // on the chain advances by ever smaller steps (docs/CELL.md), too slow for a report.
+    for (drag, name) in [("spheroid", "cell_on_chain")] {
         let dir = r.root.join(name);
         let mut args: Vec<String> = vec![
             "cell-on-chain".into(),
@@ -806,13 +805,14 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             "json".into(),
             "--quiet".into(),
         ];
-        if r.level == Level::Smoke {
-            args.extend([
+        match r.level {
+            Level::Full | Level::Quick => {}
+            Level::Smoke => args.extend([
                 "--upstream-m".into(),
                 "5.5e-6".into(),
                 "--duration-s".into(),
                 "0.004".into(),
-            ]);
+            ]),
         }
         r.magbeads(&args, false)?;
         let s = json(&dir.join("summary.json"))?;
@@ -844,7 +844,7 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     });
     Ok(Section {
         title: "Blood cell".into(),
-        text: "`magbeads stretch`: the Evans–Fung cell, triangulated, pulled at two rim patches with ±F and relaxed at each force; the transverse diameter gives the shear modulus. `magbeads cell-on-chain`: the same cell carried by the flow onto a fixed chain of 10 beads at y0, with the node drag scaled to the oblate spheroid's (spheroid) or 6πη·r per node (per-node, the paper's).".into(),
+        text: "`magbeads stretch`: the Evans–Fung cell, triangulated, pulled at two rim patches with ±F and relaxed at each force; the transverse diameter gives the shear modulus. `magbeads cell-on-chain`: the same cell carried by the flow onto a fixed chain of 10 beads at y0, with the node drag scaled to the oblate spheroid's (the paper's 6πη·r per node is 40 times more; that run is not in the report, docs/CELL.md).".into(),
         figures,
         tables: Vec::new(),
         claims,
