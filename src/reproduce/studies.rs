@@ -793,7 +793,8 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     let mut ratios = Vec::new();
     // The spheroid drag only: with the paper's per-node drag (40 times more) the cell pressed
     // on the chain advances by ever smaller steps (docs/CELL.md), too slow for a report.
-    for (drag, name) in [("spheroid", "cell_on_chain")] {
+    {
+        let (drag, name) = ("spheroid", "cell_on_chain");
         let dir = r.root.join(name);
         let mut args: Vec<String> = vec![
             "cell-on-chain".into(),
