@@ -42,6 +42,8 @@ pub struct Checkpoint {
 }
 
 const CHECKPOINT: &str = "checkpoint.json";
+/// Steps in a row at (within 10 times) the smallest step after which a run counts as stalled.
+const MAX_STEPS_AT_FLOOR: u64 = 20_000;
 /// Layout version of `checkpoint.json`.
 const CHECKPOINT_FORMAT: u32 = 1;
 
@@ -466,6 +468,7 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
     let start = Instant::now();
     let mut last_checkpoint = Instant::now();
     let mut steps_this_session = 0u64;
+    let mut steps_at_floor = 0u64;
     let save_as = |file: &str,
                    sim: &Simulation,
                    frames: &Vec<(f64, String)>,
@@ -524,6 +527,21 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
             .min(phase_ends[phase]);
         sim.step(t_limit).map_err(|e| failed(&out, &sim, &s, e))?;
         steps_this_session += 1;
+        // A run that only creeps on at the smallest step has stalled: fail it with the reason
+        // instead of spending hours (a sweep records it and goes on).
+        if sim.state.dt_s <= 10.0 * s.dynamics.dt_min_s {
+            steps_at_floor += 1;
+        } else {
+            steps_at_floor = 0;
+        }
+        if steps_at_floor > MAX_STEPS_AT_FLOOR {
+            let e = DynamicsError::StepTooSmall {
+                dt_min: s.dynamics.dt_min_s,
+                time: sim.state.time_s,
+                why: "stalled: every step of the last 20 000 was within 10 times dynamics.dt_min_s",
+            };
+            return Err(failed(&out, &sim, &s, e));
+        }
         bar.set_position((1000.0 * sim.state.time_s / total) as u64);
         bar.set_message(format!(
             "t = {:.4} s, dt = {:.2e} s ({}), {} beads, {:.0} steps/s",
