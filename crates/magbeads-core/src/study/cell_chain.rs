@@ -12,10 +12,7 @@ use super::stretch::{cell_bonds, StretchModel};
 use crate::cell::drag::{equivalent_spheroid, oblate_spheroid_friction};
 use crate::cell::Mesh;
 use crate::dipole::{DipoleSolver, DirectSum};
-use crate::dynamics::forces::{
-    Bond, Bonds, Contacts, Dipolar, DipolarStiffness, ForceTerm, Gradient, Obstacles, WallContacts,
-    Weight,
-};
+use crate::dynamics::forces::{standard_terms, Bond, Bonds, ForceTerm, Obstacles};
 use crate::dynamics::near;
 use crate::dynamics::species::{pair_stiffness, Species};
 use crate::dynamics::{DynamicsError, Simulation};
@@ -268,15 +265,8 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
             ..b
         })
         .collect();
-    let mut terms: Vec<Box<dyn ForceTerm>> = vec![
-        Box::new(Gradient),
-        Box::new(Dipolar),
-        Box::new(WallContacts),
-        Box::new(Weight),
-        Box::new(DipolarStiffness::default()),
-        Box::new(Contacts),
-        Box::new(Bonds { list: bonds }),
-    ];
+    let mut terms: Vec<Box<dyn ForceTerm>> = standard_terms();
+    terms.push(Box::new(Bonds { list: bonds }));
     let obstacles = if free {
         None
     } else {
