@@ -158,6 +158,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
         scenario_hash: sha256(&Scenario::default().to_toml()),
         cores,
         wall_s: start.elapsed().as_secs_f64(),
+        resumed: a.resume,
     };
     report::write(&out, &root, &header, &sections)?;
     let (agree, disagree, unchecked) =

@@ -87,6 +87,8 @@ pub struct Header {
     pub cores: usize,
     /// Wall time of the whole report, s.
     pub wall_s: f64,
+    /// Whether this run continued a stopped one (studies finished before count no time).
+    pub resumed: bool,
 }
 
 fn esc(s: &str) -> String {
