@@ -150,16 +150,15 @@ fn header_rows(h: &Header, sections: &[Section]) -> Vec<(String, String)> {
             h.scenario_hash.clone(),
         ),
         ("cores".into(), h.cores.to_string()),
-        (
-            "wall time, all studies".into(),
-            format!("{:.0} s", h.wall_s),
-        ),
     ];
+    let what = if h.resumed {
+        "wall time of this session (resumed: studies finished before it count 0 s)"
+    } else {
+        "wall time"
+    };
+    rows.push((format!("{what}, all studies"), format!("{:.0} s", h.wall_s)));
     for s in sections {
-        rows.push((
-            format!("wall time: {}", s.title),
-            format!("{:.0} s", s.wall_s),
-        ));
+        rows.push((format!("{what}: {}", s.title), format!("{:.0} s", s.wall_s)));
     }
     rows
 }
