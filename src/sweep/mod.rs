@@ -281,7 +281,7 @@ impl Workers {
                     let reason = format!("the shared first phases ({name}) failed: {why}");
                     let dir = self.out.join("runs").join(p.name());
                     if !dir.is_dir() {
-                        self.record_failure(&p.scenario, &dir, &reason)?;
+                        record_failure(&p.scenario, &dir, &reason)?;
                     }
                     self.report(p, &Outcome::Failed(reason));
                 }
@@ -327,11 +327,6 @@ impl Workers {
         save_branch_point: bool,
     ) -> anyhow::Result<Outcome> {
         run_in(s, dir, branch_from, save_branch_point, self.threads)
-    }
-
-    /// Writes a `summary.json` of a failed run into `dir`.
-    fn record_failure(&self, s: &Scenario, dir: &Path, reason: &str) -> anyhow::Result<()> {
-        record_failure(s, dir, reason)
     }
 }
 
