@@ -74,6 +74,23 @@ impl Runner {
     }
 }
 
+/// Runs `magbeads SUB ARGS… --out root/NAME --format json --quiet` and reads the
+/// `summary.json` it writes there.
+fn summary_of_run(r: &Runner, sub: &str, name: &str, args: &[&str]) -> anyhow::Result<Value> {
+    let dir = r.root.join(name);
+    let mut all: Vec<String> = vec![sub.into()];
+    all.extend(args.iter().map(|a| a.to_string()));
+    all.extend([
+        "--out".into(),
+        dir.display().to_string(),
+        "--format".into(),
+        "json".into(),
+        "--quiet".into(),
+    ]);
+    r.magbeads(&all, false)?;
+    json(&dir.join("summary.json"))
+}
+
 /// Reads `path` (a JSON file).
 fn json(path: &Path) -> anyhow::Result<Value> {
     let text = std::fs::read_to_string(path)
@@ -749,27 +766,12 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
 
 /// The blood cell: the stretch test against Mills et al. and the force of a cell on a chain.
 pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
-    let dir = r.root.join("stretch");
-    let mut args: Vec<String> = vec![
-        "stretch".into(),
-        "--out".into(),
-        dir.display().to_string(),
-        "--format".into(),
-        "json".into(),
-        "--quiet".into(),
-    ];
-    match r.level {
-        Level::Full => {}
-        Level::Quick => args.extend(["--forces".into(), "0:200e-12:20e-12".into()]),
-        Level::Smoke => args.extend([
-            "--forces".into(),
-            "0,40e-12".into(),
-            "--spacing".into(),
-            "1.2e-6".into(),
-        ]),
-    }
-    r.magbeads(&args, false)?;
-    let summary = json(&dir.join("summary.json"))?;
+    let forces: &[&str] = match r.level {
+        Level::Full => &[],
+        Level::Quick => &["--forces", "0:200e-12:20e-12"],
+        Level::Smoke => &["--forces", "0,40e-12", "--spacing", "1.2e-6"],
+    };
+    let summary = summary_of_run(r, "stretch", "stretch", forces)?;
     let mu = summary["mu_N_per_m"].as_f64();
     let residual = summary["residual_m"].as_f64();
     let claims = vec![
@@ -788,61 +790,32 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             why: "Tolerance: the rms distance of axial and transverse diameters from the data is at most 0.5 µm. Without area and volume constraints the triangulated model collapses transversally (docs/CELL.md).".into(),
         },
     ];
-    let mut claims = claims;
-    let mut figures = vec![figure("stretch/stretch.png", "Axial and transverse diameter (µm) against the stretching force (pN): the model (paper's constants) against the data of Mills et al. 2004 and its band.")];
-    let mut ratios = Vec::new();
     // The spheroid drag only: with the paper's per-node drag (40 times more) the cell pressed
     // on the chain advances by ever smaller steps (docs/CELL.md), too slow for a report.
-    {
-        let (drag, name) = ("spheroid", "cell_on_chain");
-        let dir = r.root.join(name);
-        let mut args: Vec<String> = vec![
-            "cell-on-chain".into(),
-            "--drag".into(),
-            drag.into(),
-            "--out".into(),
-            dir.display().to_string(),
-            "--format".into(),
-            "json".into(),
-            "--quiet".into(),
-        ];
-        match r.level {
-            Level::Full | Level::Quick => {}
-            Level::Smoke => args.extend([
-                "--upstream-m".into(),
-                "5.5e-6".into(),
-                "--duration-s".into(),
-                "0.004".into(),
-            ]),
-        }
-        r.magbeads(&args, false)?;
-        let s = json(&dir.join("summary.json"))?;
-        ratios.push((
-            drag,
-            s["peak_force_over_drag"].as_f64(),
-            s["peak_force_N"].as_f64(),
-        ));
-        figures.push(figure(
-            &format!("{name}/force.png"),
-            &format!("Force of the cell on the chain beads (log10 N, 1 ms means) against time (ms), node drag {drag}, fixed chain; black: the bead's drag and its peak gradient force."),
-        ));
-    }
-    let words: Vec<String> = ratios
-        .iter()
-        .map(|(d, q, f)| match (q, f) {
-            (Some(q), Some(f)) => {
-                format!("{d} drag: largest {f:.2e} N per bead = {q:.2} × the drag")
-            }
-            _ => format!("{d} drag: —"),
-        })
-        .collect();
+    let short: &[&str] = match r.level {
+        Level::Full | Level::Quick => &[],
+        Level::Smoke => &["--upstream-m", "5.5e-6", "--duration-s", "0.004"],
+    };
+    let chain = summary_of_run(r, "cell-on-chain", "cell_on_chain", short)?;
+    let (ratio, force) = (
+        chain["peak_force_over_drag"].as_f64(),
+        chain["peak_force_N"].as_f64(),
+    );
+    let mut claims = claims;
     claims.push(Claim {
         claim: "The force of a cell on a chain bead is 1000 times smaller than the drag or the gradient force".into(),
         paper: "1/1000 of the bead drag (1.3e-10 N)".into(),
-        magbeads: words.join("; "),
-        verdict: verdict(ratios.iter().all(|(_, q, _)| q.is_some_and(|q| q <= 2e-3))),
+        magbeads: match (ratio, force) {
+            (Some(q), Some(f)) => format!("spheroid drag: largest {f:.2e} N per bead = {q:.2} × the drag"),
+            _ => "—".into(),
+        },
+        verdict: verdict(ratio.is_some_and(|q| q <= 2e-3)),
         why: "Tolerance: a ratio of at most 2e-3. The cell pressed on a fixed chain by the flow pushes it with about its whole drag (spheroid: 4.5e-10 N for the cell), shared by the few beads it touches, so the force per bead is of the order of a bead's drag, not a thousandth of it; the paper does not say how it averaged or which force it compared.".into(),
     });
+    let figures = vec![
+        figure("stretch/stretch.png", "Axial and transverse diameter (µm) against the stretching force (pN): the model (paper's constants) against the data of Mills et al. 2004 and its band."),
+        figure("cell_on_chain/force.png", "Force of the cell on the chain beads (log10 N, 1 ms means) against time (ms), node drag scaled to the spheroid, fixed chain; black: the bead's drag and its peak gradient force."),
+    ];
     Ok(Section {
         title: "Blood cell".into(),
         text: "`magbeads stretch`: the Evans–Fung cell, triangulated, pulled at two rim patches with ±F and relaxed at each force; the transverse diameter gives the shear modulus. `magbeads cell-on-chain`: the same cell carried by the flow onto a fixed chain of 10 beads at y0, with the node drag scaled to the oblate spheroid's (the paper's 6πη·r per node is 40 times more; that run is not in the report, docs/CELL.md).".into(),
