@@ -592,7 +592,10 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
         &s,
         &obs,
         &stats,
-        wall_before + start.elapsed().as_secs_f64(),
+        [
+            wall_before + start.elapsed().as_secs_f64(),
+            start.elapsed().as_secs_f64(),
+        ],
     )?;
     // After the summary: a checkpoint at the end exists only beside a complete summary, so a
     // run killed before it resumes from a state whose last frame is still to be written.
@@ -683,14 +686,15 @@ fn chain_words(obs: &Observables) -> String {
     }
 }
 
-/// Chain table, pictures and summary of the final frame (the summary last).
+/// Chain table, pictures and summary of the final frame (the summary last). `wall` (s): the
+/// run's whole wall time (with the sessions before a resume or a branch point) and this session's.
 fn write_final(
     out: &OutDir,
     sim: &Simulation,
     s: &Scenario,
     obs: &Observables,
     stats: &ChainStats,
-    wall: f64,
+    wall: [f64; 2],
 ) -> anyhow::Result<()> {
     let mut csv =
         String::from("chain,x_m,y_m,length_m,thickness,half_width_m,spans_height,beads\n");
@@ -713,7 +717,8 @@ fn write_final(
         "status": "complete",
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "seed": s.seed,
-        "wall_time_s": wall,
+        "wall_time_s": wall[0],
+        "session_wall_time_s": wall[1],
         "steps": st.steps,
         "rejected_steps": st.rejected,
         "dt_min_s": st.dt_range_s[0],

@@ -235,6 +235,16 @@ pub struct SolverReport {
 }
 
 /// Bounding-box extent of positions, m.
+/// A limit as a gate for the step control: `value / allowed` where the value exceeds what is
+/// allowed (the step is rejected), and 0 where it does not (the limit then does not set the step).
+fn beyond(value: f64, allowed: f64) -> f64 {
+    if value > allowed {
+        value / allowed
+    } else {
+        0.0
+    }
+}
+
 fn extent(pos: &[DVec3]) -> DVec3 {
     let (lo, hi) = pos.iter().fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
@@ -663,17 +673,22 @@ impl Simulation {
                 (delta[iu] - delta[ju]).length() / limit,
                 "neighbour approach",
             );
-            // An overlap may not grow beyond the limit (or beyond what it already was).
+            // An overlap may not grow beyond the limit (or beyond what it already was). A gate,
+            // not a measure of the step: an overlap held by a steady force is the same at every
+            // dt, and as a ratio it would hold the step at its size however small.
             let overlap = contact - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
             take(
-                overlap / (set.max_overlap * a).max(contact - d),
+                beyond(overlap, (set.max_overlap * a).max(contact - d)),
                 "bead overlap",
             );
         }
         for ((p, d), &a) in s.pos.iter().zip(delta).zip(radius) {
             take(d.length() / set.max_displacement_m, "absolute displacement");
             let allowed = (set.max_overlap * a).max(self.walls.overlap(a, *p));
-            take(self.walls.overlap(a, *p + *d) / allowed, "wall overlap");
+            take(
+                beyond(self.walls.overlap(a, *p + *d), allowed),
+                "wall overlap",
+            );
         }
         for term in &self.terms {
             take(

@@ -622,3 +622,30 @@ fn observables_of_two_free_beads_by_hand() {
     assert_eq!(row.split(',').count(), 15);
     assert!(!row.contains("NaN"));
 }
+
+/// Two touching beads along a strong field, with the contact spring softened so that the
+/// steady force holds them 0.9 % of a radius into each other (just under the 1 % limit).
+#[test]
+fn a_steady_overlap_under_the_limit_lets_the_step_grow() {
+    let a = 1e-6;
+    let mut s = uniform_field(1.0);
+    s.beads.susceptibility = 0.8;
+    let pos = vec![DVec3::new(0.0, 0.0, -a), DVec3::new(0.0, 0.0, a)];
+    let mut probe = s.simulation(pos.clone());
+    probe.evaluate().unwrap();
+    // At contact the spring is at rest: the force is the dipolar attraction alone.
+    let attraction = probe.eval.force[1].z.abs();
+    assert!(probe.eval.force[1].z < 0.0, "bead 1 is pulled down");
+    s.dynamics.contact_stiffness_n_per_m = attraction / (0.009 * a);
+    s.dynamics.dt_initial_s = 1e-12;
+    let mut sim = s.simulation(pos);
+    run_until(&mut sim, 0.1);
+    let overlap = 2.0 * a - (sim.state.pos[1] - sim.state.pos[0]).length();
+    assert!(
+        (overlap / (0.009 * a) - 1.0).abs() < 0.05,
+        "overlap {overlap:e} m"
+    );
+    // Doubling at most per step, 1e-12 s reaches dt_max_s (0.02 s) in about 35 steps.
+    assert_eq!(sim.state.dt_s, s.dynamics.dt_max_s, "the step stayed small");
+    assert!(sim.state.steps < 100, "{} steps", sim.state.steps);
+}
