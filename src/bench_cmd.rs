@@ -212,6 +212,7 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
             rel_rms(&out.force, &r.force),
             rel_rms(&out.torque, &r.torque),
             rel_rms(&out.field, &r.field),
+            (out.energy - r.energy).abs() / r.energy.abs(),
         ))
     } else {
         None
@@ -253,7 +254,8 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
                 "threads": rayon::current_num_threads(),
                 "pair_interactions_per_second": if solver_kind == BenchSolver::Direct { (n * (n - 1)) as f64 / median } else { 0.0 },
             });
-            if let Some((f, t, b)) = measured {
+            if let Some((f, t, b, e)) = measured {
+                v["measured_relative_energy_error"] = e.into();
                 v["measured_rms_force_error"] = f.into();
                 v["measured_rms_torque_error"] = t.into();
                 v["measured_rms_field_error"] = b.into();
@@ -311,11 +313,12 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
             if let Some(sc) = self_check_field {
                 println!("tuning self-check field    {sc:.3e}");
             }
-            if let Some((f, t, b)) = measured {
+            if let Some((f, t, b, e)) = measured {
                 println!("check reference            {}", reference_name(periodic, n));
                 println!("measured rms force error   {f:.3e}");
                 println!("measured rms torque error  {t:.3e}");
                 println!("measured rms field error   {b:.3e}");
+                println!("measured energy error      {e:.3e} (relative)");
             }
             println!("energy                     {:.12e}", out.energy);
         }

@@ -43,7 +43,7 @@ pub fn run(a: &BenchGenerateArgs) -> anyhow::Result<()> {
         None if a.cubic => box_from_fraction(a.count, a.phi, DVec3::ONE),
         None => box_from_fraction(a.count, a.phi, DVec3::new(1.0, 1.0, 0.4)),
     };
-    let pos = placement::random(a.count, DVec3::ZERO, edges, 0.5, a.seed)
+    let pos = placement::random(&vec![0.5; a.count], DVec3::ZERO, edges, a.seed)
         .map_err(|e| bad(format!("--count {} in box {edges}: {e}", a.count)))?;
     let mom = placement::random_unit_vectors(a.count, a.seed);
     let mut csv = String::with_capacity(a.count * 120);

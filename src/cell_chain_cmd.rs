@@ -6,8 +6,9 @@ use crate::input::{bad, load_scenario, parse_point};
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
+use magbeads_core::cell::body::CellDrag;
 use magbeads_core::study::cell_chain::{
-    self, CellChainError, CellChainSetup, CellSample, ChainHold, NodeDrag,
+    self, CellChainError, CellChainSetup, CellSample, ChainHold,
 };
 use magbeads_core::study::stretch::StretchModel;
 use magbeads_core::DVec3;
@@ -110,8 +111,8 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
             ChainMode::Free => ChainHold::Free,
         },
         drag: match a.drag {
-            DragModel::Spheroid => NodeDrag::Spheroid,
-            DragModel::PerNode => NodeDrag::PerNode,
+            DragModel::Spheroid => CellDrag::Spheroid,
+            DragModel::PerNode => CellDrag::PerNode,
         },
         upstream_m: a.upstream_m,
         offset_x_m: a.offset_x_m,

@@ -141,7 +141,7 @@ fn curves_csv(results: &[EquilibriumResult]) -> String {
 
 fn flow_numbers(s: &Scenario) -> serde_json::Value {
     let f = s.flow();
-    let r = s.beads.radius_m;
+    let r = s.beads.radius_m.mean_m();
     json!({
         "drag_at_rest_N": f.friction(r) * f.max_speed(),
         "max_fluid_speed_m_per_s": f.max_speed(),

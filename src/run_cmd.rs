@@ -7,9 +7,10 @@ use crate::input::{
 };
 use crate::output::OutDir;
 use crate::plot::{bead_views, draw_scatter};
-use crate::vtk::{pvd, vtu, PointArray};
+use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use magbeads_core::analysis::{chains, ChainStats, Observables};
+use magbeads_core::analysis::{chains_of, ChainStats, Observables};
+use magbeads_core::dynamics::neighbors::deepest_overlap;
 use magbeads_core::dynamics::{DynamicsError, Simulation, State};
 use magbeads_core::scenario::{self, Scenario};
 use magbeads_core::DVec3;
@@ -71,7 +72,7 @@ pub fn check_limits(s: &Scenario, beads: Option<usize>) -> anyhow::Result<()> {
 /// Initial positions from the scenario: a CSV file or random placement; all inside the channel,
 /// none overlapping another by more than `dynamics.max_overlap`.
 fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
-    let a = s.beads.radius_m;
+    let a = s.beads.radius_m.mean_m();
     let pos = if s.run.positions_csv.is_empty() {
         check_limits(s, None)?;
         s.random_positions()
@@ -81,21 +82,35 @@ fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
         let csv = read_csv(path, &["x", "y", "z"])
             .map_err(|e| bad(format!("run.positions_csv: {e:#}")))?;
         check_limits(s, Some(csv.rows.len()))?;
-        let closest = 2.0 * a * (1.0 - s.dynamics.max_overlap);
-        refuse_close_pairs(
-            path,
-            &csv,
-            closest,
-            "beads",
-            &format!("centres must be at least 2·beads.radius_m·(1 − dynamics.max_overlap) = {closest:e} m apart"),
-        )
-        .map_err(|e| bad(format!("run.positions_csv: {e:#}")))?;
-        points_of(&csv)
+        let fraction = s.dynamics.max_overlap;
+        if s.beads.radius_m.is_fixed() {
+            let closest = 2.0 * a * (1.0 - fraction);
+            refuse_close_pairs(
+                path,
+                &csv,
+                closest,
+                "beads",
+                &format!("centres must be at least 2·beads.radius_m·(1 − dynamics.max_overlap) = {closest:e} m apart"),
+            )
+            .map_err(|e| bad(format!("run.positions_csv: {e:#}")))?;
+        }
+        let pos = points_of(&csv);
+        let radii = s.bead_radii(pos.len());
+        if let Some((i, j, d, contact)) = deepest_overlap(&pos, &radii, fraction) {
+            return Err(bad(format!(
+                "run.positions_csv: {}: beads on lines {} and {} overlap ({d:e} m apart; with the radii drawn from beads.radius_m their centres must be at least (a_i + a_j)·(1 − dynamics.max_overlap) = {:e} m apart)",
+                path.display(),
+                csv.lines[i],
+                csv.lines[j],
+                contact * (1.0 - fraction)
+            )));
+        }
+        pos
     };
     let (walls, half_len) = (s.walls(), 0.5 * s.channel.length_m);
-    if let Some(i) = pos
-        .iter()
-        .position(|p| walls.overlap(a, *p) > 0.0 || p.y.abs() > half_len)
+    let radii = s.bead_radii(pos.len());
+    if let Some(i) = (0..pos.len())
+        .position(|i| walls.overlap(radii[i], pos[i]) > 0.0 || pos[i].y.abs() > half_len)
     {
         return Err(bad(format!(
             "run.positions_csv: bead {} at {:?} m is not inside the channel",
@@ -107,6 +122,18 @@ fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
         return Err(bad(
             "run.bead_density: no beads to simulate (bead_density or bead_count gives 0)",
         ));
+    }
+    for (k, body) in s.cell_bodies().iter().enumerate() {
+        let r = body.species.radius_m;
+        for (i, p) in pos.iter().enumerate() {
+            if body.nodes.iter().any(|q| (*p - *q).length() < r + radii[i]) {
+                return Err(bad(format!(
+                    "cells[{k}].center_m: the cell overlaps bead {} of run.positions_csv at {:?} m at the start",
+                    i + 1,
+                    p.to_array()
+                )));
+            }
+        }
     }
     Ok(pos)
 }
@@ -190,13 +217,17 @@ impl Checkpoint {
                 return fail(field, format!("has {len} entries, state.ids has {n}"));
             }
         }
-        // The scenario of a run has one species, the beads.
-        if let Some(i) = st.species.iter().position(|&k| k != 0) {
+        // The species the scenario makes: one per cell, then the beads' (one, or one per bead
+        // drawn from a radius distribution).
+        let table = s.simulation_from(st.clone()).species;
+        if let Some(i) = st.species.iter().position(|&k| k as usize >= table.len()) {
             return fail(
                 "state.species",
                 format!(
-                    "entry {i} names species {}, the scenario has only the beads (0)",
-                    st.species[i]
+                    "entry {i} names species {}, the scenario has {} ({} for its cells, then the beads)",
+                    st.species[i],
+                    table.len(),
+                    s.cells.len()
                 ),
             );
         }
@@ -233,27 +264,33 @@ impl Checkpoint {
                 return fail(field, format!("entry {i} is not finite"));
             }
         }
-        let (walls, a) = (s.walls(), s.beads.radius_m);
-        let (half_len, slack) = (0.5 * s.channel.length_m, s.dynamics.max_overlap * a);
+        let walls = s.walls();
+        let radii: Vec<f64> = st
+            .species
+            .iter()
+            .map(|&k| table[k as usize].radius_m)
+            .collect();
+        let (half_len, fraction) = (0.5 * s.channel.length_m, s.dynamics.max_overlap);
         // Beads may overlap by the contact model's own limit, never coincide or sink into each
-        // other beyond it (the run would start from forces it never produces).
-        let closest = 2.0 * a - 2.0 * slack;
-        if let Some((i, j, d)) =
-            magbeads_core::dynamics::neighbors::closest_pair_within(&st.pos, closest)
-        {
+        // other beyond it (the run would start from forces it never produces). The nodes of a
+        // cell are held apart by its bonds, not by contacts: only the beads are checked.
+        let beads: Vec<usize> = (0..st.pos.len())
+            .filter(|&i| table[st.species[i] as usize].bead)
+            .collect();
+        let at = |v: &[f64]| beads.iter().map(|&i| v[i]).collect::<Vec<_>>();
+        let bead_pos: Vec<DVec3> = beads.iter().map(|&i| st.pos[i]).collect();
+        if let Some((i, j, d, contact)) = deepest_overlap(&bead_pos, &at(&radii), fraction) {
             return fail(
                 "state.pos",
                 format!(
-                    "beads {} and {} are {d:e} m apart, less than 2·beads.radius_m·(1 − 2·dynamics.max_overlap) = {closest:e} m",
-                    st.ids[i], st.ids[j]
+                    "beads {} and {} are {d:e} m apart, less than (a_i + a_j)·(1 − dynamics.max_overlap) = {:e} m",
+                    st.ids[beads[i]], st.ids[beads[j]], contact * (1.0 - fraction)
                 ),
             );
         }
-        if let Some(i) = st
-            .pos
-            .iter()
-            .position(|p| walls.overlap(a, *p) > slack || p.y.abs() > half_len)
-        {
+        if let Some(i) = (0..st.pos.len()).position(|i| {
+            walls.overlap(radii[i], st.pos[i]) > fraction * radii[i] || st.pos[i].y.abs() > half_len
+        }) {
             return fail(
                 "state.pos",
                 format!(
@@ -439,8 +476,7 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
     let (mut frames, mut rows, mut next_frame, wall_before) = match begin {
         Start::Checkpoint(cp) => {
             let cp = *cp;
-            sim = s.simulation(Vec::new());
-            sim.state = cp.state;
+            sim = s.simulation_from(cp.state);
             (cp.frames, cp.rows, cp.next_frame, cp.wall_s)
         }
         Start::Fresh => {
@@ -455,6 +491,7 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
     let phase_ends = s.run.phase_ends();
     let total = *phase_ends.last().expect("validated: at least one phase");
     let frame_times = s.run.frame_times();
+    let bond_ids = s.cell_bond_ids();
     let eps = 1e-12 * total;
     let bar = if quiet {
         ProgressBar::hidden()
@@ -508,7 +545,7 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
             .is_some_and(|&t| time >= t - eps)
         {
             sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
-            let (obs, stats) = write_frame(&out, &sim, &s, &mut frames, &mut rows)?;
+            let (obs, stats) = write_frame(&out, &sim, &bond_ids, &mut frames, &mut rows)?;
             last = Some((obs, stats));
             while frame_times
                 .get(next_frame)
@@ -577,26 +614,14 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
         Some(l) => l,
         None => {
             sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
-            let stats = chains(
-                &sim.state.pos,
-                sim.bead_radius(),
-                sim.walls.half_height,
-                &sim.pairs,
-            );
+            let stats = chains_of(&sim);
             (Observables::of(&sim, &stats), stats)
         }
     };
-    write_final(
-        &out,
-        &sim,
-        &s,
-        &obs,
-        &stats,
-        [
-            wall_before + start.elapsed().as_secs_f64(),
-            start.elapsed().as_secs_f64(),
-        ],
-    )?;
+    write_final(&out, &sim, &s, &obs, &stats, {
+        let session = start.elapsed().as_secs_f64();
+        [wall_before + session, session]
+    })?;
     // After the summary: a checkpoint at the end exists only beside a complete summary, so a
     // run killed before it resumes from a state whose last frame is still to be written.
     save(&sim, &frames, &rows, next_frame)?;
@@ -615,21 +640,17 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
     Ok(RunEnd::Complete)
 }
 
-/// Analyses the current (evaluated) state, writes its VTU file, updates the collection and the
+/// Analyses the current (evaluated) state, writes its VTU file (with the cells' bonds between
+/// the particles of stable ids `bond_ids` as lines), updates the collection and the
 /// observables CSV.
 fn write_frame(
     out: &OutDir,
     sim: &Simulation,
-    s: &Scenario,
+    bond_ids: &[(u32, u32)],
     frames: &mut Vec<(f64, String)>,
     rows: &mut Vec<String>,
 ) -> anyhow::Result<(Observables, ChainStats)> {
-    let stats = chains(
-        &sim.state.pos,
-        sim.bead_radius(),
-        0.5 * s.channel.height_m,
-        &sim.pairs,
-    );
+    let stats = chains_of(sim);
     let obs = Observables::of(sim, &stats);
     let n = sim.state.pos.len();
     let mut chain_id = vec![-1i32; n];
@@ -644,7 +665,13 @@ fn write_frame(
         .map(|i| (sim.flow.velocity(sim.state.pos[i]) - e.velocity[i]) * sim.friction_of(i))
         .collect();
     let name = format!("frames/frame_{:06}.vtu", frames.len());
-    let text = vtu(
+    let ids = &sim.state.ids;
+    let index = |id: u32| ids.binary_search(&id).ok().map(|i| i as u32);
+    let lines: Vec<(u32, u32)> = bond_ids
+        .iter()
+        .filter_map(|&(a, b)| Some((index(a)?, index(b)?)))
+        .collect();
+    let text = vtu_with_lines(
         &v3(&sim.state.pos),
         &[
             PointArray::Scalar("radius_m", (0..n).map(|i| sim.radius_of(i)).collect()),
@@ -659,6 +686,7 @@ fn write_frame(
             PointArray::Int("chain_id", chain_id),
             PointArray::Int("bead_id", sim.state.ids.iter().map(|&i| i as i32).collect()),
         ],
+        &lines,
     );
     out.write(&name, text.as_bytes())?;
     frames.push((sim.state.time_s, name));
@@ -738,9 +766,9 @@ fn write_final(
             "tunings": sim.solver_report.tunings,
         },
         "flow": {
-            "particle_reynolds": flow.particle_reynolds(s.beads.radius_m),
+            "particle_reynolds": flow.particle_reynolds(s.beads.radius_m.mean_m()),
             "channel_reynolds": flow.channel_reynolds(),
-            "stokes_number": flow.stokes_number(s.beads.radius_m, s.beads.density_kg_per_m3),
+            "stokes_number": flow.stokes_number(s.beads.radius_m.mean_m(), s.beads.density_kg_per_m3),
         },
         "final": obs,
         "scenario_toml": s.to_toml(),

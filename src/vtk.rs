@@ -13,11 +13,6 @@ pub enum PointArray<'a> {
     Int(&'a str, Vec<i32>),
 }
 
-/// The `.vtu` text of beads at `points` (m) with `arrays`.
-pub fn vtu(points: &[[f64; 3]], arrays: &[PointArray<'_>]) -> String {
-    vtu_with_lines(points, arrays, &[])
-}
-
 /// The `.vtu` text of particles at `points` (m) with `arrays`, each a vertex cell, and `lines`
 /// (pairs of point indices: the bonds of a cell's mesh) as line cells.
 pub fn vtu_with_lines(
@@ -133,12 +128,13 @@ mod tests {
     #[test]
     fn a_written_frame_reads_back() {
         let pts = [[1e-6, -2.5e-6, 3.0], [0.0, 1.0, -1e-9]];
-        let text = vtu(
+        let text = vtu_with_lines(
             &pts,
             &[
                 PointArray::Scalar("radius_m", vec![1e-6, 2e-6]),
                 PointArray::Int("chain_id", vec![-1, 4]),
             ],
+            &[],
         );
         let (p, c) = read_vtu(&text, "chain_id").unwrap();
         assert_eq!(p, pts.to_vec());

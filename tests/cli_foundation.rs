@@ -96,7 +96,12 @@ fn equilibrium_out_writes_curves_results_and_plots() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["seed"].is_u64() && summary["magbeads_version"].is_string());
-    assert!(summary["flow"]["particle_reynolds"].as_f64().unwrap() < 1e-3);
+    // By hand: ρ u (2a) / η = 1055 · 4.6e-4 · 2e-6 / 0.015 = 6.4707e-5 (the default scenario).
+    let re = summary["flow"]["particle_reynolds"].as_f64().unwrap();
+    assert!(
+        (re / 6.4707e-5 - 1.0).abs() < 1e-4,
+        "particle Reynolds {re}"
+    );
 }
 
 fn assert_bad_input(scenario_text: &str, key: &str, extra: &[&str]) {

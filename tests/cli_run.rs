@@ -73,7 +73,17 @@ fn a_small_run_writes_every_output() {
         .as_str()
         .unwrap()
         .contains("bead_count = 30"));
-    assert!(summary["stage_times_s"]["moments_s"].as_f64().unwrap() >= 0.0);
+    // Each stage took time, and together no more than the run's wall time (one session).
+    let wall = summary["session_wall_time_s"].as_f64().unwrap();
+    assert_eq!(summary["wall_time_s"].as_f64(), Some(wall));
+    let stages = summary["stage_times_s"].as_object().unwrap();
+    assert_eq!(stages.len(), 5);
+    let total: f64 = stages.values().map(|v| v.as_f64().unwrap()).sum();
+    assert!(
+        stages.values().all(|v| v.as_f64().unwrap() > 0.0),
+        "{stages:?}"
+    );
+    assert!(total <= wall, "stages {total} s in a run of {wall} s");
     assert!(read(&out.join("chains.csv")).starts_with("chain,x_m,y_m,length_m,thickness"));
     for png in ["top_view.png", "side_view.png"] {
         assert_eq!(&std::fs::read(out.join(png)).unwrap()[1..4], b"PNG");

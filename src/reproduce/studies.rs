@@ -579,7 +579,7 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
         claims.push(Claim {
             claim: "χ = 0.8: the beads saturate, so gaps are similar above 0.5 T".into(),
             paper: "similar above 0.5 T".into(),
-            magbeads: spread.map_or("—".into(), |s| format!("gaps from 0.5 T on differ by {:.0} % of their mean", 100.0 * s)),
+            magbeads: spread.map_or("—".into(), |s| format!("gaps from 0.5 T on differ by {:.1} % of their mean", 100.0 * s)),
             verdict: verdict(spread.is_some_and(|s| s <= 0.1)),
             why: "Tolerance: the range of the mean gaps from 0.5 T on is at most 10 % of their mean (saturation at 1 T with clip saturation is reached near |B| = Ms/χ ≈ 1.25 T for χ = 0.8 at the centre field of about 1 T plus the bias).".into(),
         });

@@ -1,5 +1,5 @@
-//! Stage 5 — analysis of a configuration: chains (clusters of beads whose centres are within
-//! 2.1 radii, union–find), their axes, lengths, thickness, spanning, and the gaps between
+//! Stage 5 — analysis of a configuration: chains (clusters of magnetic particles whose centres
+//! are within 1.05 times the sum of their radii, union–find), their axes, lengths, thickness, spanning, and the gaps between
 //! nearest-neighbour chains (scenario.md: gap = centre distance in the x-y plane minus the two
 //! chains' half widths; spacing = centre distance).
 
@@ -7,7 +7,7 @@ use crate::union_find::{find, union};
 use glam::DVec3;
 use serde::Serialize;
 
-/// Centre distance (in radii) below which two beads belong to one chain.
+/// Centre distance (in radii of two equal beads) below which two beads belong to one chain.
 pub const CHAIN_LINK_RADII: f64 = 2.1;
 
 /// One chain (a cluster of at least two beads).
@@ -19,13 +19,14 @@ pub struct Chain {
     pub x_m: f64,
     /// Axis position y, m.
     pub y_m: f64,
-    /// Extent along z including the bead radius at both ends, m.
+    /// Extent along z from the lowest bead's bottom to the highest bead's top, m.
     pub length_m: f64,
-    /// Beads across the cross-section: members · 2a / length.
+    /// Beads across the cross-section: the members' diameters summed over the length.
     pub thickness: f64,
-    /// Half width in the x-y plane: largest member distance from the axis plus a, m.
+    /// Half width in the x-y plane: largest member distance from the axis plus its radius, m.
     pub half_width_m: f64,
-    /// Whether the chain touches both the bottom and the top wall (within 0.1 a).
+    /// Whether the chain touches both the bottom and the top wall (a member within 0.1 of its
+    /// radius of each).
     pub spans_height: bool,
 }
 
@@ -48,20 +49,30 @@ pub struct ChainStats {
     pub spanning: usize,
 }
 
-/// Analyses beads of radius `a` (m) at `pos` in a channel of half-height `half_height` (m), given
-/// all pairs closer than at least 2.1 a (more pairs are fine).
-pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> ChainStats {
+/// Analyses the magnetic particles (`magnetic[i]`) of radii `radius` (m) at `pos` in a channel
+/// of half-height `half_height` (m), given all pairs closer than at least 1.05 times the sum of
+/// their radii (more pairs are fine). Two magnetic particles are linked when their centres are
+/// within 1.05·(a_i + a_j) (2.1 radii for equal beads); other particles are no part of a chain
+/// nor singles.
+pub fn chains(
+    pos: &[DVec3],
+    radius: &[f64],
+    magnetic: &[bool],
+    half_height: f64,
+    pairs: &[(u32, u32)],
+) -> ChainStats {
     let n = pos.len();
     let mut parent: Vec<usize> = (0..n).collect();
-    let link2 = (CHAIN_LINK_RADII * a).powi(2);
+    let link = 0.5 * CHAIN_LINK_RADII;
     for &(i, j) in pairs {
         let (i, j) = (i as usize, j as usize);
-        if (pos[i] - pos[j]).length_squared() < link2 {
+        let reach = link * (radius[i] + radius[j]);
+        if magnetic[i] && magnetic[j] && (pos[i] - pos[j]).length_squared() < reach * reach {
             union(&mut parent, i, j);
         }
     }
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for i in 0..n {
+    for i in (0..n).filter(|&i| magnetic[i]) {
         let r = find(&mut parent, i);
         groups[r].push(i);
     }
@@ -76,25 +87,37 @@ pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> 
             g.iter().map(|&i| pos[i].x).sum::<f64>() / k,
             g.iter().map(|&i| pos[i].y).sum::<f64>() / k,
         );
-        let zmin = g.iter().map(|&i| pos[i].z).fold(f64::INFINITY, f64::min);
-        let zmax = g
+        let bottom = g
             .iter()
-            .map(|&i| pos[i].z)
+            .map(|&i| pos[i].z - radius[i])
+            .fold(f64::INFINITY, f64::min);
+        let top = g
+            .iter()
+            .map(|&i| pos[i].z + radius[i])
             .fold(f64::NEG_INFINITY, f64::max);
-        let length = zmax - zmin + 2.0 * a;
+        let length = top - bottom;
         let half_width = g
             .iter()
-            .map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt())
-            .fold(0.0, f64::max)
-            + a;
+            .map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt() + radius[i])
+            .fold(0.0, f64::max);
+        let touches = |wall: f64| {
+            g.iter().any(|&i| {
+                let a = radius[i];
+                if wall < 0.0 {
+                    pos[i].z - a <= wall + 0.1 * a
+                } else {
+                    pos[i].z + a >= wall - 0.1 * a
+                }
+            })
+        };
         stats.chains.push(Chain {
-            thickness: k * 2.0 * a / length,
+            thickness: g.iter().map(|&i| 2.0 * radius[i]).sum::<f64>() / length,
+            spans_height: touches(-half_height) && touches(half_height),
             members: g,
             x_m: x,
             y_m: y,
             length_m: length,
             half_width_m: half_width,
-            spans_height: zmin - a <= -half_height + 0.1 * a && zmax + a >= half_height - 0.1 * a,
         });
     }
     let c = &stats.chains;
@@ -133,6 +156,26 @@ pub fn chains(pos: &[DVec3], a: f64, half_height: f64, pairs: &[(u32, u32)]) -> 
     stats
 }
 
+/// The chains of a simulation's magnetic particles (each with the radius of its species),
+/// from its current pair list.
+pub fn chains_of(sim: &crate::dynamics::Simulation) -> ChainStats {
+    let n = sim.state.pos.len();
+    let radius: Vec<f64> = (0..n).map(|i| sim.radius_of(i)).collect();
+    let magnetic: Vec<bool> = sim
+        .state
+        .species
+        .iter()
+        .map(|&k| sim.species[k as usize].is_magnetic())
+        .collect();
+    chains(
+        &sim.state.pos,
+        &radius,
+        &magnetic,
+        sim.walls.half_height,
+        &sim.pairs,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,12 +195,45 @@ mod tests {
             pos.push(DVec3::new(20e-6, 0.0, -9e-6 + 2e-6 * k as f64));
         }
         pos.push(DVec3::new(10e-6, 30e-6, 0.0));
-        let s = chains(&pos, a, 10e-6, &all_pairs(pos.len()));
+        let s = chains(
+            &pos,
+            &vec![a; pos.len()],
+            &vec![true; pos.len()],
+            10e-6,
+            &all_pairs(pos.len()),
+        );
         assert_eq!((s.chains.len(), s.singles, s.spanning), (2, 1, 2));
         assert!((s.mean_spacing_m - 20e-6).abs() < 1e-12);
         assert!((s.mean_gap_m - 18e-6).abs() < 1e-12);
         assert!((s.mean_thickness - 1.0).abs() < 1e-12);
         assert!((s.chains[0].length_m - 20e-6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_chain_of_two_radii_by_hand_and_other_particles_left_out() {
+        // Along z from the floor (z = −10 µm): beads of radius 2, 1, 2, 1 µm touching, and a
+        // non-magnetic particle of 0.25 µm touching the top one.
+        let r = [2e-6, 1e-6, 2e-6, 1e-6, 0.25e-6];
+        let z = [-8e-6, -5e-6, -2e-6, 1e-6, 2.25e-6];
+        let pos: Vec<DVec3> = z.iter().map(|&z| DVec3::new(0.0, 0.0, z)).collect();
+        let magnetic = [true, true, true, true, false];
+        let s = chains(&pos, &r, &magnetic, 10e-6, &all_pairs(5));
+        assert_eq!((s.chains.len(), s.singles), (1, 0));
+        let c = &s.chains[0];
+        assert_eq!(c.members, vec![0, 1, 2, 3]);
+        // From −10 µm (bottom of the first) to 2 µm (top of the last): 12 µm; diameters
+        // 4 + 2 + 4 + 2 = 12 µm over it: one bead thick. Half width: the 2 µm beads.
+        assert!((c.length_m - 12e-6).abs() < 1e-15);
+        assert!((c.thickness - 1.0).abs() < 1e-12);
+        assert!((c.half_width_m - 2e-6).abs() < 1e-15);
+        assert!(!c.spans_height, "touches the floor only");
+        // Beads of 1 and 2 µm 3.2 µm apart are linked (< 1.05 · 3 µm), 3.2 µm for two 1 µm
+        // beads is not (> 2.1 µm).
+        let pair = [DVec3::ZERO, DVec3::new(3.1e-6, 0.0, 0.0)];
+        let linked = chains(&pair, &[1e-6, 2e-6], &[true; 2], 10e-6, &all_pairs(2));
+        assert_eq!(linked.chains.len(), 1);
+        let apart = chains(&pair, &[1e-6, 1e-6], &[true; 2], 10e-6, &all_pairs(2));
+        assert_eq!((apart.chains.len(), apart.singles), (0, 2));
     }
 
     #[test]
@@ -168,7 +244,13 @@ mod tests {
             pos.push(DVec3::new(-1e-6, 0.0, 2e-6 * k as f64));
             pos.push(DVec3::new(1e-6, 0.0, 2e-6 * k as f64));
         }
-        let s = chains(&pos, a, 10e-6, &all_pairs(pos.len()));
+        let s = chains(
+            &pos,
+            &vec![a; pos.len()],
+            &vec![true; pos.len()],
+            10e-6,
+            &all_pairs(pos.len()),
+        );
         assert_eq!(s.chains.len(), 1);
         assert!((s.chains[0].thickness - 10.0 * 2e-6 / 10e-6).abs() < 1e-12);
         assert!((s.chains[0].half_width_m - 2e-6).abs() < 1e-15);
@@ -189,7 +271,7 @@ pub struct Observables {
     pub time_s: f64,
     /// Current step size, s.
     pub dt_s: f64,
-    /// Beads in the channel.
+    /// Beads in the channel (particles of a bead species; not the nodes of cells).
     pub beads: usize,
     /// Beads washed out so far.
     pub washed_out: usize,
@@ -209,7 +291,7 @@ pub struct Observables {
     pub mean_chain_y_m: Option<f64>,
     /// Mean bead speed, m/s.
     pub mean_speed_m_per_s: f64,
-    /// Largest bead–bead or bead–wall overlap, m.
+    /// Largest particle–particle or particle–wall overlap, m.
     pub max_overlap_m: f64,
     /// Chains spanning the channel height.
     pub spanning_chains: usize,
@@ -258,9 +340,15 @@ impl Observables {
 
     /// Observables of a simulation right after [`crate::dynamics::Simulation::evaluate`], with its chains.
     pub fn of(sim: &crate::dynamics::Simulation, stats: &ChainStats) -> Observables {
-        let n = sim.state.pos.len();
+        let is_bead = |i: &usize| sim.species[sim.state.species[*i] as usize].bead;
+        let beads: Vec<usize> = (0..sim.state.pos.len()).filter(is_bead).collect();
+        let n = beads.len();
         let speed = if n > 0 {
-            sim.eval.velocity.iter().map(|v| v.length()).sum::<f64>() / n as f64
+            beads
+                .iter()
+                .map(|&i| sim.eval.velocity[i].length())
+                .sum::<f64>()
+                / n as f64
         } else {
             0.0
         };

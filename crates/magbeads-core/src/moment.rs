@@ -144,7 +144,7 @@ pub struct Materials<'a> {
     /// Law of each species.
     pub laws: &'a [MomentLaw],
     /// Species of each particle (index into `laws`).
-    pub kind: &'a [u16],
+    pub kind: &'a [u32],
 }
 
 impl Materials<'_> {

@@ -283,7 +283,7 @@ mod tests {
             tolerance: 1e-10,
             ..InductionSettings::default()
         };
-        let kind = vec![0u16; pos.len()];
+        let kind = vec![0u32; pos.len()];
         let materials = Materials {
             laws: &[law],
             kind: &kind,
@@ -419,7 +419,7 @@ mod tests {
                 tolerance,
                 ..InductionSettings::default()
             };
-            let kind = vec![0u16; pos.len()];
+            let kind = vec![0u32; pos.len()];
             let materials = Materials {
                 laws: std::slice::from_ref(&law),
                 kind: &kind,

@@ -1,6 +1,7 @@
 //! The red blood cell: its resting shape (Evans–Fung) and the mesh of nodes and springs that
 //! models it.
 
+pub mod body;
 pub mod drag;
 pub mod mesh;
 pub mod mills;

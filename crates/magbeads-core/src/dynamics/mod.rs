@@ -124,12 +124,12 @@ pub struct State {
     pub ids: Vec<u32>,
     /// Species of each particle (index into `Simulation::species`).
     #[serde(default)]
-    pub species: Vec<u16>,
+    pub species: Vec<u32>,
     /// Bead centres, m.
     pub pos: Vec<DVec3>,
     /// Bead moments, A·m² (warm start of the next mutual-induction solve).
     pub moment: Vec<DVec3>,
-    /// Beads that left through an open end.
+    /// Beads (particles of a bead species) that left through an open end so far.
     pub washed_out: usize,
     /// Accepted steps.
     pub steps: u64,
@@ -335,7 +335,7 @@ impl Simulation {
         walls: Walls,
         half_length: f64,
         species: Vec<species::Species>,
-        kind: Vec<u16>,
+        kind: Vec<u32>,
         solver: DipoleSolver,
         dipoles: crate::scenario::DipolesSpec,
         induction: InductionSettings,
@@ -409,16 +409,6 @@ impl Simulation {
     /// Friction coefficient ζ of particle `i`, N·s/m.
     pub fn friction_of(&self, i: usize) -> f64 {
         self.species[self.state.species[i] as usize].friction_n_s_per_m
-    }
-
-    /// Radius of the magnetic particles, m (the chain analysis assumes one magnetic species:
-    /// the first).
-    pub fn bead_radius(&self) -> f64 {
-        self.species
-            .iter()
-            .find(|s| s.is_magnetic())
-            .unwrap_or(&self.species[0])
-            .radius_m
     }
 
     /// Refreshes the per-particle columns and the moment laws from the species table.
@@ -847,7 +837,8 @@ impl Simulation {
         Ok(iterations)
     }
 
-    /// Removes beads that left through an open end (|y| > half length), keeping the order.
+    /// Removes particles that left through an open end (|y| > half length), keeping the order;
+    /// counts the beads among them in `washed_out`.
     pub(crate) fn remove_washed_out(&mut self) {
         let h = self.half_length;
         let s = &mut self.state;
@@ -855,7 +846,10 @@ impl Simulation {
             return;
         }
         let keep: Vec<bool> = s.pos.iter().map(|p| p.y.abs() <= h).collect();
-        let before = s.pos.len();
+        let species = &self.species;
+        let lost_beads = (keep.iter().zip(&s.species))
+            .filter(|(k, kind)| !**k && species[**kind as usize].bead)
+            .count();
         let mut it = keep.iter();
         s.pos.retain(|_| *it.next().unwrap());
         let mut it = keep.iter();
@@ -868,7 +862,7 @@ impl Simulation {
             let mut it = keep.iter();
             s.velocity.retain(|_| *it.next().unwrap());
         }
-        s.washed_out += before - s.pos.len();
+        s.washed_out += lost_beads;
         s.last_delta.clear();
         s.last_delta_dt_s = 0.0;
         s.moment_rate.clear();

@@ -103,6 +103,27 @@ pub fn closest_pair_within(pos: &[DVec3], distance: f64) -> Option<(usize, usize
         .min_by(|a, b| a.2.total_cmp(&b.2))
 }
 
+/// The pair (i < j, distance in m, sum of the radii in m) whose centres are closest relative
+/// to the sum of their radii `radii` (m) among those nearer than `(1 − fraction)` times it, if
+/// any: the check of input positions of particles of several radii.
+pub fn deepest_overlap(
+    pos: &[DVec3],
+    radii: &[f64],
+    fraction: f64,
+) -> Option<(usize, usize, f64, f64)> {
+    let largest = radii.iter().copied().fold(0.0, f64::max);
+    let mut pairs = Vec::new();
+    CellList::default().pairs(pos, 2.0 * largest * (1.0 - fraction), &mut pairs);
+    pairs
+        .into_iter()
+        .map(|(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            (i, j, (pos[i] - pos[j]).length(), radii[i] + radii[j])
+        })
+        .filter(|&(_, _, d, contact)| d < contact * (1.0 - fraction))
+        .min_by(|a, b| (a.2 / a.3).total_cmp(&(b.2 / b.3)))
+}
+
 /// Skin of the Verlet list as a fraction of the cut-off.
 const SKIN_FRACTION: f64 = 0.2;
 
@@ -224,6 +245,25 @@ mod tests {
             None,
             "no pair is nearer than 5e-324 m once 201 moved"
         );
+    }
+
+    #[test]
+    fn the_deepest_overlap_is_judged_by_the_sum_of_the_radii() {
+        let pos = [
+            DVec3::ZERO,
+            DVec3::new(2.9e-6, 0.0, 0.0),
+            DVec3::new(0.0, 10e-6, 0.0),
+            DVec3::new(0.0, 11.4e-6, 0.0),
+        ];
+        // 0–1: 2.9 µm apart, radii 2 + 1 µm: 3.3 % into each other; 2–3: 1.4 µm for 0.5 +
+        // 1 µm: 6.7 %, the deeper one by the ratio though the first pair is farther in metres.
+        let radii = [2e-6, 1e-6, 0.5e-6, 1e-6];
+        let (i, j, d, contact) = deepest_overlap(&pos, &radii, 0.01).unwrap();
+        assert_eq!((i, j, contact), (2, 3, 1.5e-6));
+        assert!((d - 1.4e-6).abs() < 1e-15);
+        assert_eq!(deepest_overlap(&pos, &radii, 0.1), None);
+        let (i, j, ..) = deepest_overlap(&pos, &[2e-6, 1e-6, 0.4e-6, 1e-6], 0.01).unwrap();
+        assert_eq!((i, j), (0, 1));
     }
 
     #[test]

@@ -13,20 +13,37 @@ pub struct PlacementError {
     pub wanted: usize,
 }
 
-/// `n` centres uniformly at random in [lo + a, hi − a] (so that beads of radius `a` (m) lie
-/// inside the box), pairwise at least 2a apart; reproducible from `seed`.
+/// One centre per radius in `radii` (m), uniformly at random in [lo + a, hi − a] (so that
+/// each bead lies inside the box), pairwise at least the sum of their radii apart, in the
+/// order of `radii`; reproducible from `seed`.
 pub fn random(
-    n: usize,
+    radii: &[f64],
     lo: DVec3,
     hi: DVec3,
-    a: f64,
     seed: u64,
 ) -> Result<Vec<DVec3>, PlacementError> {
+    random_around(radii, lo, hi, seed, &[])
+}
+
+/// As [`random`], with every bead also clear of the fixed spheres `around` (centre, radius in
+/// m): none closer to one than the sum of the radii.
+pub fn random_around(
+    radii: &[f64],
+    lo: DVec3,
+    hi: DVec3,
+    seed: u64,
+    around: &[(DVec3, f64)],
+) -> Result<Vec<DVec3>, PlacementError> {
+    let n = radii.len();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let a = radii.iter().copied().fold(0.0, f64::max);
     let (lo, hi) = (lo + DVec3::splat(a), hi - DVec3::splat(a));
-    // Cells at least one diameter wide (so that the 27 around a point hold every bead that
-    // could overlap it), and no more cells than about 8 per bead.
-    let cell = (2.0 * a).max(((hi - lo).element_product() / (8.0 * n.max(1) as f64)).cbrt());
+    // Cells at least one largest diameter wide (so that the 27 around a point hold every bead
+    // that could overlap it), and no more cells than about 8 per bead.
+    let fixed_r = around.iter().map(|f| f.1).fold(0.0, f64::max);
+    let cell = (2.0 * a)
+        .max(a + fixed_r)
+        .max(((hi - lo).element_product() / (8.0 * n.max(1) as f64)).cbrt());
     let dims = ((hi - lo) / cell).ceil().max(DVec3::ONE);
     let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
@@ -38,6 +55,12 @@ pub fn random(
             (q.z as usize).min(nz - 1),
         ]
     };
+    // The fixed spheres in their own grid of the same cells (beyond the box: in its edge cells).
+    let mut fixed: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
+    for (k, f) in around.iter().enumerate() {
+        let [i, j, l] = index(f.0);
+        fixed[(i * ny + j) * nz + l].push(k as u32);
+    }
     let mut out: Vec<DVec3> = Vec::with_capacity(n);
     let mut attempts = 0usize;
     while out.len() < n {
@@ -48,18 +71,32 @@ pub fn random(
                 wanted: n,
             });
         }
+        let ai = radii[out.len()];
+        // The box of this bead: [lo + ai, hi − ai] of the box given (the grid spans the
+        // largest bead's, which holds every centre within a cell of its edge).
+        let room = DVec3::splat(a - ai);
+        let (l, h) = (lo - room, hi + room);
         let p = DVec3::new(
-            rng.gen_range(lo.x..=hi.x),
-            rng.gen_range(lo.y..=hi.y),
-            rng.gen_range(lo.z..=hi.z),
+            rng.gen_range(l.x..=h.x),
+            rng.gen_range(l.y..=h.y),
+            rng.gen_range(l.z..=h.z),
         );
         let [i, j, k] = index(p);
         let mut free = true;
         'scan: for a_ in i.saturating_sub(1)..=(i + 1).min(nx - 1) {
             for b_ in j.saturating_sub(1)..=(j + 1).min(ny - 1) {
                 for c_ in k.saturating_sub(1)..=(k + 1).min(nz - 1) {
-                    for &q in &grid[(a_ * ny + b_) * nz + c_] {
-                        if (out[q as usize] - p).length_squared() < 4.0 * a * a {
+                    let at = (a_ * ny + b_) * nz + c_;
+                    for &q in &grid[at] {
+                        let contact = radii[q as usize] + ai;
+                        if (out[q as usize] - p).length_squared() < contact * contact {
+                            free = false;
+                            break 'scan;
+                        }
+                    }
+                    for &q in &fixed[at] {
+                        let (c, r) = around[q as usize];
+                        if (c - p).length_squared() < (r + ai) * (r + ai) {
                             free = false;
                             break 'scan;
                         }
@@ -99,9 +136,10 @@ mod tests {
             DVec3::new(-25e-6, -50e-6, -10e-6),
             DVec3::new(25e-6, 50e-6, 10e-6),
         );
-        let a = random(700, lo, hi, 1e-6, 7).unwrap();
-        assert_eq!(a, random(700, lo, hi, 1e-6, 7).unwrap());
-        assert_ne!(a, random(700, lo, hi, 1e-6, 8).unwrap());
+        let r = [1e-6; 700];
+        let a = random(&r, lo, hi, 7).unwrap();
+        assert_eq!(a, random(&r, lo, hi, 7).unwrap());
+        assert_ne!(a, random(&r, lo, hi, 8).unwrap());
         for (i, p) in a.iter().enumerate() {
             assert!(
                 p.cmpge(lo + DVec3::splat(1e-6)).all() && p.cmple(hi - DVec3::splat(1e-6)).all()
@@ -110,7 +148,54 @@ mod tests {
                 assert!((*p - *q).length() >= 2e-6);
             }
         }
-        assert!(random(10_000, lo, hi, 1e-6, 1).is_err());
+        assert!(random(&[1e-6; 10_000], lo, hi, 1).is_err());
+    }
+
+    #[test]
+    fn beads_of_several_radii_keep_apart_by_the_sum_and_inside_by_their_own() {
+        let (lo, hi) = (DVec3::splat(-10e-6), DVec3::splat(10e-6));
+        let r: Vec<f64> = (0..90).map(|k| [0.5e-6, 1e-6, 2e-6][k % 3]).collect();
+        let p = random(&r, lo, hi, 3).unwrap();
+        for i in 0..p.len() {
+            let a = DVec3::splat(r[i]);
+            assert!(p[i].cmpge(lo + a).all() && p[i].cmple(hi - a).all(), "{i}");
+            for j in 0..i {
+                assert!((p[i] - p[j]).length() >= r[i] + r[j], "{i} {j}");
+            }
+        }
+        // The small beads reach closer to the walls than the large ones can.
+        let reach = |k: usize| {
+            (k..p.len())
+                .step_by(3)
+                .map(|i| p[i].abs().max_element())
+                .fold(0.0, f64::max)
+        };
+        assert!(
+            reach(0) > 9e-6 && reach(2) <= 8e-6,
+            "{} {}",
+            reach(0),
+            reach(2)
+        );
+    }
+
+    #[test]
+    fn beads_keep_clear_of_fixed_spheres() {
+        let (lo, hi) = (DVec3::splat(-10e-6), DVec3::splat(10e-6));
+        let around: Vec<(DVec3, f64)> = (0..40)
+            .map(|k| (DVec3::new(-10e-6 + 0.5e-6 * k as f64, 0.0, 0.0), 0.25e-6))
+            .collect();
+        let r = [1e-6; 200];
+        let p = random_around(&r, lo, hi, 5, &around).unwrap();
+        let closest = p
+            .iter()
+            .flat_map(|q| around.iter().map(move |f| (*q - f.0).length()))
+            .fold(f64::INFINITY, f64::min);
+        assert!(closest >= 1.25e-6, "{closest:e}");
+        // Without them the same seed puts some bead within reach of the row.
+        let free = random(&r, lo, hi, 5).unwrap();
+        assert!(free
+            .iter()
+            .any(|q| around.iter().any(|f| (*q - f.0).length() < 1.25e-6)));
     }
 
     #[test]

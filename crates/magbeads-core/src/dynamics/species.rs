@@ -28,6 +28,9 @@ pub struct Species {
     /// its bonds hold apart: such pairs leave the pair list, so no contact, closing contact or
     /// overlap criterion sees them).
     pub touches_own_kind: bool,
+    /// Whether these particles are beads (counted and reported as beads by the observables;
+    /// false for the nodes of a cell).
+    pub bead: bool,
 }
 
 impl Species {
@@ -64,8 +67,8 @@ pub struct Columns {
 
 impl Columns {
     /// Fills the columns for particles of species `kind` (indices into `species`).
-    pub fn refresh(&mut self, species: &[Species], kind: &[u16]) {
-        let of = |k: &u16| &species[*k as usize];
+    pub fn refresh(&mut self, species: &[Species], kind: &[u32]) {
+        let of = |k: &u32| &species[*k as usize];
         self.radius.clear();
         self.radius.extend(kind.iter().map(|k| of(k).radius_m));
         self.friction.clear();
@@ -95,6 +98,7 @@ mod tests {
             weight_n: DVec3::ZERO,
             contact_stiffness_n_per_m: k,
             touches_own_kind: true,
+            bead: true,
         }
     }
 

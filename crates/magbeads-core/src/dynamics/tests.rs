@@ -64,7 +64,7 @@ fn a_row_along_z_becomes_a_chain_spanning_the_channel() {
     let mut sim = s.simulation(pos);
     run_until(&mut sim, 0.05);
     sim.evaluate().unwrap();
-    let stats = crate::analysis::chains(&sim.state.pos, 1e-6, 10e-6, &sim.pairs);
+    let stats = crate::analysis::chains_of(&sim);
     assert_eq!(stats.chains.len(), 1);
     assert!(stats.chains[0].spans_height);
     assert!(
@@ -83,7 +83,7 @@ fn pair_forces_obey_newtons_third_law_and_no_bead_passes_a_wall() {
     let mut sim = s.simulation(pos);
     for _ in 0..200 {
         sim.step(1.0).unwrap();
-        let a = sim.bead_radius();
+        let a = sim.radius_of(0);
         for p in &sim.state.pos {
             assert!(
                 p.x.abs() + a <= 25e-6 + 0.01 * a && p.z.abs() + a <= 10e-6 + 0.01 * a,
@@ -182,12 +182,7 @@ fn three_columns() -> (Scenario, Vec<DVec3>) {
 
 fn chain_summary(sim: &mut Simulation) -> crate::analysis::ChainStats {
     sim.evaluate().unwrap();
-    crate::analysis::chains(
-        &sim.state.pos,
-        sim.bead_radius(),
-        sim.walls.half_height,
-        &sim.pairs,
-    )
+    crate::analysis::chains_of(sim)
 }
 
 #[test]
@@ -283,7 +278,7 @@ fn bead_on_the_floor(mu: f64) -> (f64, f64, f64) {
     s.beads.density_kg_per_m3 = 1e7;
     s.dynamics.gravity = true;
     s.dynamics.friction_coefficient = mu;
-    let (a, h) = (s.beads.radius_m, 0.5 * s.channel.height_m);
+    let (a, h) = (s.beads.radius_m.mean_m(), 0.5 * s.channel.height_m);
     let mut sim = s.simulation(vec![DVec3::new(0.0, 0.0, -h + a)]);
     run_until(&mut sim, 0.01);
     let y0 = sim.state.pos[0].y;
@@ -462,6 +457,7 @@ fn small_species(k: f64) -> super::species::Species {
         weight_n: DVec3::ZERO,
         contact_stiffness_n_per_m: k,
         touches_own_kind: true,
+        bead: false,
     }
 }
 
@@ -609,7 +605,7 @@ fn observables_of_two_free_beads_by_hand() {
     s.fluid.mean_velocity_m_per_s = 460e-6;
     let mut sim = s.simulation(vec![DVec3::ZERO, DVec3::new(0.0, 40e-6, 0.0)]);
     sim.evaluate().unwrap();
-    let stats = crate::analysis::chains(&sim.state.pos, 1e-6, 10e-6, &sim.pairs);
+    let stats = crate::analysis::chains_of(&sim);
     let o = crate::analysis::Observables::of(&sim, &stats);
     assert_eq!((o.beads, o.washed_out, o.chains, o.singles), (2, 0, 0, 2));
     assert!((o.mean_speed_m_per_s - 460e-6).abs() < 1e-18);

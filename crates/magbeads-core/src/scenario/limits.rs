@@ -72,7 +72,7 @@ impl Scenario {
         }
         let (lo, hi) = self.wrapping_box();
         let v = (hi - lo).element_product();
-        (self.run.bead_density * v / crate::constants::sphere_volume(self.beads.radius_m)).round()
+        (self.run.bead_density * v / self.beads.radius_m.mean_volume_m3()).round()
     }
 
     /// Checks a dynamic run of `beads` beads (the placement's when `None`) against the limits
@@ -190,7 +190,10 @@ mod tests {
             "run.positions_csv"
         );
         assert_eq!(
-            key_of(|s| s.beads.radius_m = 1e-9, None),
+            key_of(
+                |s| s.beads.radius_m = crate::scenario::BeadRadius::Fixed(1e-9),
+                None
+            ),
             "run.bead_density"
         );
         assert_eq!(

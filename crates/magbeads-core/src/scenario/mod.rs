@@ -6,17 +6,23 @@
 //! [`Scenario::flow`] build. Every key is optional and defaults to the canonical chip
 //! (`scenario.md`); [`DEFAULT_TOML`] is that default as a commented file.
 
+mod cells;
 mod limits;
 mod load;
 #[cfg(test)]
 mod proptests;
+mod radius;
 mod validate;
 
+pub use cells::{CellSpec, CELL_SPACING_RANGE_M};
 pub use limits::{LimitError, RunEstimate, MAX_BEADS};
 pub use load::{load, ScenarioError};
+pub use radius::{BeadRadius, MAX_RADIUS_CV};
 pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
+use crate::cell::body::CellBody;
 use crate::dipole::{DipoleSolver, DirectSum};
+use crate::dynamics::forces::{Bond, Bonds};
 use crate::dynamics::near::Walls;
 use crate::dynamics::species::Species;
 use crate::dynamics::{placement, DynamicsSettings, Simulation};
@@ -56,6 +62,8 @@ pub struct Scenario {
     pub induction: InductionSettings,
     /// Dipolar solver of dynamic runs.
     pub dipoles: DipolesSpec,
+    /// Red blood cells in the channel at the start of a run (`[[cells]]`; none by default).
+    pub cells: Vec<CellSpec>,
 }
 
 /// Which dipolar solver a dynamic run uses.
@@ -229,8 +237,8 @@ pub struct CuboidSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Beads {
-    /// Radius, m.
-    pub radius_m: f64,
+    /// Radius, m: one for every bead, or a log-normal distribution drawn from the seed.
+    pub radius_m: BeadRadius,
     /// Initial susceptibility χ.
     pub susceptibility: f64,
     /// Saturation polarisation µ0·Ms, T.
@@ -288,6 +296,7 @@ impl Default for Scenario {
             dynamics: DynamicsSettings::default(),
             induction: InductionSettings::default(),
             dipoles: DipolesSpec::default(),
+            cells: Vec::new(),
         }
     }
 }
@@ -345,7 +354,7 @@ impl Default for MagnetSpec {
 impl Default for Beads {
     fn default() -> Self {
         Beads {
-            radius_m: 1e-6,
+            radius_m: BeadRadius::Fixed(1e-6),
             susceptibility: 0.4,
             saturation_t: 1.0,
             saturation_model: Saturation::Clip,
@@ -400,11 +409,20 @@ impl Scenario {
         }
     }
 
-    /// The beads' moment law, with susceptibility `chi`.
+    /// The moment law of a bead of the mean radius, with susceptibility `chi`.
     pub fn moment_law_with_chi(&self, chi: f64) -> MomentLaw {
+        self.moment_law_of_sphere(self.beads.radius_m.mean_m(), chi)
+    }
+
+    /// The moment law of a bead of radius `radius` (m) and this scenario's material.
+    pub fn moment_law_of(&self, radius: f64) -> MomentLaw {
+        self.moment_law_of_sphere(radius, self.beads.susceptibility)
+    }
+
+    fn moment_law_of_sphere(&self, radius: f64, chi: f64) -> MomentLaw {
         let b = &self.beads;
         MomentLaw::sphere(
-            b.radius_m,
+            radius,
             chi,
             b.saturation_t,
             b.saturation_model,
@@ -412,7 +430,7 @@ impl Scenario {
         )
     }
 
-    /// The beads' moment law.
+    /// The moment law of a bead of the mean radius.
     pub fn moment_law(&self) -> MomentLaw {
         self.moment_law_with_chi(self.beads.susceptibility)
     }
@@ -448,22 +466,50 @@ impl Scenario {
     }
 
     /// Number of beads of the random placement: `bead_count`, or the density times the box volume
-    /// over the bead volume, rounded.
+    /// over the mean bead volume, rounded.
     pub fn bead_count(&self) -> usize {
         self.bead_count_unbounded() as usize
     }
 
-    /// Random non-overlapping initial positions from the scenario's seed.
+    /// Random non-overlapping initial positions from the scenario's seed (bead k of radius
+    /// `bead_radii(n)[k]`), clear of the cells.
     pub fn random_positions(&self) -> Result<Vec<DVec3>, placement::PlacementError> {
         let (lo, hi) = self.wrapping_box();
-        placement::random(self.bead_count(), lo, hi, self.beads.radius_m, self.seed)
+        let radii = self.bead_radii(self.bead_count());
+        placement::random_around(&radii, lo, hi, self.seed, &self.cell_nodes())
     }
 
-    /// The beads as a particle species (radius, moment law, Stokes friction 6πηa, mass,
-    /// buoyant weight when `dynamics.gravity`, contact stiffness).
+    /// Radii of the first `n` beads, m: `beads.radius_m` itself, or drawn from its distribution
+    /// with the scenario's seed (bead k's radius does not depend on `n`).
+    pub fn bead_radii(&self, n: usize) -> Vec<f64> {
+        self.beads.radius_m.draw(n, self.seed)
+    }
+
+    /// The species of `n` beads and the species index of each: one species when every bead
+    /// has the same radius, one per bead when the radii are drawn from a distribution.
+    pub fn bead_species_table(&self, n: usize) -> (Vec<Species>, Vec<u32>) {
+        match self.beads.radius_m {
+            BeadRadius::Fixed(a) => (vec![self.bead_species_of(a)], vec![0; n]),
+            _ => (
+                self.bead_radii(n)
+                    .into_iter()
+                    .map(|a| self.bead_species_of(a))
+                    .collect(),
+                (0..n as u32).collect(),
+            ),
+        }
+    }
+
+    /// Beads of the mean radius as a particle species (see [`Scenario::bead_species_of`]).
     pub fn bead_species(&self) -> Species {
+        self.bead_species_of(self.beads.radius_m.mean_m())
+    }
+
+    /// Beads of radius `radius` (m) as a particle species (moment law, Stokes friction 6πηa,
+    /// mass, buoyant weight when `dynamics.gravity`, contact stiffness).
+    pub fn bead_species_of(&self, radius: f64) -> Species {
         let b = &self.beads;
-        let v = crate::constants::sphere_volume(b.radius_m);
+        let v = crate::constants::sphere_volume(radius);
         let weight = if self.dynamics.gravity {
             DVec3::new(
                 0.0,
@@ -477,31 +523,120 @@ impl Scenario {
         };
         Species {
             name: "bead".into(),
-            radius_m: b.radius_m,
-            law: self.moment_law(),
-            friction_n_s_per_m: self.flow().friction(b.radius_m),
+            radius_m: radius,
+            law: self.moment_law_of(radius),
+            friction_n_s_per_m: self.flow().friction(radius),
             mass_kg: b.density_kg_per_m3 * v,
             weight_n: weight,
             contact_stiffness_n_per_m: self.dynamics.contact_stiffness_n_per_m,
             touches_own_kind: true,
+            bead: true,
         }
     }
 
-    /// A simulation of beads at `pos` (m), with the bias of the first phase.
+    /// The cells of `[[cells]]` as bodies, in order.
+    pub fn cell_bodies(&self) -> Vec<CellBody> {
+        self.cells
+            .iter()
+            .map(|c| c.body(self.fluid.viscosity_pa_s))
+            .collect()
+    }
+
+    /// A simulation of beads at `pos` (m) and the cells of `[[cells]]`, with the bias of the
+    /// first phase. The particles are the cells' nodes (cell by cell), then the beads; bead k
+    /// has the radius `bead_radii(n)[k]`. Species: one per cell, then the beads'.
     pub fn simulation(&self, pos: Vec<DVec3>) -> Simulation {
+        let beads = pos.len();
+        self.assemble(pos, beads)
+    }
+
+    /// The simulation of a checkpointed `state` of this scenario (the species table and the
+    /// cells' bonds rebuilt as [`Scenario::simulation`] made them).
+    pub fn simulation_from(&self, state: crate::dynamics::State) -> Simulation {
+        let cells = self.cells.len();
+        let beads = state
+            .species
+            .iter()
+            .filter(|&&k| k as usize >= cells)
+            .max()
+            .map_or(1, |&k| k as usize + 1 - cells);
+        let mut sim = self.assemble(Vec::new(), beads);
+        sim.state = state;
+        sim
+    }
+
+    /// The simulation of the cells and the beads at `pos`, with a species table for `beads`
+    /// beads (at least `pos.len()`).
+    fn assemble(&self, pos: Vec<DVec3>, beads: usize) -> Simulation {
+        let bodies = self.cell_bodies();
+        let (bead_species, bead_kind) = self.bead_species_table(beads);
+        let cells = bodies.len() as u32;
+        let mut species: Vec<Species> = bodies.iter().map(|b| b.species.clone()).collect();
+        species.extend(bead_species);
+        let (mut all, mut kind, mut bonds) = (Vec::new(), Vec::new(), Vec::new());
+        for (c, body) in bodies.iter().enumerate() {
+            let first = all.len() as u32;
+            bonds.extend(body.bonds.iter().map(|b| Bond {
+                a: b.a + first,
+                b: b.b + first,
+                ..*b
+            }));
+            kind.extend(std::iter::repeat(c as u32).take(body.nodes.len()));
+            all.extend_from_slice(&body.nodes);
+        }
+        kind.extend(bead_kind[..pos.len()].iter().map(|k| k + cells));
+        all.extend(pos);
+        let mut sim = self.simulation_of(species, kind, all);
+        if !bonds.is_empty() {
+            sim.terms.push(Box::new(Bonds { list: bonds }));
+        }
+        sim
+    }
+
+    /// The cells' bonds as pairs of stable particle ids (as [`Scenario::simulation`] numbers
+    /// them), for drawing the meshes.
+    pub fn cell_bond_ids(&self) -> Vec<(u32, u32)> {
+        let mut first = 0u32;
+        let mut out = Vec::new();
+        for body in self.cell_bodies() {
+            out.extend(body.bonds.iter().map(|b| (b.a + first, b.b + first)));
+            first += body.nodes.len() as u32;
+        }
+        out
+    }
+
+    /// The nodes of all cells at the start, with their radius (m): what the beads' placement
+    /// keeps clear of.
+    pub fn cell_nodes(&self) -> Vec<(DVec3, f64)> {
+        self.cell_bodies()
+            .into_iter()
+            .flat_map(|b| {
+                let r = b.species.radius_m;
+                b.nodes.into_iter().map(move |p| (p, r))
+            })
+            .collect()
+    }
+
+    /// A simulation of particles of `species` (`kind`: each particle's index into it) at `pos`
+    /// (m) in this scenario's magnet, flow and channel, with the bias of the first phase.
+    pub fn simulation_of(
+        &self,
+        species: Vec<Species>,
+        kind: Vec<u32>,
+        pos: Vec<DVec3>,
+    ) -> Simulation {
         let bias = self
             .run
             .phases
             .first()
             .map(|p| DVec3::from_array(p.bias_t))
             .unwrap_or(DVec3::from_array(self.magnet.bias_t));
-        let kind = vec![0; pos.len()];
         Simulation::new(
             self.magnet().with_bias(bias),
             self.flow(),
             self.walls(),
             0.5 * self.channel.length_m,
-            vec![self.bead_species()],
+            species,
             kind,
             DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
             self.dipoles.clone(),

@@ -160,11 +160,27 @@ impl Scenario {
         }
 
         let b = &self.beads;
-        positive("beads.radius_m", b.radius_m)?;
+        match b.radius_m {
+            super::BeadRadius::Fixed(a) => positive("beads.radius_m", a)?,
+            super::BeadRadius::LogNormal { mean_m, cv } => {
+                positive("beads.radius_m.mean_m", mean_m)?;
+                if !(cv.is_finite() && (0.0..=super::MAX_RADIUS_CV).contains(&cv)) {
+                    return fail(
+                        "beads.radius_m.cv",
+                        format!(
+                            "must be between 0 and {} (a log-normal coefficient of variation), got {}",
+                            super::MAX_RADIUS_CV,
+                            show(cv)
+                        ),
+                    );
+                }
+            }
+        }
         susceptibility("beads.susceptibility", b.susceptibility)?;
         positive("beads.saturation_T", b.saturation_t)?;
         positive("beads.density_kg_per_m3", b.density_kg_per_m3)?;
-        let diameter = 2.0 * b.radius_m;
+        // The largest bead a draw can give must fit.
+        let diameter = 2.0 * b.radius_m.max_m();
         for (key, extent) in [
             ("channel.width_m", c.width_m),
             ("channel.height_m", c.height_m),
@@ -257,7 +273,7 @@ impl Scenario {
                 "the wrapping box must lie inside the channel",
             );
         }
-        if r.box_y_m[1] - r.box_y_m[0] <= 2.0 * b.radius_m {
+        if r.box_y_m[1] - r.box_y_m[0] <= 2.0 * b.radius_m.max_m() {
             return fail("run.box_y_m", "the wrapping box must be longer than a bead");
         }
         positive("run.output_interval_s", r.output_interval_s)?;
@@ -359,6 +375,72 @@ impl Scenario {
                 format!("must lie in (0, 1], got {}", show(ind.relaxation)),
             );
         }
+        self.validate_cells()
+    }
+
+    /// `[[cells]]`: constants in range, a unit normal, and every node inside the channel and
+    /// clear of the other cells' nodes.
+    fn validate_cells(&self) -> Check {
+        let (lo, hi) = super::CELL_SPACING_RANGE_M;
+        for (k, c) in self.cells.iter().enumerate() {
+            let key = |name: &str| format!("cells[{k}].{name}");
+            finite3(&key("center_m"), &c.center_m)?;
+            finite3(&key("normal"), &c.normal)?;
+            let n = glam::DVec3::from_array(c.normal).length();
+            if (n - 1.0).abs() > 1e-6 {
+                return fail(
+                    key("normal"),
+                    format!("must be a unit vector, got one of length {}", show(n)),
+                );
+            }
+            positive(&key("ks_scale"), c.ks_scale)?;
+            if c.law == crate::cell::body::CellLaw::LinearQuadratic {
+                positive(&key("k1_N_per_m"), c.k1_n_per_m)?;
+            }
+            positive(&key("node_stiffness_N_per_m"), c.node_stiffness_n_per_m)?;
+            if !(lo..=hi).contains(&c.spacing_m) {
+                return fail(
+                    key("spacing_m"),
+                    format!(
+                        "must lie in [{}, {}] m, got {}",
+                        show(lo),
+                        show(hi),
+                        show(c.spacing_m)
+                    ),
+                );
+            }
+        }
+        let walls = self.walls();
+        let half_len = 0.5 * self.channel.length_m;
+        let bodies = self.cell_bodies();
+        for (k, b) in bodies.iter().enumerate() {
+            let r = b.species.radius_m;
+            if let Some(p) = b
+                .nodes
+                .iter()
+                .find(|p| walls.overlap(r, **p) > 0.0 || p.y.abs() > half_len)
+            {
+                return fail(
+                    format!("cells[{k}].center_m"),
+                    format!(
+                        "the cell does not fit the channel there: its node at {:?} m lies in a wall or beyond an end",
+                        p.to_array()
+                    ),
+                );
+            }
+            for (j, other) in bodies[..k].iter().enumerate() {
+                let reach = r + other.species.radius_m;
+                if b.nodes
+                    .iter()
+                    .any(|p| other.nodes.iter().any(|q| (*p - *q).length() < reach))
+                {
+                    return fail(
+                        format!("cells[{k}].center_m"),
+                        format!("the cell overlaps cells[{j}]"),
+                    );
+                }
+            }
+        }
         Ok(())
     }
 }
@@ -376,12 +458,18 @@ mod tests {
     #[test]
     fn each_bad_value_names_its_key() {
         assert!(Scenario::default().validate().is_ok());
-        assert_eq!(key_of(|s| s.beads.radius_m = -1e-6), "beads.radius_m");
+        assert_eq!(
+            key_of(|s| s.beads.radius_m = crate::scenario::BeadRadius::Fixed(-1e-6)),
+            "beads.radius_m"
+        );
         assert_eq!(
             key_of(|s| s.beads.susceptibility = -0.1),
             "beads.susceptibility"
         );
-        assert_eq!(key_of(|s| s.beads.radius_m = 30e-6), "channel.width_m");
+        assert_eq!(
+            key_of(|s| s.beads.radius_m = crate::scenario::BeadRadius::Fixed(30e-6)),
+            "channel.width_m"
+        );
         assert_eq!(key_of(|s| s.channel.height_m = 1.5e-6), "channel.height_m");
         assert_eq!(
             key_of(|s| s.magnet.sheets[1].size_m = [1e-3, 0.0, 0.0]),

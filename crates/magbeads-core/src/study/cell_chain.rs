@@ -9,7 +9,7 @@
 
 use super::equilibrium;
 use super::stretch::{cell_bonds, StretchModel};
-use crate::cell::drag::{equivalent_spheroid, oblate_spheroid_friction};
+use crate::cell::body::{spheroid_node_friction, CellDrag};
 use crate::cell::Mesh;
 use crate::dipole::{DipoleSolver, DirectSum};
 use crate::dynamics::forces::{standard_terms, Bond, Bonds, ForceTerm, Obstacles};
@@ -30,17 +30,6 @@ pub enum ChainHold {
     Free,
 }
 
-/// Drag of the cell's nodes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum NodeDrag {
-    /// Per-node friction scaled so that the whole cell's drag in a uniform flow along y equals
-    /// the closed-form Stokes drag of the oblate spheroid of the cell's diameter and volume, in
-    /// the cell's orientation at release.
-    Spheroid,
-    /// Plain Stokes drag 6πη·r_n of each node (the paper's model; far more than a real cell's).
-    PerNode,
-}
-
 /// The set-up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellChainSetup {
@@ -49,7 +38,7 @@ pub struct CellChainSetup {
     /// How the chain is held.
     pub hold: ChainHold,
     /// Drag of the nodes.
-    pub drag: NodeDrag,
+    pub drag: CellDrag,
     /// Beads in the chain.
     pub chain_beads: usize,
     /// Release distance of the cell's centre upstream of the chain, m.
@@ -72,7 +61,7 @@ impl Default for CellChainSetup {
         CellChainSetup {
             model: StretchModel::default(),
             hold: ChainHold::Fixed,
-            drag: NodeDrag::Spheroid,
+            drag: CellDrag::Spheroid,
             chain_beads: 10,
             upstream_m: 20e-6,
             offset_x_m: 1e-6,
@@ -174,13 +163,14 @@ pub fn node_friction(s: &Scenario, mesh: &Mesh, setup: &CellChainSetup) -> f64 {
     let flow = s.flow();
     let r_node = 0.5 * setup.model.spacing_m;
     match setup.drag {
-        NodeDrag::PerNode => flow.friction(r_node),
-        NodeDrag::Spheroid => {
-            let (a, b) = equivalent_spheroid(setup.model.shape.diameter_m, mesh.volume());
-            let (broad, edge) = oblate_spheroid_friction(s.fluid.viscosity_pa_s, a, b);
-            let c = setup.normal.normalize().dot(DVec3::Y);
-            (broad * c * c + edge * (1.0 - c * c)) / mesh.nodes.len() as f64
-        }
+        CellDrag::PerNode => flow.friction(r_node),
+        CellDrag::Spheroid => spheroid_node_friction(
+            s.fluid.viscosity_pa_s,
+            setup.model.shape.diameter_m,
+            mesh.volume(),
+            setup.normal,
+            mesh.nodes.len(),
+        ),
     }
 }
 
@@ -195,7 +185,7 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         .iter()
         .fold(0.0f64, |m, f| m.max(f.abs()));
     let bead_drag = eq.curve.drag_n.first().copied().unwrap_or(0.0).abs();
-    let a = s.beads.radius_m;
+    let a = s.beads.radius_m.mean_m();
     let h = 0.5 * s.channel.height_m;
     let n_chain = setup.chain_beads;
     // Beads touching each other along z, the chain centred in the height.
@@ -237,13 +227,14 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         weight_n: DVec3::ZERO,
         contact_stiffness_n_per_m: setup.node_stiffness_n_per_m,
         touches_own_kind: false,
+        bead: false,
     };
     let free = setup.hold == ChainHold::Free;
     let first_node = if free { n_chain } else { 0 };
     let mut pos = if free { chain.clone() } else { Vec::new() };
     pos.extend(nodes.iter().copied());
-    let mut kind = vec![0u16; first_node];
-    kind.extend(std::iter::repeat(1u16).take(nodes.len()));
+    let mut kind = vec![0u32; first_node];
+    kind.extend(std::iter::repeat(1u32).take(nodes.len()));
     let mut sim = Simulation::new(
         s.magnet().with_bias(DVec3::from_array(s.magnet.bias_t)),
         s.flow(),
@@ -336,7 +327,7 @@ fn sample(b: &Built, s: &Scenario) -> CellSample {
             0.0,
         ),
         None => {
-            let a = s.beads.radius_m;
+            let a = s.beads.radius_m.mean_m();
             let k_node = sim.species[1].contact_stiffness_n_per_m;
             let k = pair_stiffness(sim.species[0].contact_stiffness_n_per_m, k_node);
             let r_node = sim.species[1].radius_m;
@@ -391,7 +382,7 @@ pub fn run(
     mut progress: impl FnMut(&CellSample, &[DVec3]),
 ) -> Result<CellChainResult, CellChainError> {
     let mut b = build(s, setup)?;
-    let a = s.beads.radius_m;
+    let a = s.beads.radius_m.mean_m();
     let mut samples = Vec::new();
     let mut passed_at: Option<f64> = None;
     let mut k = 0u64;
@@ -442,6 +433,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cell::drag::{equivalent_spheroid, oblate_spheroid_friction};
 
     #[test]
     fn the_cell_drags_as_the_spheroid_broadside_and_edgewise() {
@@ -463,7 +455,7 @@ mod tests {
             assert!((drag - expect * v).abs() <= 0.05 * expect * v);
         }
         // The per-node drag is many times the spheroid's (the paper's model).
-        setup.drag = NodeDrag::PerNode;
+        setup.drag = CellDrag::PerNode;
         let per_node = node_friction(&s, &mesh, &setup) * mesh.nodes.len() as f64;
         assert!(per_node > 5.0 * broad, "{per_node} against {broad}");
     }
@@ -502,7 +494,7 @@ mod tests {
         assert!(total.y > 0.0, "{total:?}");
         // No node inside a bead: the overlap is the contact spring's compression under the
         // cell's drag, a small fraction of a node radius.
-        let (a, r_node) = (s.beads.radius_m, 0.5 * setup.model.spacing_m);
+        let (a, r_node) = (s.beads.radius_m.mean_m(), 0.5 * setup.model.spacing_m);
         let (chain, nodes) = r.final_positions_m.split_at(setup.chain_beads);
         let closest = nodes
             .iter()

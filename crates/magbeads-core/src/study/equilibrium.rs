@@ -63,7 +63,7 @@ impl AxialBead {
             magnet: s.magnet().with_bias(bias),
             law: s.moment_law_with_chi(chi),
             flow: s.flow(),
-            radius: s.beads.radius_m,
+            radius: s.beads.radius_m.mean_m(),
             y_end: 0.5 * s.channel.length_m,
         }
     }

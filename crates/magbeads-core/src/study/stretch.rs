@@ -144,6 +144,7 @@ fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
         weight_n: DVec3::ZERO,
         contact_stiffness_n_per_m: 1e-3,
         touches_own_kind: true,
+        bead: false,
     };
     // Static end states only: steps may move neighbours by a fifth of a node radius, and no
     // overlap criterion applies (the model has no contacts).

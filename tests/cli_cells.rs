@@ -1,0 +1,195 @@
+//! End-to-end runs of `magbeads run` with the new particle model: a red blood cell from
+//! `[[cells]]` among the beads, and polydisperse beads (`beads.radius_m = { mean_m, cv }`).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn magbeads(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The values of the point array `name` of a VTU file.
+fn array(vtu: &str, name: &str) -> Vec<f64> {
+    let at = vtu
+        .find(&format!("Name=\"{name}\""))
+        .unwrap_or_else(|| panic!("no {name}"));
+    let start = at + vtu[at..].find('>').unwrap() + 1;
+    let end = start + vtu[start..].find('<').unwrap();
+    vtu[start..end]
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+/// The point coordinates of a VTU file, m.
+fn points(vtu: &str) -> Vec<[f64; 3]> {
+    let at = vtu.find("<Points>").unwrap();
+    let start = at + vtu[at..].find("format=\"ascii\">").unwrap() + 15;
+    let end = start + vtu[start..].find('<').unwrap();
+    let v: Vec<f64> = vtu[start..end]
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+/// Runs `scenario` into `out` with `extra` options; panics with stderr unless the exit code is
+/// `code`.
+fn run(scenario: &Path, out: &Path, extra: &[&str], code: i32) {
+    let mut args = vec![
+        "run",
+        "--quiet",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = magbeads(&args);
+    assert_eq!(
+        o.status.code(),
+        Some(code),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// A stopped and resumed run equals the uninterrupted one in every frame and observable.
+fn assert_resume_is_exact(scenario: &Path, dir: &Path, stop_after: &str) {
+    let (whole, parts) = (dir.join("whole"), dir.join("parts"));
+    run(scenario, &whole, &[], 0);
+    run(scenario, &parts, &["--stop-after-steps", stop_after], 130);
+    let o = magbeads(&[
+        "run",
+        "--quiet",
+        "--resume",
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        read(&whole.join("observables.csv")),
+        read(&parts.join("observables.csv"))
+    );
+    for f in std::fs::read_dir(whole.join("frames")).unwrap() {
+        let name = f.unwrap().file_name();
+        assert_eq!(
+            read(&whole.join("frames").join(&name)),
+            read(&parts.join("frames").join(&name)),
+            "{name:?}"
+        );
+    }
+}
+
+const CELL_AMONG_BEADS: &str = "\
+[run]
+bead_count = 30
+box_y_m = [10e-6, 50e-6]
+output_interval_s = 0.005
+[[run.phases]]
+duration_s = 0.02
+bias_T = [0.0, 0.0, 0.0]
+
+[[cells]]
+center_m = [0.0, -20e-6, 0.0]
+";
+
+#[test]
+fn a_cell_of_the_scenario_drifts_with_the_flow_shows_its_mesh_and_resumes_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("chip.toml");
+    std::fs::write(&scenario, CELL_AMONG_BEADS).unwrap();
+    assert_resume_is_exact(&scenario, dir.path(), "60");
+    let out = dir.path().join("whole");
+    let first = read(&out.join("frames/frame_000000.vtu"));
+    let last = read(&out.join("frames/frame_000004.vtu"));
+    let species = array(&last, "species");
+    // Species 0: the cell's nodes (first), 1: the beads.
+    let nodes = species.iter().filter(|&&k| k == 0.0).count();
+    assert!((550..700).contains(&nodes), "{nodes} nodes");
+    assert_eq!(species.len() - nodes, 30);
+    assert!(species[..nodes].iter().all(|&k| k == 0.0));
+    // One line per bond: each node has about 6 neighbours, so about 3 bonds per node.
+    let cells: usize = last
+        .split("NumberOfCells=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let bonds = cells - species.len();
+    assert!(bonds > 2 * nodes && bonds < 4 * nodes, "{bonds} bonds");
+    // Carried by the uniform 460 µm/s flow for 20 ms, far from the beads: 9.2 µm downstream.
+    let centre_y = |v: &str| points(v)[..nodes].iter().map(|p| p[1]).sum::<f64>() / nodes as f64;
+    let moved = centre_y(&last) - centre_y(&first);
+    assert!((moved / 9.2e-6 - 1.0).abs() < 0.02, "moved {moved:e} m");
+    // The observables count beads only.
+    let rows = read(&out.join("observables.csv"));
+    let last_row: Vec<&str> = rows.lines().last().unwrap().split(',').collect();
+    assert_eq!(last_row[2], "30");
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert!(summary["scenario_toml"]
+        .as_str()
+        .unwrap()
+        .contains("[[cells]]"));
+}
+
+const POLYDISPERSE: &str = "\
+[beads]
+radius_m = { mean_m = 1e-6, cv = 0.2 }
+[run]
+bead_count = 60
+box_y_m = [-20e-6, 20e-6]
+output_interval_s = 0.001
+[[run.phases]]
+duration_s = 0.004
+bias_T = [0.0, 0.0, 0.5]
+";
+
+#[test]
+fn polydisperse_beads_keep_their_own_radii_and_resume_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("chip.toml");
+    std::fs::write(&scenario, POLYDISPERSE).unwrap();
+    assert_resume_is_exact(&scenario, dir.path(), "30");
+    let out = dir.path().join("whole");
+    let first = read(&out.join("frames/frame_000000.vtu"));
+    let last = read(&out.join("frames/frame_000004.vtu"));
+    let radii = array(&first, "radius_m");
+    assert_eq!(radii, array(&last, "radius_m"));
+    assert_eq!(radii.len(), 60);
+    // Log-normal of cv 0.2 truncated at ±3σ of ln a: every radius within exp(µ ± 3σ).
+    let sigma = (1.0f64 + 0.04).ln().sqrt();
+    let mu = (1e-6f64).ln() - 0.5 * sigma * sigma;
+    let (lo, hi) = ((mu - 3.0 * sigma).exp(), (mu + 3.0 * sigma).exp());
+    assert!(radii.iter().all(|a| (lo..=hi).contains(a)));
+    let mut sorted = radii.clone();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    assert_eq!(sorted.len(), 60, "all radii differ");
+    let mean = radii.iter().sum::<f64>() / 60.0;
+    // Sampling error of the mean of 60: 0.2e-6/√60 = 2.6e-8 m; 4 of them.
+    assert!((mean - 1e-6).abs() < 1.1e-7, "mean {mean:e}");
+    // No two beads overlap by more than 1 % of the sum of their radii; none crosses a wall.
+    let p = points(&last);
+    for i in 0..p.len() {
+        assert!(p[i][2].abs() + radii[i] <= 10e-6 * (1.0 + 1e-3), "{i}");
+        for j in 0..i {
+            let d = ((p[i][0] - p[j][0]).powi(2)
+                + (p[i][1] - p[j][1]).powi(2)
+                + (p[i][2] - p[j][2]).powi(2))
+            .sqrt();
+            assert!(d > 0.99 * (radii[i] + radii[j]), "{i} {j}: {d:e}");
+        }
+    }
+}
