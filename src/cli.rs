@@ -408,29 +408,24 @@ pub struct StretchArgs {
         allow_hyphen_values = true
     )]
     pub forces: String,
-    /// Spring law.
-    #[arg(long, value_enum, default_value = "paper")]
-    pub law: CellLaw,
-    /// Factor on the paper's zone constants ks = 500, 400, 300, 200 N/m².
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    pub ks_scale: f64,
-    /// Linear constant k1 of `linear-quadratic`, N/m (default 5.8e-6: a triangular network of
-    /// linear springs has µ = √3·k1/4, so this is Hénon's 2.5 µN/m).
-    #[arg(
-        long,
-        value_name = "N_PER_M",
-        default_value_t = 5.8e-6,
-        allow_hyphen_values = true
-    )]
-    pub k1: f64,
-    /// Node spacing of the mesh, m.
-    #[arg(
-        long,
-        value_name = "M",
-        default_value_t = 0.5e-6,
-        allow_hyphen_values = true
-    )]
-    pub spacing: f64,
+    /// The cell model of the first `[[cells]]` entry of this scenario (law, ks_scale,
+    /// k1_N_per_m, spacing_m), unless the options below say otherwise.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Spring law [default: the scenario's first cell's, else paper].
+    #[arg(long, value_enum)]
+    pub law: Option<CellLaw>,
+    /// Factor on the paper's zone constants ks = 500, 400, 300, 200 N/m² [default: the
+    /// scenario's first cell's, else 1].
+    #[arg(long, allow_hyphen_values = true)]
+    pub ks_scale: Option<f64>,
+    /// Linear constant k1 of `linear-quadratic`, N/m [default: the scenario's first cell's, else
+    /// 5.8e-6: a triangular network of linear springs has µ = √3·k1/4, so this is Hénon's 2.5 µN/m].
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub k1: Option<f64>,
+    /// Node spacing of the mesh, m [default: the scenario's first cell's, else 0.5e-6].
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub spacing: Option<f64>,
     /// A force is relaxed when the largest node speed is below this, m/s.
     #[arg(
         long,

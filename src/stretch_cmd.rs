@@ -2,7 +2,7 @@
 //! JSON, and a plot against the measured data of Mills et al. (2004).
 
 use crate::cli::{CellLaw, Format, StretchArgs};
-use crate::input::{bad, parse_range_or_list};
+use crate::input::{bad, load_scenario, parse_range_or_list};
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use magbeads_core::cell::mills::{interpolate, mills2004, MeasuredPoint};
@@ -14,37 +14,43 @@ const LINEAR_REGIME_N: f64 = 40e-12;
 /// Most forces of one curve.
 const MAX_FORCES: usize = 1000;
 
-/// The model of the options.
-fn model_of(a: &StretchArgs) -> anyhow::Result<StretchModel> {
-    if !(a.ks_scale.is_finite() && a.ks_scale > 0.0) {
+/// The cell model of the options: each constant from its option, else from the scenario's first
+/// `[[cells]]` entry, else the default cell's; and its law.
+fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, CellLaw)> {
+    let scenario = load_scenario(&a.scenario)?;
+    let cell = scenario.cells.first().cloned().unwrap_or_default();
+    let law = a.law.unwrap_or(match cell.law {
+        magbeads_core::cell::body::CellLaw::Paper => CellLaw::Paper,
+        magbeads_core::cell::body::CellLaw::LinearQuadratic => CellLaw::LinearQuadratic,
+    });
+    let ks_scale = a.ks_scale.unwrap_or(cell.ks_scale);
+    let k1 = a.k1.unwrap_or(cell.k1_n_per_m);
+    let spacing = a.spacing.unwrap_or(cell.spacing_m);
+    if !(ks_scale.is_finite() && ks_scale > 0.0) {
         return Err(bad(format!(
-            "--ks-scale must be a finite number > 0, got {}",
-            a.ks_scale
+            "--ks-scale must be a finite number > 0, got {ks_scale}"
         )));
     }
-    if a.law == CellLaw::LinearQuadratic && !(a.k1.is_finite() && a.k1 > 0.0) {
-        return Err(bad(format!(
-            "--k1 must be a finite number > 0, got {}",
-            a.k1
-        )));
+    if law == CellLaw::LinearQuadratic && !(k1.is_finite() && k1 > 0.0) {
+        return Err(bad(format!("--k1 must be a finite number > 0, got {k1}")));
     }
-    if !(a.spacing >= 0.2e-6 && a.spacing <= 2e-6) {
+    if !(spacing >= 0.2e-6 && spacing <= 2e-6) {
         return Err(bad(format!(
-            "--spacing must lie in [2e-7, 2e-6] m (about 50 to 4000 nodes), got {}",
-            a.spacing
+            "--spacing must lie in [2e-7, 2e-6] m (about 50 to 4000 nodes), got {spacing}"
         )));
     }
     if !(a.tolerance_m_per_s.is_finite() && a.tolerance_m_per_s > 0.0) {
         return Err(bad("--tolerance-m-per-s must be a finite number > 0"));
     }
     let base = StretchModel::default();
-    Ok(StretchModel {
-        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * a.ks_scale),
-        k1_n_per_m: if a.law == CellLaw::Paper { 0.0 } else { a.k1 },
-        spacing_m: a.spacing,
+    let model = StretchModel {
+        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * ks_scale),
+        k1_n_per_m: if law == CellLaw::Paper { 0.0 } else { k1 },
+        spacing_m: spacing,
         tolerance_m_per_s: a.tolerance_m_per_s,
         ..base
-    })
+    };
+    Ok((model, law))
 }
 
 /// Root-mean-square distance (m) of the model's diameters from the measured ones, over the
@@ -70,7 +76,7 @@ fn residual(points: &[StretchPoint], data: &[MeasuredPoint]) -> (Option<f64>, us
 
 /// Runs the subcommand.
 pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
-    let model = model_of(a)?;
+    let (model, law_used) = model_of(a)?;
     let mut forces = parse_range_or_list(&a.forces, "--forces")?;
     if forces.len() > MAX_FORCES {
         return Err(bad(format!("--forces: more than {MAX_FORCES} forces")));
@@ -106,7 +112,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     };
     let mu = shear_modulus(&points, LINEAR_REGIME_N);
     let (res, used) = residual(&points, &data);
-    let law = match a.law {
+    let law = match law_used {
         CellLaw::Paper => "paper",
         CellLaw::LinearQuadratic => "linear-quadratic",
     };

@@ -193,3 +193,34 @@ fn polydisperse_beads_keep_their_own_radii_and_resume_exactly() {
         }
     }
 }
+
+#[test]
+fn stretch_takes_the_cell_model_of_the_scenario_and_options_override_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("chip.toml");
+    std::fs::write(
+        &scenario,
+        "[[cells]]\nlaw = \"linear-quadratic\"\nk1_N_per_m = 4e-6\nspacing_m = 1e-6\nks_scale = 2.0\n",
+    )
+    .unwrap();
+    let stretch = |extra: &[&str]| {
+        let mut args = vec![
+            "stretch", "--quiet", "--forces", "0,10e-12", "--format", "json",
+        ];
+        args.extend_from_slice(extra);
+        let o = magbeads(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let path = scenario.to_str().unwrap();
+    let v = stretch(&["--scenario", path]);
+    assert_eq!(v["law"], "linear-quadratic");
+    assert_eq!(v["constants"]["k1_N_per_m"].as_f64(), Some(4e-6));
+    assert_eq!(v["constants"]["spacing_m"].as_f64(), Some(1e-6));
+    assert_eq!(v["constants"]["ks_N_per_m2"][0].as_f64(), Some(1000.0));
+    let v = stretch(&["--scenario", path, "--law", "paper", "--spacing", "1.5e-6"]);
+    assert_eq!(v["law"], "paper");
+    assert_eq!(v["constants"]["k1_N_per_m"].as_f64(), Some(0.0));
+    assert_eq!(v["constants"]["spacing_m"].as_f64(), Some(1.5e-6));
+    assert_eq!(v["constants"]["ks_N_per_m2"][3].as_f64(), Some(400.0));
+}
