@@ -34,7 +34,7 @@ fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, CellLaw)> {
     if law == CellLaw::LinearQuadratic && !(k1.is_finite() && k1 > 0.0) {
         return Err(bad(format!("--k1 must be a finite number > 0, got {k1}")));
     }
-    if !(spacing >= 0.2e-6 && spacing <= 2e-6) {
+    if !(0.2e-6..=2e-6).contains(&spacing) {
         return Err(bad(format!(
             "--spacing must lie in [2e-7, 2e-6] m (about 50 to 4000 nodes), got {spacing}"
         )));
