@@ -337,6 +337,34 @@ mod tests {
     use super::super::testdata::*;
     use super::*;
 
+    /// The mesh assignment sums per-thread partial meshes, so the thread count changes the
+    /// order of additions: results agree to rounding, the tolerance README states.
+    #[test]
+    fn one_and_three_threads_agree_to_rounding() {
+        let (pos, mom) = config("slab80.csv");
+        let (s, _, _) = OpenP3m::tuned_checked(1.0, &pos, &mom, 1e-4);
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut out = DipoleOutput::default();
+                s.clone().compute(&pos, &mom, &mut out);
+                out
+            })
+        };
+        let (one, three) = (on(1), on(3));
+        let force = rel_rms(&three.force, &one.force);
+        let field = rel_rms(&three.field, &one.field);
+        let energy = ((three.energy - one.energy) / one.energy).abs();
+        println!("1 vs 3 threads: force {force:.2e}, field {field:.2e}, energy {energy:.2e}");
+        assert!(
+            force < 1e-13 && field < 1e-13 && energy < 1e-13,
+            "force {force:e}, field {field:e}, energy {energy:e}"
+        );
+    }
+
     #[test]
     fn a_plan_follows_particles_that_leave_its_region() {
         // Tuned on one configuration, then evaluated after every particle moved and the set
