@@ -426,6 +426,14 @@ pub struct StretchArgs {
     /// Node spacing of the mesh, m [default: the scenario's first cell's, else 0.5e-6].
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub spacing: Option<f64>,
+    /// Global area constraint k_A, N/m: E = k_A·(A − A0)²/(2·A0) [default: the scenario's first
+    /// cell's, else 0 = none].
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub area_stiffness: Option<f64>,
+    /// Global volume constraint k_V, N/m²: E = k_V·(V − V0)²/(2·V0) [default: the scenario's
+    /// first cell's, else 0 = none].
+    #[arg(long, value_name = "N_PER_M2", allow_hyphen_values = true)]
+    pub volume_stiffness: Option<f64>,
     /// A force is relaxed when the largest node speed is below this, m/s.
     #[arg(
         long,

@@ -26,6 +26,13 @@ fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, CellLaw)> {
     let ks_scale = a.ks_scale.unwrap_or(cell.ks_scale);
     let k1 = a.k1.unwrap_or(cell.k1_n_per_m);
     let spacing = a.spacing.unwrap_or(cell.spacing_m);
+    let area = a.area_stiffness.unwrap_or(cell.area_stiffness_n_per_m);
+    let volume = a.volume_stiffness.unwrap_or(cell.volume_stiffness_n_per_m2);
+    for (flag, v) in [("--area-stiffness", area), ("--volume-stiffness", volume)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(bad(format!("{flag} must be a finite number >= 0, got {v}")));
+        }
+    }
     if !(ks_scale.is_finite() && ks_scale > 0.0) {
         return Err(bad(format!(
             "--ks-scale must be a finite number > 0, got {ks_scale}"
@@ -47,6 +54,8 @@ fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, CellLaw)> {
         ks_n_per_m2: base.ks_n_per_m2.map(|k| k * ks_scale),
         k1_n_per_m: if law == CellLaw::Paper { 0.0 } else { k1 },
         spacing_m: spacing,
+        area_stiffness_n_per_m: area,
+        volume_stiffness_n_per_m2: volume,
         tolerance_m_per_s: a.tolerance_m_per_s,
         ..base
     };
@@ -121,6 +130,8 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         "constants": {
             "ks_N_per_m2": model.ks_n_per_m2,
             "k1_N_per_m": model.k1_n_per_m,
+            "area_stiffness_N_per_m": model.area_stiffness_n_per_m,
+            "volume_stiffness_N_per_m2": model.volume_stiffness_n_per_m2,
             "spacing_m": model.spacing_m,
             "patch_radius_m": model.patch_radius_m,
             "tolerance_m_per_s": model.tolerance_m_per_s,

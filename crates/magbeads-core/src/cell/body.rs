@@ -4,11 +4,11 @@
 
 use super::drag::{equivalent_spheroid, oblate_spheroid_friction};
 use super::{EvansFung, Mesh};
-use crate::dynamics::forces::Bond;
+use crate::dynamics::forces::{Bond, Surface};
 use crate::dynamics::species::Species;
 use crate::moment::MomentLaw;
 use crate::scenario::CellSpec;
-use crate::study::stretch::{cell_bonds, StretchModel};
+use crate::study::stretch::{cell_bonds, surface_of, StretchModel};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -48,6 +48,8 @@ pub struct CellBody {
     pub species: Species,
     /// Its bonds, between node indices 0..nodes.len().
     pub bonds: Vec<Bond>,
+    /// Its global area and volume constraints (triangles by node index), if any.
+    pub surface: Option<Surface>,
     /// Resting volume of the mesh, m³.
     pub volume_m3: f64,
 }
@@ -87,7 +89,11 @@ impl CellBody {
     /// The cell of `spec` in a fluid of viscosity `viscosity` (Pa·s).
     pub fn new(spec: &CellSpec, viscosity: f64) -> CellBody {
         let shape = EvansFung::default();
-        let model = model_of(spec.law, spec.ks_scale, spec.k1_n_per_m, spec.spacing_m);
+        let model = StretchModel {
+            area_stiffness_n_per_m: spec.area_stiffness_n_per_m,
+            volume_stiffness_n_per_m2: spec.volume_stiffness_n_per_m2,
+            ..model_of(spec.law, spec.ks_scale, spec.k1_n_per_m, spec.spacing_m)
+        };
         let mesh = Mesh::evans_fung(&shape, spec.spacing_m);
         let normal = DVec3::from_array(spec.normal);
         let n = mesh.nodes.len();
@@ -113,6 +119,7 @@ impl CellBody {
                 bead: false,
             },
             bonds: cell_bonds(&mesh, &model),
+            surface: surface_of(&mesh, &model, 0),
             volume_m3: volume,
         }
     }

@@ -237,7 +237,7 @@ pub struct SolverReport {
 /// Bounding-box extent of positions, m.
 /// A limit as a gate for the step control: `value / allowed` where the value exceeds what is
 /// allowed (the step is rejected), and 0 where it does not (the limit then does not set the step).
-fn beyond(value: f64, allowed: f64) -> f64 {
+pub(crate) fn beyond(value: f64, allowed: f64) -> f64 {
     if value > allowed {
         value / allowed
     } else {
@@ -682,7 +682,7 @@ impl Simulation {
         }
         for term in &self.terms {
             take(
-                term.step_ratio(&s.pos, delta, radius, set),
+                term.step_ratio(&s.pos, &s.ids, delta, radius, set),
                 "obstacle approach",
             );
         }

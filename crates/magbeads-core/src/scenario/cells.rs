@@ -27,6 +27,12 @@ pub struct CellSpec {
     /// Contact stiffness of the nodes, N/m.
     #[serde(rename = "node_stiffness_N_per_m")]
     pub node_stiffness_n_per_m: f64,
+    /// Global area constraint k_A, N/m (0: none): E = k_A·(A − A0)²/(2·A0).
+    #[serde(rename = "area_stiffness_N_per_m")]
+    pub area_stiffness_n_per_m: f64,
+    /// Global volume constraint k_V, N/m² (0: none): E = k_V·(V − V0)²/(2·V0).
+    #[serde(rename = "volume_stiffness_N_per_m2")]
+    pub volume_stiffness_n_per_m2: f64,
 }
 
 impl Default for CellSpec {
@@ -40,6 +46,8 @@ impl Default for CellSpec {
             spacing_m: 0.5e-6,
             drag: CellDrag::Spheroid,
             node_stiffness_n_per_m: 0.05,
+            area_stiffness_n_per_m: 0.0,
+            volume_stiffness_n_per_m2: 0.0,
         }
     }
 }

@@ -22,7 +22,7 @@ pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::cell::body::CellBody;
 use crate::dipole::{DipoleSolver, DirectSum};
-use crate::dynamics::forces::{Bond, Bonds};
+use crate::dynamics::forces::{Bond, Bonds, Surface};
 use crate::dynamics::near::Walls;
 use crate::dynamics::species::Species;
 use crate::dynamics::{placement, DynamicsSettings, Simulation};
@@ -574,6 +574,7 @@ impl Scenario {
         let mut species: Vec<Species> = bodies.iter().map(|b| b.species.clone()).collect();
         species.extend(bead_species);
         let (mut all, mut kind, mut bonds) = (Vec::new(), Vec::new(), Vec::new());
+        let mut surfaces = Vec::new();
         for (c, body) in bodies.iter().enumerate() {
             let first = all.len() as u32;
             bonds.extend(body.bonds.iter().map(|b| Bond {
@@ -581,6 +582,12 @@ impl Scenario {
                 b: b.b + first,
                 ..*b
             }));
+            if let Some(s) = &body.surface {
+                surfaces.push(Surface {
+                    triangles: s.triangles.iter().map(|t| t.map(|i| i + first)).collect(),
+                    ..s.clone()
+                });
+            }
             kind.extend(std::iter::repeat(c as u32).take(body.nodes.len()));
             all.extend_from_slice(&body.nodes);
         }
@@ -589,6 +596,9 @@ impl Scenario {
         let mut sim = self.simulation_of(species, kind, all);
         if !bonds.is_empty() {
             sim.terms.push(Box::new(Bonds { list: bonds }));
+        }
+        for s in surfaces {
+            sim.terms.push(Box::new(s));
         }
         sim
     }

@@ -398,6 +398,11 @@ impl Scenario {
                 positive(&key("k1_N_per_m"), c.k1_n_per_m)?;
             }
             positive(&key("node_stiffness_N_per_m"), c.node_stiffness_n_per_m)?;
+            non_negative(&key("area_stiffness_N_per_m"), c.area_stiffness_n_per_m)?;
+            non_negative(
+                &key("volume_stiffness_N_per_m2"),
+                c.volume_stiffness_n_per_m2,
+            )?;
             if !(lo..=hi).contains(&c.spacing_m) {
                 return fail(
                     key("spacing_m"),

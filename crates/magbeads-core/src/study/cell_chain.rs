@@ -8,7 +8,7 @@
 //! beads and walls through the ordinary contacts (not each other: their bonds hold them apart).
 
 use super::equilibrium;
-use super::stretch::{cell_bonds, StretchModel};
+use super::stretch::{cell_bonds, surface_of, StretchModel};
 use crate::cell::body::{spheroid_node_friction, CellDrag};
 use crate::cell::Mesh;
 use crate::dipole::{DipoleSolver, DirectSum};
@@ -258,6 +258,9 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         .collect();
     let mut terms: Vec<Box<dyn ForceTerm>> = standard_terms();
     terms.push(Box::new(Bonds { list: bonds }));
+    if let Some(surface) = surface_of(&mesh, &setup.model, first_node as u32) {
+        terms.push(Box::new(surface));
+    }
     let obstacles = if free {
         None
     } else {

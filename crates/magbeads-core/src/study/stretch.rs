@@ -8,7 +8,7 @@
 
 use crate::cell::{EvansFung, Mesh};
 use crate::dipole::{DipoleSolver, DirectSum};
-use crate::dynamics::forces::{Bond, Bonds, External};
+use crate::dynamics::forces::{Bond, Bonds, External, Surface};
 use crate::dynamics::near::Walls;
 use crate::dynamics::species::Species;
 use crate::dynamics::{DynamicsError, DynamicsSettings, Simulation};
@@ -31,6 +31,10 @@ pub struct StretchModel {
     pub ks_n_per_m2: [f64; 4],
     /// Linear spring constant k₁ of every bond, N/m (0: the paper's law).
     pub k1_n_per_m: f64,
+    /// Global area constraint k_A, N/m (0: none; `dynamics::forces::Surface`).
+    pub area_stiffness_n_per_m: f64,
+    /// Global volume constraint k_V, N/m² (0: none).
+    pub volume_stiffness_n_per_m2: f64,
     /// Radius of the patch of nodes each bead holds, m (the 2 µm beads of the experiment).
     pub patch_radius_m: f64,
     /// Viscosity of the fluid, Pa·s (sets the time scale of the relaxation, not its end state).
@@ -48,6 +52,8 @@ impl Default for StretchModel {
             spacing_m: 0.5e-6,
             ks_n_per_m2: [500.0, 400.0, 300.0, 200.0],
             k1_n_per_m: 0.0,
+            area_stiffness_n_per_m: 0.0,
+            volume_stiffness_n_per_m2: 0.0,
             patch_radius_m: 1e-6,
             viscosity_pa_s: 1e-3,
             tolerance_m_per_s: 1e-7,
@@ -186,7 +192,26 @@ fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
         }),
         Box::new(External::default()),
     ];
+    if let Some(surface) = surface_of(mesh, model, 0) {
+        sim.terms.push(Box::new(surface));
+    }
     sim
+}
+
+/// The global area and volume constraints of the model on `mesh`, for nodes of stable ids
+/// `first`…; `None` when both stiffnesses are zero.
+pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surface> {
+    (model.area_stiffness_n_per_m > 0.0 || model.volume_stiffness_n_per_m2 > 0.0).then(|| Surface {
+        triangles: mesh
+            .triangles
+            .iter()
+            .map(|t| t.map(|i| i + first))
+            .collect(),
+        rest_area_m2: mesh.area(),
+        rest_volume_m3: mesh.volume(),
+        area_stiffness_n_per_m: model.area_stiffness_n_per_m,
+        volume_stiffness_n_per_m2: model.volume_stiffness_n_per_m2,
+    })
 }
 
 /// Extent of the node centres along `axis`, m.
@@ -318,6 +343,29 @@ mod tests {
         for p in &points {
             assert!(p.speed_m_per_s < model.tolerance_m_per_s);
         }
+    }
+
+    #[test]
+    fn a_volume_constraint_relaxes_and_holds_the_cell_wider() {
+        // The explicit global force relaxes under its own step limit, and a cell that may not
+        // lose volume narrows less under the same pull.
+        let base = StretchModel {
+            spacing_m: 1e-6,
+            ..StretchModel::default()
+        };
+        let held = StretchModel {
+            volume_stiffness_n_per_m2: 100.0,
+            ..base.clone()
+        };
+        let free = stretch(&base, &[0.0, 20e-12], |_| {}).unwrap();
+        let kept = stretch(&held, &[0.0, 20e-12], |_| {}).unwrap();
+        assert!(kept[1].speed_m_per_s < held.tolerance_m_per_s);
+        assert!(
+            kept[1].transverse_m > free[1].transverse_m + 0.1e-6,
+            "{:?} vs {:?}",
+            kept[1],
+            free[1]
+        );
     }
 
     #[test]

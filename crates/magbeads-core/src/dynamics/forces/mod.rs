@@ -12,6 +12,7 @@ mod dipolar;
 mod external;
 mod gradient;
 mod obstacles;
+mod surface;
 mod walls;
 mod weight;
 
@@ -21,6 +22,7 @@ pub use dipolar::{Dipolar, DipolarStiffness};
 pub use external::External;
 pub use gradient::Gradient;
 pub use obstacles::Obstacles;
+pub use surface::Surface;
 pub use walls::WallContacts;
 pub use weight::Weight;
 
@@ -85,12 +87,14 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
     fn name(&self) -> &'static str;
     /// Adds this term's forces and stiff Jacobian blocks at the state of `input`.
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>);
-    /// For a term with contacts outside the pair list (fixed obstacles): the largest ratio of
-    /// the trial displacements `delta` (m) of particles at `pos` (m) of radii `radius` (m) to
-    /// the term's step limits (≤ 1 accepts), by the criteria of `settings`; 0 by default.
+    /// For a term with limits of its own (contacts outside the pair list, explicit global
+    /// forces): the largest ratio of the trial displacements `delta` (m) of particles at `pos`
+    /// (m, stable ids `ids`) of radii `radius` (m) to the term's step limits (≤ 1 accepts), by
+    /// the criteria of `settings`; 0 by default.
     fn step_ratio(
         &self,
         _pos: &[DVec3],
+        _ids: &[u32],
         _delta: &[DVec3],
         _radius: &[f64],
         _settings: &DynamicsSettings,

@@ -59,6 +59,7 @@ impl ForceTerm for Obstacles {
     fn step_ratio(
         &self,
         pos: &[DVec3],
+        _ids: &[u32],
         delta: &[DVec3],
         radius: &[f64],
         settings: &DynamicsSettings,
@@ -78,8 +79,12 @@ impl ForceTerm for Obstacles {
                     (settings.max_gap_closure * gap).max(settings.max_relative_displacement * a);
                 let approach = (dist - (p + d - c).length()).max(0.0);
                 worst = worst.max(approach / limit);
+                // A gate, as for bead pairs: a steady overlap under the limit sets no step.
                 let overlap = contact - (p + d - c).length();
-                worst = worst.max(overlap / (settings.max_overlap * a).max(-gap));
+                worst = worst.max(crate::dynamics::beyond(
+                    overlap,
+                    (settings.max_overlap * a).max(-gap),
+                ));
             }
         }
         worst
