@@ -186,6 +186,12 @@ mod tests {
             .collect()
     }
 
+    /// The chains of magnetic beads of one radius `a` (m) at `pos` in a 20 µm high channel.
+    fn equal_beads(pos: &[DVec3], a: f64) -> ChainStats {
+        let n = pos.len();
+        chains(pos, &vec![a; n], &vec![true; n], 10e-6, &all_pairs(n))
+    }
+
     #[test]
     fn two_spanning_chains_and_a_single() {
         let a = 1e-6;
@@ -195,13 +201,7 @@ mod tests {
             pos.push(DVec3::new(20e-6, 0.0, -9e-6 + 2e-6 * k as f64));
         }
         pos.push(DVec3::new(10e-6, 30e-6, 0.0));
-        let s = chains(
-            &pos,
-            &vec![a; pos.len()],
-            &vec![true; pos.len()],
-            10e-6,
-            &all_pairs(pos.len()),
-        );
+        let s = equal_beads(&pos, a);
         assert_eq!((s.chains.len(), s.singles, s.spanning), (2, 1, 2));
         assert!((s.mean_spacing_m - 20e-6).abs() < 1e-12);
         assert!((s.mean_gap_m - 18e-6).abs() < 1e-12);
@@ -227,8 +227,8 @@ mod tests {
         assert!((c.thickness - 1.0).abs() < 1e-12);
         assert!((c.half_width_m - 2e-6).abs() < 1e-15);
         assert!(!c.spans_height, "touches the floor only");
-        // Beads of 1 and 2 µm 3.2 µm apart are linked (< 1.05 · 3 µm), 3.2 µm for two 1 µm
-        // beads is not (> 2.1 µm).
+        // Beads of 1 and 2 µm 3.1 µm apart are linked (< 1.05 · 3 µm = 3.15 µm); two 1 µm beads
+        // 3.1 µm apart are not (> 2.1 µm).
         let pair = [DVec3::ZERO, DVec3::new(3.1e-6, 0.0, 0.0)];
         let linked = chains(&pair, &[1e-6, 2e-6], &[true; 2], 10e-6, &all_pairs(2));
         assert_eq!(linked.chains.len(), 1);
@@ -244,13 +244,7 @@ mod tests {
             pos.push(DVec3::new(-1e-6, 0.0, 2e-6 * k as f64));
             pos.push(DVec3::new(1e-6, 0.0, 2e-6 * k as f64));
         }
-        let s = chains(
-            &pos,
-            &vec![a; pos.len()],
-            &vec![true; pos.len()],
-            10e-6,
-            &all_pairs(pos.len()),
-        );
+        let s = equal_beads(&pos, a);
         assert_eq!(s.chains.len(), 1);
         assert!((s.chains[0].thickness - 10.0 * 2e-6 / 10e-6).abs() < 1e-12);
         assert!((s.chains[0].half_width_m - 2e-6).abs() < 1e-15);

@@ -49,6 +49,11 @@ impl Surface {
         area_and_volume(self.present(ids).map(|t| t.map(|i| pos[i])))
     }
 
+    /// Area (m²) and volume (m³) with the nodes at `pos` moved by `delta` (m).
+    fn measure_moved(&self, pos: &[DVec3], delta: &[DVec3], ids: &[u32]) -> (f64, f64) {
+        area_and_volume(self.present(ids).map(|t| t.map(|i| pos[i] + delta[i])))
+    }
+
     /// Energy of the constraints at `pos`, J.
     pub fn energy(&self, pos: &[DVec3], ids: &[u32]) -> f64 {
         let (a, v) = self.measure(pos, ids);
@@ -106,9 +111,8 @@ impl ForceTerm for Surface {
         if self.present(ids).count() != self.triangles.len() {
             return 0.0;
         }
-        let moved: Vec<DVec3> = pos.iter().zip(delta).map(|(p, d)| *p + *d).collect();
         let (a0, v0) = self.measure(pos, ids);
-        let (a1, v1) = self.measure(&moved, ids);
+        let (a1, v1) = self.measure_moved(pos, delta, ids);
         let ratio = |on: bool, before: f64, after: f64, rest: f64| {
             if !on {
                 return 0.0;
