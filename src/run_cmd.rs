@@ -96,7 +96,11 @@ fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
         }
         let pos = points_of(&csv);
         let radii = s.bead_radii(pos.len());
-        if let Some((i, j, d, contact)) = deepest_overlap(&pos, &radii, fraction) {
+        let polydisperse = !s.beads.radius_m.is_fixed();
+        if let Some((i, j, d, contact)) = polydisperse
+            .then(|| deepest_overlap(&pos, &radii, fraction))
+            .flatten()
+        {
             return Err(bad(format!(
                 "run.positions_csv: {}: beads on lines {} and {} overlap ({d:e} m apart; with the radii drawn from beads.radius_m their centres must be at least (a_i + a_j)·(1 − dynamics.max_overlap) = {:e} m apart)",
                 path.display(),
