@@ -22,7 +22,7 @@ pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::cell::body::CellBody;
 use crate::dipole::{DipoleSolver, DirectSum};
-use crate::dynamics::forces::{Bond, Bonds, Surface};
+use crate::dynamics::forces::{Bond, Bonds};
 use crate::dynamics::near::Walls;
 use crate::dynamics::species::Species;
 use crate::dynamics::{placement, DynamicsSettings, Simulation};
@@ -583,10 +583,7 @@ impl Scenario {
                 ..*b
             }));
             if let Some(s) = &body.surface {
-                surfaces.push(Surface {
-                    triangles: s.triangles.iter().map(|t| t.map(|i| i + first)).collect(),
-                    ..s.clone()
-                });
+                surfaces.push(s.shifted(first));
             }
             kind.extend(std::iter::repeat(c as u32).take(body.nodes.len()));
             all.extend_from_slice(&body.nodes);

@@ -201,16 +201,15 @@ fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
 /// The global area and volume constraints of the model on `mesh`, for nodes of stable ids
 /// `first`…; `None` when both stiffnesses are zero.
 pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surface> {
-    (model.area_stiffness_n_per_m > 0.0 || model.volume_stiffness_n_per_m2 > 0.0).then(|| Surface {
-        triangles: mesh
-            .triangles
-            .iter()
-            .map(|t| t.map(|i| i + first))
-            .collect(),
-        rest_area_m2: mesh.area(),
-        rest_volume_m3: mesh.volume(),
-        area_stiffness_n_per_m: model.area_stiffness_n_per_m,
-        volume_stiffness_n_per_m2: model.volume_stiffness_n_per_m2,
+    (model.area_stiffness_n_per_m > 0.0 || model.volume_stiffness_n_per_m2 > 0.0).then(|| {
+        Surface::new(
+            mesh.triangles.clone(),
+            mesh.area(),
+            mesh.volume(),
+            model.area_stiffness_n_per_m,
+            model.volume_stiffness_n_per_m2,
+        )
+        .shifted(first)
     })
 }
 

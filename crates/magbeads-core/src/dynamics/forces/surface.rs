@@ -22,6 +22,9 @@ pub struct Surface {
     pub area_stiffness_n_per_m: f64,
     /// Volume stiffness k_V, N/m² (0: no volume constraint).
     pub volume_stiffness_n_per_m2: f64,
+    /// The triangles' corners as particle indices, for the particle count they were looked up
+    /// at (`None`: a node has left the channel); refreshed by `add` when the count changes.
+    corners: (usize, Option<Vec<[usize; 3]>>),
 }
 
 /// Area and volume of the triangles of `corners` (three points each), m² and m³.
@@ -35,6 +38,48 @@ fn area_and_volume(corners: impl Iterator<Item = [DVec3; 3]>) -> (f64, f64) {
 }
 
 impl Surface {
+    /// The constraints on `triangles` (stable ids, outward by the right-hand rule) with rest
+    /// area (m²) and volume (m³) and stiffnesses k_A (N/m) and k_V (N/m²).
+    pub fn new(
+        triangles: Vec<[u32; 3]>,
+        rest_area_m2: f64,
+        rest_volume_m3: f64,
+        area_stiffness_n_per_m: f64,
+        volume_stiffness_n_per_m2: f64,
+    ) -> Surface {
+        Surface {
+            triangles,
+            rest_area_m2,
+            rest_volume_m3,
+            area_stiffness_n_per_m,
+            volume_stiffness_n_per_m2,
+            corners: (usize::MAX, None),
+        }
+    }
+
+    /// The same constraints with every id shifted by `first`.
+    pub fn shifted(&self, first: u32) -> Surface {
+        Surface::new(
+            self.triangles
+                .iter()
+                .map(|t| t.map(|i| i + first))
+                .collect(),
+            self.rest_area_m2,
+            self.rest_volume_m3,
+            self.area_stiffness_n_per_m,
+            self.volume_stiffness_n_per_m2,
+        )
+    }
+
+    /// Looks the corners up again if the particle count changed since the last time.
+    fn refresh_corners(&mut self, ids: &[u32]) {
+        if self.corners.0 != ids.len() {
+            let found: Vec<[usize; 3]> = self.present(ids).collect();
+            let whole = found.len() == self.triangles.len();
+            self.corners = (ids.len(), whole.then_some(found));
+        }
+    }
+
     /// The three corners of every triangle whose nodes are all present in `ids` (sorted), as
     /// indices.
     fn present<'a>(&'a self, ids: &'a [u32]) -> impl Iterator<Item = [usize; 3]> + 'a {
@@ -49,11 +94,6 @@ impl Surface {
         area_and_volume(self.present(ids).map(|t| t.map(|i| pos[i])))
     }
 
-    /// Area (m²) and volume (m³) with the nodes at `pos` moved by `delta` (m).
-    fn measure_moved(&self, pos: &[DVec3], delta: &[DVec3], ids: &[u32]) -> (f64, f64) {
-        area_and_volume(self.present(ids).map(|t| t.map(|i| pos[i] + delta[i])))
-    }
-
     /// Energy of the constraints at `pos`, J.
     pub fn energy(&self, pos: &[DVec3], ids: &[u32]) -> f64 {
         let (a, v) = self.measure(pos, ids);
@@ -62,16 +102,17 @@ impl Surface {
             + 0.5 * self.volume_stiffness_n_per_m2 * dv * dv / self.rest_volume_m3
     }
 
-    /// Adds the constraint forces on the nodes at `pos` into `force` (N).
-    pub fn add_forces(&self, pos: &[DVec3], ids: &[u32], force: &mut [DVec3]) {
+    /// Adds the constraint forces on the nodes at `pos` (stable ids `ids`) into `force` (N).
+    pub fn add_forces(&mut self, pos: &[DVec3], ids: &[u32], force: &mut [DVec3]) {
+        self.refresh_corners(ids);
         // A surface whose node has left the channel no longer encloses anything.
-        if self.present(ids).count() != self.triangles.len() {
+        let Some(corners) = &self.corners.1 else {
             return;
-        }
-        let (a, v) = self.measure(pos, ids);
+        };
+        let (a, v) = area_and_volume(corners.iter().map(|t| t.map(|i| pos[i])));
         let ca = -self.area_stiffness_n_per_m * (a - self.rest_area_m2) / self.rest_area_m2;
         let cv = -self.volume_stiffness_n_per_m2 * (v - self.rest_volume_m3) / self.rest_volume_m3;
-        for t in self.present(ids) {
+        for t in corners {
             let [p, q, r] = t.map(|i| pos[i]);
             let twice = (q - p).cross(r - p);
             let n = twice / twice.length();
@@ -100,6 +141,7 @@ impl ForceTerm for Surface {
 
     /// The forces are explicit: a step may change the area (volume) by at most half its
     /// distance from the rest value, or by 1e-4 of the rest value, when its constraint is on.
+    /// Reads the corners `add` looked up in this evaluation.
     fn step_ratio(
         &self,
         pos: &[DVec3],
@@ -108,11 +150,16 @@ impl ForceTerm for Surface {
         _radius: &[f64],
         _settings: &super::DynamicsSettings,
     ) -> f64 {
-        if self.present(ids).count() != self.triangles.len() {
+        let Some(corners) = self
+            .corners
+            .1
+            .as_ref()
+            .filter(|_| self.corners.0 == ids.len())
+        else {
             return 0.0;
-        }
-        let (a0, v0) = self.measure(pos, ids);
-        let (a1, v1) = self.measure_moved(pos, delta, ids);
+        };
+        let (a0, v0) = area_and_volume(corners.iter().map(|t| t.map(|i| pos[i])));
+        let (a1, v1) = area_and_volume(corners.iter().map(|t| t.map(|i| pos[i] + delta[i])));
         let ratio = |on: bool, before: f64, after: f64, rest: f64| {
             if !on {
                 return 0.0;
@@ -137,13 +184,7 @@ mod tests {
     fn cell(k_a: f64, k_v: f64) -> (Surface, Vec<DVec3>, Vec<u32>) {
         let mesh = Mesh::evans_fung(&EvansFung::default(), 1e-6);
         let ids: Vec<u32> = (0..mesh.nodes.len() as u32).collect();
-        let s = Surface {
-            triangles: mesh.triangles.clone(),
-            rest_area_m2: mesh.area(),
-            rest_volume_m3: mesh.volume(),
-            area_stiffness_n_per_m: k_a,
-            volume_stiffness_n_per_m2: k_v,
-        };
+        let s = Surface::new(mesh.triangles.clone(), mesh.area(), mesh.volume(), k_a, k_v);
         (s, mesh.nodes, ids)
     }
 
@@ -157,7 +198,7 @@ mod tests {
 
     #[test]
     fn the_rest_shape_feels_no_force_and_measures_its_mesh() {
-        let (s, pos, ids) = cell(1e-5, 10.0);
+        let (mut s, pos, ids) = cell(1e-5, 10.0);
         let (a, v) = s.measure(&pos, &ids);
         assert_eq!((a, v), (s.rest_area_m2, s.rest_volume_m3));
         let mut f = vec![DVec3::ZERO; pos.len()];
@@ -168,7 +209,7 @@ mod tests {
     #[test]
     fn forces_are_minus_the_energy_gradient_and_sum_to_no_force_or_torque() {
         for (k_a, k_v) in [(1e-5, 0.0), (0.0, 50.0), (2e-5, 30.0)] {
-            let (s, rest, ids) = cell(k_a, k_v);
+            let (mut s, rest, ids) = cell(k_a, k_v);
             let pos = deformed(&rest);
             let mut f = vec![DVec3::ZERO; pos.len()];
             s.add_forces(&pos, &ids, &mut f);
@@ -199,7 +240,7 @@ mod tests {
 
     #[test]
     fn a_squeezed_cell_is_pushed_back_towards_its_volume() {
-        let (s, rest, ids) = cell(0.0, 50.0);
+        let (mut s, rest, ids) = cell(0.0, 50.0);
         let pos: Vec<DVec3> = rest
             .iter()
             .map(|p| DVec3::new(p.x, p.y, 0.5 * p.z))
