@@ -3,8 +3,9 @@
 //! the step, solved in the symmetric form (D − c·J) Δ = D·dt·v with c the largest c_i and
 //! D = diag(c/c_i) (the force balance ζΔ/dt = ζv + JΔ times c/dt; D = I when all particles
 //! have one mobility).
-//! J couples only particles in contact, bonded, or close enough to be stiff at the step, so the
-//! system splits into independent blocks, one per connected cluster (chains):
+//! J couples only particles in contact, bonded, close enough to be stiff at the step, or held by
+//! one global constraint (its dense low-rank part), so the system splits into independent
+//! blocks, one per connected cluster (chains, cells):
 //! each is solved by a dense Cholesky factorisation (nalgebra), the clusters in parallel;
 //! clusters larger than [`DENSE_LIMIT`] beads by
 //! conjugate gradients preconditioned with the inverse 3×3 diagonal blocks (block Jacobi),
@@ -61,6 +62,11 @@ pub fn solve_blocks(
     ws.parent.extend(0..n);
     for &(i, j, _) in &jac.pairs {
         union(&mut ws.parent, i as usize, j as usize);
+    }
+    for (_, u) in jac.low_rank.terms() {
+        for w in u.windows(2) {
+            union(&mut ws.parent, w[0].0 as usize, w[1].0 as usize);
+        }
     }
     for m in ws.members.iter_mut() {
         m.clear();
@@ -160,6 +166,25 @@ fn solve_cluster(
             a[(3 * li + col, 3 * li + col)] = scale[i as usize];
             for row in 0..3 {
                 a[(3 * li + row, 3 * li + col)] -= c * axis[row];
+            }
+        }
+    }
+    for (weight, u) in jac.low_rank.terms() {
+        // A term lies in one cluster: take it if its first particle is a member here.
+        let Some(&(first, _)) = u.first() else {
+            continue;
+        };
+        if members.get(local[first as usize]) != Some(&first) {
+            continue;
+        }
+        for &(i, ui) in u {
+            for &(j, uj) in u {
+                let (li, lj) = (local[i as usize], local[j as usize]);
+                for row in 0..3 {
+                    for col in 0..3 {
+                        a[(3 * li + row, 3 * lj + col)] += c * weight * ui[row] * uj[col];
+                    }
+                }
             }
         }
     }
@@ -313,6 +338,25 @@ mod tests {
                 assert!((xd[i] - x[i]).length() < 1e-9 * x[i].length().max(1.0));
             }
         }
+        // A rank-one term coupling particles 0 and 2 (a global constraint): both solvers
+        // still solve the system, and agree.
+        jac.low_rank.push(
+            40.0,
+            [(0, DVec3::new(1.0, 0.0, 0.5)), (2, DVec3::new(-1.0, 0.2, 0.0))],
+        );
+        let c = vec![0.1, 0.02, 0.5];
+        solve(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
+        let mut jx = vec![DVec3::ZERO; 3];
+        jac.apply(&x, &mut jx);
+        for i in 0..3 {
+            assert!((x[i] - c[i] * jx[i] - rhs[i]).length() < 1e-9);
+        }
+        let mut xd = Vec::new();
+        solve_blocks(&jac, &c, &rhs, &mut xd, &mut ws, 1e-12, 100).unwrap();
+        for i in 0..3 {
+            assert!((xd[i] - x[i]).length() < 1e-9 * x[i].length().max(1.0));
+        }
+        jac.low_rank.clear();
         let c = vec![0.1; 3];
         // An attractive (unstable) mode with c·λ > 1 makes the matrix indefinite.
         jac.pairs[0].2 = DMat3::from_diagonal(DVec3::new(0.0, 0.0, 1e3));

@@ -603,6 +603,7 @@ impl Simulation {
             diagonal: &mut self.jac.diagonal,
             blocks: &mut self.pair_blocks,
             contacts: &mut self.contacts,
+            low_rank: &mut self.jac.low_rank,
         };
         for term in self.terms.iter_mut() {
             term.add(&input, &mut output);

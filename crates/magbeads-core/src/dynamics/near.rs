@@ -15,13 +15,59 @@ pub struct Walls {
 }
 
 /// The sparse Jacobian J = ∂F/∂r: one symmetric 3×3 block per pair (∂F_i/∂r_i of the pair
-/// force, so that ∂F_i/∂r_j = −K and ∂F_j/∂r_j = K) plus one diagonal block per bead (walls).
+/// force, so that ∂F_i/∂r_j = −K and ∂F_j/∂r_j = K), one diagonal block per bead (walls), and
+/// dense low-rank parts of global constraints.
 #[derive(Clone, Debug, Default)]
 pub struct Jacobian {
     /// (i, j, K) per pair, N/m.
     pub pairs: Vec<(u32, u32, DMat3)>,
     /// Per-bead diagonal blocks, N/m.
     pub diagonal: Vec<DMat3>,
+    /// Low-rank parts −Σ_k w_k·u_k·u_kᵀ.
+    pub low_rank: LowRank,
+}
+
+/// Dense low-rank parts of a Jacobian, −Σ_k w_k·u_k·u_kᵀ with w_k ≥ 0: the stiff direction of a
+/// global constraint (a cell's area or volume), u_k its gradient over the particles it couples.
+/// Stored flat, so that refilling it each evaluation allocates nothing once it has grown.
+#[derive(Clone, Debug, Default)]
+pub struct LowRank {
+    /// Per term: the weight w_k (N/m per unit |u_k|²) and its range in `entries`.
+    terms: Vec<(f64, std::ops::Range<usize>)>,
+    /// (particle index, component of u_k) of every term, in term order.
+    entries: Vec<(u32, DVec3)>,
+}
+
+impl LowRank {
+    /// Forgets every term.
+    pub fn clear(&mut self) {
+        self.terms.clear();
+        self.entries.clear();
+    }
+
+    /// Adds the term −w·u·uᵀ, u given as (particle index, component) pairs (each index once).
+    pub fn push(&mut self, weight: f64, u: impl IntoIterator<Item = (u32, DVec3)>) {
+        let start = self.entries.len();
+        self.entries.extend(u);
+        self.terms.push((weight, start..self.entries.len()));
+    }
+
+    /// The terms: weight and the components of u.
+    pub fn terms(&self) -> impl Iterator<Item = (f64, &[(u32, DVec3)])> + '_ {
+        self.terms
+            .iter()
+            .map(|(w, r)| (*w, &self.entries[r.clone()]))
+    }
+
+    /// Whether there is no term.
+    pub fn is_empty(&self) -> bool {
+        self.terms.is_empty()
+    }
+}
+
+/// The outer product a·bᵀ.
+pub fn outer(a: DVec3, b: DVec3) -> DMat3 {
+    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
 impl Jacobian {
@@ -30,6 +76,7 @@ impl Jacobian {
         self.pairs.clear();
         self.diagonal.clear();
         self.diagonal.resize(n, DMat3::ZERO);
+        self.low_rank.clear();
     }
 
     /// y = J·w.
@@ -42,6 +89,12 @@ impl Jacobian {
             y[i as usize] += d;
             y[j as usize] -= d;
         }
+        for (weight, u) in self.low_rank.terms() {
+            let s: f64 = u.iter().map(|(i, ui)| ui.dot(w[*i as usize])).sum();
+            for (i, ui) in u {
+                y[*i as usize] -= weight * s * *ui;
+            }
+        }
     }
 
     /// The 3×3 diagonal blocks ∂F_i/∂r_i of J, per bead (walls plus every pair of the bead), N/m.
@@ -51,6 +104,11 @@ impl Jacobian {
         for &(i, j, k) in &self.pairs {
             out[i as usize] += k;
             out[j as usize] += k;
+        }
+        for (weight, u) in self.low_rank.terms() {
+            for (i, ui) in u {
+                out[*i as usize] -= weight * outer(*ui, *ui);
+            }
         }
     }
 }

@@ -204,6 +204,7 @@ mod tests {
                 diagonal: &mut diagonal,
                 blocks: &mut blocks,
                 contacts: &mut contacts,
+                low_rank: &mut Default::default(),
             };
             term.add(&input, &mut out);
             let mut jac = Jacobian::default();

@@ -27,7 +27,7 @@ pub use walls::WallContacts;
 pub use weight::Weight;
 
 use super::friction::{Contact, Spring};
-use super::near::{self, Jacobian, Walls};
+use super::near::{self, Jacobian, LowRank, Walls};
 use super::species::Species;
 use super::DynamicsSettings;
 use crate::dipole::DipoleOutput;
@@ -79,6 +79,8 @@ pub struct ForceOutput<'a> {
     pub blocks: &'a mut PairBlocks,
     /// Frictional contacts (walls and pairs), for the friction active set of the step.
     pub contacts: &'a mut Vec<Contact>,
+    /// Dense low-rank Jacobian parts of global constraints.
+    pub low_rank: &'a mut LowRank,
 }
 
 /// One physical force of the model.

@@ -3,10 +3,14 @@
 //! and V the enclosed volume of the triangles, A₀ and V₀ their values at rest. The force on a node
 //! is −∂E/∂r: −k_A·(A − A₀)/A₀·∂A/∂r − k_V·(V − V₀)/V₀·∂V/∂r, where a triangle (a, b, c) of unit
 //! normal n̂ contributes ∂A/∂r_a = ½ n̂ × (r_c − r_b) (half the cross product with the opposite
-//! edge) and ∂V/∂r_a = (r_b × r_c)/6. The forces couple every node of the surface, so they are
-//! explicit (no Jacobian blocks); the step control bounds them.
+//! edge) and ∂V/∂r_a = (r_b × r_c)/6. The forces couple every node of the surface. Their stiff
+//! part, the Gauss–Newton term −k_A/A₀·∇A∇Aᵀ − k_V/V₀·∇V∇Vᵀ of the Jacobian, enters the implicit
+//! step as two dense rank-one terms; the rest (ΔA·∇²A/A₀, ΔV·∇²V/V₀, small near the rest values)
+//! is explicit, and a step whose area or volume strays from the linear prediction by more than
+//! half its distance from the rest value is rejected.
 
 use super::{ForceInput, ForceOutput, ForceTerm};
+use crate::dynamics::near::LowRank;
 use glam::DVec3;
 
 /// The constraints of one closed surface, on particles named by stable ids.
@@ -24,7 +28,19 @@ pub struct Surface {
     pub volume_stiffness_n_per_m2: f64,
     /// The triangles' corners as particle indices, for the particle count they were looked up
     /// at (`None`: a node has left the channel); refreshed by `add` when the count changes.
-    corners: (usize, Option<Vec<[usize; 3]>>),
+    corners: (usize, Option<Corners>),
+    /// Area (m²) and volume (m³) at the last evaluation, and their gradients ∂A/∂r (m) and
+    /// ∂V/∂r (m²) per node of `Corners::nodes`.
+    last: (f64, f64, Vec<DVec3>, Vec<DVec3>),
+}
+
+/// The surface's triangles and nodes as particle indices.
+#[derive(Clone, Debug, PartialEq)]
+struct Corners {
+    /// Corners of each triangle, as positions in `nodes`.
+    triangles: Vec<[usize; 3]>,
+    /// Particle index of each node, ascending.
+    nodes: Vec<usize>,
 }
 
 /// Area and volume of the triangles of `corners` (three points each), m² and m³.
@@ -54,6 +70,7 @@ impl Surface {
             area_stiffness_n_per_m,
             volume_stiffness_n_per_m2,
             corners: (usize::MAX, None),
+            last: (0.0, 0.0, Vec::new(), Vec::new()),
         }
     }
 
@@ -76,7 +93,17 @@ impl Surface {
         if self.corners.0 != ids.len() {
             let found: Vec<[usize; 3]> = self.present(ids).collect();
             let whole = found.len() == self.triangles.len();
-            self.corners = (ids.len(), whole.then_some(found));
+            let corners = whole.then(|| {
+                let mut nodes: Vec<usize> = found.iter().flatten().copied().collect();
+                nodes.sort_unstable();
+                nodes.dedup();
+                let at = |i: usize| nodes.binary_search(&i).expect("a corner is a node");
+                Corners {
+                    triangles: found.iter().map(|t| t.map(at)).collect(),
+                    nodes,
+                }
+            });
+            self.corners = (ids.len(), corners);
         }
     }
 
@@ -102,32 +129,66 @@ impl Surface {
             + 0.5 * self.volume_stiffness_n_per_m2 * dv * dv / self.rest_volume_m3
     }
 
-    /// Adds the constraint forces on the nodes at `pos` (stable ids `ids`) into `force` (N).
+    /// Adds the constraint forces on the nodes at `pos` (stable ids `ids`) into `force` (N), and
+    /// keeps the area, volume and their gradients for the Jacobian and the step limit.
     pub fn add_forces(&mut self, pos: &[DVec3], ids: &[u32], force: &mut [DVec3]) {
         self.refresh_corners(ids);
         // A surface whose node has left the channel no longer encloses anything.
         let Some(corners) = &self.corners.1 else {
             return;
         };
-        let (a, v) = area_and_volume(corners.iter().map(|t| t.map(|i| pos[i])));
-        let ca = -self.area_stiffness_n_per_m * (a - self.rest_area_m2) / self.rest_area_m2;
-        let cv = -self.volume_stiffness_n_per_m2 * (v - self.rest_volume_m3) / self.rest_volume_m3;
-        for t in corners {
-            let [p, q, r] = t.map(|i| pos[i]);
+        let at = |t: &[usize; 3]| t.map(|k| pos[corners.nodes[k]]);
+        let (a, v) = area_and_volume(corners.triangles.iter().map(at));
+        let (grad_a, grad_v) = (&mut self.last.2, &mut self.last.3);
+        for g in [&mut *grad_a, &mut *grad_v] {
+            g.clear();
+            g.resize(corners.nodes.len(), DVec3::ZERO);
+        }
+        for t in &corners.triangles {
+            let [p, q, r] = at(t);
             let twice = (q - p).cross(r - p);
             let n = twice / twice.length();
             // ∂A/∂p = ½ n̂ × (r − q) and cyclically; ∂V/∂p = (q × r)/6 and cyclically.
-            for (i, b, c) in [(t[0], q, r), (t[1], r, p), (t[2], p, q)] {
-                force[i] += ca * 0.5 * n.cross(c - b) + cv * b.cross(c) / 6.0;
+            for (k, b, c) in [(t[0], q, r), (t[1], r, p), (t[2], p, q)] {
+                grad_a[k] += 0.5 * n.cross(c - b);
+                grad_v[k] += b.cross(c) / 6.0;
+            }
+        }
+        self.last.0 = a;
+        self.last.1 = v;
+        let ca = -self.area_stiffness_n_per_m * (a - self.rest_area_m2) / self.rest_area_m2;
+        let cv = -self.volume_stiffness_n_per_m2 * (v - self.rest_volume_m3) / self.rest_volume_m3;
+        for (k, &i) in corners.nodes.iter().enumerate() {
+            force[i] += ca * grad_a[k] + cv * grad_v[k];
+        }
+    }
+
+    /// The stiff part of the Jacobian at the last `add_forces`: −k_A/A₀·∇A∇Aᵀ and
+    /// −k_V/V₀·∇V∇Vᵀ, each constraint that is on as one rank-one term.
+    pub fn add_stiff_part(&self, low_rank: &mut LowRank) {
+        let Some(corners) = &self.corners.1 else {
+            return;
+        };
+        for (k, rest, grad) in [
+            (self.area_stiffness_n_per_m, self.rest_area_m2, &self.last.2),
+            (
+                self.volume_stiffness_n_per_m2,
+                self.rest_volume_m3,
+                &self.last.3,
+            ),
+        ] {
+            if k > 0.0 {
+                let u = corners.nodes.iter().zip(grad).map(|(&i, g)| (i as u32, *g));
+                low_rank.push(k / rest, u);
             }
         }
     }
 }
 
-/// Largest change of the area or the volume in one step, as a fraction of its distance from its
-/// rest value (an explicit restoring force that removes more than this per step overshoots).
-const MAX_STEP_FRACTION: f64 = 0.5;
-/// Changes below this fraction of the rest value never limit a step.
+/// Largest departure of the area or the volume after a step from its linear prediction, as a
+/// fraction of its distance from its rest value.
+const MAX_NONLINEAR_FRACTION: f64 = 0.5;
+/// Departures below this fraction of the rest value never limit a step.
 const FLOOR_FRACTION: f64 = 1e-4;
 
 impl ForceTerm for Surface {
@@ -137,11 +198,13 @@ impl ForceTerm for Surface {
 
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
         self.add_forces(input.pos, input.ids, out.force);
+        self.add_stiff_part(out.low_rank);
     }
 
-    /// The forces are explicit: a step may change the area (volume) by at most half its
-    /// distance from the rest value, or by 1e-4 of the rest value, when its constraint is on.
-    /// Reads the corners `add` looked up in this evaluation.
+    /// The implicit step is linear in the area and the volume: a step may leave them at most
+    /// half their distance from the rest value (or 1e-4 of the rest value) away from the linear
+    /// prediction A + ∇A·Δ (V + ∇V·Δ), when their constraint is on. Reads the corners and
+    /// gradients `add` computed in this evaluation.
     fn step_ratio(
         &self,
         pos: &[DVec3],
@@ -158,21 +221,40 @@ impl ForceTerm for Surface {
         else {
             return 0.0;
         };
-        let (a0, v0) = area_and_volume(corners.iter().map(|t| t.map(|i| pos[i])));
-        let (a1, v1) = area_and_volume(corners.iter().map(|t| t.map(|i| pos[i] + delta[i])));
-        let ratio = |on: bool, before: f64, after: f64, rest: f64| {
+        let moved = |t: &[usize; 3]| t.map(|k| pos[corners.nodes[k]] + delta[corners.nodes[k]]);
+        let (a1, v1) = area_and_volume(corners.triangles.iter().map(moved));
+        let linear = |grad: &[DVec3]| -> f64 {
+            corners
+                .nodes
+                .iter()
+                .zip(grad)
+                .map(|(&i, g)| g.dot(delta[i]))
+                .sum()
+        };
+        let (a0, v0, grad_a, grad_v) = &self.last;
+        let ratio = |on: bool, before: f64, change: f64, after: f64, rest: f64| {
             if !on {
                 return 0.0;
             }
-            let allowed = (MAX_STEP_FRACTION * (before - rest).abs()).max(FLOOR_FRACTION * rest);
-            (after - before).abs() / allowed
+            let allowed =
+                (MAX_NONLINEAR_FRACTION * (before - rest).abs()).max(FLOOR_FRACTION * rest);
+            (after - before - change).abs() / allowed
         };
-        ratio(self.area_stiffness_n_per_m > 0.0, a0, a1, self.rest_area_m2).max(ratio(
+        let area_ratio = ratio(
+            self.area_stiffness_n_per_m > 0.0,
+            *a0,
+            linear(grad_a),
+            a1,
+            self.rest_area_m2,
+        );
+        let volume_ratio = ratio(
             self.volume_stiffness_n_per_m2 > 0.0,
-            v0,
+            *v0,
+            linear(grad_v),
             v1,
             self.rest_volume_m3,
-        ))
+        );
+        area_ratio.max(volume_ratio)
     }
 }
 
@@ -235,6 +317,46 @@ mod tests {
             let torque: DVec3 = pos.iter().zip(&f).map(|(p, x)| p.cross(*x)).sum();
             assert!(net.length() < 1e-9 * scale, "{net}");
             assert!(torque.length() < 1e-9 * scale * 4e-6, "{torque}");
+        }
+    }
+
+    #[test]
+    fn the_stiff_part_is_the_force_derivative_at_rest() {
+        // At the rest shape ΔA = ΔV = 0, so ∂F/∂r is exactly the rank-one Gauss–Newton part.
+        let (mut s, pos, ids) = cell(2e-5, 30.0);
+        let n = pos.len();
+        let mut f = vec![DVec3::ZERO; n];
+        s.add_forces(&pos, &ids, &mut f);
+        let mut low_rank = LowRank::default();
+        s.add_stiff_part(&mut low_rank);
+        assert_eq!(low_rank.terms().count(), 2);
+        let mut jac = crate::dynamics::near::Jacobian::default();
+        jac.reset(n);
+        jac.low_rank = low_rank;
+        // A smooth direction that changes both the area and the volume.
+        let v: Vec<DVec3> = pos
+            .iter()
+            .map(|p| DVec3::new(p.x, 0.3 * p.y, -p.z) * 1e5 + DVec3::new(0.0, 0.0, 0.1))
+            .collect();
+        let mut jv = vec![DVec3::ZERO; n];
+        jac.apply(&v, &mut jv);
+        let h = 1e-9;
+        let force_at = |t: f64, s: &mut Surface| {
+            let p: Vec<DVec3> = pos.iter().zip(&v).map(|(p, d)| *p + t * *d).collect();
+            let mut f = vec![DVec3::ZERO; n];
+            s.add_forces(&p, &ids, &mut f);
+            f
+        };
+        let (up, down) = (force_at(h, &mut s), force_at(-h, &mut s));
+        let scale = jv.iter().map(|x| x.length()).fold(0.0, f64::max);
+        assert!(scale > 0.0);
+        for i in 0..n {
+            let fd = (up[i] - down[i]) / (2.0 * h);
+            assert!(
+                (fd - jv[i]).length() < 1e-6 * scale,
+                "node {i}: J·v {} vs finite difference {fd}",
+                jv[i]
+            );
         }
     }
 
