@@ -434,6 +434,11 @@ pub struct StretchArgs {
     /// first cell's, else 0 = none].
     #[arg(long, value_name = "N_PER_M2", allow_hyphen_values = true)]
     pub volume_stiffness: Option<f64>,
+    /// Bending stiffness k_b of each mesh edge, J: E = k_b·(φ − φ0)²/2 with φ the dihedral angle
+    /// [default: the scenario's first cell's, else 0 = none; a red cell's κ ≈ 2e-19 J gives
+    /// k_b = 2κ/√3 ≈ 2.3e-19 J].
+    #[arg(long, value_name = "J", allow_hyphen_values = true)]
+    pub bending_stiffness: Option<f64>,
     /// A force is relaxed when the largest node speed is below this, m/s.
     #[arg(
         long,

@@ -28,7 +28,12 @@ fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, CellLaw)> {
     let spacing = a.spacing.unwrap_or(cell.spacing_m);
     let area = a.area_stiffness.unwrap_or(cell.area_stiffness_n_per_m);
     let volume = a.volume_stiffness.unwrap_or(cell.volume_stiffness_n_per_m2);
-    for (flag, v) in [("--area-stiffness", area), ("--volume-stiffness", volume)] {
+    let bending = a.bending_stiffness.unwrap_or(cell.bending_stiffness_j);
+    for (flag, v) in [
+        ("--area-stiffness", area),
+        ("--volume-stiffness", volume),
+        ("--bending-stiffness", bending),
+    ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(bad(format!("{flag} must be a finite number >= 0, got {v}")));
         }
@@ -56,6 +61,7 @@ fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, CellLaw)> {
         spacing_m: spacing,
         area_stiffness_n_per_m: area,
         volume_stiffness_n_per_m2: volume,
+        bending_stiffness_j: bending,
         tolerance_m_per_s: a.tolerance_m_per_s,
         ..base
     };
@@ -132,6 +138,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
             "k1_N_per_m": model.k1_n_per_m,
             "area_stiffness_N_per_m": model.area_stiffness_n_per_m,
             "volume_stiffness_N_per_m2": model.volume_stiffness_n_per_m2,
+            "bending_stiffness_J": model.bending_stiffness_j,
             "spacing_m": model.spacing_m,
             "patch_radius_m": model.patch_radius_m,
             "tolerance_m_per_s": model.tolerance_m_per_s,

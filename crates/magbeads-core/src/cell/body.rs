@@ -48,7 +48,8 @@ pub struct CellBody {
     pub species: Species,
     /// Its bonds, between node indices 0..nodes.len().
     pub bonds: Vec<Bond>,
-    /// Its global area and volume constraints (triangles by node index), if any.
+    /// Its membrane terms: global area and volume constraints and bending (triangles by node
+    /// index), if any is on.
     pub surface: Option<Surface>,
     /// Resting volume of the mesh, m³.
     pub volume_m3: f64,
@@ -92,6 +93,7 @@ impl CellBody {
         let model = StretchModel {
             area_stiffness_n_per_m: spec.area_stiffness_n_per_m,
             volume_stiffness_n_per_m2: spec.volume_stiffness_n_per_m2,
+            bending_stiffness_j: spec.bending_stiffness_j,
             ..model_of(spec.law, spec.ks_scale, spec.k1_n_per_m, spec.spacing_m)
         };
         let mesh = Mesh::evans_fung(&shape, spec.spacing_m);

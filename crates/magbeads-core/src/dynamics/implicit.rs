@@ -342,7 +342,10 @@ mod tests {
         // still solve the system, and agree.
         jac.low_rank.push(
             40.0,
-            [(0, DVec3::new(1.0, 0.0, 0.5)), (2, DVec3::new(-1.0, 0.2, 0.0))],
+            [
+                (0, DVec3::new(1.0, 0.0, 0.5)),
+                (2, DVec3::new(-1.0, 0.2, 0.0)),
+            ],
         );
         let c = vec![0.1, 0.02, 0.5];
         solve(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();

@@ -33,6 +33,9 @@ pub struct CellSpec {
     /// Global volume constraint k_V, N/m² (0: none): E = k_V·(V − V0)²/(2·V0).
     #[serde(rename = "volume_stiffness_N_per_m2")]
     pub volume_stiffness_n_per_m2: f64,
+    /// Bending stiffness k_b of each hinge of the mesh, J (0: none): E = k_b·(φ − φ0)²/2.
+    #[serde(rename = "bending_stiffness_J")]
+    pub bending_stiffness_j: f64,
 }
 
 impl Default for CellSpec {
@@ -48,6 +51,7 @@ impl Default for CellSpec {
             node_stiffness_n_per_m: 0.05,
             area_stiffness_n_per_m: 0.0,
             volume_stiffness_n_per_m2: 0.0,
+            bending_stiffness_j: 0.0,
         }
     }
 }

@@ -403,6 +403,7 @@ impl Scenario {
                 &key("volume_stiffness_N_per_m2"),
                 c.volume_stiffness_n_per_m2,
             )?;
+            non_negative(&key("bending_stiffness_J"), c.bending_stiffness_j)?;
             if !(lo..=hi).contains(&c.spacing_m) {
                 return fail(
                     key("spacing_m"),

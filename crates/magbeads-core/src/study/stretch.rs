@@ -35,6 +35,8 @@ pub struct StretchModel {
     pub area_stiffness_n_per_m: f64,
     /// Global volume constraint k_V, N/m² (0: none).
     pub volume_stiffness_n_per_m2: f64,
+    /// Bending stiffness k_b of each mesh edge, J (0: none).
+    pub bending_stiffness_j: f64,
     /// Radius of the patch of nodes each bead holds, m (the 2 µm beads of the experiment).
     pub patch_radius_m: f64,
     /// Viscosity of the fluid, Pa·s (sets the time scale of the relaxation, not its end state).
@@ -54,6 +56,7 @@ impl Default for StretchModel {
             k1_n_per_m: 0.0,
             area_stiffness_n_per_m: 0.0,
             volume_stiffness_n_per_m2: 0.0,
+            bending_stiffness_j: 0.0,
             patch_radius_m: 1e-6,
             viscosity_pa_s: 1e-3,
             tolerance_m_per_s: 1e-7,
@@ -198,10 +201,17 @@ fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
     sim
 }
 
-/// The global area and volume constraints of the model on `mesh`, for nodes of stable ids
-/// `first`…; `None` when both stiffnesses are zero.
+/// The membrane terms of the model on `mesh` (global area and volume constraints, bending), for
+/// nodes of stable ids `first`…; `None` when every one of their stiffnesses is zero.
 pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surface> {
-    (model.area_stiffness_n_per_m > 0.0 || model.volume_stiffness_n_per_m2 > 0.0).then(|| {
+    let on = [
+        model.area_stiffness_n_per_m,
+        model.volume_stiffness_n_per_m2,
+        model.bending_stiffness_j,
+    ]
+    .iter()
+    .any(|k| *k > 0.0);
+    on.then(|| {
         Surface::new(
             mesh.triangles.clone(),
             mesh.area(),
@@ -209,6 +219,7 @@ pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surfa
             model.area_stiffness_n_per_m,
             model.volume_stiffness_n_per_m2,
         )
+        .with_bending(model.bending_stiffness_j, &mesh.nodes)
         .shifted(first)
     })
 }
@@ -346,8 +357,8 @@ mod tests {
 
     #[test]
     fn a_volume_constraint_relaxes_and_holds_the_cell_wider() {
-        // The explicit global force relaxes under its own step limit, and a cell that may not
-        // lose volume narrows less under the same pull.
+        // The global force relaxes, and a cell that may not lose volume narrows less under the
+        // same pull.
         let base = StretchModel {
             spacing_m: 1e-6,
             ..StretchModel::default()
@@ -359,12 +370,42 @@ mod tests {
         let free = stretch(&base, &[0.0, 20e-12], |_| {}).unwrap();
         let kept = stretch(&held, &[0.0, 20e-12], |_| {}).unwrap();
         assert!(kept[1].speed_m_per_s < held.tolerance_m_per_s);
+        // Implicit in its stiff direction, the constraint relaxes in as few steps as the free
+        // cell (879 steps when it was explicit).
+        println!("steps: free {}, held {}", free[1].steps, kept[1].steps);
+        assert!(kept[1].steps <= 2 * free[1].steps.max(50), "{:?}", kept[1]);
         assert!(
             kept[1].transverse_m > free[1].transverse_m + 0.1e-6,
             "{:?} vs {:?}",
             kept[1],
             free[1]
         );
+    }
+
+    #[test]
+    fn bending_keeps_the_stretched_cell_from_folding() {
+        // Without bending the springs' zero stiffness at rest lets the pulled disc fold across
+        // the force; a membrane of bending stiffness κ ≈ 2e-19 J stays open.
+        // (At 0.5 µm spacing: on the 1 µm mesh the disc does not fold without bending.)
+        let base = StretchModel::default();
+        let stiff = StretchModel {
+            bending_stiffness_j: 2.3e-19,
+            ..base.clone()
+        };
+        let forces = [0.0, 100e-12, 200e-12];
+        let folded = stretch(&base, &forces, |_| {}).unwrap();
+        let open = stretch(&stiff, &forces, |_| {}).unwrap();
+        println!(
+            "without bending {:?}\nwith bending {:?}",
+            folded[2], open[2]
+        );
+        assert!(open
+            .iter()
+            .all(|p| p.speed_m_per_s < stiff.tolerance_m_per_s));
+        assert!(open[2].transverse_m > folded[2].transverse_m + 1e-6);
+        for w in open.windows(2) {
+            assert!(w[1].axial_m > w[0].axial_m && w[1].transverse_m < w[0].transverse_m);
+        }
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! the Jacobian in pair order after the last term. A new term is one more type and one more
 //! entry in the list; no other term changes.
 
+mod bending;
 mod bonds;
 mod contacts;
 mod dipolar;
@@ -16,6 +17,7 @@ mod surface;
 mod walls;
 mod weight;
 
+pub use bending::Hinge;
 pub use bonds::{Bond, Bonds};
 pub use contacts::Contacts;
 pub use dipolar::{Dipolar, DipolarStiffness};

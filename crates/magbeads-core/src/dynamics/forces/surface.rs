@@ -1,5 +1,6 @@
-//! Global area and volume constraints of a closed triangulated surface (a blood cell), as in the
-//! OIF model of ESPResSo: E = k_A·(A − A₀)²/(2A₀) + k_V·(V − V₀)²/(2V₀), with A the surface area
+//! The membrane terms of a closed triangulated surface (a blood cell), as in the OIF model of
+//! ESPResSo: global area and volume constraints, E = k_A·(A − A₀)²/(2A₀) + k_V·(V − V₀)²/(2V₀),
+//! and bending, Σ k_b·(φ − φ₀)²/2 over the hinges (`bending`), with A the surface area
 //! and V the enclosed volume of the triangles, A₀ and V₀ their values at rest. The force on a node
 //! is −∂E/∂r: −k_A·(A − A₀)/A₀·∂A/∂r − k_V·(V − V₀)/V₀·∂V/∂r, where a triangle (a, b, c) of unit
 //! normal n̂ contributes ∂A/∂r_a = ½ n̂ × (r_c − r_b) (half the cross product with the opposite
@@ -7,8 +8,10 @@
 //! part, the Gauss–Newton term −k_A/A₀·∇A∇Aᵀ − k_V/V₀·∇V∇Vᵀ of the Jacobian, enters the implicit
 //! step as two dense rank-one terms; the rest (ΔA·∇²A/A₀, ΔV·∇²V/V₀, small near the rest values)
 //! is explicit, and a step whose area or volume strays from the linear prediction by more than
-//! half its distance from the rest value is rejected.
+//! half its distance from the rest value is rejected. Each hinge's stiff part −k_b·∇φ∇φᵀ is one
+//! more rank-one term, of its four corners.
 
+use super::bending::{dihedral, hinges, wrapped, Hinge};
 use super::{ForceInput, ForceOutput, ForceTerm};
 use crate::dynamics::near::LowRank;
 use glam::DVec3;
@@ -26,12 +29,19 @@ pub struct Surface {
     pub area_stiffness_n_per_m: f64,
     /// Volume stiffness k_V, N/m² (0: no volume constraint).
     pub volume_stiffness_n_per_m2: f64,
+    /// Bending stiffness k_b of each hinge, J (0: no bending).
+    pub bending_stiffness_j: f64,
+    /// The hinges (empty without bending).
+    pub hinges: Vec<Hinge>,
     /// The triangles' corners as particle indices, for the particle count they were looked up
     /// at (`None`: a node has left the channel); refreshed by `add` when the count changes.
     corners: (usize, Option<Corners>),
     /// Area (m²) and volume (m³) at the last evaluation, and their gradients ∂A/∂r (m) and
     /// ∂V/∂r (m²) per node of `Corners::nodes`.
     last: (f64, f64, Vec<DVec3>, Vec<DVec3>),
+    /// Gradient ∂φ/∂r (rad/m) of each hinge's corners at the last evaluation (zero for a
+    /// degenerate one).
+    hinge_gradients: Vec<[DVec3; 4]>,
 }
 
 /// The surface's triangles and nodes as particle indices.
@@ -39,6 +49,8 @@ pub struct Surface {
 struct Corners {
     /// Corners of each triangle, as positions in `nodes`.
     triangles: Vec<[usize; 3]>,
+    /// Corners of each hinge, as particle indices.
+    hinges: Vec<[usize; 4]>,
     /// Particle index of each node, ascending.
     nodes: Vec<usize>,
 }
@@ -69,14 +81,30 @@ impl Surface {
             rest_volume_m3,
             area_stiffness_n_per_m,
             volume_stiffness_n_per_m2,
+            bending_stiffness_j: 0.0,
+            hinges: Vec::new(),
             corners: (usize::MAX, None),
             last: (0.0, 0.0, Vec::new(), Vec::new()),
+            hinge_gradients: Vec::new(),
         }
+    }
+
+    /// The same surface with bending of stiffness `k_b` (J) per hinge, the rest angles those of
+    /// the nodes at `rest` (m, indexed by id); no hinges for `k_b` = 0.
+    pub fn with_bending(mut self, k_b: f64, rest: &[DVec3]) -> Surface {
+        self.bending_stiffness_j = k_b;
+        self.hinges = if k_b > 0.0 {
+            hinges(&self.triangles, rest)
+        } else {
+            Vec::new()
+        };
+        self.corners = (usize::MAX, None);
+        self
     }
 
     /// The same constraints with every id shifted by `first`.
     pub fn shifted(&self, first: u32) -> Surface {
-        Surface::new(
+        let moved = Surface::new(
             self.triangles
                 .iter()
                 .map(|t| t.map(|i| i + first))
@@ -85,7 +113,19 @@ impl Surface {
             self.rest_volume_m3,
             self.area_stiffness_n_per_m,
             self.volume_stiffness_n_per_m2,
-        )
+        );
+        Surface {
+            bending_stiffness_j: self.bending_stiffness_j,
+            hinges: self
+                .hinges
+                .iter()
+                .map(|h| Hinge {
+                    corners: h.corners.map(|i| i + first),
+                    ..*h
+                })
+                .collect(),
+            ..moved
+        }
     }
 
     /// Looks the corners up again if the particle count changed since the last time.
@@ -98,8 +138,10 @@ impl Surface {
                 nodes.sort_unstable();
                 nodes.dedup();
                 let at = |i: usize| nodes.binary_search(&i).expect("a corner is a node");
+                let index = |id: u32| ids.binary_search(&id).expect("a hinge corner is a node");
                 Corners {
                     triangles: found.iter().map(|t| t.map(at)).collect(),
+                    hinges: self.hinges.iter().map(|h| h.corners.map(index)).collect(),
                     nodes,
                 }
             });
@@ -125,8 +167,24 @@ impl Surface {
     pub fn energy(&self, pos: &[DVec3], ids: &[u32]) -> f64 {
         let (a, v) = self.measure(pos, ids);
         let (da, dv) = (a - self.rest_area_m2, v - self.rest_volume_m3);
+        let bending: f64 = self
+            .hinges
+            .iter()
+            .filter_map(|h| {
+                let at = |id: u32| ids.binary_search(&id).ok().map(|i| pos[i]);
+                let corners = [
+                    at(h.corners[0])?,
+                    at(h.corners[1])?,
+                    at(h.corners[2])?,
+                    at(h.corners[3])?,
+                ];
+                let (phi, _) = dihedral(corners)?;
+                Some(0.5 * self.bending_stiffness_j * wrapped(phi - h.rest_rad).powi(2))
+            })
+            .sum();
         0.5 * self.area_stiffness_n_per_m * da * da / self.rest_area_m2
             + 0.5 * self.volume_stiffness_n_per_m2 * dv * dv / self.rest_volume_m3
+            + bending
     }
 
     /// Adds the constraint forces on the nodes at `pos` (stable ids `ids`) into `force` (N), and
@@ -161,10 +219,23 @@ impl Surface {
         for (k, &i) in corners.nodes.iter().enumerate() {
             force[i] += ca * grad_a[k] + cv * grad_v[k];
         }
+        self.hinge_gradients.clear();
+        for (h, c) in self.hinges.iter().zip(&corners.hinges) {
+            let Some((phi, grad)) = dihedral(c.map(|i| pos[i])) else {
+                self.hinge_gradients.push([DVec3::ZERO; 4]);
+                continue;
+            };
+            let torque = -self.bending_stiffness_j * wrapped(phi - h.rest_rad);
+            for (&i, g) in c.iter().zip(&grad) {
+                force[i] += torque * *g;
+            }
+            self.hinge_gradients.push(grad);
+        }
     }
 
     /// The stiff part of the Jacobian at the last `add_forces`: −k_A/A₀·∇A∇Aᵀ and
-    /// −k_V/V₀·∇V∇Vᵀ, each constraint that is on as one rank-one term.
+    /// −k_V/V₀·∇V∇Vᵀ, each constraint that is on as one rank-one term, and −k_b·∇φ∇φᵀ of each
+    /// hinge.
     pub fn add_stiff_part(&self, low_rank: &mut LowRank) {
         let Some(corners) = &self.corners.1 else {
             return;
@@ -181,6 +252,10 @@ impl Surface {
                 let u = corners.nodes.iter().zip(grad).map(|(&i, g)| (i as u32, *g));
                 low_rank.push(k / rest, u);
             }
+        }
+        for (c, grad) in corners.hinges.iter().zip(&self.hinge_gradients) {
+            let u = c.iter().zip(grad).map(|(&i, g)| (i as u32, *g));
+            low_rank.push(self.bending_stiffness_j, u);
         }
     }
 }
@@ -263,10 +338,11 @@ mod tests {
     use super::*;
     use crate::cell::{EvansFung, Mesh};
 
-    fn cell(k_a: f64, k_v: f64) -> (Surface, Vec<DVec3>, Vec<u32>) {
+    fn cell(k_a: f64, k_v: f64, k_b: f64) -> (Surface, Vec<DVec3>, Vec<u32>) {
         let mesh = Mesh::evans_fung(&EvansFung::default(), 1e-6);
         let ids: Vec<u32> = (0..mesh.nodes.len() as u32).collect();
-        let s = Surface::new(mesh.triangles.clone(), mesh.area(), mesh.volume(), k_a, k_v);
+        let s = Surface::new(mesh.triangles.clone(), mesh.area(), mesh.volume(), k_a, k_v)
+            .with_bending(k_b, &mesh.nodes);
         (s, mesh.nodes, ids)
     }
 
@@ -280,7 +356,7 @@ mod tests {
 
     #[test]
     fn the_rest_shape_feels_no_force_and_measures_its_mesh() {
-        let (mut s, pos, ids) = cell(1e-5, 10.0);
+        let (mut s, pos, ids) = cell(1e-5, 10.0, 2e-19);
         let (a, v) = s.measure(&pos, &ids);
         assert_eq!((a, v), (s.rest_area_m2, s.rest_volume_m3));
         let mut f = vec![DVec3::ZERO; pos.len()];
@@ -290,8 +366,13 @@ mod tests {
 
     #[test]
     fn forces_are_minus_the_energy_gradient_and_sum_to_no_force_or_torque() {
-        for (k_a, k_v) in [(1e-5, 0.0), (0.0, 50.0), (2e-5, 30.0)] {
-            let (mut s, rest, ids) = cell(k_a, k_v);
+        for (k_a, k_v, k_b) in [
+            (1e-5, 0.0, 0.0),
+            (0.0, 50.0, 0.0),
+            (0.0, 0.0, 2e-19),
+            (2e-5, 30.0, 2e-19),
+        ] {
+            let (mut s, rest, ids) = cell(k_a, k_v, k_b);
             let pos = deformed(&rest);
             let mut f = vec![DVec3::ZERO; pos.len()];
             s.add_forces(&pos, &ids, &mut f);
@@ -323,13 +404,14 @@ mod tests {
     #[test]
     fn the_stiff_part_is_the_force_derivative_at_rest() {
         // At the rest shape ΔA = ΔV = 0, so ∂F/∂r is exactly the rank-one Gauss–Newton part.
-        let (mut s, pos, ids) = cell(2e-5, 30.0);
+        let (mut s, pos, ids) = cell(2e-5, 30.0, 1e-16);
         let n = pos.len();
         let mut f = vec![DVec3::ZERO; n];
         s.add_forces(&pos, &ids, &mut f);
         let mut low_rank = LowRank::default();
         s.add_stiff_part(&mut low_rank);
-        assert_eq!(low_rank.terms().count(), 2);
+        assert_eq!(low_rank.terms().count(), 2 + s.hinges.len());
+        assert!(!s.hinges.is_empty());
         let mut jac = crate::dynamics::near::Jacobian::default();
         jac.reset(n);
         jac.low_rank = low_rank;
@@ -362,7 +444,7 @@ mod tests {
 
     #[test]
     fn a_squeezed_cell_is_pushed_back_towards_its_volume() {
-        let (mut s, rest, ids) = cell(0.0, 50.0);
+        let (mut s, rest, ids) = cell(0.0, 50.0, 0.0);
         let pos: Vec<DVec3> = rest
             .iter()
             .map(|p| DVec3::new(p.x, p.y, 0.5 * p.z))
