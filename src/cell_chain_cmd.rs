@@ -1,12 +1,13 @@
 //! `magbeads cell-on-chain`: a red blood cell carried by the flow onto a chain of beads; the
 //! force of the cell on each chain bead over time, against the drag and the gradient force.
 
-use crate::cli::{CellChainArgs, CellLaw, ChainMode, DragModel, Format};
+use crate::cell_model::{cell_spec, law_name};
+use crate::cli::{CellChainArgs, ChainMode, DragModel, Format};
 use crate::input::{bad, load_scenario, parse_point};
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
-use magbeads_core::cell::body::CellDrag;
+use magbeads_core::cell::body::{model_of_spec, CellDrag};
 use magbeads_core::study::cell_chain::{
     self, CellChainError, CellChainSetup, CellSample, ChainHold,
 };
@@ -58,7 +59,11 @@ fn per_ms(samples: &[CellSample]) -> Vec<Bin<'_>> {
 /// Runs the subcommand.
 pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
     let s = load_scenario(&a.scenario)?;
-    let normal = DVec3::from_array(parse_point(&a.normal, "--normal")?);
+    let spec = cell_spec(&a.cell, &s)?;
+    let normal = match &a.normal {
+        Some(text) => DVec3::from_array(parse_point(text, "--normal")?),
+        None => DVec3::from_array(spec.normal),
+    };
     if (normal.length() - 1.0).abs() > 1e-6 {
         return Err(bad(format!(
             "--normal: must be a unit vector, got length {}",
@@ -72,37 +77,20 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
             Err(bad(format!("{name}: must be a finite number > 0, got {v}")))
         }
     };
-    positive("--ks-scale", a.ks_scale)?;
-    positive("--spacing", a.spacing)?;
+    let node_stiffness = a.node_stiffness.unwrap_or(spec.node_stiffness_n_per_m);
+    positive("--node-stiffness", node_stiffness)?;
     positive("--duration-s", a.duration_s)?;
     positive("--sample-interval-s", a.sample_interval_s)?;
     positive("--upstream-m", a.upstream_m)?;
-    if a.law == CellLaw::LinearQuadratic {
-        positive("--k1", a.k1)?;
-    }
-    if !(0.2e-6..=2e-6).contains(&a.spacing) {
-        return Err(bad(format!(
-            "--spacing: must be in [0.2e-6, 2e-6] m, got {}",
-            a.spacing
-        )));
-    }
     if a.duration_s > 10.0 || a.duration_s / a.sample_interval_s > 1e6 {
         return Err(bad("--duration-s: at most 10 s and 1e6 samples"));
     }
     if !a.offset_x_m.is_finite() || a.offset_x_m.abs() > 0.5 * s.channel.width_m {
         return Err(bad("--offset-x-m: must lie inside the channel width"));
     }
-    let base = StretchModel::default();
     let model = StretchModel {
-        spacing_m: a.spacing,
-        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * a.ks_scale),
-        k1_n_per_m: if a.law == CellLaw::LinearQuadratic {
-            a.k1
-        } else {
-            0.0
-        },
         viscosity_pa_s: s.fluid.viscosity_pa_s,
-        ..base
+        ..model_of_spec(&spec)
     };
     let setup = CellChainSetup {
         model,
@@ -111,9 +99,11 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
             ChainMode::Free => ChainHold::Free,
         },
         drag: match a.drag {
-            DragModel::Spheroid => CellDrag::Spheroid,
-            DragModel::PerNode => CellDrag::PerNode,
+            Some(DragModel::Spheroid) => CellDrag::Spheroid,
+            Some(DragModel::PerNode) => CellDrag::PerNode,
+            None => spec.drag,
         },
+        node_stiffness_n_per_m: node_stiffness,
         upstream_m: a.upstream_m,
         offset_x_m: a.offset_x_m,
         normal,
@@ -219,8 +209,18 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "seed": s.seed,
         "chain": format!("{:?}", a.chain).to_lowercase(),
-        "drag": match a.drag { DragModel::Spheroid => "spheroid", DragModel::PerNode => "per-node" },
-        "law": match a.law { CellLaw::Paper => "paper", CellLaw::LinearQuadratic => "linear-quadratic" },
+        "drag": match setup.drag { CellDrag::Spheroid => "spheroid", CellDrag::PerNode => "per-node" },
+        "law": law_name(spec.law),
+        "constants": {
+            "ks_N_per_m2": setup.model.ks_n_per_m2,
+            "k1_N_per_m": setup.model.k1_n_per_m,
+            "area_stiffness_N_per_m": setup.model.area_stiffness_n_per_m,
+            "volume_stiffness_N_per_m2": setup.model.volume_stiffness_n_per_m2,
+            "bending_stiffness_J": setup.model.bending_stiffness_j,
+            "spacing_m": setup.model.spacing_m,
+            "node_stiffness_N_per_m": setup.node_stiffness_n_per_m,
+            "normal": setup.normal.to_array(),
+        },
         "chain_y_m": r.chain_y_m,
         "bead_drag_N": r.bead_drag_n,
         "peak_gradient_force_N": r.peak_gradient_n,
@@ -325,7 +325,7 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
                 "chain of {beads} beads at y = {:.4} mm ({:?}); cell drag {:?}: {:.3e} N·s/m per node, {:.3e} N·s/m in all",
                 r.chain_y_m * 1e3,
                 a.chain,
-                a.drag,
+                setup.drag,
                 r.node_friction_n_s_per_m,
                 cell_friction
             );

@@ -289,30 +289,28 @@ pub struct CellChainArgs {
     /// How the chain is held.
     #[arg(long, value_enum, default_value = "fixed")]
     pub chain: ChainMode,
-    /// Drag of the cell's nodes.
-    #[arg(long, value_enum, default_value = "spheroid")]
-    pub drag: DragModel,
-    /// Spring law of the cell.
-    #[arg(long, value_enum, default_value = "paper")]
-    pub law: CellLaw,
-    /// Factor on the paper's zone constants k_s.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    pub ks_scale: f64,
-    /// Linear constant k1 of linear-quadratic, N/m.
-    #[arg(long, default_value_t = 5.8e-6, allow_hyphen_values = true)]
-    pub k1: f64,
-    /// Node spacing of the mesh, m.
-    #[arg(long, default_value_t = 0.5e-6, allow_hyphen_values = true)]
-    pub spacing: f64,
+    /// The cell model of the first `[[cells]]` entry of the scenario (its constants, drag, node
+    /// stiffness and normal; not its centre: the study places the cell), unless the cell
+    /// options say otherwise.
+    #[command(flatten)]
+    pub cell: CellModelArgs,
+    /// Drag of the cell's nodes [default: the scenario's first cell's, else spheroid].
+    #[arg(long, value_enum)]
+    pub drag: Option<DragModel>,
+    /// Contact stiffness of the cell's nodes, N/m [default: the scenario's first cell's, else
+    /// 0.05].
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub node_stiffness: Option<f64>,
     /// Release distance of the cell's centre upstream of the chain, m.
     #[arg(long, default_value_t = 20e-6, allow_hyphen_values = true)]
     pub upstream_m: f64,
     /// Offset of the cell's centre across the channel, m (0: head-on).
     #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
     pub offset_x_m: f64,
-    /// Unit normal of the disc plane, X,Y,Z (default along the flow).
-    #[arg(long, default_value = "0,1,0", allow_hyphen_values = true)]
-    pub normal: String,
+    /// Unit normal of the disc plane, X,Y,Z [default: the scenario's first cell's, else 0,1,0:
+    /// along the flow].
+    #[arg(long, allow_hyphen_values = true)]
+    pub normal: Option<String>,
     /// Simulated time, s (ends earlier once the cell has passed).
     #[arg(long, default_value_t = 0.3, allow_hyphen_values = true)]
     pub duration_s: f64,
@@ -397,21 +395,10 @@ pub enum CellLaw {
     LinearQuadratic,
 }
 
-/// Options of `magbeads stretch`.
-#[derive(Args, Debug)]
-pub struct StretchArgs {
-    /// Forces per patch in newtons: a list `0,20e-12` or a range `START:STOP:STEP` (inclusive).
-    #[arg(
-        long,
-        value_name = "LIST|START:STOP:STEP",
-        default_value = "0:200e-12:10e-12",
-        allow_hyphen_values = true
-    )]
-    pub forces: String,
-    /// The cell model of the first `[[cells]]` entry of this scenario (law, ks_scale,
-    /// k1_N_per_m, spacing_m), unless the options below say otherwise.
-    #[command(flatten)]
-    pub scenario: ScenarioArgs,
+/// The cell model's options of `stretch` and `cell-on-chain`: each overrides the constant of
+/// the scenario's first `[[cells]]` entry (or of the default cell).
+#[derive(Args, Debug, Default)]
+pub struct CellModelArgs {
     /// Spring law [default: the scenario's first cell's, else paper].
     #[arg(long, value_enum)]
     pub law: Option<CellLaw>,
@@ -439,6 +426,25 @@ pub struct StretchArgs {
     /// k_b = 2κ/√3 ≈ 2.3e-19 J].
     #[arg(long, value_name = "J", allow_hyphen_values = true)]
     pub bending_stiffness: Option<f64>,
+}
+
+/// Options of `magbeads stretch`.
+#[derive(Args, Debug)]
+pub struct StretchArgs {
+    /// Forces per patch in newtons: a list `0,20e-12` or a range `START:STOP:STEP` (inclusive).
+    #[arg(
+        long,
+        value_name = "LIST|START:STOP:STEP",
+        default_value = "0:200e-12:10e-12",
+        allow_hyphen_values = true
+    )]
+    pub forces: String,
+    /// The cell model of the first `[[cells]]` entry of this scenario, unless the cell options
+    /// say otherwise.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub cell: CellModelArgs,
     /// A force is relaxed when the largest node speed is below this, m/s.
     #[arg(
         long,

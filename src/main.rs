@@ -3,6 +3,7 @@
 mod bench_cmd;
 mod bench_generate;
 mod cell_chain_cmd;
+mod cell_model;
 mod cli;
 mod design_cmd;
 mod equilibrium_cmd;

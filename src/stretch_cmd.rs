@@ -1,10 +1,12 @@
 //! `magbeads stretch`: the optical-tweezers stretch test of the cell model, its table, CSV,
 //! JSON, and a plot against the measured data of Mills et al. (2004).
 
-use crate::cli::{CellLaw, Format, StretchArgs};
+use crate::cell_model::{cell_spec, law_name};
+use crate::cli::{Format, StretchArgs};
 use crate::input::{bad, load_scenario, parse_range_or_list};
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
+use magbeads_core::cell::body::model_of_spec;
 use magbeads_core::cell::mills::{interpolate, mills2004, MeasuredPoint};
 use magbeads_core::study::stretch::{shear_modulus, stretch, StretchModel, StretchPoint};
 use serde_json::json;
@@ -14,58 +16,18 @@ const LINEAR_REGIME_N: f64 = 40e-12;
 /// Most forces of one curve.
 const MAX_FORCES: usize = 1000;
 
-/// The cell model of the options: each constant from its option, else from the scenario's first
-/// `[[cells]]` entry, else the default cell's; and its law.
-fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, CellLaw)> {
-    let scenario = load_scenario(&a.scenario)?;
-    let cell = scenario.cells.first().cloned().unwrap_or_default();
-    let law = a.law.unwrap_or(match cell.law {
-        magbeads_core::cell::body::CellLaw::Paper => CellLaw::Paper,
-        magbeads_core::cell::body::CellLaw::LinearQuadratic => CellLaw::LinearQuadratic,
-    });
-    let ks_scale = a.ks_scale.unwrap_or(cell.ks_scale);
-    let k1 = a.k1.unwrap_or(cell.k1_n_per_m);
-    let spacing = a.spacing.unwrap_or(cell.spacing_m);
-    let area = a.area_stiffness.unwrap_or(cell.area_stiffness_n_per_m);
-    let volume = a.volume_stiffness.unwrap_or(cell.volume_stiffness_n_per_m2);
-    let bending = a.bending_stiffness.unwrap_or(cell.bending_stiffness_j);
-    for (flag, v) in [
-        ("--area-stiffness", area),
-        ("--volume-stiffness", volume),
-        ("--bending-stiffness", bending),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(bad(format!("{flag} must be a finite number >= 0, got {v}")));
-        }
-    }
-    if !(ks_scale.is_finite() && ks_scale > 0.0) {
-        return Err(bad(format!(
-            "--ks-scale must be a finite number > 0, got {ks_scale}"
-        )));
-    }
-    if law == CellLaw::LinearQuadratic && !(k1.is_finite() && k1 > 0.0) {
-        return Err(bad(format!("--k1 must be a finite number > 0, got {k1}")));
-    }
-    if !(0.2e-6..=2e-6).contains(&spacing) {
-        return Err(bad(format!(
-            "--spacing must lie in [2e-7, 2e-6] m (about 50 to 4000 nodes), got {spacing}"
-        )));
-    }
+/// The cell model of the options (`cell_model::cell_spec`) with the test's tolerance, and the
+/// name of its law.
+fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, &'static str)> {
+    let spec = cell_spec(&a.cell, &load_scenario(&a.scenario)?)?;
     if !(a.tolerance_m_per_s.is_finite() && a.tolerance_m_per_s > 0.0) {
         return Err(bad("--tolerance-m-per-s must be a finite number > 0"));
     }
-    let base = StretchModel::default();
     let model = StretchModel {
-        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * ks_scale),
-        k1_n_per_m: if law == CellLaw::Paper { 0.0 } else { k1 },
-        spacing_m: spacing,
-        area_stiffness_n_per_m: area,
-        volume_stiffness_n_per_m2: volume,
-        bending_stiffness_j: bending,
         tolerance_m_per_s: a.tolerance_m_per_s,
-        ..base
+        ..model_of_spec(&spec)
     };
-    Ok((model, law))
+    Ok((model, law_name(spec.law)))
 }
 
 /// Root-mean-square distance (m) of the model's diameters from the measured ones, over the
@@ -91,7 +53,7 @@ fn residual(points: &[StretchPoint], data: &[MeasuredPoint]) -> (Option<f64>, us
 
 /// Runs the subcommand.
 pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
-    let (model, law_used) = model_of(a)?;
+    let (model, law) = model_of(a)?;
     let mut forces = parse_range_or_list(&a.forces, "--forces")?;
     if forces.len() > MAX_FORCES {
         return Err(bad(format!("--forces: more than {MAX_FORCES} forces")));
@@ -127,10 +89,6 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     };
     let mu = shear_modulus(&points, LINEAR_REGIME_N);
     let (res, used) = residual(&points, &data);
-    let law = match law_used {
-        CellLaw::Paper => "paper",
-        CellLaw::LinearQuadratic => "linear-quadratic",
-    };
     let summary = json!({
         "law": law,
         "constants": {

@@ -67,3 +67,48 @@ fn a_short_cell_on_chain_run_writes_every_output() {
     assert!(frame.contains("NumberOfPoints=\"566\""));
     assert!(frame.contains(" 3 "), "line cells");
 }
+
+#[test]
+fn cell_on_chain_takes_the_cell_of_the_scenario_and_options_override_it() {
+    let d = tempfile::tempdir().unwrap();
+    let chip = d.path().join("chip.toml");
+    std::fs::write(
+        &chip,
+        "[[cells]]\nlaw = \"linear-quadratic\"\nks_scale = 2.0\nk1_N_per_m = 3e-6\nspacing_m = 1e-6\n\
+         drag = \"per-node\"\nnode_stiffness_N_per_m = 0.02\nbending_stiffness_J = 2.3e-19\n\
+         volume_stiffness_N_per_m2 = 50.0\n",
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(["cell-on-chain", "--scenario"])
+        .arg(&chip)
+        .args([
+            "--ks-scale",
+            "0.5",
+            "--duration-s",
+            "0.002",
+            "--sample-interval-s",
+            "1e-3",
+            "--format",
+            "json",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim()).unwrap();
+    let c = &summary["constants"];
+    assert_eq!(summary["law"], "linear-quadratic");
+    assert_eq!(summary["drag"], "per-node");
+    // The option's scale 0.5 replaces the scenario's 2: the centre zone's 500 N/m² halved.
+    assert_eq!(c["ks_N_per_m2"][0].as_f64(), Some(250.0));
+    assert_eq!(c["k1_N_per_m"].as_f64(), Some(3e-6));
+    assert_eq!(c["spacing_m"].as_f64(), Some(1e-6));
+    assert_eq!(c["node_stiffness_N_per_m"].as_f64(), Some(0.02));
+    assert_eq!(c["bending_stiffness_J"].as_f64(), Some(2.3e-19));
+    assert_eq!(c["volume_stiffness_N_per_m2"].as_f64(), Some(50.0));
+    // Per-node drag of the 1 µm mesh's nodes: 6πη·0.5 µm each.
+    let zeta = 6.0 * std::f64::consts::PI * 0.015 * 0.5e-6;
+    assert!((summary["node_friction_N_s_per_m"].as_f64().unwrap() / zeta - 1.0).abs() < 1e-12);
+}

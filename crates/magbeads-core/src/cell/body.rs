@@ -86,16 +86,22 @@ pub fn model_of(law: CellLaw, ks_scale: f64, k1: f64, spacing: f64) -> StretchMo
     }
 }
 
+/// The elastic model of the cell of `spec` (law, constants, spacing, membrane terms), with the
+/// stretch test's other settings at their defaults.
+pub fn model_of_spec(spec: &CellSpec) -> StretchModel {
+    StretchModel {
+        area_stiffness_n_per_m: spec.area_stiffness_n_per_m,
+        volume_stiffness_n_per_m2: spec.volume_stiffness_n_per_m2,
+        bending_stiffness_j: spec.bending_stiffness_j,
+        ..model_of(spec.law, spec.ks_scale, spec.k1_n_per_m, spec.spacing_m)
+    }
+}
+
 impl CellBody {
     /// The cell of `spec` in a fluid of viscosity `viscosity` (Pa·s).
     pub fn new(spec: &CellSpec, viscosity: f64) -> CellBody {
         let shape = EvansFung::default();
-        let model = StretchModel {
-            area_stiffness_n_per_m: spec.area_stiffness_n_per_m,
-            volume_stiffness_n_per_m2: spec.volume_stiffness_n_per_m2,
-            bending_stiffness_j: spec.bending_stiffness_j,
-            ..model_of(spec.law, spec.ks_scale, spec.k1_n_per_m, spec.spacing_m)
-        };
+        let model = model_of_spec(spec);
         let mesh = Mesh::evans_fung(&shape, spec.spacing_m);
         let normal = DVec3::from_array(spec.normal);
         let n = mesh.nodes.len();
