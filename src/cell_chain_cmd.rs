@@ -144,14 +144,13 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
         if let Some(o) = &out {
             if smp.time_s >= next_frame - 1e-12 && write_error.is_none() {
                 if edges.is_empty() {
-                    edges = magbeads_core::cell::Mesh::evans_fung(
-                        &setup.model.shape,
-                        setup.model.spacing_m,
-                    )
-                    .edges
-                    .iter()
-                    .map(|&(i, j)| (i + n_chain as u32, j + n_chain as u32))
-                    .collect();
+                    edges = setup
+                        .model
+                        .build_mesh()
+                        .edges
+                        .iter()
+                        .map(|&(i, j)| (i + n_chain as u32, j + n_chain as u32))
+                        .collect();
                 }
                 let name = format!("frames/cell_{:06}.vtu", frames.len());
                 let species: Vec<i32> = (0..pos.len()).map(|i| i32::from(i >= n_chain)).collect();
@@ -218,6 +217,7 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
             "volume_stiffness_N_per_m2": setup.model.volume_stiffness_n_per_m2,
             "bending_stiffness_J": setup.model.bending_stiffness_j,
             "spacing_m": setup.model.spacing_m,
+            "mesh": format!("{:?}", setup.model.mesh).to_lowercase(),
             "node_stiffness_N_per_m": setup.node_stiffness_n_per_m,
             "normal": setup.normal.to_array(),
         },

@@ -2,9 +2,10 @@
 //! the default cell) with each option of [`CellModelArgs`] overriding its constant, checked with
 //! the option named.
 
-use crate::cli::{CellLaw, CellModelArgs};
+use crate::cli::{CellLaw, CellModelArgs, MeshChoice};
 use crate::input::bad;
 use magbeads_core::cell::body::CellLaw as CoreLaw;
+use magbeads_core::cell::MeshKind;
 use magbeads_core::scenario::{CellSpec, Scenario, CELL_SPACING_RANGE_M};
 
 /// The first cell of `scenario` (the default cell without one) with the overrides of `args`.
@@ -19,6 +20,11 @@ pub fn cell_spec(args: &CellModelArgs, scenario: &Scenario) -> anyhow::Result<Ce
         ks_scale: args.ks_scale.unwrap_or(cell.ks_scale),
         k1_n_per_m: args.k1.unwrap_or(cell.k1_n_per_m),
         spacing_m: args.spacing.unwrap_or(cell.spacing_m),
+        mesh: match args.mesh {
+            Some(MeshChoice::Triangles) => MeshKind::Triangles,
+            Some(MeshChoice::Grid) => MeshKind::Grid,
+            None => cell.mesh,
+        },
         area_stiffness_n_per_m: args.area_stiffness.unwrap_or(cell.area_stiffness_n_per_m),
         volume_stiffness_n_per_m2: args
             .volume_stiffness

@@ -386,6 +386,15 @@ pub struct ReproduceArgs {
     pub quiet: bool,
 }
 
+/// Mesh of the cell model.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshChoice {
+    /// A triangulation: a spring on every side of every triangle.
+    Triangles,
+    /// The paper's orthogonal grid: springs along rings and meridians only.
+    Grid,
+}
+
 /// Spring law of the cell model.
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CellLaw {
@@ -413,6 +422,10 @@ pub struct CellModelArgs {
     /// Node spacing of the mesh, m [default: the scenario's first cell's, else 0.5e-6].
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub spacing: Option<f64>,
+    /// The mesh [default: the scenario's first cell's, else triangles; the grid at 0.5 µm has
+    /// 952 nodes, at 0.65 µm 496].
+    #[arg(long, value_enum)]
+    pub mesh: Option<MeshChoice>,
     /// Global area constraint k_A, N/m: E = k_A·(A − A0)²/(2·A0) [default: the scenario's first
     /// cell's, else 0 = none].
     #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]

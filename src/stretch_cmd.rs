@@ -98,6 +98,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
             "volume_stiffness_N_per_m2": model.volume_stiffness_n_per_m2,
             "bending_stiffness_J": model.bending_stiffness_j,
             "spacing_m": model.spacing_m,
+            "mesh": format!("{:?}", model.mesh).to_lowercase(),
             "patch_radius_m": model.patch_radius_m,
             "tolerance_m_per_s": model.tolerance_m_per_s,
         },

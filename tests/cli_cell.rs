@@ -76,7 +76,7 @@ fn cell_on_chain_takes_the_cell_of_the_scenario_and_options_override_it() {
         &chip,
         "[[cells]]\nlaw = \"linear-quadratic\"\nks_scale = 2.0\nk1_N_per_m = 3e-6\nspacing_m = 1e-6\n\
          drag = \"per-node\"\nnode_stiffness_N_per_m = 0.02\nbending_stiffness_J = 2.3e-19\n\
-         volume_stiffness_N_per_m2 = 50.0\n",
+         volume_stiffness_N_per_m2 = 50.0\nmesh = \"grid\"\n",
     )
     .unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_magbeads"))
@@ -105,6 +105,7 @@ fn cell_on_chain_takes_the_cell_of_the_scenario_and_options_override_it() {
     assert_eq!(c["ks_N_per_m2"][0].as_f64(), Some(250.0));
     assert_eq!(c["k1_N_per_m"].as_f64(), Some(3e-6));
     assert_eq!(c["spacing_m"].as_f64(), Some(1e-6));
+    assert_eq!(c["mesh"], "grid");
     assert_eq!(c["node_stiffness_N_per_m"].as_f64(), Some(0.02));
     assert_eq!(c["bending_stiffness_J"].as_f64(), Some(2.3e-19));
     assert_eq!(c["volume_stiffness_N_per_m2"].as_f64(), Some(50.0));

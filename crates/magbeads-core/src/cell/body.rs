@@ -3,7 +3,7 @@
 //! shared among them) and the bonds of its edges. Built from a scenario's `[[cells]]` entry.
 
 use super::drag::{equivalent_spheroid, oblate_spheroid_friction};
-use super::{EvansFung, Mesh};
+use super::EvansFung;
 use crate::dynamics::forces::{Bond, Surface};
 use crate::dynamics::species::Species;
 use crate::moment::MomentLaw;
@@ -93,6 +93,7 @@ pub fn model_of_spec(spec: &CellSpec) -> StretchModel {
         area_stiffness_n_per_m: spec.area_stiffness_n_per_m,
         volume_stiffness_n_per_m2: spec.volume_stiffness_n_per_m2,
         bending_stiffness_j: spec.bending_stiffness_j,
+        mesh: spec.mesh,
         ..model_of(spec.law, spec.ks_scale, spec.k1_n_per_m, spec.spacing_m)
     }
 }
@@ -102,7 +103,7 @@ impl CellBody {
     pub fn new(spec: &CellSpec, viscosity: f64) -> CellBody {
         let shape = EvansFung::default();
         let model = model_of_spec(spec);
-        let mesh = Mesh::evans_fung(&shape, spec.spacing_m);
+        let mesh = model.build_mesh();
         let normal = DVec3::from_array(spec.normal);
         let n = mesh.nodes.len();
         let radius = 0.5 * spec.spacing_m;

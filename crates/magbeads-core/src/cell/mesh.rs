@@ -9,6 +9,17 @@ use super::shape::EvansFung;
 use glam::DVec3;
 use std::collections::BTreeSet;
 
+/// Which mesh models the cell's membrane.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MeshKind {
+    /// A triangulation: a spring on every side of every triangle ([`Mesh::evans_fung`]).
+    #[default]
+    Triangles,
+    /// The paper's orthogonal grid: springs on rings and meridians ([`Mesh::evans_fung_grid`]).
+    Grid,
+}
+
 /// Nodes, triangles and edges of a closed surface.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mesh {
@@ -86,6 +97,14 @@ fn stitch(a: &[(u32, f64)], b: &[(u32, f64)], flip: bool, out: &mut Vec<[u32; 3]
 }
 
 impl Mesh {
+    /// The Evans–Fung surface as a mesh of `kind` at node spacing about `spacing` (m).
+    pub fn of(kind: MeshKind, shape: &EvansFung, spacing: f64) -> Mesh {
+        match kind {
+            MeshKind::Triangles => Mesh::evans_fung(shape, spacing),
+            MeshKind::Grid => Mesh::evans_fung_grid(shape, spacing),
+        }
+    }
+
     /// The Evans–Fung surface meshed at node spacing about `spacing` (m).
     pub fn evans_fung(shape: &EvansFung, spacing: f64) -> Mesh {
         let rings = (profile_length(shape) / spacing).round().max(2.0) as usize;
@@ -127,6 +146,69 @@ impl Mesh {
         for t in &triangles {
             for (p, q) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
                 edges.insert((p.min(q), p.max(q)));
+            }
+        }
+        Mesh {
+            nodes,
+            triangles,
+            edges: edges.into_iter().collect(),
+        }
+    }
+
+    /// The paper's orthogonal grid on the Evans–Fung surface at node spacing about `spacing`
+    /// (m): the same rings as [`Mesh::evans_fung`], each with the same number of nodes on the
+    /// same meridians (as many as the rim holds at the spacing, an even number, so that nodes
+    /// sit at (±R, 0, 0)), and a centre node on each face. The edges (the springs) run along
+    /// the rings and the meridians, with spokes from each centre; the triangles (for the
+    /// membrane terms, the area and the volume) split each quad of the grid along a diagonal
+    /// that carries no spring.
+    pub fn evans_fung_grid(shape: &EvansFung, spacing: f64) -> Mesh {
+        let rings = (profile_length(shape) / spacing).round().max(2.0) as usize;
+        let profile = rings_along_profile(shape, rings);
+        let m = 2 * ((std::f64::consts::PI * shape.radius() / spacing).round() as usize).max(3);
+        let mut nodes = Vec::new();
+        let ring_at = |r: f64, z: f64, nodes: &mut Vec<DVec3>| -> Vec<u32> {
+            let count = if r == 0.0 { 1 } else { m };
+            (0..count)
+                .map(|a| {
+                    let t = a as f64 * std::f64::consts::TAU / m as f64;
+                    nodes.push(DVec3::new(r * t.cos(), r * t.sin(), z));
+                    (nodes.len() - 1) as u32
+                })
+                .collect()
+        };
+        // Rings 0 (centre) … rings (rim) of the upper face, then those of the lower face
+        // sharing the rim.
+        let upper: Vec<Vec<u32>> = (0..=rings)
+            .map(|k| ring_at(profile[k].0, profile[k].1, &mut nodes))
+            .collect();
+        let mut lower: Vec<Vec<u32>> = (0..rings)
+            .map(|k| ring_at(profile[k].0, -profile[k].1, &mut nodes))
+            .collect();
+        lower.push(upper[rings].clone());
+        let mut triangles = Vec::new();
+        let mut edges = BTreeSet::new();
+        let mut edge = |p: u32, q: u32| {
+            edges.insert((p.min(q), p.max(q)));
+        };
+        for (face, flip) in [(&upper, false), (&lower, true)] {
+            for k in 0..rings {
+                let (inner, outer) = (&face[k], &face[k + 1]);
+                for a in 0..m {
+                    let b = (a + 1) % m;
+                    let (i0, i1) = (inner[a % inner.len()], inner[b % inner.len()]);
+                    let (o0, o1) = (outer[a], outer[b]);
+                    edge(o0, o1);
+                    edge(i0, o0);
+                    // Radial × tangential is outward on the upper face.
+                    let mut add = |t: [u32; 3]| {
+                        if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                            triangles.push(if flip { [t[0], t[2], t[1]] } else { t });
+                        }
+                    };
+                    add([i0, o0, o1]);
+                    add([i0, o1, i1]);
+                }
             }
         }
         Mesh {
@@ -271,6 +353,57 @@ mod tests {
         assert!((mean / 0.5e-6 - 1.0).abs() < 0.25, "mean edge {mean:e}");
         assert!(lengths.iter().all(|&l| l > 0.2e-6 && l < 1.2e-6));
         assert!(mesh.volume() > 0.0, "outward orientation");
+    }
+
+    #[test]
+    fn the_orthogonal_grid_is_closed_holds_the_shape_and_has_springs_on_rings_and_meridians() {
+        let shape = EvansFung::default();
+        let (v, a) = integrals(&shape);
+        let grid = Mesh::evans_fung_grid(&shape, 0.5e-6);
+        let (n, e, f) = (grid.nodes.len(), grid.edges.len(), grid.triangles.len());
+        println!(
+            "grid: {n} nodes, {e} springs, {f} triangles; area {:.3} µm², volume {:.3} µm³",
+            grid.area() * 1e12,
+            grid.volume() * 1e18
+        );
+        assert!((500..=1000).contains(&n), "{n} nodes");
+        let coarser = Mesh::evans_fung_grid(&shape, 0.65e-6).nodes.len();
+        println!("grid at 0.65 µm: {coarser} nodes");
+        assert!((grid.area() / a - 1.0).abs() < 0.02);
+        assert!((grid.volume() / v - 1.0).abs() < 0.02);
+        // The triangles close the surface (each edge in two, V − E_t + F = 2) ...
+        let mut uses: HashMap<(u32, u32), usize> = HashMap::new();
+        for t in &grid.triangles {
+            for (p, q) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *uses.entry((p.min(q), p.max(q))).or_default() += 1;
+            }
+        }
+        assert!(uses.values().all(|&u| u == 2));
+        assert_eq!(n as i64 - uses.len() as i64 + f as i64, 2);
+        // ... and the springs are the grid's lines only: every node but the two centres has
+        // four (two along its ring, two along its meridian), and no diagonal is a spring.
+        let mut degree = vec![0usize; n];
+        for &(i, j) in &grid.edges {
+            degree[i as usize] += 1;
+            degree[j as usize] += 1;
+            assert!(
+                uses.contains_key(&(i, j)),
+                "a spring is a side of a triangle"
+            );
+        }
+        let m = degree[0];
+        assert!(m % 2 == 0 && m >= 6, "centre with {m} spokes");
+        assert_eq!(degree.iter().filter(|&&d| d != 4).count(), 2);
+        // Triangles: two per quad and one per spoke pair of the centre fans (2m).
+        assert_eq!(e + (f - 2 * m) / 2, uses.len(), "one diagonal per quad");
+        assert!(grid.volume() > 0.0);
+        // Nodes at (±R, 0, 0) for the stretch test's patches.
+        for x in [-shape.radius(), shape.radius()] {
+            assert!(grid
+                .nodes
+                .iter()
+                .any(|p| (*p - DVec3::new(x, 0.0, 0.0)).length() < 1e-12));
+        }
     }
 
     #[test]

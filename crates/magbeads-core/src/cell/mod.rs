@@ -7,5 +7,5 @@ pub mod mesh;
 pub mod mills;
 pub mod shape;
 
-pub use mesh::Mesh;
+pub use mesh::{Mesh, MeshKind};
 pub use shape::EvansFung;

@@ -2,6 +2,7 @@
 //! nodes and bonds (the model of `magbeads stretch`, docs/CELL.md).
 
 use crate::cell::body::{CellBody, CellDrag, CellLaw};
+use crate::cell::MeshKind;
 use serde::{Deserialize, Serialize};
 
 /// One red blood cell of a scenario.
@@ -24,6 +25,8 @@ pub struct CellSpec {
     /// Drag of the nodes: "spheroid" (the whole cell drags as the oblate spheroid of its size in
     /// its starting orientation) or "per-node" (6πη·r per node, the paper's).
     pub drag: CellDrag,
+    /// The mesh: "triangles" (a triangulation) or "grid" (the paper's orthogonal grid).
+    pub mesh: MeshKind,
     /// Contact stiffness of the nodes, N/m.
     #[serde(rename = "node_stiffness_N_per_m")]
     pub node_stiffness_n_per_m: f64,
@@ -48,6 +51,7 @@ impl Default for CellSpec {
             k1_n_per_m: 5.8e-6,
             spacing_m: 0.5e-6,
             drag: CellDrag::Spheroid,
+            mesh: MeshKind::Triangles,
             node_stiffness_n_per_m: 0.05,
             area_stiffness_n_per_m: 0.0,
             volume_stiffness_n_per_m2: 0.0,

@@ -197,7 +197,7 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
             "{n_chain} beads of radius {a:e} m do not fit the channel height"
         )));
     }
-    let mesh = Mesh::evans_fung(&setup.model.shape, setup.model.spacing_m);
+    let mesh = setup.model.build_mesh();
     let centre = DVec3::new(setup.offset_x_m, chain_y - setup.upstream_m, 0.0);
     let nodes = mesh.placed(centre, setup.normal.normalize());
     let r_node = 0.5 * setup.model.spacing_m;
@@ -442,7 +442,7 @@ mod tests {
     fn the_cell_drags_as_the_spheroid_broadside_and_edgewise() {
         let s = Scenario::default();
         let mut setup = CellChainSetup::default();
-        let mesh = Mesh::evans_fung(&setup.model.shape, setup.model.spacing_m);
+        let mesh = setup.model.build_mesh();
         let (a, b) = equivalent_spheroid(setup.model.shape.diameter_m, mesh.volume());
         let (broad, edge) = oblate_spheroid_friction(s.fluid.viscosity_pa_s, a, b);
         for (normal, expect) in [(DVec3::Y, broad), (DVec3::Z, edge)] {

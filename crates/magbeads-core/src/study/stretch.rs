@@ -6,7 +6,7 @@
 //! no walls, no magnet, still fluid). The axial diameter is the extent of the node centres
 //! along the force, the transverse one across it in the disc plane.
 
-use crate::cell::{EvansFung, Mesh};
+use crate::cell::{EvansFung, Mesh, MeshKind};
 use crate::dipole::{DipoleSolver, DirectSum};
 use crate::dynamics::forces::{Bond, Bonds, External, Surface};
 use crate::dynamics::near::Walls;
@@ -25,6 +25,8 @@ pub struct StretchModel {
     pub shape: EvansFung,
     /// Node spacing of the mesh, m.
     pub spacing_m: f64,
+    /// The mesh: a triangulation or the paper's orthogonal grid.
+    pub mesh: MeshKind,
     /// Quadratic spring constants k_s of the four concentric zones from the centre to the rim
     /// (by the distance of a bond's midpoint from the axis, in quarters of the rim radius),
     /// N/m² (the paper: 500, 400, 300, 200).
@@ -47,11 +49,19 @@ pub struct StretchModel {
     pub max_steps: u64,
 }
 
+impl StretchModel {
+    /// The model's mesh of its shape at its spacing.
+    pub fn build_mesh(&self) -> Mesh {
+        Mesh::of(self.mesh, &self.shape, self.spacing_m)
+    }
+}
+
 impl Default for StretchModel {
     fn default() -> Self {
         StretchModel {
             shape: EvansFung::default(),
             spacing_m: 0.5e-6,
+            mesh: MeshKind::Triangles,
             ks_n_per_m2: [500.0, 400.0, 300.0, 200.0],
             k1_n_per_m: 0.0,
             area_stiffness_n_per_m: 0.0,
@@ -241,7 +251,7 @@ pub fn stretch(
     forces: &[f64],
     mut progress: impl FnMut(&StretchPoint),
 ) -> Result<Vec<StretchPoint>, StretchError> {
-    let mesh = Mesh::evans_fung(&model.shape, model.spacing_m);
+    let mesh = model.build_mesh();
     let [left, right] = patches(&mesh, model);
     let mut sim = cell_simulation(&mesh, model);
     let mut out = Vec::with_capacity(forces.len());
@@ -319,7 +329,7 @@ mod tests {
     #[test]
     fn the_patches_sit_at_the_rim_and_every_zone_has_bonds() {
         let model = StretchModel::default();
-        let mesh = Mesh::evans_fung(&model.shape, model.spacing_m);
+        let mesh = model.build_mesh();
         let [l, r] = patches(&mesh, &model);
         assert!(
             l.len() >= 4 && l.len() == r.len(),
@@ -406,6 +416,31 @@ mod tests {
         for w in open.windows(2) {
             assert!(w[1].axial_m > w[0].axial_m && w[1].transverse_m < w[0].transverse_m);
         }
+    }
+
+    #[test]
+    fn the_orthogonal_grid_stretches_monotonically_and_gives_way_more_than_the_triangulation() {
+        // Springs along rings and meridians only: no spring resists shear across a grid
+        // cell, so the same constants narrow the cell more than on the triangulation.
+        let triangles = StretchModel {
+            spacing_m: 1e-6,
+            ..StretchModel::default()
+        };
+        let grid = StretchModel {
+            mesh: MeshKind::Grid,
+            ..triangles.clone()
+        };
+        let forces = [0.0, 20e-12, 60e-12];
+        let on_grid = stretch(&grid, &forces, |_| {}).unwrap();
+        let on_triangles = stretch(&triangles, &forces, |_| {}).unwrap();
+        assert_eq!(on_grid[0].steps, 0, "the grid's rest shape is at rest");
+        for w in on_grid.windows(2) {
+            assert!(w[1].axial_m > w[0].axial_m && w[1].transverse_m < w[0].transverse_m);
+        }
+        assert!(on_grid
+            .iter()
+            .all(|p| p.speed_m_per_s < grid.tolerance_m_per_s));
+        assert!(on_grid[2].transverse_m < on_triangles[2].transverse_m - 1e-6);
     }
 
     #[test]
