@@ -764,6 +764,10 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
     })
 }
 
+/// Factor on the paper's spring constants that `magbeads stretch --bending-stiffness 2.3e-19
+/// --calibrate` fitted to the data of Mills et al. (docs/CELL.md), as an option's text.
+const MEMBRANE_KS_SCALE: &str = "0.4421";
+
 /// The blood cell: the stretch test against Mills et al. and the force of a cell on a chain.
 pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     let forces: &[&str] = match r.level {
@@ -774,7 +778,7 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     let summary = summary_of_run(r, "stretch", "stretch", forces)?;
     let mu = summary["mu_N_per_m"].as_f64();
     let residual = summary["residual_m"].as_f64();
-    let claims = vec![
+    let mut claims = vec![
         Claim {
             claim: "The cell model has the shear modulus of Hénon et al. (D_T = D0 − F/(2πµ))".into(),
             paper: "µ = 2.5 ± 0.4 µN/m".into(),
@@ -790,6 +794,33 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             why: "Tolerance: the rms distance of axial and transverse diameters from the data is at most 0.5 µm. Without area and volume constraints the triangulated model collapses transversally (docs/CELL.md).".into(),
         },
     ];
+    // The membrane model of docs/CELL.md: bending κ ≈ 2e-19 J (k_b = 2κ/√3) and the paper's
+    // constants times the scale `stretch --calibrate` fits with it.
+    let membrane_args: Vec<&str> = [
+        forces,
+        &[
+            "--bending-stiffness",
+            "2.3e-19",
+            "--ks-scale",
+            MEMBRANE_KS_SCALE,
+        ],
+    ]
+    .concat();
+    let membrane = summary_of_run(r, "stretch", "stretch_membrane", &membrane_args)?;
+    let (mu_b, residual_b) = (
+        membrane["mu_N_per_m"].as_f64(),
+        membrane["residual_m"].as_f64(),
+    );
+    claims.push(Claim {
+        claim: "A membrane model with bending follows the stretch data".into(),
+        paper: "— (the paper has no bending)".into(),
+        magbeads: match (residual_b, mu_b) {
+            (Some(d), Some(m)) => format!("rms distance {:.2} µm, µ = {:.2} µN/m (bending 2.3e-19 J, constants × {MEMBRANE_KS_SCALE})", d * 1e6, m * 1e6),
+            _ => "—".into(),
+        },
+        verdict: verdict(residual_b.is_some_and(|d| d <= 0.5e-6)),
+        why: "Same tolerance as above (0.5 µm rms). Bending keeps the pulled disc from folding across the force; the stiffness scale is the one `stretch --bending-stiffness 2.3e-19 --calibrate` fits. The data's own spread is about ±1 µm (physics.md §6.3).".into(),
+    });
     // The spheroid drag only: with the paper's per-node drag (40 times more) the cell pressed
     // on the chain advances by ever smaller steps (docs/CELL.md), too slow for a report.
     let short: &[&str] = match r.level {
@@ -801,7 +832,6 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
         chain["peak_force_over_drag"].as_f64(),
         chain["peak_force_N"].as_f64(),
     );
-    let mut claims = claims;
     claims.push(Claim {
         claim: "The force of a cell on a chain bead is 1000 times smaller than the drag or the gradient force".into(),
         paper: "1/1000 of the bead drag (1.3e-10 N)".into(),
@@ -814,6 +844,7 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     });
     let figures = vec![
         figure("stretch/stretch.png", "Axial and transverse diameter (µm) against the stretching force (pN): the model (paper's constants) against the data of Mills et al. 2004 and its band."),
+        figure("stretch_membrane/stretch.png", "The same test with bending (2.3e-19 J per hinge) and the paper's constants scaled by the calibrated factor."),
         figure("cell_on_chain/force.png", "Force of the cell on the chain beads (log10 N, 1 ms means) against time (ms), node drag scaled to the spheroid, fixed chain; black: the bead's drag and its peak gradient force."),
     ];
     Ok(Section {
