@@ -91,6 +91,31 @@ pub enum BenchCommand {
         after_help = "Example:\n  magbeads bench generate --count 10000 --seed 1 --out d.csv           # box 1:1:0.4 at phi 0.05\n  magbeads bench generate --count 60 --seed 5 --cubic --out c.csv\n  magbeads bench generate --count 80 --seed 9 --box 20,20,8 --out s.csv\n\nReduced units: sphere diameter 1, |m| = 1. Centres lie in [0.5, L - 0.5] of the box [0, L] and\nare pairwise at least 1 apart, so one file serves open, walled and periodic boundaries.\nA sidecar OUT.json records N, seed, phi, box_lo, box_hi and the generator."
     )]
     Generate(BenchGenerateArgs),
+    /// Time the stretch curve of the cell models against the target of 1 minute.
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Example:\n  magbeads bench stretch                  # the default 21 forces, 0.5 µm mesh\n  magbeads bench stretch --format json\n\nModels: the paper's constants on the triangulation, and the membrane model (bending\n2.3e-19 J, the paper's constants x 0.4421, docs/CELL.md). One curve each, one after the other."
+    )]
+    Stretch(BenchStretchArgs),
+}
+
+/// Options of `magbeads bench stretch`.
+#[derive(Args, Debug)]
+pub struct BenchStretchArgs {
+    /// Forces per patch in newtons: a list or START:STOP:STEP (inclusive).
+    #[arg(long, default_value = "0:200e-12:10e-12", allow_hyphen_values = true)]
+    pub forces: String,
+    /// Node spacing of the mesh, m.
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.5e-6,
+        allow_hyphen_values = true
+    )]
+    pub spacing: f64,
+    /// Format of the table.
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
 }
 
 /// Options of `magbeads bench generate`.

@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod bench_generate;
+mod bench_stretch;
 mod cell_chain_cmd;
 mod cell_model;
 mod cli;
@@ -35,6 +36,7 @@ fn main() -> ExitCode {
         cli::Command::CellOnChain(a) => cell_chain_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Dipoles(a)) => bench_cmd::run(&a),
         cli::Command::Bench(cli::BenchCommand::Generate(a)) => bench_generate::run(&a),
+        cli::Command::Bench(cli::BenchCommand::Stretch(a)) => bench_stretch::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -243,3 +243,31 @@ fn generate_writes_a_valid_reproducible_interchange_file() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--phi"));
 }
+
+#[test]
+fn bench_stretch_times_both_cell_models() {
+    let o = magbeads(&[
+        "bench",
+        "stretch",
+        "--forces",
+        "0,20e-12",
+        "--spacing",
+        "1.2e-6",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    let models: Vec<&str> = rows.iter().map(|r| r["model"].as_str().unwrap()).collect();
+    assert_eq!(models, ["paper", "membrane"]);
+    for r in rows {
+        assert_eq!(r["forces"], 2);
+        assert!(
+            r["steps"].as_u64().unwrap() > 0,
+            "20 pN needs steps to relax"
+        );
+        assert!(r["wall_time_s"].as_f64().unwrap() > 0.0);
+        assert_eq!(r["target_s"], 60.0);
+    }
+}

@@ -7,6 +7,7 @@ use super::Level;
 use crate::output::OutDir;
 use crate::plot::{bead_views, draw_panels, draw_scatter, Panel, Series};
 use crate::vtk::read_vtu;
+use magbeads_core::cell::body::{MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE};
 use magbeads_core::response::settle_time;
 use magbeads_core::scenario::Scenario;
 use serde_json::Value;
@@ -764,10 +765,6 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
     })
 }
 
-/// Factor on the paper's spring constants that `magbeads stretch --bending-stiffness 2.3e-19
-/// --calibrate` fitted to the data of Mills et al. (docs/CELL.md), as an option's text.
-const MEMBRANE_KS_SCALE: &str = "0.4421";
-
 /// The blood cell: the stretch test against Mills et al. and the force of a cell on a chain.
 pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     let forces: &[&str] = match r.level {
@@ -796,14 +793,13 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     ];
     // The membrane model of docs/CELL.md: bending κ ≈ 2e-19 J (k_b = 2κ/√3) and the paper's
     // constants times the scale `stretch --calibrate` fits with it.
+    let (bending, scale) = (
+        MEMBRANE_BENDING_J.to_string(),
+        MEMBRANE_KS_SCALE.to_string(),
+    );
     let membrane_args: Vec<&str> = [
         forces,
-        &[
-            "--bending-stiffness",
-            "2.3e-19",
-            "--ks-scale",
-            MEMBRANE_KS_SCALE,
-        ],
+        &["--bending-stiffness", &bending, "--ks-scale", &scale],
     ]
     .concat();
     let membrane = summary_of_run(r, "stretch", "stretch_membrane", &membrane_args)?;
@@ -815,7 +811,7 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
         claim: "A membrane model with bending follows the stretch data".into(),
         paper: "— (the paper has no bending)".into(),
         magbeads: match (residual_b, mu_b) {
-            (Some(d), Some(m)) => format!("rms distance {:.2} µm, µ = {:.2} µN/m (bending 2.3e-19 J, constants × {MEMBRANE_KS_SCALE})", d * 1e6, m * 1e6),
+            (Some(d), Some(m)) => format!("rms distance {:.2} µm, µ = {:.2} µN/m (bending {MEMBRANE_BENDING_J:e} J, constants × {MEMBRANE_KS_SCALE})", d * 1e6, m * 1e6),
             _ => "—".into(),
         },
         verdict: verdict(residual_b.is_some_and(|d| d <= 0.5e-6)),

@@ -36,6 +36,13 @@ pub enum CellDrag {
 
 /// The paper's quadratic constants of the four zones from the centre to the rim, N/m².
 pub const PAPER_KS_N_PER_M2: [f64; 4] = [500.0, 400.0, 300.0, 200.0];
+/// Bending stiffness of the membrane model of docs/CELL.md, J per hinge: k_b = 2κ/√3 for a red
+/// cell's bending modulus κ ≈ 2e-19 J.
+pub const MEMBRANE_BENDING_J: f64 = 2.3e-19;
+/// Factor on the paper's zone constants of the membrane model: the scale `magbeads stretch
+/// --bending-stiffness 2.3e-19 --calibrate` fits to the data of Mills et al. (2004) on the
+/// 0.5 µm triangulation (docs/CELL.md).
+pub const MEMBRANE_KS_SCALE: f64 = 0.4421;
 /// Density of a red blood cell, kg/m³ (for the nodes' mass; the inertial integrator only).
 const CELL_DENSITY_KG_PER_M3: f64 = 1.1e3;
 

@@ -84,6 +84,9 @@ pub struct StretchPoint {
     pub axial_m: f64,
     /// Diameter across it in the disc plane, m.
     pub transverse_m: f64,
+    /// Midpoints of the node extents along the force and across it, m (0 for a cell pulled
+    /// symmetrically by ±F about its centre at the origin).
+    pub midpoint_m: [f64; 2],
     /// Steps taken to relax.
     pub steps: u64,
     /// Largest node speed at the end, m/s.
@@ -234,6 +237,16 @@ pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surfa
     })
 }
 
+/// Midpoint of the node centres' extent along `axis`, m.
+fn midpoint(pos: &[DVec3], axis: usize) -> f64 {
+    let (lo, hi) = pos
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[axis]), b.max(p[axis]))
+        });
+    0.5 * (lo + hi)
+}
+
 /// Extent of the node centres along `axis`, m.
 fn extent(pos: &[DVec3], axis: usize) -> f64 {
     let (lo, hi) = pos
@@ -293,6 +306,7 @@ pub fn stretch(
             force_n: f,
             axial_m: extent(&sim.state.pos, 0),
             transverse_m: extent(&sim.state.pos, 1),
+            midpoint_m: [midpoint(&sim.state.pos, 0), midpoint(&sim.state.pos, 1)],
             steps: sim.state.steps - start,
             speed_m_per_s: speed,
         };
@@ -359,9 +373,15 @@ mod tests {
             assert!(w[1].axial_m > w[0].axial_m, "{:?}", w);
             assert!(w[1].transverse_m < w[0].transverse_m, "{:?}", w);
         }
-        // Pulled by ±F, the cell stays centred: no net force, no drift.
+        // Pulled by ±F, the cell stays centred and mirror-symmetric: the patches at −x and +x
+        // move out by the same amount, and nothing drifts across.
         for p in &points {
             assert!(p.speed_m_per_s < model.tolerance_m_per_s);
+            assert!(
+                p.midpoint_m[0].abs() < 1e-3 * p.axial_m
+                    && p.midpoint_m[1].abs() < 1e-3 * p.axial_m,
+                "{p:?}"
+            );
         }
     }
 
@@ -454,6 +474,7 @@ mod tests {
                 axial_m: 0.0,
                 transverse_m: 7.8e-6 - f / (2.0 * std::f64::consts::PI * mu)
                     + if f > 50e-12 { 1e-6 } else { 0.0 },
+                midpoint_m: [0.0; 2],
                 steps: 0,
                 speed_m_per_s: 0.0,
             })

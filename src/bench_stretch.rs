@@ -1,0 +1,82 @@
+//! `magbeads bench stretch`: wall time of the stretch curve of the paper's cell model and of the
+//! membrane model, against the target of one minute per curve.
+
+use crate::cli::{BenchStretchArgs, Format};
+use crate::input::{bad, parse_range_or_list};
+use magbeads_core::cell::body::{MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE, PAPER_KS_N_PER_M2};
+use magbeads_core::study::stretch::{stretch, StretchModel};
+use serde_json::json;
+
+/// Target wall time of one default curve, s.
+const TARGET_S: f64 = 60.0;
+
+/// Runs the benchmark.
+pub fn run(a: &BenchStretchArgs) -> anyhow::Result<()> {
+    let mut forces = parse_range_or_list(&a.forces, "--forces")?;
+    if forces.iter().any(|f| !(0.0..=1e-9).contains(f)) {
+        return Err(bad("--forces: each force must lie in [0, 1e-9] N"));
+    }
+    forces.sort_by(f64::total_cmp);
+    forces.dedup();
+    if !(0.25e-6..=2e-6).contains(&a.spacing) {
+        return Err(bad(format!(
+            "--spacing must lie in [2.5e-7, 2e-6] m, got {}",
+            a.spacing
+        )));
+    }
+    let paper = StretchModel {
+        spacing_m: a.spacing,
+        ..StretchModel::default()
+    };
+    let membrane = StretchModel {
+        ks_n_per_m2: PAPER_KS_N_PER_M2.map(|k| k * MEMBRANE_KS_SCALE),
+        bending_stiffness_j: MEMBRANE_BENDING_J,
+        ..paper.clone()
+    };
+    let mut rows = Vec::new();
+    for (name, model) in [("paper", paper), ("membrane", membrane)] {
+        let start = std::time::Instant::now();
+        let points = stretch(&model, &forces, |_| {})?;
+        let wall = start.elapsed().as_secs_f64();
+        let steps: u64 = points.iter().map(|p| p.steps).sum();
+        rows.push(json!({
+            "model": name,
+            "forces": points.len(),
+            "nodes": model.build_mesh().nodes.len(),
+            "steps": steps,
+            "wall_time_s": wall,
+            "target_s": TARGET_S,
+            "within_target": wall <= TARGET_S,
+        }));
+    }
+    match a.format {
+        Format::Json => println!(
+            "{}",
+            json!({ "threads": rayon::current_num_threads(), "rows": rows })
+        ),
+        _ => {
+            println!("stretch curve, {} threads", rayon::current_num_threads());
+            println!(
+                "{:<10} {:>7} {:>6} {:>7} {:>12} {:>9}",
+                "model", "forces", "nodes", "steps", "wall_time_s", "target_s"
+            );
+            for r in &rows {
+                println!(
+                    "{:<10} {:>7} {:>6} {:>7} {:>12.2} {:>9.0}{}",
+                    r["model"].as_str().unwrap_or(""),
+                    r["forces"].as_u64().unwrap_or(0),
+                    r["nodes"].as_u64().unwrap_or(0),
+                    r["steps"].as_u64().unwrap_or(0),
+                    r["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+                    TARGET_S,
+                    if r["within_target"] == true {
+                        ""
+                    } else {
+                        "  over the target"
+                    }
+                );
+            }
+        }
+    }
+    Ok(())
+}
