@@ -8,6 +8,7 @@ use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::cell::body::{model_of_spec, CellDrag};
+use magbeads_core::dynamics::DynamicsError;
 use magbeads_core::study::cell_chain::{
     self, CellChainError, CellChainSetup, CellSample, ChainHold,
 };
@@ -114,6 +115,15 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
     let refuse = |e: CellChainError| match e {
         CellChainError::Overlap(_) | CellChainError::WashedOut => {
             bad(format!("cell-on-chain: {e}"))
+        }
+        CellChainError::Dynamics(DynamicsError::StepTooSmall { why, .. })
+            if why.contains("obstacle") =>
+        {
+            anyhow::anyhow!(
+                "cell-on-chain: {e}: the cell presses its nodes into the chain beyond \
+                 dynamics.max_overlap at this node stiffness; raise --node-stiffness (0.5 N/m \
+                 carries the per-node drag's push, docs/CELL.md) or dynamics.max_overlap"
+            )
         }
         e => anyhow::anyhow!("cell-on-chain: {e}"),
     };

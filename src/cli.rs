@@ -491,9 +491,10 @@ pub struct StretchArgs {
         allow_hyphen_values = true
     )]
     pub tolerance_m_per_s: f64,
-    /// Fit the stiffness scale (every ks, and k1, times one factor; zone ratios kept) so that
-    /// the curve is nearest the measured data: the given constants and 12 curves of a
-    /// golden-section search over 0.05–20 (a coarser --spacing makes it faster).
+    /// Fit the constants so that the curve is nearest the measured data: one factor on every
+    /// stiffness (ks and k1; zone ratios kept), then for linear-quadratic a factor on k1 alone,
+    /// each by 12 curves of a golden-section search over 0.05–20, the given constants a
+    /// candidate too (a coarser --spacing makes it faster).
     #[arg(long)]
     pub calibrate: bool,
     /// Write stretch.csv, summary.json and stretch.png into this folder.

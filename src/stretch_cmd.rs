@@ -70,8 +70,8 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let data = mills2004();
     let (model, points, calibration) = if a.calibrate {
-        let (scale, model, points) = calibrate(&model, &forces, &data, a.quiet)?;
-        (model, points, Some(scale))
+        let (calibration, model, points) = calibrate(&model, &forces, &data, a.quiet)?;
+        (model, points, Some(calibration))
     } else {
         let points = stretch(&model, &forces, |p| {
             if !a.quiet {
@@ -106,7 +106,8 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         "mu_henon_N_per_m": 2.5e-6,
         "residual_m": res,
         "residual_points": used,
-        "calibrated_scale": calibration,
+        "calibrated_scale": calibration.map(|c| c.scale),
+        "calibrated_k1_factor": calibration.and_then(|c| c.k1_factor),
         "wall_time_s": started.elapsed().as_secs_f64(),
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "points": points.iter().map(|p| json!({
@@ -141,9 +142,12 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
                 "law {law}, ks {:?} N/m², k1 {:e} N/m",
                 model.ks_n_per_m2, model.k1_n_per_m
             );
-            if let Some(scale) = calibration {
+            if let Some(c) = calibration {
                 println!(
-                    "calibrated: the stiffnesses scaled by {scale:.4} (zone ratios 5:4:3:2 kept) minimise the rms distance from the data"
+                    "calibrated: the stiffnesses scaled by {:.4} (zone ratios 5:4:3:2 kept){} minimise the rms distance from the data",
+                    c.scale,
+                    c.k1_factor
+                        .map_or(String::new(), |t| format!(", then k1 alone by {t:.4}"))
                 );
             }
             println!(
@@ -179,60 +183,89 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Curves a calibration computes (golden-section steps on the logarithm of the scale).
+/// Curves of one golden-section search of a calibration (on the logarithm of a factor).
 const CALIBRATION_EVALUATIONS: usize = 12;
-/// Range of the stiffness scale searched by `--calibrate`.
+/// Range of each factor searched by `--calibrate`.
 const CALIBRATION_RANGE: (f64, f64) = (0.05, 20.0);
 
-/// The stiffness scale s (every ks and k1 times s) in [`CALIBRATION_RANGE`] whose curve is
-/// nearest the data (rms over both diameters), by golden-section search on ln s (the distance
-/// is not smooth in s where folds of the mesh give way, so this finds a good scale, not always
-/// the best), with s = 1 as a candidate too; returns the scale, the scaled model and its curve.
+/// The factors a calibration fitted.
+#[derive(Clone, Copy, Debug)]
+struct Calibration {
+    /// Factor on every stiffness (ks of every zone, and k1), from the first search.
+    scale: f64,
+    /// Factor on k1 alone after it (`linear-quadratic` only).
+    k1_factor: Option<f64>,
+}
+
+/// The point of [`CALIBRATION_RANGE`] where `cost` is least, by a golden-section search on
+/// the logarithm (`CALIBRATION_EVALUATIONS` evaluations; the caller keeps the best one seen).
+fn golden_search(mut cost: impl FnMut(f64) -> anyhow::Result<f64>) -> anyhow::Result<()> {
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut lo, mut hi) = (CALIBRATION_RANGE.0.ln(), CALIBRATION_RANGE.1.ln());
+    let (mut x1, mut x2) = (hi - golden * (hi - lo), lo + golden * (hi - lo));
+    let (mut f1, mut f2) = (cost(x1.exp())?, cost(x2.exp())?);
+    for _ in 2..CALIBRATION_EVALUATIONS {
+        if f1 < f2 {
+            (hi, x2, f2) = (x2, x1, f1);
+            x1 = hi - golden * (hi - lo);
+            f1 = cost(x1.exp())?;
+        } else {
+            (lo, x1, f1) = (x1, x2, f2);
+            x2 = lo + golden * (hi - lo);
+            f2 = cost(x2.exp())?;
+        }
+    }
+    Ok(())
+}
+
+/// The constants whose curve is nearest the data (rms over both diameters): first one factor s
+/// on every stiffness (zone ratios 5:4:3:2 kept), then for `linear-quadratic` a factor t on k1
+/// alone at that s, each by a golden-section search on its logarithm over
+/// [`CALIBRATION_RANGE`], the given constants a candidate too. The distance is not smooth where
+/// folds of the mesh give way, so this finds good constants, not always the best. Returns the
+/// factors, the fitted model and its curve.
 fn calibrate(
     base: &StretchModel,
     forces: &[f64],
     data: &[MeasuredPoint],
     quiet: bool,
-) -> anyhow::Result<(f64, StretchModel, Vec<StretchPoint>)> {
-    let scaled = |s: f64| StretchModel {
+) -> anyhow::Result<(Calibration, StretchModel, Vec<StretchPoint>)> {
+    let model_at = |s: f64, t: f64| StretchModel {
         ks_n_per_m2: base.ks_n_per_m2.map(|k| k * s),
-        k1_n_per_m: base.k1_n_per_m * s,
+        k1_n_per_m: base.k1_n_per_m * s * t,
         ..base.clone()
     };
-    let mut best: Option<(f64, f64, Vec<StretchPoint>)> = None;
-    let mut cost = |ln_s: f64| -> anyhow::Result<f64> {
-        let s = ln_s.exp();
-        let points = stretch(&scaled(s), forces, |_| {})?;
+    type Best = Option<(f64, f64, f64, Vec<StretchPoint>)>;
+    let mut best: Best = None;
+    let cost = |best: &mut Best, s: f64, t: f64| -> anyhow::Result<f64> {
+        let points = stretch(&model_at(s, t), forces, |_| {})?;
         let r = residual(&points, data).0.ok_or_else(|| {
             bad("--calibrate: no measured force lies inside --forces (the data span 0-193 pN)")
         })?;
         if !quiet {
-            eprintln!("scale {s:.4}: rms distance {:.3} um", r * 1e6);
+            eprintln!(
+                "scale {s:.4}, k1 factor {t:.4}: rms distance {:.3} um",
+                r * 1e6
+            );
         }
-        if best.as_ref().map_or(true, |b| r < b.1) {
-            best = Some((s, r, points));
+        if best.as_ref().map_or(true, |b| r < b.2) {
+            *best = Some((s, t, r, points));
         }
         Ok(r)
     };
-    // The given constants are a candidate too, so a calibration is never worse than them.
-    cost(0.0)?;
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut lo, mut hi) = (CALIBRATION_RANGE.0.ln(), CALIBRATION_RANGE.1.ln());
-    let (mut x1, mut x2) = (hi - golden * (hi - lo), lo + golden * (hi - lo));
-    let (mut f1, mut f2) = (cost(x1)?, cost(x2)?);
-    for _ in 2..CALIBRATION_EVALUATIONS {
-        if f1 < f2 {
-            (hi, x2, f2) = (x2, x1, f1);
-            x1 = hi - golden * (hi - lo);
-            f1 = cost(x1)?;
-        } else {
-            (lo, x1, f1) = (x1, x2, f2);
-            x2 = lo + golden * (hi - lo);
-            f2 = cost(x2)?;
-        }
+    cost(&mut best, 1.0, 1.0)?;
+    golden_search(|s| cost(&mut best, s, 1.0))?;
+    let fit_k1 = base.k1_n_per_m > 0.0;
+    if fit_k1 {
+        let s = best.as_ref().expect("evaluated").0;
+        golden_search(|t| cost(&mut best, s, t))?;
     }
-    let (s, _, points) = best.expect("at least two evaluations");
-    Ok((s, scaled(s), points))
+    let (s, t, _, points) = best.expect("evaluated");
+    let calibration = Calibration {
+        scale: s,
+        k1_factor: fit_k1.then_some(t),
+    };
+    Ok((calibration, model_at(s, t), points))
 }
 
 /// The model's diameters against the measured ones and their bands, µm against pN.
