@@ -325,4 +325,27 @@ fn stretch_calibration_reports_its_scale_and_beats_the_paper_constants() {
         r_fit <= r_plain,
         "calibrated {r_fit:e} vs paper {r_plain:e}"
     );
+    assert!(
+        fitted["calibrated_k1_factor"].is_null(),
+        "the paper's law has no k1"
+    );
+    // linear-quadratic: k1 alone is fitted after the common scale, and improves on it or ties.
+    let lq = run(&["--law", "linear-quadratic", "--calibrate"]);
+    let t = lq["calibrated_k1_factor"].as_f64().unwrap();
+    assert!((0.05..=20.0).contains(&t), "{t}");
+    let s = lq["calibrated_scale"].as_f64().unwrap();
+    let k1 = lq["constants"]["k1_N_per_m"].as_f64().unwrap();
+    assert!((k1 / (5.8e-6 * s * t) - 1.0).abs() < 1e-12, "{k1:e}");
+    let at_scale = run(&[
+        "--law",
+        "linear-quadratic",
+        "--ks-scale",
+        &s.to_string(),
+        "--k1",
+        &(5.8e-6 * s).to_string(),
+    ]);
+    assert!(
+        lq["residual_m"].as_f64().unwrap()
+            <= at_scale["residual_m"].as_f64().unwrap() * (1.0 + 1e-9)
+    );
 }
