@@ -146,6 +146,52 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_cell_pressed_onto_a_wall_stays_in_the_channel() {
+        // A coarse cell lying flat 1 µm below the top wall (z = +10 µm), every node pushed up:
+        // 2e-9 N in all, four times its spheroid drag at the mean flow speed.
+        let mut s = crate::scenario::Scenario::default();
+        s.cells = vec![CellSpec {
+            center_m: [0.0, 0.0, 7.5e-6],
+            normal: [0.0, 0.0, 1.0],
+            spacing_m: 1e-6,
+            ..CellSpec::default()
+        }];
+        let mut sim = s.simulation(Vec::new());
+        let n = sim.state.pos.len();
+        let push = DVec3::new(0.0, 0.0, 2e-9 / n as f64);
+        sim.terms.push(Box::new(crate::dynamics::forces::External {
+            forces: (0..n as u32).map(|i| (i, push)).collect(),
+        }));
+        let top = 0.5 * s.channel.height_m;
+        let r = 0.5e-6;
+        while sim.state.time_s < 5e-3 {
+            sim.step(f64::INFINITY).unwrap();
+            let deepest = sim
+                .state
+                .pos
+                .iter()
+                .map(|p| p.z + r - top)
+                .fold(f64::MIN, f64::max);
+            assert!(
+                deepest <= 1.001 * s.dynamics.max_overlap * r,
+                "a node {deepest:e} m into the wall at t = {:e} s",
+                sim.state.time_s
+            );
+        }
+        // It did reach the wall: the nodes nearest it touch it.
+        let nearest = sim
+            .state
+            .pos
+            .iter()
+            .map(|p| top - p.z)
+            .fold(f64::MAX, f64::min);
+        assert!(
+            nearest < 1.001 * r,
+            "nearest node {nearest:e} m from the wall"
+        );
+    }
+
+    #[test]
     fn a_cell_body_is_the_stretch_tests_mesh_placed_and_its_drag_the_spheroids() {
         let spec = CellSpec {
             center_m: [1e-6, -20e-6, 0.5e-6],
