@@ -323,23 +323,26 @@ mod tests {
             DVec3::new(0.0, 0.0, -2.0),
         ];
         let (mut x, mut ws) = (Vec::new(), CgWorkspace::default());
-        // Uniform mobility, and particles of three mobilities (a cell node beside beads).
-        for c in [vec![0.1; 3], vec![0.1, 0.02, 0.5]] {
-            solve(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
+        // CG solves the system (checked by applying the matrix), and the dense cluster solve
+        // gives the same answer.
+        let mut solves_and_agrees = |jac: &Jacobian, c: &[f64]| {
+            solve(jac, c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
             let mut jx = vec![DVec3::ZERO; 3];
             jac.apply(&x, &mut jx);
             for i in 0..3 {
                 assert!((x[i] - c[i] * jx[i] - rhs[i]).length() < 1e-9);
             }
-            // The dense cluster solve gives the same answer.
             let mut xd = Vec::new();
-            solve_blocks(&jac, &c, &rhs, &mut xd, &mut ws, 1e-12, 100).unwrap();
+            solve_blocks(jac, c, &rhs, &mut xd, &mut ws, 1e-12, 100).unwrap();
             for i in 0..3 {
                 assert!((xd[i] - x[i]).length() < 1e-9 * x[i].length().max(1.0));
             }
+        };
+        // Uniform mobility, and particles of three mobilities (a cell node beside beads).
+        for c in [vec![0.1; 3], vec![0.1, 0.02, 0.5]] {
+            solves_and_agrees(&jac, &c);
         }
-        // A rank-one term coupling particles 0 and 2 (a global constraint): both solvers
-        // still solve the system, and agree.
+        // A rank-one term coupling particles 0 and 2 (a global constraint).
         jac.low_rank.push(
             40.0,
             [
@@ -347,19 +350,9 @@ mod tests {
                 (2, DVec3::new(-1.0, 0.2, 0.0)),
             ],
         );
-        let c = vec![0.1, 0.02, 0.5];
-        solve(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100).unwrap();
-        let mut jx = vec![DVec3::ZERO; 3];
-        jac.apply(&x, &mut jx);
-        for i in 0..3 {
-            assert!((x[i] - c[i] * jx[i] - rhs[i]).length() < 1e-9);
-        }
-        let mut xd = Vec::new();
-        solve_blocks(&jac, &c, &rhs, &mut xd, &mut ws, 1e-12, 100).unwrap();
-        for i in 0..3 {
-            assert!((xd[i] - x[i]).length() < 1e-9 * x[i].length().max(1.0));
-        }
+        solves_and_agrees(&jac, &[0.1, 0.02, 0.5]);
         jac.low_rank.clear();
+        let (mut x, mut ws) = (Vec::new(), CgWorkspace::default());
         let c = vec![0.1; 3];
         // An attractive (unstable) mode with c·λ > 1 makes the matrix indefinite.
         jac.pairs[0].2 = DMat3::from_diagonal(DVec3::new(0.0, 0.0, 1e3));
