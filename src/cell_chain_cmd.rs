@@ -226,6 +226,7 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
             "area_stiffness_N_per_m": setup.model.area_stiffness_n_per_m,
             "volume_stiffness_N_per_m2": setup.model.volume_stiffness_n_per_m2,
             "bending_stiffness_J": setup.model.bending_stiffness_j,
+            "local_area_stiffness_N_per_m": setup.model.local_area_stiffness_n_per_m,
             "spacing_m": setup.model.spacing_m,
             "mesh": format!("{:?}", setup.model.mesh).to_lowercase(),
             "node_stiffness_N_per_m": setup.node_stiffness_n_per_m,

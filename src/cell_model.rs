@@ -30,12 +30,16 @@ pub fn cell_spec(args: &CellModelArgs, scenario: &Scenario) -> anyhow::Result<Ce
             .volume_stiffness
             .unwrap_or(cell.volume_stiffness_n_per_m2),
         bending_stiffness_j: args.bending_stiffness.unwrap_or(cell.bending_stiffness_j),
+        local_area_stiffness_n_per_m: args
+            .local_area_stiffness
+            .unwrap_or(cell.local_area_stiffness_n_per_m),
         ..cell
     };
     for (flag, v) in [
         ("--area-stiffness", spec.area_stiffness_n_per_m),
         ("--volume-stiffness", spec.volume_stiffness_n_per_m2),
         ("--bending-stiffness", spec.bending_stiffness_j),
+        ("--local-area-stiffness", spec.local_area_stiffness_n_per_m),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(bad(format!("{flag} must be a finite number >= 0, got {v}")));

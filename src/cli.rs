@@ -464,6 +464,10 @@ pub struct CellModelArgs {
     /// k_b = 2κ/√3 ≈ 2.3e-19 J].
     #[arg(long, value_name = "J", allow_hyphen_values = true)]
     pub bending_stiffness: Option<f64>,
+    /// Local area stiffness k_a of each triangle, N/m: E = k_a·(A_t − A_t0)²/(2·A_t0)
+    /// [default: the scenario's first cell's, else 0 = none].
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub local_area_stiffness: Option<f64>,
 }
 
 /// Options of `magbeads stretch`.

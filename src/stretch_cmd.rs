@@ -97,6 +97,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
             "area_stiffness_N_per_m": model.area_stiffness_n_per_m,
             "volume_stiffness_N_per_m2": model.volume_stiffness_n_per_m2,
             "bending_stiffness_J": model.bending_stiffness_j,
+            "local_area_stiffness_N_per_m": model.local_area_stiffness_n_per_m,
             "spacing_m": model.spacing_m,
             "mesh": format!("{:?}", model.mesh).to_lowercase(),
             "patch_radius_m": model.patch_radius_m,

@@ -100,6 +100,7 @@ pub fn model_of_spec(spec: &CellSpec) -> StretchModel {
         area_stiffness_n_per_m: spec.area_stiffness_n_per_m,
         volume_stiffness_n_per_m2: spec.volume_stiffness_n_per_m2,
         bending_stiffness_j: spec.bending_stiffness_j,
+        local_area_stiffness_n_per_m: spec.local_area_stiffness_n_per_m,
         mesh: spec.mesh,
         ..model_of(spec.law, spec.ks_scale, spec.k1_n_per_m, spec.spacing_m)
     }

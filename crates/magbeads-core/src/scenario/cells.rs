@@ -39,6 +39,9 @@ pub struct CellSpec {
     /// Bending stiffness k_b of each hinge of the mesh, J (0: none): E = k_b·(φ − φ0)²/2.
     #[serde(rename = "bending_stiffness_J")]
     pub bending_stiffness_j: f64,
+    /// Local area stiffness k_a of each triangle, N/m (0: none): E = k_a·(A_t − A_t0)²/(2·A_t0).
+    #[serde(rename = "local_area_stiffness_N_per_m")]
+    pub local_area_stiffness_n_per_m: f64,
 }
 
 impl Default for CellSpec {
@@ -56,6 +59,7 @@ impl Default for CellSpec {
             area_stiffness_n_per_m: 0.0,
             volume_stiffness_n_per_m2: 0.0,
             bending_stiffness_j: 0.0,
+            local_area_stiffness_n_per_m: 0.0,
         }
     }
 }

@@ -404,6 +404,10 @@ impl Scenario {
                 c.volume_stiffness_n_per_m2,
             )?;
             non_negative(&key("bending_stiffness_J"), c.bending_stiffness_j)?;
+            non_negative(
+                &key("local_area_stiffness_N_per_m"),
+                c.local_area_stiffness_n_per_m,
+            )?;
             if !(lo..=hi).contains(&c.spacing_m) {
                 return fail(
                     key("spacing_m"),

@@ -39,6 +39,8 @@ pub struct StretchModel {
     pub volume_stiffness_n_per_m2: f64,
     /// Bending stiffness k_b of each mesh edge, J (0: none).
     pub bending_stiffness_j: f64,
+    /// Local area stiffness k_a of each triangle, N/m (0: none).
+    pub local_area_stiffness_n_per_m: f64,
     /// Radius of the patch of nodes each bead holds, m (the 2 µm beads of the experiment).
     pub patch_radius_m: f64,
     /// Viscosity of the fluid, Pa·s (sets the time scale of the relaxation, not its end state).
@@ -67,6 +69,7 @@ impl Default for StretchModel {
             area_stiffness_n_per_m: 0.0,
             volume_stiffness_n_per_m2: 0.0,
             bending_stiffness_j: 0.0,
+            local_area_stiffness_n_per_m: 0.0,
             patch_radius_m: 1e-6,
             viscosity_pa_s: 1e-3,
             tolerance_m_per_s: 1e-7,
@@ -214,13 +217,14 @@ fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
     sim
 }
 
-/// The membrane terms of the model on `mesh` (global area and volume constraints, bending), for
+/// The membrane terms of the model on `mesh` (global area and volume, local area, bending), for
 /// nodes of stable ids `first`…; `None` when every one of their stiffnesses is zero.
 pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surface> {
     let on = [
         model.area_stiffness_n_per_m,
         model.volume_stiffness_n_per_m2,
         model.bending_stiffness_j,
+        model.local_area_stiffness_n_per_m,
     ]
     .iter()
     .any(|k| *k > 0.0);
@@ -233,6 +237,7 @@ pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surfa
             model.volume_stiffness_n_per_m2,
         )
         .with_bending(model.bending_stiffness_j, &mesh.nodes)
+        .with_local_area(model.local_area_stiffness_n_per_m, &mesh.nodes)
         .shifted(first)
     })
 }

@@ -1,6 +1,7 @@
 //! The membrane terms of a closed triangulated surface (a blood cell), as in the OIF model of
 //! ESPResSo: global area and volume constraints, E = k_A·(A − A₀)²/(2A₀) + k_V·(V − V₀)²/(2V₀),
-//! and bending, Σ k_b·(φ − φ₀)²/2 over the hinges (`bending`), with A the surface area
+//! local area, Σ k_a·(A_t − A_t₀)²/(2A_t₀) over the triangles t, and bending, Σ k_b·(φ − φ₀)²/2
+//! over the hinges (`bending`), with A the surface area
 //! and V the enclosed volume of the triangles, A₀ and V₀ their values at rest. The force on a node
 //! is −∂E/∂r: −k_A·(A − A₀)/A₀·∂A/∂r − k_V·(V − V₀)/V₀·∂V/∂r, where a triangle (a, b, c) of unit
 //! normal n̂ contributes ∂A/∂r_a = ½ n̂ × (r_c − r_b) (half the cross product with the opposite
@@ -8,8 +9,9 @@
 //! part, the Gauss–Newton term −k_A/A₀·∇A∇Aᵀ − k_V/V₀·∇V∇Vᵀ of the Jacobian, enters the implicit
 //! step as two dense rank-one terms; the rest (ΔA·∇²A/A₀, ΔV·∇²V/V₀, small near the rest values)
 //! is explicit, and a step whose area or volume strays from the linear prediction by more than
-//! half its distance from the rest value is rejected. Each hinge's stiff part −k_b·∇φ∇φᵀ is one
-//! more rank-one term, of its four corners.
+//! half its distance from the rest value is rejected. Each triangle's stiff part
+//! −k_a/A_t₀·∇A_t∇A_tᵀ and each hinge's −k_b·∇φ∇φᵀ is one more rank-one term, of its three or
+//! four corners.
 
 use super::bending::{dihedral, hinges, wrapped, Hinge};
 use super::{ForceInput, ForceOutput, ForceTerm};
@@ -29,6 +31,10 @@ pub struct Surface {
     pub area_stiffness_n_per_m: f64,
     /// Volume stiffness k_V, N/m² (0: no volume constraint).
     pub volume_stiffness_n_per_m2: f64,
+    /// Local area stiffness k_a of each triangle, N/m (0: none).
+    pub local_area_stiffness_n_per_m: f64,
+    /// Rest area of each triangle, m² (empty without the local term).
+    pub rest_triangle_areas_m2: Vec<f64>,
     /// Bending stiffness k_b of each hinge, J (0: no bending).
     pub bending_stiffness_j: f64,
     /// The hinges (empty without bending).
@@ -42,6 +48,9 @@ pub struct Surface {
     /// Gradient ∂φ/∂r (rad/m) of each hinge's corners at the last evaluation (zero for a
     /// degenerate one).
     hinge_gradients: Vec<[DVec3; 4]>,
+    /// Gradient ∂A_t/∂r (m) of each triangle's corners at the last evaluation (with the local
+    /// area term only).
+    triangle_gradients: Vec<[DVec3; 3]>,
 }
 
 /// The surface's triangles and nodes as particle indices.
@@ -81,12 +90,33 @@ impl Surface {
             rest_volume_m3,
             area_stiffness_n_per_m,
             volume_stiffness_n_per_m2,
+            local_area_stiffness_n_per_m: 0.0,
+            rest_triangle_areas_m2: Vec::new(),
             bending_stiffness_j: 0.0,
             hinges: Vec::new(),
             corners: (usize::MAX, None),
             last: (0.0, 0.0, Vec::new(), Vec::new()),
             hinge_gradients: Vec::new(),
+            triangle_gradients: Vec::new(),
         }
+    }
+
+    /// The same surface with the local area term of stiffness `k_a` (N/m) per triangle, the
+    /// rest areas those of the nodes at `rest` (m, indexed by id).
+    pub fn with_local_area(mut self, k_a: f64, rest: &[DVec3]) -> Surface {
+        self.local_area_stiffness_n_per_m = k_a;
+        self.rest_triangle_areas_m2 = if k_a > 0.0 {
+            self.triangles
+                .iter()
+                .map(|t| {
+                    let [p, q, r] = t.map(|i| rest[i as usize]);
+                    0.5 * (q - p).cross(r - p).length()
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self
     }
 
     /// The same surface with bending of stiffness `k_b` (J) per hinge, the rest angles those of
@@ -115,6 +145,8 @@ impl Surface {
             self.volume_stiffness_n_per_m2,
         );
         Surface {
+            local_area_stiffness_n_per_m: self.local_area_stiffness_n_per_m,
+            rest_triangle_areas_m2: self.rest_triangle_areas_m2.clone(),
             bending_stiffness_j: self.bending_stiffness_j,
             hinges: self
                 .hinges
@@ -182,8 +214,18 @@ impl Surface {
                 Some(0.5 * self.bending_stiffness_j * wrapped(phi - h.rest_rad).powi(2))
             })
             .sum();
+        let local: f64 = self
+            .present(ids)
+            .zip(&self.rest_triangle_areas_m2)
+            .map(|(t, a0)| {
+                let [p, q, r] = t.map(|i| pos[i]);
+                let d = 0.5 * (q - p).cross(r - p).length() - a0;
+                0.5 * self.local_area_stiffness_n_per_m * d * d / a0
+            })
+            .sum();
         0.5 * self.area_stiffness_n_per_m * da * da / self.rest_area_m2
             + 0.5 * self.volume_stiffness_n_per_m2 * dv * dv / self.rest_volume_m3
+            + local
             + bending
     }
 
@@ -202,14 +244,32 @@ impl Surface {
             g.clear();
             g.resize(corners.nodes.len(), DVec3::ZERO);
         }
-        for t in &corners.triangles {
+        self.triangle_gradients.clear();
+        let local = self.local_area_stiffness_n_per_m;
+        for (m, t) in corners.triangles.iter().enumerate() {
             let [p, q, r] = at(t);
             let twice = (q - p).cross(r - p);
             let n = twice / twice.length();
             // ∂A/∂p = ½ n̂ × (r − q) and cyclically; ∂V/∂p = (q × r)/6 and cyclically.
-            for (k, b, c) in [(t[0], q, r), (t[1], r, p), (t[2], p, q)] {
-                grad_a[k] += 0.5 * n.cross(c - b);
+            let g = [
+                0.5 * n.cross(r - q),
+                0.5 * n.cross(p - r),
+                0.5 * n.cross(q - p),
+            ];
+            for (j, (k, b, c)) in [(t[0], q, r), (t[1], r, p), (t[2], p, q)]
+                .into_iter()
+                .enumerate()
+            {
+                grad_a[k] += g[j];
                 grad_v[k] += b.cross(c) / 6.0;
+            }
+            if local > 0.0 {
+                let a0 = self.rest_triangle_areas_m2[m];
+                let c = -local * (0.5 * twice.length() - a0) / a0;
+                for (j, &k) in t.iter().enumerate() {
+                    force[corners.nodes[k]] += c * g[j];
+                }
+                self.triangle_gradients.push(g);
             }
         }
         self.last.0 = a;
@@ -234,8 +294,8 @@ impl Surface {
     }
 
     /// The stiff part of the Jacobian at the last `add_forces`: −k_A/A₀·∇A∇Aᵀ and
-    /// −k_V/V₀·∇V∇Vᵀ, each constraint that is on as one rank-one term, and −k_b·∇φ∇φᵀ of each
-    /// hinge.
+    /// −k_V/V₀·∇V∇Vᵀ, each constraint that is on as one rank-one term, −k_a/A_t₀·∇A_t∇A_tᵀ of each
+    /// triangle, and −k_b·∇φ∇φᵀ of each hinge.
     pub fn add_stiff_part(&self, low_rank: &mut LowRank) {
         let Some(corners) = &self.corners.1 else {
             return;
@@ -256,6 +316,19 @@ impl Surface {
         for (c, grad) in corners.hinges.iter().zip(&self.hinge_gradients) {
             let u = c.iter().zip(grad).map(|(&i, g)| (i as u32, *g));
             low_rank.push(self.bending_stiffness_j, u);
+        }
+        let rest = &self.rest_triangle_areas_m2;
+        for ((t, grad), a0) in corners
+            .triangles
+            .iter()
+            .zip(&self.triangle_gradients)
+            .zip(rest)
+        {
+            let u = t
+                .iter()
+                .zip(grad)
+                .map(|(&k, g)| (corners.nodes[k] as u32, *g));
+            low_rank.push(self.local_area_stiffness_n_per_m / a0, u);
         }
     }
 }
@@ -339,10 +412,20 @@ mod tests {
     use crate::cell::{EvansFung, Mesh};
 
     fn cell(k_a: f64, k_v: f64, k_b: f64) -> (Surface, Vec<DVec3>, Vec<u32>) {
+        cell_with_local(k_a, k_v, k_b, 0.0)
+    }
+
+    fn cell_with_local(
+        k_a: f64,
+        k_v: f64,
+        k_b: f64,
+        k_local: f64,
+    ) -> (Surface, Vec<DVec3>, Vec<u32>) {
         let mesh = Mesh::evans_fung(&EvansFung::default(), 1e-6);
         let ids: Vec<u32> = (0..mesh.nodes.len() as u32).collect();
         let s = Surface::new(mesh.triangles.clone(), mesh.area(), mesh.volume(), k_a, k_v)
-            .with_bending(k_b, &mesh.nodes);
+            .with_bending(k_b, &mesh.nodes)
+            .with_local_area(k_local, &mesh.nodes);
         (s, mesh.nodes, ids)
     }
 
@@ -366,13 +449,14 @@ mod tests {
 
     #[test]
     fn forces_are_minus_the_energy_gradient_and_sum_to_no_force_or_torque() {
-        for (k_a, k_v, k_b) in [
-            (1e-5, 0.0, 0.0),
-            (0.0, 50.0, 0.0),
-            (0.0, 0.0, 2e-19),
-            (2e-5, 30.0, 2e-19),
+        for (k_a, k_v, k_b, k_local) in [
+            (1e-5, 0.0, 0.0, 0.0),
+            (0.0, 50.0, 0.0, 0.0),
+            (0.0, 0.0, 2e-19, 0.0),
+            (0.0, 0.0, 0.0, 1e-5),
+            (2e-5, 30.0, 2e-19, 1e-5),
         ] {
-            let (mut s, rest, ids) = cell(k_a, k_v, k_b);
+            let (mut s, rest, ids) = cell_with_local(k_a, k_v, k_b, k_local);
             let pos = deformed(&rest);
             let mut f = vec![DVec3::ZERO; pos.len()];
             s.add_forces(&pos, &ids, &mut f);
@@ -404,13 +488,16 @@ mod tests {
     #[test]
     fn the_stiff_part_is_the_force_derivative_at_rest() {
         // At the rest shape ΔA = ΔV = 0, so ∂F/∂r is exactly the rank-one Gauss–Newton part.
-        let (mut s, pos, ids) = cell(2e-5, 30.0, 1e-16);
+        let (mut s, pos, ids) = cell_with_local(2e-5, 30.0, 1e-16, 1e-5);
         let n = pos.len();
         let mut f = vec![DVec3::ZERO; n];
         s.add_forces(&pos, &ids, &mut f);
         let mut low_rank = LowRank::default();
         s.add_stiff_part(&mut low_rank);
-        assert_eq!(low_rank.terms().count(), 2 + s.hinges.len());
+        assert_eq!(
+            low_rank.terms().count(),
+            2 + s.hinges.len() + s.triangles.len()
+        );
         assert!(!s.hinges.is_empty());
         let mut jac = crate::dynamics::near::Jacobian::default();
         jac.reset(n);
