@@ -101,6 +101,8 @@ bias_T = [0.0, 0.0, 0.0]
 center_m = [0.0, -20e-6, 0.0]
 area_stiffness_N_per_m = 1e-5
 volume_stiffness_N_per_m2 = 100.0
+local_area_stiffness_N_per_m = 1e-6
+bending_stiffness_J = 2.3e-19
 ";
 
 #[test]
