@@ -788,7 +788,7 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             paper: "Mills et al. 2004 (0–193 pN)".into(),
             magbeads: residual.map_or("—".into(), |d| format!("rms distance from the data {:.2} µm", d * 1e6)),
             verdict: verdict(residual.is_some_and(|d| d <= 0.5e-6)),
-            why: "Tolerance: the rms distance of axial and transverse diameters from the data is at most 0.5 µm. Without area and volume constraints the triangulated model collapses transversally (docs/CELL.md).".into(),
+            why: "Tolerance: the rms distance of axial and transverse diameters from the data is at most 0.5 µm. The paper's model (no bending) folds across the force and collapses transversally, to one of several equilibria (docs/CELL.md); the membrane model below adds bending.".into(),
         },
     ];
     // The membrane model of docs/CELL.md: bending κ ≈ 2e-19 J (k_b = 2κ/√3) and the paper's
