@@ -238,7 +238,6 @@ impl Surface {
             return;
         };
         let at = |t: &[usize; 3]| t.map(|k| pos[corners.nodes[k]]);
-        let (a, v) = area_and_volume(corners.triangles.iter().map(at));
         let (grad_a, grad_v) = (&mut self.last.2, &mut self.last.3);
         for g in [&mut *grad_a, &mut *grad_v] {
             g.clear();
@@ -246,9 +245,25 @@ impl Surface {
         }
         self.triangle_gradients.clear();
         let local = self.local_area_stiffness_n_per_m;
-        for (m, t) in corners.triangles.iter().enumerate() {
+        let any_triangle_term = [
+            self.area_stiffness_n_per_m,
+            self.volume_stiffness_n_per_m2,
+            local,
+        ]
+        .iter()
+        .any(|k| *k > 0.0);
+        // Without a triangle term only the hinges act.
+        let triangles: &[[usize; 3]] = if any_triangle_term {
+            &corners.triangles
+        } else {
+            &[]
+        };
+        let (mut a, mut v) = (0.0, 0.0);
+        for (m, t) in triangles.iter().enumerate() {
             let [p, q, r] = at(t);
             let twice = (q - p).cross(r - p);
+            a += 0.5 * twice.length();
+            v += p.dot(q.cross(r)) / 6.0;
             let n = twice / twice.length();
             // ∂A/∂p = ½ n̂ × (r − q) and cyclically; ∂V/∂p = (q × r)/6 and cyclically.
             let g = [
