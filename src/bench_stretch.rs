@@ -4,6 +4,7 @@
 use crate::cli::{BenchStretchArgs, Format};
 use crate::input::{bad, parse_range_or_list};
 use magbeads_core::cell::body::{MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE, PAPER_KS_N_PER_M2};
+use magbeads_core::scenario::CELL_SPACING_RANGE_M;
 use magbeads_core::study::stretch::{stretch, StretchModel};
 use serde_json::json;
 
@@ -18,9 +19,10 @@ pub fn run(a: &BenchStretchArgs) -> anyhow::Result<()> {
     }
     forces.sort_by(f64::total_cmp);
     forces.dedup();
-    if !(0.25e-6..=2e-6).contains(&a.spacing) {
+    let (lo, hi) = CELL_SPACING_RANGE_M;
+    if !(lo..=hi).contains(&a.spacing) {
         return Err(bad(format!(
-            "--spacing must lie in [2.5e-7, 2e-6] m, got {}",
+            "--spacing must lie in [{lo:e}, {hi:e}] m, got {}",
             a.spacing
         )));
     }

@@ -431,7 +431,7 @@ pub enum CellLaw {
 
 /// The cell model's options of `stretch` and `cell-on-chain`: each overrides the constant of
 /// the scenario's first `[[cells]]` entry (or of the default cell).
-#[derive(Args, Debug, Default)]
+#[derive(Args, Debug)]
 pub struct CellModelArgs {
     /// Spring law [default: the scenario's first cell's, else paper].
     #[arg(long, value_enum)]

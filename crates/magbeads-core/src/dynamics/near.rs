@@ -58,11 +58,6 @@ impl LowRank {
             .iter()
             .map(|(w, r)| (*w, &self.entries[r.clone()]))
     }
-
-    /// Whether there is no term.
-    pub fn is_empty(&self) -> bool {
-        self.terms.is_empty()
-    }
 }
 
 /// The outer product a·bᵀ.

@@ -244,22 +244,22 @@ pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surfa
 
 /// Midpoint of the node centres' extent along `axis`, m.
 fn midpoint(pos: &[DVec3], axis: usize) -> f64 {
-    let (lo, hi) = pos
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p[axis]), b.max(p[axis]))
-        });
+    let (lo, hi) = span(pos, axis);
     0.5 * (lo + hi)
 }
 
 /// Extent of the node centres along `axis`, m.
 fn extent(pos: &[DVec3], axis: usize) -> f64 {
-    let (lo, hi) = pos
-        .iter()
+    let (lo, hi) = span(pos, axis);
+    hi - lo
+}
+
+/// Smallest and largest coordinate of the node centres along `axis`, m.
+fn span(pos: &[DVec3], axis: usize) -> (f64, f64) {
+    pos.iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p[axis]), b.max(p[axis]))
-        });
-    hi - lo
+        })
 }
 
 /// Relaxes the cell at each force of `forces` (N per patch, in the order given, each from the
