@@ -3,7 +3,10 @@
 use crate::cli::{BenchDipolesArgs, BenchSolver, Format, Units};
 use crate::input::{bad, parse_point, read_csv, refuse_close_pairs};
 use magbeads_core::constants::MU0_OVER_4PI;
-use magbeads_core::dipole::{rel_rms, DipoleOutput, DipoleSolver, DirectSum, Ewald, OpenP3m, P3m};
+use magbeads_core::dipole::auto::uses_p3m;
+use magbeads_core::dipole::{
+    rel_rms, DipoleOutput, DipoleSolver, DirectSum, Ewald, OpenP3m, P3m, SolverChoice,
+};
 use magbeads_core::DVec3;
 use serde_json::json;
 use std::path::Path;
@@ -135,6 +138,7 @@ pub fn run(a: &BenchDipolesArgs) -> anyhow::Result<()> {
         None => None,
     };
     let solver_kind = match (a.solver, periodic) {
+        (BenchSolver::Auto, None) if uses_p3m(SolverChoice::Auto, pos.len()) => BenchSolver::P3m,
         (BenchSolver::Auto, None) | (BenchSolver::Direct, None) => BenchSolver::Direct,
         (BenchSolver::Auto, Some(_)) if pos.len() < 500 => BenchSolver::Ewald,
         (BenchSolver::Auto, Some(_)) => BenchSolver::P3m,

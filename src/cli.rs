@@ -159,7 +159,9 @@ pub enum BenchSolver {
     Ewald,
     /// Particle-particle particle-mesh tuned to --accuracy (periodic with --periodic, else open).
     P3m,
-    /// Direct for open boundaries; periodic: Ewald below 500 dipoles, P3M above.
+    /// Open boundaries: the rule of dynamic runs (`dipoles.solver = "auto"`: the direct sum below
+    /// 20 000 dipoles, open P3M above); periodic (no dynamic run is periodic): Ewald below 500
+    /// dipoles, where its cost is still small, P3M above.
     Auto,
 }
 

@@ -78,7 +78,7 @@ impl Ewald {
                                 if d >= rc || d == 0.0 {
                                     continue;
                                 }
-                                let (b1, b2, b3) = super::p3m::screened(alpha, d, false);
+                                let (b1, b2, b3) = super::special::screened(alpha, d, false);
                                 let (mir, mjr) = (mi.dot(r), mj.dot(r));
                                 b += -mj * b1 + r * (mjr * b2);
                                 f += (mi.dot(mj) * r + mi * mjr + mj * mir) * b2

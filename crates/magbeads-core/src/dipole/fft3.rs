@@ -185,6 +185,23 @@ impl SharedSlice {
     }
 }
 
+/// Smallest FFT-friendly size (2^a 3^b 5^c) ≥ `n`.
+pub fn fft_size(n: usize) -> usize {
+    let mut m = n.max(4);
+    loop {
+        let mut r = m;
+        for f in [2, 3, 5] {
+            while r % f == 0 {
+                r /= f;
+            }
+        }
+        if r == 1 && m % 2 == 0 {
+            return m;
+        }
+        m += 1;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

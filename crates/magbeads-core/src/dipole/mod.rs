@@ -9,6 +9,7 @@
 //! B_i += k [3 r (m_j·r)/r⁵ − m_j/r³],
 //! F_i += 3k/r⁵ [(m_j·r) m_i + (m_i·r) m_j + (m_i·m_j) r − 5 (m_i·r)(m_j·r) r/r²].
 
+pub mod auto;
 mod clusters;
 mod direct;
 mod ewald;
@@ -18,14 +19,18 @@ mod p3m_open;
 mod pair_kernel;
 mod real_space;
 mod real_space_mixed;
+pub mod settings;
+mod special;
 #[cfg(test)]
 pub(crate) mod testdata;
 pub mod tune;
 
+pub use auto::{AutoSolver, SolverReport};
 pub use direct::DirectSum;
 pub use ewald::Ewald;
 pub use p3m::{P3m, P3mParams, P3mTimes};
 pub use p3m_open::{OpenP3m, SelfCheck};
+pub use settings::{DipoleSettings, SolverChoice};
 
 use glam::DVec3;
 

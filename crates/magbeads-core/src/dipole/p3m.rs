@@ -15,6 +15,7 @@
 
 use super::fft3::{Fft3, SharedSlice};
 use super::real_space::{RealScratch, RealSpace};
+use super::special::{alias_sum, sinc};
 use super::{DipoleOutput, RealKernel};
 use glam::DVec3;
 use num_complex::Complex64;
@@ -273,15 +274,6 @@ impl Stencil {
     }
 }
 
-/// sinc(x) = sin(x)/x.
-fn sinc(x: f64) -> f64 {
-    if x.abs() < 1e-12 {
-        1.0
-    } else {
-        x.sin() / x
-    }
-}
-
 /// Wave numbers of a mesh axis of `m` points over `l`, in FFT order; `half` gives 0..m/2.
 fn wave_numbers(m: usize, l: f64, half: bool) -> Vec<f64> {
     let count = if half { m / 2 + 1 } else { m };
@@ -304,71 +296,9 @@ fn axis_factors(k: &[f64], h: f64, p: usize) -> (Vec<f64>, Vec<f64>) {
     for &kk in k {
         let u = sinc(0.5 * kk * h).powi(p as i32);
         u2.push(u * u);
-        let mut s = 0.0;
-        for m in -12i32..=12 {
-            let km = kk + 2.0 * PI * m as f64 / h;
-            s += sinc(0.5 * km * h).powi(2 * p as i32);
-        }
-        alias.push(s);
+        alias.push(alias_sum(kk, h, p));
     }
     (u2, alias)
-}
-
-/// e^x for x in [−700, 0], written with arithmetic only so that the compiler vectorises the
-/// real-space lane loop (a libm call would keep it scalar): x = n ln 2 + r (Cody–Waite split),
-/// e^r by its Taylor polynomial of degree 11 on |r| ≤ ln2/2 in fused multiply-adds (remainder
-/// below 7e-15 relative), 2^n by the exponent bits, set with float arithmetic only.
-#[inline(always)]
-pub(crate) fn exp_neg(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    let x = x.max(-700.0);
-    let n = (x * std::f64::consts::LOG2_E).round();
-    let r = (x - n * LN2_HI) - n * LN2_LO;
-    let mut p: f64 = INV_FACT[11];
-    for k in (1..11).rev() {
-        p = p.mul_add(r, INV_FACT[k]);
-    }
-    p = p.mul_add(r, 1.0);
-    // 2^n from the bits of n + 1023 + 2^52, whose low bits hold n + 1023 (a float-to-integer
-    // `as` cast would be scalar, with its saturation and NaN checks).
-    let biased = (n + (1023.0 + 4_503_599_627_370_496.0)).to_bits();
-    p * f64::from_bits(biased << 52)
-}
-
-/// 1/k! for k = 0..11.
-const INV_FACT: [f64; 12] = [
-    1.0,
-    1.0,
-    0.5,
-    1.0 / 6.0,
-    1.0 / 24.0,
-    1.0 / 120.0,
-    1.0 / 720.0,
-    1.0 / 5040.0,
-    1.0 / 40320.0,
-    1.0 / 362_880.0,
-    1.0 / 3_628_800.0,
-    1.0 / 39_916_800.0,
-];
-
-/// erfc(x) for x ≥ 0 by Abramowitz & Stegun 7.1.26 (absolute error ≤ 1.5e-7), given e^{−x²}.
-#[inline]
-pub(crate) fn erfc_as(x: f64, exp_mx2: f64) -> f64 {
-    erfc_as_t(1.0 / ERFC_P.mul_add(x, 1.0), exp_mx2)
-}
-
-/// The constant p of Abramowitz & Stegun 7.1.26, t = 1/(1 + p x).
-pub(crate) const ERFC_P: f64 = 0.327_591_1;
-
-/// Abramowitz & Stegun 7.1.26 from t = 1/(1 + p x) and e^{−x²}.
-#[inline]
-pub(crate) fn erfc_as_t(t: f64, exp_mx2: f64) -> f64 {
-    let p = 1.061_405_429f64.mul_add(t, -1.453_152_027);
-    let p = p.mul_add(t, 1.421_413_741);
-    let p = p.mul_add(t, -0.284_496_736);
-    let p = p.mul_add(t, 0.254_829_592);
-    t * p * exp_mx2
 }
 
 /// Real DFT of erf(α r)/r sampled at the mesh nodes with minimum-image distances (value
@@ -421,21 +351,6 @@ fn sampled_kernel_spectrum(lengths: DVec3, params: P3mParams, used: DVec3) -> Ve
     let mut spec = vec![Complex64::new(0.0, 0.0); fft.spectrum_len()];
     fft.forward(&mut real, &mut spec);
     spec.iter().map(|c| c.re).collect()
-}
-
-/// Real-space kernels B_1, B_2, B_3 of the erfc-screened dipole interaction at distance r;
-/// `fast` uses the Abramowitz–Stegun erfc (for accuracy targets above 5e-6, as ESPResSo does).
-#[inline]
-pub(crate) fn screened(alpha: f64, r: f64, fast: bool) -> (f64, f64, f64) {
-    let (r2, ar) = (r * r, alpha * r);
-    let e = (-ar * ar).exp();
-    let c = 2.0 / PI.sqrt();
-    let erfc = if fast { erfc_as(ar, e) } else { libm::erfc(ar) };
-    let inv_r2 = 1.0 / r2;
-    let b1 = (erfc + c * ar * e) * inv_r2 / r;
-    let b2 = (3.0 * b1 + 2.0 * c * alpha * alpha * alpha * e) * inv_r2;
-    let b3 = (5.0 * b2 + 4.0 * c * alpha.powi(5) * e) * inv_r2;
-    (b1, b2, b3)
 }
 
 impl P3m {
@@ -532,135 +447,6 @@ impl P3m {
             packed: Vec::new(),
             times: P3mTimes::default(),
         }
-    }
-
-    /// Tunes a solver for a target rms force error `accuracy` relative to the rms force of the
-    /// configuration (`pos`, `mom`): the rms force is first estimated from a coarse evaluation
-    /// ([`P3m::rms_force`]), then the candidates of [`super::tune::candidates`] that meet
-    /// `accuracy`·F_rms by the a priori estimate are ranked by cost and the cheapest few timed.
-    /// Returns the solver and its estimated relative rms force error.
-    pub fn tuned(
-        prefactor: f64,
-        lengths: DVec3,
-        pos: &[DVec3],
-        mom: &[DVec3],
-        accuracy: f64,
-    ) -> (P3m, f64) {
-        let f_rms = P3m::rms_force(lengths, pos, mom);
-        P3m::tuned_for(prefactor, lengths, pos, mom, accuracy, f_rms, true)
-    }
-
-    /// The rms force (prefactor 1) of the configuration from a coarse P3M at 1e-2 of the crude
-    /// magnitude scale m²/n · (n/V)^{4/3}, or that scale where no candidate exists.
-    fn rms_force(lengths: DVec3, pos: &[DVec3], mom: &[DVec3]) -> f64 {
-        let n = pos.len();
-        let m2: f64 = mom.iter().map(|m| m.length_squared()).sum();
-        let volume = lengths.x * lengths.y * lengths.z;
-        let crude = m2 / n as f64 * (n as f64 / volume).powf(4.0 / 3.0);
-        match super::tune::candidates(1e-2 * crude, m2, n, lengths).first() {
-            Some(t) => {
-                let mut out = DipoleOutput::default();
-                let mut coarse = P3m::new(1.0, lengths, t.params);
-                coarse.kernel = RealKernel::Mixed;
-                coarse.compute(pos, mom, &mut out);
-                (out.force.iter().map(|f| f.length_squared()).sum::<f64>() / n as f64).sqrt()
-            }
-            None => crude,
-        }
-    }
-
-    /// [`P3m::tuned`] for a known rms force `f_rms` (prefactor 1); `timed` times the cheapest
-    /// candidates (from 2000 particles), otherwise the cost model alone decides.
-    fn tuned_for(
-        prefactor: f64,
-        lengths: DVec3,
-        pos: &[DVec3],
-        mom: &[DVec3],
-        accuracy: f64,
-        f_rms: f64,
-        timed: bool,
-    ) -> (P3m, f64) {
-        let n = pos.len();
-        let m2: f64 = mom.iter().map(|m| m.length_squared()).sum();
-        let target = accuracy * f_rms;
-        let mut best = super::tune::candidates(target, m2, n, lengths);
-        // Time the cheapest candidate of each cut-off (at most 5, and only those the cost model
-        // puts within 3× of the cheapest) and keep the fastest.
-        if timed && n >= 2000 && best.len() > 1 {
-            let mut seen: Vec<f64> = Vec::new();
-            let mut timings: Vec<(f64, super::tune::Tuned)> = Vec::new();
-            let mut out = DipoleOutput::default();
-            let cheapest = best[0].cost;
-            for t in &best {
-                if seen.iter().any(|rc| (rc - t.params.r_cut).abs() < 1e-12)
-                    || seen.len() >= 5
-                    || t.cost > 3.0 * cheapest
-                {
-                    continue;
-                }
-                seen.push(t.params.r_cut);
-                let mut solver = P3m::new(1.0, lengths, t.params);
-                solver.kernel = RealKernel::for_accuracy(accuracy);
-                let start = std::time::Instant::now();
-                solver.compute(pos, mom, &mut out);
-                timings.push((start.elapsed().as_secs_f64(), *t));
-            }
-            timings.sort_by(|a, b| a.0.total_cmp(&b.0));
-            best = timings.into_iter().map(|(_, t)| t).collect();
-        }
-        let t = best.first().copied().unwrap_or(super::tune::Tuned {
-            params: P3mParams {
-                mesh: [64, 64, 64],
-                order: 7,
-                alpha: 3.5 / (0.5 * lengths.min_element()),
-                r_cut: 0.5 * lengths.min_element(),
-            },
-            estimated_error: f64::NAN,
-            cost: 0.0,
-        });
-        let mut solver = P3m::new(prefactor, lengths, t.params);
-        solver.kernel = RealKernel::for_accuracy(accuracy);
-        (solver, t.estimated_error / f_rms)
-    }
-
-    /// [`P3m::tuned`], then checked: the forces are compared with a reference P3M tuned 30×
-    /// tighter; while the measured error exceeds `accuracy`, the target is tightened by the
-    /// excess (× 1.3) and the solver re-tuned (at most 4 rounds). Inhomogeneous (chained)
-    /// systems are where the a priori estimate is too optimistic. Returns the solver, its a
-    /// priori estimate and the error measured against the reference (both relative).
-    pub fn tuned_checked(
-        prefactor: f64,
-        lengths: DVec3,
-        pos: &[DVec3],
-        mom: &[DVec3],
-        accuracy: f64,
-    ) -> (P3m, f64, f64) {
-        let mut reference_out = DipoleOutput::default();
-        // The reference's speed does not matter: the cost model alone picks it.
-        let f_rms = P3m::rms_force(lengths, pos, mom);
-        let (mut reference, _) =
-            P3m::tuned_for(1.0, lengths, pos, mom, accuracy / 30.0, f_rms, false);
-        reference.compute(pos, mom, &mut reference_out);
-        let mut target = accuracy;
-        let mut out = DipoleOutput::default();
-        let mut last = None;
-        for _ in 0..4 {
-            let (mut solver, estimate) =
-                P3m::tuned_for(1.0, lengths, pos, mom, target, f_rms, true);
-            solver.compute(pos, mom, &mut out);
-            let measured = super::rel_rms(&out.force, &reference_out.force);
-            // The reference itself errs by up to accuracy/30: keep 5 % of margin.
-            let done = measured <= 0.95 * accuracy;
-            last = Some((solver.params, estimate, measured));
-            if done {
-                break;
-            }
-            target *= 0.95 * accuracy / measured / 1.3;
-        }
-        let (params, estimate, measured) = last.expect("at least one round");
-        let mut solver = P3m::new(prefactor, lengths, params);
-        solver.kernel = RealKernel::for_accuracy(target);
-        (solver, estimate, measured)
     }
 
     /// Parameters for reports.
@@ -895,15 +681,6 @@ mod tests {
     use super::super::testdata::*;
     use super::super::{DipoleOutput, Ewald};
     use super::*;
-
-    #[test]
-    fn vectorisable_exp_is_accurate() {
-        for k in 0..2000 {
-            let x = -40.0 * k as f64 / 2000.0;
-            let (a, b) = (exp_neg(x), x.exp());
-            assert!((a - b).abs() <= 1e-14 * b, "{x}: {a} vs {b}");
-        }
-    }
 
     #[test]
     fn spline_weights_sum_to_one_and_are_centred() {

@@ -5,12 +5,10 @@
 //! ik-differentiation and real-space sum as the periodic [`P3m`]; the doubled box is large enough
 //! that no periodic image comes within the real-space cut-off.
 
-use super::direct::DirectSum;
+use super::fft3::fft_size;
 use super::p3m::{P3m, P3mParams, P3mTimes};
-use super::tune::{candidates_up_to, fft_size, model_cost};
-use super::{dipole_field, dipole_force, DipoleOutput, RealKernel};
+use super::DipoleOutput;
 use glam::DVec3;
-use rayon::prelude::*;
 
 /// What the tuner's self-check measured against the exact direct sum on a sample of the
 /// particles: relative rms errors of the force and of the field (NaN when no plan was checked).
@@ -37,7 +35,7 @@ pub struct OpenP3m {
     origin: DVec3,
     /// Upper corner of the meshed region.
     top: DVec3,
-    inner: P3m,
+    pub(crate) inner: P3m,
 }
 
 impl OpenP3m {
@@ -123,218 +121,20 @@ impl OpenP3m {
         let shifted: Vec<DVec3> = pos.iter().map(|p| *p - self.origin).collect();
         self.inner.compute(&shifted, mom, out);
     }
-
-    /// Taper width (mesh nodes) for a relative accuracy target: the window that ends the
-    /// sampled kernel at the half box leaves an error floor that falls with its width; 12 nodes
-    /// stay below 1e-4 and 24 below 1e-5 (measured against the direct sum, `docs/PERFORMANCE.md`).
-    pub fn taper_for(accuracy: f64) -> usize {
-        if accuracy >= 5e-5 {
-            12
-        } else {
-            24
-        }
-    }
-
-    /// Tunes for a target rms force error `accuracy` relative to the rms force and checks it
-    /// against the exact direct sum (all particles up to 20 000, else a seeded sample of 400).
-    /// The candidates of [`candidates_up_to`] are ranked by a cost model of the padded mesh,
-    /// and above 2 000 particles the cheapest of each of the 4 best cut-offs is timed. While
-    /// the measured error exceeds the target, the target is tightened by the excess and the
-    /// solver re-tuned (at most 4 rounds). Returns the solver, its a priori estimate and the
-    /// measured error (both relative).
-    pub fn tuned_checked(
-        prefactor: f64,
-        pos: &[DVec3],
-        mom: &[DVec3],
-        accuracy: f64,
-    ) -> (OpenP3m, f64, SelfCheck) {
-        let n = pos.len();
-        let (lo, hi) = bounds(pos);
-        let m2: f64 = mom.iter().map(|m| m.length_squared()).sum();
-        let spacing = ((hi - lo).x * (hi - lo).y * (hi - lo).z / n as f64)
-            .cbrt()
-            .max(1e-300);
-        let sample = check_sample(n);
-        let (f_ref, b_ref) = exact_at(pos, mom, &sample);
-        let f_rms =
-            (f_ref.iter().map(|f| f.length_squared()).sum::<f64>() / sample.len() as f64).sqrt();
-        // Relative rms error of `got` against the reference values at the sample.
-        let relative = |got: &[DVec3], reference: &[DVec3]| -> f64 {
-            let num: f64 = sample
-                .iter()
-                .zip(reference)
-                .map(|(&i, r)| (got[i] - *r).length_squared())
-                .sum();
-            let den: f64 = reference.iter().map(|r| r.length_squared()).sum();
-            (num / den).sqrt()
-        };
-        let rc_max = 8.0 * spacing;
-        let mut target = accuracy;
-        let mut out = DipoleOutput::default();
-        let mut last = None;
-        for _ in 0..4 {
-            let request = Request {
-                target: target * f_rms,
-                m2,
-                rc_max,
-                taper: Self::taper_for(target),
-                kernel: RealKernel::for_accuracy(target),
-            };
-            let Some((mut solver, estimate)) = Self::fastest(lo, hi, pos, mom, &request) else {
-                break;
-            };
-            solver.compute(pos, mom, &mut out);
-            let check = SelfCheck {
-                force: relative(&out.force, &f_ref),
-                field: relative(&out.field, &b_ref),
-            };
-            last = Some((solver.params, request, estimate / f_rms, check));
-            // Both the force and the field (on which mutual induction iterates) must meet it.
-            let worst = check.force.max(check.field);
-            if worst <= accuracy {
-                break;
-            }
-            target *= accuracy / worst / 1.3;
-        }
-        let Some((params, request, estimate, measured)) = last else {
-            let params = P3mParams {
-                mesh: [16, 16, 16],
-                order: 5,
-                alpha: 3.0 / rc_max,
-                r_cut: rc_max,
-            };
-            let solver = OpenP3m::new(prefactor, lo, hi, params, Self::taper_for(accuracy));
-            let unknown = SelfCheck {
-                force: f64::NAN,
-                field: f64::NAN,
-            };
-            return (solver, f64::NAN, unknown);
-        };
-        let mut solver = OpenP3m::new(prefactor, lo, hi, params, request.taper);
-        solver.inner.kernel = request.kernel;
-        (solver, estimate, measured)
-    }
-
-    /// The fastest plan (prefactor 1) for `request` and its absolute error estimate: the
-    /// candidates ranked by a cost model of the padded mesh, then (above 2 000 particles) the
-    /// cheapest of each of the 4 best cut-offs timed on the configuration.
-    fn fastest(
-        lo: DVec3,
-        hi: DVec3,
-        pos: &[DVec3],
-        mom: &[DVec3],
-        request: &Request,
-    ) -> Option<(OpenP3m, f64)> {
-        let n = pos.len();
-        let lengths = (hi - lo).max(DVec3::splat(1e-300));
-        let density = n as f64 / (lengths.x * lengths.y * lengths.z);
-        let mut cands = candidates_up_to(request.target, request.m2, n, lengths, request.rc_max);
-        for c in cands.iter_mut() {
-            let p = c.params;
-            let cells: f64 = (0..3)
-                .map(|d| {
-                    let m = p.mesh[d] + p.order + 3;
-                    let images = p.mesh[d] + (p.r_cut * p.mesh[d] as f64 / lengths[d]) as usize;
-                    fft_size((2 * m + 2 * request.taper).max(images)) as f64
-                })
-                .product();
-            let pairs = density * 4.0 / 3.0 * std::f64::consts::PI * p.r_cut.powi(3);
-            c.cost = model_cost(n, pairs, p.order, cells, OPEN_FFT_WEIGHT);
-        }
-        cands.sort_by(|a, b| a.cost.total_cmp(&b.cost));
-        let mut picked: Vec<super::tune::Tuned> = Vec::new();
-        for c in &cands {
-            if picked.len() < 4 && !picked.iter().any(|t| t.params.r_cut == c.params.r_cut) {
-                picked.push(*c);
-            }
-        }
-        if n < 2000 {
-            let c = picked.first()?;
-            let mut solver = OpenP3m::new(1.0, lo, hi, c.params, request.taper);
-            solver.inner.kernel = request.kernel;
-            return Some((solver, c.estimated_error));
-        }
-        let mut best: Option<(f64, OpenP3m, f64)> = None;
-        let mut out = DipoleOutput::default();
-        for c in picked {
-            let mut solver = OpenP3m::new(1.0, lo, hi, c.params, request.taper);
-            solver.inner.kernel = request.kernel;
-            let start = std::time::Instant::now();
-            solver.compute(pos, mom, &mut out);
-            let t = start.elapsed().as_secs_f64();
-            if best.as_ref().map_or(true, |b| t < b.0) {
-                best = Some((t, solver, c.estimated_error));
-            }
-        }
-        best.map(|(_, s, e)| (s, e))
-    }
-}
-
-/// Weight of the FFT term of [`model_cost`] for the doubled open mesh (more than the periodic
-/// one: the padded mesh is transformed, assigned and packed at a higher cost per useful point).
-const OPEN_FFT_WEIGHT: f64 = 108.0;
-
-/// What the open tuner asks of a plan.
-#[derive(Clone, Copy)]
-struct Request {
-    /// Absolute rms force error target (prefactor 1).
-    target: f64,
-    /// Σ m².
-    m2: f64,
-    /// Largest cut-off.
-    rc_max: f64,
-    /// Taper width, mesh nodes.
-    taper: usize,
-    /// Real-space pair kernel.
-    kernel: RealKernel,
 }
 
 /// Bounding box of the positions.
-fn bounds(pos: &[DVec3]) -> (DVec3, DVec3) {
+pub(crate) fn bounds(pos: &[DVec3]) -> (DVec3, DVec3) {
     pos.iter().fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(a, b), p| (a.min(*p), b.max(*p)),
     )
 }
 
-/// Indices checked against the exact sum: all up to 20 000 particles, else 400 spread evenly.
-fn check_sample(n: usize) -> Vec<usize> {
-    if n <= 20_000 {
-        (0..n).collect()
-    } else {
-        (0..400)
-            .map(|k| (k * n) / 400 + (k * 7919) % (n / 400).max(1))
-            .map(|i| i.min(n - 1))
-            .collect()
-    }
-}
-
-/// Exact forces and fields (prefactor 1) at the particles `sample`, by the direct sum.
-fn exact_at(pos: &[DVec3], mom: &[DVec3], sample: &[usize]) -> (Vec<DVec3>, Vec<DVec3>) {
-    if sample.len() == pos.len() {
-        let mut out = DipoleOutput::default();
-        DirectSum::new(1.0).compute(pos, mom, &mut out);
-        return (out.force, out.field);
-    }
-    sample
-        .par_iter()
-        .map(|&i| {
-            let (mut f, mut b) = (DVec3::ZERO, DVec3::ZERO);
-            for j in 0..pos.len() {
-                if j != i {
-                    let r = pos[i] - pos[j];
-                    f += dipole_force(1.0, r, mom[i], mom[j]);
-                    b += dipole_field(1.0, r, mom[j]);
-                }
-            }
-            (f, b)
-        })
-        .unzip()
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::testdata::*;
+    use super::super::DirectSum;
     use super::*;
 
     /// The mesh assignment sums per-thread partial meshes, so the thread count changes the

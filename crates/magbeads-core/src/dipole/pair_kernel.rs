@@ -3,7 +3,7 @@
 //! Written in fused multiply-adds (Rust does not contract a·b + c by itself) and without calls
 //! or float-to-integer casts, so that the lane loops around it vectorise.
 
-use super::p3m::{erfc_as_t, exp_neg, ERFC_P};
+use super::special::{erfc_as_t, erfc_as_t32, exp_neg, exp_neg32, ERFC_P, ERFC_P32};
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Float type of a lane.
@@ -59,7 +59,7 @@ impl Real for f64 {
 
 impl Real for f32 {
     const NUMBERS: [f32; 4] = [0.0, 1.0, 3.0, 5.0];
-    const ERFC_P: f32 = 0.327_591_1;
+    const ERFC_P: f32 = ERFC_P32;
     #[inline(always)]
     fn mul_add(self, a: f32, b: f32) -> f32 {
         f32::mul_add(self, a, b)
@@ -74,42 +74,12 @@ impl Real for f32 {
     }
     #[inline(always)]
     fn erfc_as_t(t: f32, exp_mx2: f32) -> f32 {
-        let p = 1.061_405_4f32.mul_add(t, -1.453_152);
-        let p = p.mul_add(t, 1.421_413_7);
-        let p = p.mul_add(t, -0.284_496_72);
-        let p = p.mul_add(t, 0.254_829_6);
-        t * p * exp_mx2
+        erfc_as_t32(t, exp_mx2)
     }
     #[inline(always)]
     fn erfc(self) -> f32 {
         libm::erfcf(self)
     }
-}
-
-/// e^x for x ≤ 0 in f32 (relative error about 1e-7; clamped below at −87).
-#[inline(always)]
-fn exp_neg32(x: f32) -> f32 {
-    // ln 2 split so that n·LN2_HI is exact for the n that occur.
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    let x = x.max(-87.0);
-    let n = (x * std::f32::consts::LOG2_E).round_ties_even();
-    let r = n.mul_add(-LN2_LO, n.mul_add(-LN2_HI, x));
-    let mut p = 1.0f32 / 5040.0;
-    for c in [
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ] {
-        p = p.mul_add(r, c);
-    }
-    // 2^n from the bits of n + 127 + 2^23, whose low bits hold n + 127.
-    let biased = (n + (127.0 + 8_388_608.0)).to_bits();
-    p * f32::from_bits(biased << 23)
 }
 
 /// The kernel's constants: α and 2/√π, 4α³/√π, 8α⁵/√π, in the lane's units.

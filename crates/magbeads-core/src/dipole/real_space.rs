@@ -6,9 +6,9 @@
 #![allow(clippy::needless_range_loop)] // the sweeps index several coordinate arrays by one slot
 
 use super::clusters::{ClusterPairs, CLUSTER};
-use super::p3m::screened;
 use super::pair_kernel::PairConsts;
 use super::real_space_mixed::{MixedKernel, MixedSlots};
+use super::special::screened;
 use super::DipoleOutput;
 use super::RealKernel;
 use glam::DVec3;

@@ -25,7 +25,7 @@ pub mod species;
 #[cfg(test)]
 mod tests;
 
-use crate::dipole::{DipoleOutput, DipoleSolver};
+use crate::dipole::{AutoSolver, DipoleOutput, DipoleSettings};
 use crate::field::{FieldError, FieldSample, Magnet};
 use crate::fluid::Flow;
 use crate::moment::{Materials, MomentLaw};
@@ -170,6 +170,8 @@ pub struct State {
 /// Wall-clock seconds spent in each stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct StageTimes {
+    /// Choosing the dipolar solver, tuning P3M and checking it against the direct sum.
+    pub dipole_tuning_s: f64,
     /// Cell list.
     pub neighbors_s: f64,
     /// Magnet field at the beads.
@@ -213,28 +215,6 @@ pub enum DynamicsError {
     },
 }
 
-/// What the dipolar solver of a run is and how accurate it was found to be.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct SolverReport {
-    /// Solver name.
-    pub name: String,
-    /// Its parameters.
-    pub parameters: Vec<(String, f64)>,
-    /// A priori relative rms force error (0 for the exact direct sum).
-    pub estimated_rms_force_error: f64,
-    /// Relative rms force error measured against the direct sum at the last tuning (0 for direct).
-    pub measured_rms_force_error: f64,
-    /// Relative rms error of the dipolar field (on which mutual induction iterates), measured
-    /// likewise (0 for direct).
-    pub measured_rms_field_error: f64,
-    /// Times the solver was (re-)tuned.
-    pub tunings: u32,
-    /// Bead count and bounding-box extent (m) of the last tuning.
-    #[serde(skip)]
-    tuned_for: (usize, DVec3),
-}
-
-/// Bounding-box extent of positions, m.
 /// A limit as a gate for the step control: `value / allowed` where the value exceeds what is
 /// allowed (the step is rejected), and 0 where it does not (the limit then does not set the step).
 pub(crate) fn beyond(value: f64, allowed: f64) -> f64 {
@@ -243,14 +223,6 @@ pub(crate) fn beyond(value: f64, allowed: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-fn extent(pos: &[DVec3]) -> DVec3 {
-    let (lo, hi) = pos.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(a, b), p| (a.min(*p), b.max(*p)),
-    );
-    (hi - lo).max(DVec3::ZERO)
 }
 
 /// Per-bead results of the last force evaluation.
@@ -286,13 +258,8 @@ pub struct Simulation {
     pub species: Vec<species::Species>,
     /// The force terms, run in this order by [`Simulation::evaluate`].
     pub terms: Vec<Box<dyn forces::ForceTerm>>,
-    /// Dipolar solver.
-    pub solver: DipoleSolver,
-    /// How the dipolar solver is chosen and tuned.
-    pub dipoles: crate::scenario::DipolesSpec,
-    /// The tuned solver: bead count and bounding-box extent it was tuned for, its estimated and
-    /// measured (against the direct sum) relative rms force errors.
-    pub solver_report: SolverReport,
+    /// The dipolar solver, chosen and tuned from its settings at every evaluation.
+    pub dipoles: AutoSolver,
     /// Mutual induction settings.
     pub induction: InductionSettings,
     /// Integrator settings.
@@ -336,8 +303,7 @@ impl Simulation {
         half_length: f64,
         species: Vec<species::Species>,
         kind: Vec<u32>,
-        solver: DipoleSolver,
-        dipoles: crate::scenario::DipolesSpec,
+        dipoles: DipoleSettings,
         induction: InductionSettings,
         settings: DynamicsSettings,
         pos: Vec<DVec3>,
@@ -373,9 +339,7 @@ impl Simulation {
             half_length,
             species,
             terms: forces::standard_terms(),
-            solver,
-            dipoles,
-            solver_report: SolverReport::default(),
+            dipoles: AutoSolver::new(dipoles),
             induction,
             settings,
             state,
@@ -418,85 +382,36 @@ impl Simulation {
         self.laws.extend(self.species.iter().map(|s| s.law));
     }
 
-    /// Chooses (and re-tunes when the system changed by more than `dipoles.retune`) the dipolar
-    /// solver: the direct sum, or open-boundary P3M tuned on the current positions with the
-    /// moments of the applied field and checked against the direct sum.
+    /// Chooses the dipolar solver and (re-)tunes it when the system changed (see
+    /// [`AutoSolver::update`]), with the moments of the applied field to tune P3M on.
     fn choose_solver(&mut self) {
-        use crate::scenario::SolverChoice;
-        let n = self.state.pos.len();
-        let want_p3m = match self.dipoles.solver {
-            SolverChoice::Direct => false,
-            SolverChoice::P3m => n >= 2,
-            SolverChoice::Auto => n >= 20_000,
+        let (magnet, laws, s) = (&self.magnet, &self.laws, &self.state);
+        let applied_moments = || {
+            let materials = Materials {
+                laws,
+                kind: &s.species,
+            };
+            s.pos
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    magnet
+                        .field(*p)
+                        .map(|f| materials.moment(i, f.b))
+                        .unwrap_or(DVec3::ZERO)
+                })
+                .collect()
         };
-        let r = &self.solver_report;
-        if !want_p3m {
-            if r.tunings == 0 || r.name != "direct" {
-                self.solver = DipoleSolver::Direct(crate::dipole::DirectSum::new(
-                    crate::constants::MU0_OVER_4PI,
-                ));
-                self.solver_report = SolverReport {
-                    name: "direct".into(),
-                    tunings: r.tunings + 1,
-                    ..SolverReport::default()
-                };
-            }
-            return;
-        }
-        let ext = extent(&self.state.pos);
-        let (n0, e0) = r.tuned_for;
-        let changed = r.name != "p3m-open"
-            || (n as f64 - n0 as f64).abs() > self.dipoles.retune * n0 as f64
-            || (0..3).any(|d| {
-                (ext[d] - e0[d]).abs()
-                    > self.dipoles.retune * e0[d].max(2.0 * self.columns.max_radius)
-            });
-        if !changed {
-            return;
-        }
-        let materials = Materials {
-            laws: &self.laws,
-            kind: &self.state.species,
-        };
-        let mom: Vec<DVec3> = self
-            .state
-            .pos
-            .iter()
-            .enumerate()
-            .map(|(i, p)| {
-                self.magnet
-                    .field(*p)
-                    .map(|f| materials.moment(i, f.b))
-                    .unwrap_or(DVec3::ZERO)
-            })
-            .collect();
-        let mom = if mom.iter().all(|m| *m == DVec3::ZERO) {
-            vec![DVec3::new(0.0, 0.0, 1.0); n]
-        } else {
-            mom
-        };
-        let (solver, estimate, measured) = crate::dipole::OpenP3m::tuned_checked(
-            crate::constants::MU0_OVER_4PI,
-            &self.state.pos,
-            &mom,
-            self.dipoles.accuracy,
-        );
-        self.solver_report = SolverReport {
-            name: "p3m-open".into(),
-            parameters: solver.parameters(),
-            estimated_rms_force_error: estimate,
-            measured_rms_force_error: measured.force,
-            measured_rms_field_error: measured.field,
-            tunings: r.tunings + 1,
-            tuned_for: (n, ext),
-        };
-        self.solver = DipoleSolver::OpenP3m(Box::new(solver));
+        self.dipoles
+            .update(&s.pos, self.columns.max_radius, applied_moments);
     }
 
     /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current state.
     pub fn evaluate(&mut self) -> Result<(), DynamicsError> {
         self.refresh_columns();
+        let tuning = Instant::now();
         self.choose_solver();
+        self.times.dipole_tuning_s += tuning.elapsed().as_secs_f64();
         let a = self.columns.max_radius;
         let s = &mut self.state;
         let n = s.pos.len();
@@ -538,7 +453,7 @@ impl Simulation {
             }
         }
         e.induction = mutual::solve(
-            &mut self.solver,
+            &mut self.dipoles.solver,
             Materials {
                 laws: &self.laws,
                 kind: &s.species,
@@ -569,7 +484,9 @@ impl Simulation {
         let t3 = Instant::now();
         if !e.induction.forces {
             if self.species.iter().any(|sp| sp.is_magnetic()) {
-                self.solver.compute(&s.pos, &s.moment, &mut e.dipoles);
+                self.dipoles
+                    .solver
+                    .compute(&s.pos, &s.moment, &mut e.dipoles);
             } else {
                 // No moments anywhere: no dipolar field, force or torque to compute.
                 e.dipoles.reset(n);

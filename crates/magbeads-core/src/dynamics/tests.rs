@@ -243,7 +243,7 @@ fn default_step_control_matches_tiny_fixed_steps() {
 
 #[test]
 fn p3m_and_direct_runs_end_with_the_same_chains() {
-    use crate::scenario::SolverChoice;
+    use crate::dipole::SolverChoice;
     let (s, pos) = three_columns();
     let run = |choice: SolverChoice| {
         let mut sc = s.clone();
@@ -251,7 +251,7 @@ fn p3m_and_direct_runs_end_with_the_same_chains() {
         let mut sim = sc.simulation(pos.clone());
         run_until(&mut sim, 0.02);
         let stats = chain_summary(&mut sim);
-        (stats, sim.solver_report.clone())
+        (stats, sim.dipoles.report.clone())
     };
     let (d, dr) = run(SolverChoice::Direct);
     let (p, pr) = run(SolverChoice::P3m);

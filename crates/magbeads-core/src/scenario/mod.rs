@@ -21,7 +21,7 @@ pub use radius::{BeadRadius, MAX_RADIUS_CV};
 pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::cell::body::CellBody;
-use crate::dipole::{DipoleSolver, DirectSum};
+use crate::dipole::DipoleSettings;
 use crate::dynamics::forces::{Bond, Bonds};
 use crate::dynamics::near::Walls;
 use crate::dynamics::species::Species;
@@ -61,44 +61,9 @@ pub struct Scenario {
     /// Mutual induction between beads.
     pub induction: InductionSettings,
     /// Dipolar solver of dynamic runs.
-    pub dipoles: DipolesSpec,
+    pub dipoles: DipoleSettings,
     /// Red blood cells in the channel at the start of a run (`[[cells]]`; none by default).
     pub cells: Vec<CellSpec>,
-}
-
-/// Which dipolar solver a dynamic run uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum SolverChoice {
-    /// Exact direct sum below 20 000 beads, open-boundary P3M above.
-    #[default]
-    Auto,
-    /// Exact O(N²) direct sum.
-    Direct,
-    /// Open-boundary P3M tuned to `dipoles.accuracy`.
-    P3m,
-}
-
-/// Dipolar solver settings.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DipolesSpec {
-    /// Solver.
-    pub solver: SolverChoice,
-    /// Target rms force error of P3M relative to the rms dipolar force.
-    pub accuracy: f64,
-    /// Re-tune P3M when the bead count or an extent of the bounding box changes by this fraction.
-    pub retune: f64,
-}
-
-impl Default for DipolesSpec {
-    fn default() -> Self {
-        DipolesSpec {
-            solver: SolverChoice::Auto,
-            accuracy: 1e-4,
-            retune: 0.2,
-        }
-    }
 }
 
 /// A dynamic run: initial beads, phases and output cadence.
@@ -295,7 +260,7 @@ impl Default for Scenario {
             run: RunSpec::default(),
             dynamics: DynamicsSettings::default(),
             induction: InductionSettings::default(),
-            dipoles: DipolesSpec::default(),
+            dipoles: DipoleSettings::default(),
             cells: Vec::new(),
         }
     }
@@ -645,7 +610,6 @@ impl Scenario {
             0.5 * self.channel.length_m,
             species,
             kind,
-            DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
             self.dipoles.clone(),
             self.induction,
             self.dynamics.clone(),

@@ -11,7 +11,6 @@ use super::equilibrium;
 use super::stretch::{cell_bonds, surface_of, StretchModel};
 use crate::cell::body::{spheroid_node_friction, CellDrag};
 use crate::cell::Mesh;
-use crate::dipole::{DipoleSolver, DirectSum};
 use crate::dynamics::forces::{standard_terms, Bond, Bonds, ForceTerm, Obstacles};
 use crate::dynamics::near;
 use crate::dynamics::species::{pair_stiffness, Species};
@@ -242,7 +241,6 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         0.5 * s.channel.length_m,
         vec![s.bead_species(), node],
         kind,
-        DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
         s.dipoles.clone(),
         s.induction,
         s.dynamics.clone(),

@@ -7,7 +7,7 @@
 //! along the force, the transverse one across it in the disc plane.
 
 use crate::cell::{EvansFung, Mesh, MeshKind};
-use crate::dipole::{DipoleSolver, DirectSum};
+use crate::dipole::{DipoleSettings, SolverChoice};
 use crate::dynamics::forces::{Bond, Bonds, External, Surface};
 use crate::dynamics::near::Walls;
 use crate::dynamics::species::Species;
@@ -196,9 +196,8 @@ fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
         1.0,
         vec![node],
         vec![0; mesh.nodes.len()],
-        DipoleSolver::Direct(DirectSum::new(crate::constants::MU0_OVER_4PI)),
-        crate::scenario::DipolesSpec {
-            solver: crate::scenario::SolverChoice::Direct,
+        DipoleSettings {
+            solver: SolverChoice::Direct,
             ..Default::default()
         },
         induction,

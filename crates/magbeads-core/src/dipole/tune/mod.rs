@@ -9,7 +9,12 @@
 //! the sum over the central Brillouin zone of the mesh. Both assume a homogeneous system: the
 //! spot check against the exact sum is how the run knows.
 
+mod open;
+mod periodic;
+
+use super::fft3::fft_size;
 use super::p3m::P3mParams;
+use super::special::{alias_sum, sinc};
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -27,7 +32,6 @@ pub fn real_space_error(m2: f64, n: usize, volume: f64, alpha: f64, rc: f64) -> 
 /// Per-axis tables for the k-space sum: wave number k, e^{−k²/2α²}, and Ũ²/ΣŨ² (ratio).
 fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let h = l / m as f64;
-    let sinc = |x: f64| if x.abs() < 1e-12 { 1.0 } else { x.sin() / x };
     let (mut k, mut e, mut r) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..m {
         let n = if i <= m / 2 {
@@ -37,9 +41,7 @@ fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> (Vec<f64>, Vec<f64>, V
         };
         let kk = 2.0 * PI * n / l;
         let u2 = sinc(0.5 * kk * h).powi(2 * p as i32);
-        let alias: f64 = (-12i32..=12)
-            .map(|a| sinc(0.5 * (kk + 2.0 * PI * a as f64 / h) * h).powi(2 * p as i32))
-            .sum();
+        let alias = alias_sum(kk, h, p);
         k.push(kk);
         e.push((-kk * kk / (2.0 * alpha * alpha)).exp());
         r.push(u2 / alias);
@@ -90,23 +92,6 @@ pub fn alpha_for(target: f64, m2: f64, n: usize, volume: f64, rc: f64) -> f64 {
         }
     }
     hi
-}
-
-/// Smallest FFT-friendly size (2^a 3^b 5^c) ≥ `n`.
-pub fn fft_size(n: usize) -> usize {
-    let mut m = n.max(4);
-    loop {
-        let mut r = m;
-        for f in [2, 3, 5] {
-            while r % f == 0 {
-                r /= f;
-            }
-        }
-        if r == 1 && m % 2 == 0 {
-            return m;
-        }
-        m += 1;
-    }
 }
 
 /// A tuned parameter set with its estimates.

@@ -1,0 +1,164 @@
+//! The dipolar solver of a dynamic run: the direct sum or open-boundary P3M chosen by the bead
+//! count, P3M tuned on the current positions, checked against the direct sum and re-tuned when
+//! the bead cloud changes by more than the settings' `retune` fraction.
+
+use super::settings::{DipoleSettings, SolverChoice};
+use super::{DipoleSolver, DirectSum, OpenP3m};
+use crate::constants::MU0_OVER_4PI;
+use glam::DVec3;
+use serde::Serialize;
+
+/// Bead count from which [`SolverChoice::Auto`] takes open-boundary P3M instead of the direct
+/// sum (their costs cross near here on two cores; docs/PERFORMANCE.md).
+pub const P3M_MIN_BEADS: usize = 20_000;
+
+/// Whether `choice` takes open-boundary P3M for `n` beads.
+pub fn uses_p3m(choice: SolverChoice, n: usize) -> bool {
+    match choice {
+        SolverChoice::Direct => false,
+        SolverChoice::P3m => n >= 2,
+        SolverChoice::Auto => n >= P3M_MIN_BEADS,
+    }
+}
+
+/// What the dipolar solver of a run is and how accurate it was found to be.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SolverReport {
+    /// Solver name.
+    pub name: String,
+    /// Its parameters.
+    pub parameters: Vec<(String, f64)>,
+    /// A priori relative rms force error (0 for the exact direct sum).
+    pub estimated_rms_force_error: f64,
+    /// Relative rms force error measured against the direct sum at the last tuning (0 for direct).
+    pub measured_rms_force_error: f64,
+    /// Relative rms error of the dipolar field (on which mutual induction iterates), measured
+    /// likewise (0 for direct).
+    pub measured_rms_field_error: f64,
+    /// Times the solver was (re-)tuned.
+    pub tunings: u32,
+    /// Bead count and bounding-box extent (m) of the last tuning.
+    #[serde(skip)]
+    tuned_for: (usize, DVec3),
+}
+
+/// The solver of a run with its settings and its report.
+#[derive(Clone, Debug)]
+pub struct AutoSolver {
+    /// How the solver is chosen and tuned.
+    pub settings: DipoleSettings,
+    /// The solver in use.
+    pub solver: DipoleSolver,
+    /// The solver in use and its measured accuracy.
+    pub report: SolverReport,
+}
+
+impl AutoSolver {
+    /// The solver of `settings`, chosen at the first [`AutoSolver::update`].
+    pub fn new(settings: DipoleSettings) -> AutoSolver {
+        AutoSolver {
+            settings,
+            solver: DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI)),
+            report: SolverReport::default(),
+        }
+    }
+
+    /// Chooses the solver for the particles at `pos` (m), and (re-)tunes P3M when the bead count
+    /// or an extent of their bounding box changed by more than `settings.retune` (an extent by at
+    /// least that fraction of `2·max_radius`, m) since the last tuning. `applied_moments` gives
+    /// the moments (A·m²) in the applied field that P3M is tuned with; it is called only to tune.
+    pub fn update(
+        &mut self,
+        pos: &[DVec3],
+        max_radius: f64,
+        applied_moments: impl FnOnce() -> Vec<DVec3>,
+    ) {
+        let n = pos.len();
+        let r = &self.report;
+        if !uses_p3m(self.settings.solver, n) {
+            if r.tunings == 0 || r.name != "direct" {
+                self.solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
+                self.report = SolverReport {
+                    name: "direct".into(),
+                    tunings: r.tunings + 1,
+                    ..SolverReport::default()
+                };
+            }
+            return;
+        }
+        let ext = extent(pos);
+        if !self.needs_tuning(n, ext, max_radius) {
+            return;
+        }
+        let mom = applied_moments();
+        let mom = if mom.iter().all(|m| *m == DVec3::ZERO) {
+            vec![DVec3::new(0.0, 0.0, 1.0); n]
+        } else {
+            mom
+        };
+        let (solver, estimate, measured) =
+            OpenP3m::tuned_checked(MU0_OVER_4PI, pos, &mom, self.settings.accuracy);
+        self.report = SolverReport {
+            name: "p3m-open".into(),
+            parameters: solver.parameters(),
+            estimated_rms_force_error: estimate,
+            measured_rms_force_error: measured.force,
+            measured_rms_field_error: measured.field,
+            tunings: self.report.tunings + 1,
+            tuned_for: (n, ext),
+        };
+        self.solver = DipoleSolver::OpenP3m(Box::new(solver));
+    }
+
+    /// Whether P3M must be (re-)tuned for `n` beads of bounding-box extent `ext` (m).
+    fn needs_tuning(&self, n: usize, ext: DVec3, max_radius: f64) -> bool {
+        let r = &self.report;
+        let (n0, e0) = r.tuned_for;
+        let retune = self.settings.retune;
+        r.name != "p3m-open"
+            || (n as f64 - n0 as f64).abs() > retune * n0 as f64
+            || (0..3).any(|d| (ext[d] - e0[d]).abs() > retune * e0[d].max(2.0 * max_radius))
+    }
+}
+
+/// Bounding-box extent of positions, m.
+fn extent(pos: &[DVec3]) -> DVec3 {
+    let (lo, hi) = pos.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(a, b), p| (a.min(*p), b.max(*p)),
+    );
+    (hi - lo).max(DVec3::ZERO)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_switches_to_p3m_at_its_bead_count_and_retunes_only_on_change() {
+        assert!(!uses_p3m(SolverChoice::Auto, P3M_MIN_BEADS - 1));
+        assert!(uses_p3m(SolverChoice::Auto, P3M_MIN_BEADS));
+        assert!(!uses_p3m(SolverChoice::Direct, 1_000_000));
+        assert!(!uses_p3m(SolverChoice::P3m, 1) && uses_p3m(SolverChoice::P3m, 2));
+        // A P3M solver on a small lattice: tuned once, kept while nothing moves, re-tuned once
+        // the cloud stretches by more than the retune fraction.
+        let pos: Vec<DVec3> = (0..64)
+            .map(|k| DVec3::new((k % 4) as f64, ((k / 4) % 4) as f64, (k / 16) as f64) * 3e-6)
+            .collect();
+        let mut auto = AutoSolver::new(DipoleSettings {
+            solver: SolverChoice::P3m,
+            ..DipoleSettings::default()
+        });
+        let moments = || vec![DVec3::new(0.0, 0.0, 1e-12); 64];
+        auto.update(&pos, 1e-6, moments);
+        assert_eq!(
+            (auto.report.name.as_str(), auto.report.tunings),
+            ("p3m-open", 1)
+        );
+        auto.update(&pos, 1e-6, || panic!("no tuning without a change"));
+        let stretched: Vec<DVec3> = pos.iter().map(|p| *p * DVec3::new(1.5, 1.0, 1.0)).collect();
+        auto.update(&stretched, 1e-6, moments);
+        assert_eq!(auto.report.tunings, 2);
+        assert!(auto.report.measured_rms_force_error < auto.settings.accuracy);
+    }
+}
