@@ -3,9 +3,9 @@
 
 use crate::cli::{BenchStretchArgs, Format};
 use crate::input::{bad, parse_range_or_list};
-use magbeads_core::cell::body::{MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE, PAPER_KS_N_PER_M2};
+use magbeads_core::cell::model::CellModel;
 use magbeads_core::scenario::CELL_SPACING_RANGE_M;
-use magbeads_core::study::stretch::{stretch, StretchModel};
+use magbeads_core::study::stretch::{stretch, StretchTest};
 use serde_json::json;
 
 /// Target wall time of one default curve, s.
@@ -26,15 +26,11 @@ pub fn run(a: &BenchStretchArgs) -> anyhow::Result<()> {
             a.spacing
         )));
     }
-    let paper = StretchModel {
+    let paper = StretchTest::of(CellModel {
         spacing_m: a.spacing,
-        ..StretchModel::default()
-    };
-    let membrane = StretchModel {
-        ks_n_per_m2: PAPER_KS_N_PER_M2.map(|k| k * MEMBRANE_KS_SCALE),
-        bending_stiffness_j: MEMBRANE_BENDING_J,
-        ..paper.clone()
-    };
+        ..CellModel::default()
+    });
+    let membrane = StretchTest::of(CellModel::membrane(a.spacing));
     let mut rows = Vec::new();
     for (name, model) in [("paper", paper), ("membrane", membrane)] {
         let start = std::time::Instant::now();
@@ -44,7 +40,7 @@ pub fn run(a: &BenchStretchArgs) -> anyhow::Result<()> {
         rows.push(json!({
             "model": name,
             "forces": points.len(),
-            "nodes": model.build_mesh().nodes.len(),
+            "nodes": model.cell.build_mesh().nodes.len(),
             "steps": steps,
             "wall_time_s": wall,
             "target_s": TARGET_S,

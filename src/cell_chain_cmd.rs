@@ -7,12 +7,11 @@ use crate::input::{bad, load_scenario, parse_point};
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
-use magbeads_core::cell::body::{model_of_spec, CellDrag};
+use magbeads_core::cell::model::{CellDrag, CellModel};
 use magbeads_core::dynamics::DynamicsError;
 use magbeads_core::study::cell_chain::{
     self, CellChainError, CellChainSetup, CellSample, ChainHold,
 };
-use magbeads_core::study::stretch::StretchModel;
 use magbeads_core::DVec3;
 use serde_json::json;
 
@@ -89,22 +88,21 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
     if !a.offset_x_m.is_finite() || a.offset_x_m.abs() > 0.5 * s.channel.width_m {
         return Err(bad("--offset-x-m: must lie inside the channel width"));
     }
-    let model = StretchModel {
-        viscosity_pa_s: s.fluid.viscosity_pa_s,
-        ..model_of_spec(&spec)
-    };
-    let setup = CellChainSetup {
-        model,
-        hold: match a.chain {
-            ChainMode::Fixed => ChainHold::Fixed,
-            ChainMode::Free => ChainHold::Free,
-        },
+    let cell = CellModel {
         drag: match a.drag {
             Some(DragModel::Spheroid) => CellDrag::Spheroid,
             Some(DragModel::PerNode) => CellDrag::PerNode,
             None => spec.drag,
         },
         node_stiffness_n_per_m: node_stiffness,
+        ..spec.model()
+    };
+    let setup = CellChainSetup {
+        cell,
+        hold: match a.chain {
+            ChainMode::Fixed => ChainHold::Fixed,
+            ChainMode::Free => ChainHold::Free,
+        },
         upstream_m: a.upstream_m,
         offset_x_m: a.offset_x_m,
         normal,
@@ -155,7 +153,7 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
             if smp.time_s >= next_frame - 1e-12 && write_error.is_none() {
                 if edges.is_empty() {
                     edges = setup
-                        .model
+                        .cell
                         .build_mesh()
                         .edges
                         .iter()
@@ -218,18 +216,18 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "seed": s.seed,
         "chain": format!("{:?}", a.chain).to_lowercase(),
-        "drag": match setup.drag { CellDrag::Spheroid => "spheroid", CellDrag::PerNode => "per-node" },
+        "drag": match setup.cell.drag { CellDrag::Spheroid => "spheroid", CellDrag::PerNode => "per-node" },
         "law": law_name(spec.law),
         "constants": {
-            "ks_N_per_m2": setup.model.ks_n_per_m2,
-            "k1_N_per_m": setup.model.k1_n_per_m,
-            "area_stiffness_N_per_m": setup.model.area_stiffness_n_per_m,
-            "volume_stiffness_N_per_m2": setup.model.volume_stiffness_n_per_m2,
-            "bending_stiffness_J": setup.model.bending_stiffness_j,
-            "local_area_stiffness_N_per_m": setup.model.local_area_stiffness_n_per_m,
-            "spacing_m": setup.model.spacing_m,
-            "mesh": format!("{:?}", setup.model.mesh).to_lowercase(),
-            "node_stiffness_N_per_m": setup.node_stiffness_n_per_m,
+            "ks_N_per_m2": setup.cell.ks_n_per_m2,
+            "k1_N_per_m": setup.cell.k1_n_per_m,
+            "area_stiffness_N_per_m": setup.cell.area_stiffness_n_per_m,
+            "volume_stiffness_N_per_m2": setup.cell.volume_stiffness_n_per_m2,
+            "bending_stiffness_J": setup.cell.bending_stiffness_j,
+            "local_area_stiffness_N_per_m": setup.cell.local_area_stiffness_n_per_m,
+            "spacing_m": setup.cell.spacing_m,
+            "mesh": format!("{:?}", setup.cell.mesh).to_lowercase(),
+            "node_stiffness_N_per_m": setup.cell.node_stiffness_n_per_m,
             "normal": setup.normal.to_array(),
         },
         "chain_y_m": r.chain_y_m,
@@ -336,7 +334,7 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
                 "chain of {beads} beads at y = {:.4} mm ({:?}); cell drag {:?}: {:.3e} N·s/m per node, {:.3e} N·s/m in all",
                 r.chain_y_m * 1e3,
                 a.chain,
-                setup.drag,
+                setup.cell.drag,
                 r.node_friction_n_s_per_m,
                 cell_friction
             );

@@ -4,7 +4,7 @@
 
 use crate::cli::{CellLaw, CellModelArgs, MeshChoice};
 use crate::input::bad;
-use magbeads_core::cell::body::CellLaw as CoreLaw;
+use magbeads_core::cell::model::CellLaw as CoreLaw;
 use magbeads_core::cell::MeshKind;
 use magbeads_core::scenario::{CellSpec, Scenario, CELL_SPACING_RANGE_M};
 

@@ -6,9 +6,8 @@ use crate::cli::{Format, StretchArgs};
 use crate::input::{bad, load_scenario, parse_range_or_list};
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
-use magbeads_core::cell::body::model_of_spec;
 use magbeads_core::cell::mills::{interpolate, mills2004, MeasuredPoint};
-use magbeads_core::study::stretch::{shear_modulus, stretch, StretchModel, StretchPoint};
+use magbeads_core::study::stretch::{shear_modulus, stretch, StretchPoint, StretchTest};
 use serde_json::json;
 
 /// Largest force of the small-strain fit D_T = D0 − F/(2πµ), N (Hénon's linear regime).
@@ -18,14 +17,14 @@ const MAX_FORCES: usize = 1000;
 
 /// The cell model of the options (`cell_model::cell_spec`) with the test's tolerance, and the
 /// name of its law.
-fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchModel, &'static str)> {
+fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchTest, &'static str)> {
     let spec = cell_spec(&a.cell, &load_scenario(&a.scenario)?)?;
     if !(a.tolerance_m_per_s.is_finite() && a.tolerance_m_per_s > 0.0) {
         return Err(bad("--tolerance-m-per-s must be a finite number > 0"));
     }
-    let model = StretchModel {
+    let model = StretchTest {
         tolerance_m_per_s: a.tolerance_m_per_s,
-        ..model_of_spec(&spec)
+        ..StretchTest::of(spec.model())
     };
     Ok((model, law_name(spec.law)))
 }
@@ -92,14 +91,14 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     let summary = json!({
         "law": law,
         "constants": {
-            "ks_N_per_m2": model.ks_n_per_m2,
-            "k1_N_per_m": model.k1_n_per_m,
-            "area_stiffness_N_per_m": model.area_stiffness_n_per_m,
-            "volume_stiffness_N_per_m2": model.volume_stiffness_n_per_m2,
-            "bending_stiffness_J": model.bending_stiffness_j,
-            "local_area_stiffness_N_per_m": model.local_area_stiffness_n_per_m,
-            "spacing_m": model.spacing_m,
-            "mesh": format!("{:?}", model.mesh).to_lowercase(),
+            "ks_N_per_m2": model.cell.ks_n_per_m2,
+            "k1_N_per_m": model.cell.k1_n_per_m,
+            "area_stiffness_N_per_m": model.cell.area_stiffness_n_per_m,
+            "volume_stiffness_N_per_m2": model.cell.volume_stiffness_n_per_m2,
+            "bending_stiffness_J": model.cell.bending_stiffness_j,
+            "local_area_stiffness_N_per_m": model.cell.local_area_stiffness_n_per_m,
+            "spacing_m": model.cell.spacing_m,
+            "mesh": format!("{:?}", model.cell.mesh).to_lowercase(),
             "patch_radius_m": model.patch_radius_m,
             "tolerance_m_per_s": model.tolerance_m_per_s,
         },
@@ -141,7 +140,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         Format::Table => {
             println!(
                 "law {law}, ks {:?} N/m², k1 {:e} N/m",
-                model.ks_n_per_m2, model.k1_n_per_m
+                model.cell.ks_n_per_m2, model.cell.k1_n_per_m
             );
             if let Some(c) = calibration {
                 println!(
@@ -226,15 +225,16 @@ fn golden_search(mut cost: impl FnMut(f64) -> anyhow::Result<f64>) -> anyhow::Re
 /// folds of the mesh give way, so this finds good constants, not always the best. Returns the
 /// factors, the fitted model and its curve.
 fn calibrate(
-    base: &StretchModel,
+    base: &StretchTest,
     forces: &[f64],
     data: &[MeasuredPoint],
     quiet: bool,
-) -> anyhow::Result<(Calibration, StretchModel, Vec<StretchPoint>)> {
-    let model_at = |s: f64, t: f64| StretchModel {
-        ks_n_per_m2: base.ks_n_per_m2.map(|k| k * s),
-        k1_n_per_m: base.k1_n_per_m * s * t,
-        ..base.clone()
+) -> anyhow::Result<(Calibration, StretchTest, Vec<StretchPoint>)> {
+    let model_at = |s: f64, t: f64| {
+        let mut test = base.clone();
+        test.cell.ks_n_per_m2 = base.cell.ks_n_per_m2.map(|k| k * s);
+        test.cell.k1_n_per_m = base.cell.k1_n_per_m * s * t;
+        test
     };
     type Best = Option<(f64, f64, f64, Vec<StretchPoint>)>;
     let mut best: Best = None;
@@ -256,7 +256,7 @@ fn calibrate(
     };
     cost(&mut best, 1.0, 1.0)?;
     golden_search(|s| cost(&mut best, s, 1.0))?;
-    let fit_k1 = base.k1_n_per_m > 0.0;
+    let fit_k1 = base.cell.k1_n_per_m > 0.0;
     if fit_k1 {
         let s = best.as_ref().expect("evaluated").0;
         golden_search(|t| cost(&mut best, s, t))?;

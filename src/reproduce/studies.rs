@@ -7,7 +7,7 @@ use super::Level;
 use crate::output::OutDir;
 use crate::plot::{bead_views, draw_panels, draw_scatter, Panel, Series};
 use crate::vtk::read_vtu;
-use magbeads_core::cell::body::{MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE};
+use magbeads_core::cell::model::{MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE};
 use magbeads_core::response::settle_time;
 use magbeads_core::scenario::Scenario;
 use serde_json::Value;

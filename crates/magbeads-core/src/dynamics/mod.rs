@@ -20,6 +20,7 @@ pub mod implicit;
 mod inertial;
 pub mod near;
 pub mod neighbors;
+pub mod particles;
 pub mod placement;
 pub mod species;
 #[cfg(test)]

@@ -380,15 +380,18 @@ fn golden_text(s: &Scenario) -> String {
 }
 
 /// The golden files were written by the code before the force terms and particle species were
-/// introduced (`MAGBEADS_WRITE_GOLDEN=1` writes them); the model must reproduce them to 1e-12
-/// relative (positions to 1e-12 of the channel height, moments to 1e-12 of the largest moment).
+/// introduced; the model must reproduce them to 1e-12 relative (positions to 1e-12 of the
+/// channel height, moments to 1e-12 of the largest moment). `MAGBEADS_WRITE_GOLDEN=1` rewrites
+/// them and then fails, so that a rewrite never passes as a check (`git diff` shows whether the
+/// files changed at all: they hold every digit).
 #[test]
 fn the_first_100_steps_match_the_golden_files() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let rewrite = std::env::var("MAGBEADS_WRITE_GOLDEN").is_ok_and(|v| v == "1");
     for (name, s) in golden_runs() {
         let path = dir.join(format!("golden_{name}_100_steps.csv"));
         let text = golden_text(&s);
-        if std::env::var_os("MAGBEADS_WRITE_GOLDEN").is_some() {
+        if rewrite {
             std::fs::write(&path, &text).unwrap();
             continue;
         }
@@ -436,6 +439,10 @@ fn the_first_100_steps_match_the_golden_files() {
             }
         }
     }
+    assert!(
+        !rewrite,
+        "MAGBEADS_WRITE_GOLDEN=1: the golden files were rewritten, not checked"
+    );
 }
 
 /// A non-magnetic species of radius 0.25 µm, friction 2e-9 N·s/m and weight 1e-12 N along −z.

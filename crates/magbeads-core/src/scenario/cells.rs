@@ -1,8 +1,10 @@
 //! `[[cells]]`: red blood cells placed in the channel at the start of a run, each a body of
 //! nodes and bonds (the model of `magbeads stretch`, docs/CELL.md).
 
-use crate::cell::body::{CellBody, CellDrag, CellLaw};
+use crate::cell::body::CellBody;
+use crate::cell::model::{CellDrag, CellLaw, CellModel};
 use crate::cell::MeshKind;
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 /// One red blood cell of a scenario.
@@ -68,8 +70,80 @@ impl Default for CellSpec {
 pub const CELL_SPACING_RANGE_M: (f64, f64) = (0.25e-6, 2e-6);
 
 impl CellSpec {
-    /// The cell as a body in a fluid of viscosity `viscosity` (Pa·s).
+    /// The cell model of the entry (law, constants, spacing, mesh, membrane terms, drag, node
+    /// stiffness; not where it starts).
+    pub fn model(&self) -> CellModel {
+        CellModel {
+            area_stiffness_n_per_m: self.area_stiffness_n_per_m,
+            volume_stiffness_n_per_m2: self.volume_stiffness_n_per_m2,
+            bending_stiffness_j: self.bending_stiffness_j,
+            local_area_stiffness_n_per_m: self.local_area_stiffness_n_per_m,
+            mesh: self.mesh,
+            drag: self.drag,
+            node_stiffness_n_per_m: self.node_stiffness_n_per_m,
+            ..CellModel::with_law(self.law, self.ks_scale, self.k1_n_per_m, self.spacing_m)
+        }
+    }
+
+    /// The cell at its start (centre and normal of the entry) in a fluid of viscosity
+    /// `viscosity` (Pa·s).
     pub fn body(&self, viscosity: f64) -> CellBody {
-        CellBody::new(self, viscosity)
+        CellBody::new(
+            &self.model(),
+            DVec3::from_array(self.center_m),
+            DVec3::from_array(self.normal),
+            viscosity,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cell_pressed_onto_a_wall_stays_in_the_channel() {
+        // A coarse cell lying flat 1 µm below the top wall (z = +10 µm), every node pushed up:
+        // 2e-9 N in all, four times its spheroid drag at the mean flow speed.
+        let mut s = crate::scenario::Scenario::default();
+        s.cells = vec![CellSpec {
+            center_m: [0.0, 0.0, 7.5e-6],
+            normal: [0.0, 0.0, 1.0],
+            spacing_m: 1e-6,
+            ..CellSpec::default()
+        }];
+        let mut sim = s.simulation(Vec::new());
+        let n = sim.state.pos.len();
+        let push = DVec3::new(0.0, 0.0, 2e-9 / n as f64);
+        sim.terms.push(Box::new(crate::dynamics::forces::External {
+            forces: (0..n as u32).map(|i| (i, push)).collect(),
+        }));
+        let top = 0.5 * s.channel.height_m;
+        let r = 0.5e-6;
+        while sim.state.time_s < 5e-3 {
+            sim.step(f64::INFINITY).unwrap();
+            let deepest = sim
+                .state
+                .pos
+                .iter()
+                .map(|p| p.z + r - top)
+                .fold(f64::MIN, f64::max);
+            assert!(
+                deepest <= 1.001 * s.dynamics.max_overlap * r,
+                "a node {deepest:e} m into the wall at t = {:e} s",
+                sim.state.time_s
+            );
+        }
+        // It did reach the wall: the nodes nearest it touch it.
+        let nearest = sim
+            .state
+            .pos
+            .iter()
+            .map(|p| top - p.z)
+            .fold(f64::MAX, f64::min);
+        assert!(
+            nearest < 1.001 * r,
+            "nearest node {nearest:e} m from the wall"
+        );
     }
 }

@@ -22,8 +22,8 @@ pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::cell::body::CellBody;
 use crate::dipole::DipoleSettings;
-use crate::dynamics::forces::{Bond, Bonds};
 use crate::dynamics::near::Walls;
+use crate::dynamics::particles::Particles;
 use crate::dynamics::species::Species;
 use crate::dynamics::{placement, DynamicsSettings, Simulation};
 use crate::field::{cuboid_sheets, ChargeSheet, Magnet};
@@ -533,48 +533,31 @@ impl Scenario {
     /// The simulation of the cells and the beads at `pos`, with a species table for `beads`
     /// beads (at least `pos.len()`).
     fn assemble(&self, pos: Vec<DVec3>, beads: usize) -> Simulation {
-        let bodies = self.cell_bodies();
+        let mut particles = Particles::default();
+        for body in self.cell_bodies() {
+            particles.add_body(&body);
+        }
+        let cells = particles.species.len() as u32;
         let (bead_species, bead_kind) = self.bead_species_table(beads);
-        let cells = bodies.len() as u32;
-        let mut species: Vec<Species> = bodies.iter().map(|b| b.species.clone()).collect();
-        species.extend(bead_species);
-        let (mut all, mut kind, mut bonds) = (Vec::new(), Vec::new(), Vec::new());
-        let mut surfaces = Vec::new();
-        for (c, body) in bodies.iter().enumerate() {
-            let first = all.len() as u32;
-            bonds.extend(body.bonds.iter().map(|b| Bond {
-                a: b.a + first,
-                b: b.b + first,
-                ..*b
-            }));
-            if let Some(s) = &body.surface {
-                surfaces.push(s.shifted(first));
-            }
-            kind.extend(std::iter::repeat(c as u32).take(body.nodes.len()));
-            all.extend_from_slice(&body.nodes);
-        }
-        kind.extend(bead_kind[..pos.len()].iter().map(|k| k + cells));
-        all.extend(pos);
-        let mut sim = self.simulation_of(species, kind, all);
-        if !bonds.is_empty() {
-            sim.terms.push(Box::new(Bonds { list: bonds }));
-        }
-        for s in surfaces {
-            sim.terms.push(Box::new(s));
-        }
+        particles.species.extend(bead_species);
+        particles
+            .kind
+            .extend(bead_kind[..pos.len()].iter().map(|k| k + cells));
+        particles.pos.extend(pos);
+        let terms = particles.body_terms();
+        let mut sim = self.simulation_of(particles.species, particles.kind, particles.pos);
+        sim.terms.extend(terms);
         sim
     }
 
     /// The cells' bonds as pairs of stable particle ids (as [`Scenario::simulation`] numbers
     /// them), for drawing the meshes.
     pub fn cell_bond_ids(&self) -> Vec<(u32, u32)> {
-        let mut first = 0u32;
-        let mut out = Vec::new();
+        let mut particles = Particles::default();
         for body in self.cell_bodies() {
-            out.extend(body.bonds.iter().map(|b| (b.a + first, b.b + first)));
-            first += body.nodes.len() as u32;
+            particles.add_body(&body);
         }
-        out
+        particles.bonds.iter().map(|b| (b.a, b.b)).collect()
     }
 
     /// The nodes of all cells at the start, with their radius (m): what the beads' placement

@@ -394,7 +394,7 @@ impl Scenario {
                 );
             }
             positive(&key("ks_scale"), c.ks_scale)?;
-            if c.law == crate::cell::body::CellLaw::LinearQuadratic {
+            if c.law == crate::cell::model::CellLaw::LinearQuadratic {
                 positive(&key("k1_N_per_m"), c.k1_n_per_m)?;
             }
             positive(&key("node_stiffness_N_per_m"), c.node_stiffness_n_per_m)?;

@@ -8,14 +8,13 @@
 //! beads and walls through the ordinary contacts (not each other: their bonds hold them apart).
 
 use super::equilibrium;
-use super::stretch::{cell_bonds, surface_of, StretchModel};
-use crate::cell::body::{spheroid_node_friction, CellDrag};
-use crate::cell::Mesh;
-use crate::dynamics::forces::{standard_terms, Bond, Bonds, ForceTerm, Obstacles};
+use crate::cell::body::CellBody;
+use crate::cell::model::CellModel;
+use crate::dynamics::forces::{standard_terms, ForceTerm, Obstacles};
 use crate::dynamics::near;
-use crate::dynamics::species::{pair_stiffness, Species};
+use crate::dynamics::particles::Particles;
+use crate::dynamics::species::pair_stiffness;
 use crate::dynamics::{DynamicsError, Simulation};
-use crate::moment::MomentLaw;
 use crate::scenario::Scenario;
 use glam::DVec3;
 use std::sync::{Arc, Mutex};
@@ -32,12 +31,10 @@ pub enum ChainHold {
 /// The set-up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellChainSetup {
-    /// The cell model (shape, mesh spacing, spring law and constants).
-    pub model: StretchModel,
+    /// The cell (shape, mesh, spring law and constants, membrane terms, drag, node stiffness).
+    pub cell: CellModel,
     /// How the chain is held.
     pub hold: ChainHold,
-    /// Drag of the nodes.
-    pub drag: CellDrag,
     /// Beads in the chain.
     pub chain_beads: usize,
     /// Release distance of the cell's centre upstream of the chain, m.
@@ -51,23 +48,19 @@ pub struct CellChainSetup {
     pub duration_s: f64,
     /// Time between recorded samples, s.
     pub sample_interval_s: f64,
-    /// Contact stiffness of the nodes, N/m.
-    pub node_stiffness_n_per_m: f64,
 }
 
 impl Default for CellChainSetup {
     fn default() -> Self {
         CellChainSetup {
-            model: StretchModel::default(),
+            cell: CellModel::default(),
             hold: ChainHold::Fixed,
-            drag: CellDrag::Spheroid,
             chain_beads: 10,
             upstream_m: 20e-6,
             offset_x_m: 1e-6,
             normal: DVec3::Y,
             duration_s: 0.3,
             sample_interval_s: 1e-4,
-            node_stiffness_n_per_m: 0.05,
         }
     }
 }
@@ -157,22 +150,6 @@ pub enum CellChainError {
     Dynamics(#[from] DynamicsError),
 }
 
-/// Friction of one node for the cell's drag model, N·s/m.
-pub fn node_friction(s: &Scenario, mesh: &Mesh, setup: &CellChainSetup) -> f64 {
-    let flow = s.flow();
-    let r_node = 0.5 * setup.model.spacing_m;
-    match setup.drag {
-        CellDrag::PerNode => flow.friction(r_node),
-        CellDrag::Spheroid => spheroid_node_friction(
-            s.fluid.viscosity_pa_s,
-            setup.model.shape.diameter_m,
-            mesh.volume(),
-            setup.normal,
-            mesh.nodes.len(),
-        ),
-    }
-}
-
 fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> {
     let chi = s.beads.susceptibility;
     let bias = s.magnet.bias_t[2];
@@ -196,18 +173,18 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
             "{n_chain} beads of radius {a:e} m do not fit the channel height"
         )));
     }
-    let mesh = setup.model.build_mesh();
     let centre = DVec3::new(setup.offset_x_m, chain_y - setup.upstream_m, 0.0);
-    let nodes = mesh.placed(centre, setup.normal.normalize());
-    let r_node = 0.5 * setup.model.spacing_m;
+    let body = CellBody::new(&setup.cell, centre, setup.normal, s.fluid.viscosity_pa_s);
+    let r_node = body.species.radius_m;
     let walls = s.walls();
-    if let Some(p) = nodes.iter().find(|p| walls.overlap(r_node, **p) > 0.0) {
+    if let Some(p) = body.nodes.iter().find(|p| walls.overlap(r_node, **p) > 0.0) {
         return Err(CellChainError::Overlap(format!(
             "a node at {:?} m lies in a wall",
             p.to_array()
         )));
     }
-    if let Some(p) = nodes
+    if let Some(p) = body
+        .nodes
         .iter()
         .find(|p| chain.iter().any(|c| (**p - *c).length() < a + r_node))
     {
@@ -216,49 +193,27 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
             p.to_array()
         )));
     }
-    let zeta = node_friction(s, &mesh, setup);
-    let node = Species {
-        name: "cell node".into(),
-        radius_m: r_node,
-        law: MomentLaw::non_magnetic(),
-        friction_n_s_per_m: zeta,
-        mass_kg: 1.1e3 * 94e-18 / mesh.nodes.len() as f64,
-        weight_n: DVec3::ZERO,
-        contact_stiffness_n_per_m: setup.node_stiffness_n_per_m,
-        touches_own_kind: false,
-        bead: false,
-    };
     let free = setup.hold == ChainHold::Free;
-    let first_node = if free { n_chain } else { 0 };
-    let mut pos = if free { chain.clone() } else { Vec::new() };
-    pos.extend(nodes.iter().copied());
-    let mut kind = vec![0u32; first_node];
-    kind.extend(std::iter::repeat(1u32).take(nodes.len()));
+    let mut particles = Particles::default();
+    let bead = particles.add_species(s.bead_species());
+    if free {
+        particles.add(bead, chain.iter().copied());
+    }
+    let first_node = particles.add_body(&body) as usize;
+    let mut terms: Vec<Box<dyn ForceTerm>> = standard_terms();
+    terms.extend(particles.body_terms());
     let mut sim = Simulation::new(
         s.magnet().with_bias(DVec3::from_array(s.magnet.bias_t)),
         s.flow(),
         walls,
         0.5 * s.channel.length_m,
-        vec![s.bead_species(), node],
-        kind,
+        particles.species,
+        particles.kind,
         s.dipoles.clone(),
         s.induction,
         s.dynamics.clone(),
-        pos,
+        particles.pos,
     );
-    let bonds: Vec<Bond> = cell_bonds(&mesh, &setup.model)
-        .into_iter()
-        .map(|b| Bond {
-            a: b.a + first_node as u32,
-            b: b.b + first_node as u32,
-            ..b
-        })
-        .collect();
-    let mut terms: Vec<Box<dyn ForceTerm>> = standard_terms();
-    terms.push(Box::new(Bonds { list: bonds }));
-    if let Some(surface) = surface_of(&mesh, &setup.model, first_node as u32) {
-        terms.push(Box::new(surface));
-    }
     let obstacles = if free {
         None
     } else {
@@ -279,13 +234,13 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         chain,
         obstacles,
         chain_y,
-        node_friction: zeta,
+        node_friction: body.species.friction_n_s_per_m,
         bead_drag,
         peak_gradient,
-        edges: mesh
-            .edges
+        edges: body
+            .bonds
             .iter()
-            .map(|&(i, j)| (i + n_chain as u32, j + n_chain as u32))
+            .map(|b| (b.a + n_chain as u32, b.b + n_chain as u32))
             .collect(),
     })
 }
@@ -436,29 +391,84 @@ mod tests {
     use super::*;
     use crate::cell::drag::{equivalent_spheroid, oblate_spheroid_friction};
 
+    /// Stokes friction (N·s/m) of an oblate spheroid of semi-axes a > b in oblate spheroidal
+    /// coordinates (Happel & Brenner, Low Reynolds number hydrodynamics, §4-26): with the focal
+    /// distance c = √(a² − b²) and λ0 = b/c, broadside (along the axis)
+    /// 8πηc/[λ0 − (λ0² − 1)·acot λ0], edgewise 16πηc/[(λ0² + 3)·acot λ0 − λ0].
+    fn spheroid_friction_in_spheroidal_coordinates(eta: f64, a: f64, b: f64) -> (f64, f64) {
+        let c = (a * a - b * b).sqrt();
+        let l = b / c;
+        let acot = (1.0 / l).atan();
+        let pi = std::f64::consts::PI;
+        (
+            8.0 * pi * eta * c / (l - (l * l - 1.0) * acot),
+            16.0 * pi * eta * c / ((l * l + 3.0) * acot - l),
+        )
+    }
+
     #[test]
-    fn the_cell_drags_as_the_spheroid_broadside_and_edgewise() {
-        let s = Scenario::default();
-        let mut setup = CellChainSetup::default();
-        let mesh = setup.model.build_mesh();
-        let (a, b) = equivalent_spheroid(setup.model.shape.diameter_m, mesh.volume());
-        let (broad, edge) = oblate_spheroid_friction(s.fluid.viscosity_pa_s, a, b);
-        for (normal, expect) in [(DVec3::Y, broad), (DVec3::Z, edge)] {
-            setup.normal = normal;
-            let total = node_friction(&s, &mesh, &setup) * mesh.nodes.len() as f64;
-            // The whole cell in a uniform flow: the sum of its node drags.
+    fn the_spheroid_drag_is_oberbecks_at_every_aspect_ratio() {
+        let (eta, a) = (0.015, 3.91e-6);
+        for ratio in [0.05, 0.2, 0.35, 0.5, 0.8, 0.95] {
+            let b = ratio * a;
+            let (broad, edge) = oblate_spheroid_friction(eta, a, b);
+            let (hb_broad, hb_edge) = spheroid_friction_in_spheroidal_coordinates(eta, a, b);
             assert!(
-                (total / expect - 1.0).abs() < 0.05,
-                "{total} against {expect}"
+                (broad / hb_broad - 1.0).abs() < 1e-10,
+                "{ratio}: {broad} {hb_broad}"
             );
-            let v = s.fluid.mean_velocity_m_per_s;
-            let drag = total * v;
-            assert!((drag - expect * v).abs() <= 0.05 * expect * v);
+            assert!(
+                (edge / hb_edge - 1.0).abs() < 1e-10,
+                "{ratio}: {edge} {hb_edge}"
+            );
+            // Broadside drags more than edgewise; both between the disc's and the sphere's.
+            let sphere = 6.0 * std::f64::consts::PI * eta * a;
+            assert!(broad > edge && broad < sphere && edge > 32.0 / 3.0 * eta * a);
         }
-        // The per-node drag is many times the spheroid's (the paper's model).
-        setup.drag = CellDrag::PerNode;
-        let per_node = node_friction(&s, &mesh, &setup) * mesh.nodes.len() as f64;
-        assert!(per_node > 5.0 * broad, "{per_node} against {broad}");
+    }
+
+    #[test]
+    fn a_pushed_cell_drifts_at_the_flow_plus_force_over_the_spheroid_friction() {
+        // A cell in the uniform flow, far from walls and beads, pushed by a net force F spread
+        // over its nodes: its internal forces cancel, so its centroid moves at u + F/ζ with ζ
+        // the friction of the oblate spheroid of its diameter and volume.
+        for (normal, push) in [
+            (DVec3::Y, DVec3::new(0.0, 2e-12, 0.0)),
+            (DVec3::X, DVec3::new(1e-12, -1e-12, 0.0)),
+        ] {
+            let mut s = Scenario::default();
+            s.cells = vec![crate::scenario::CellSpec {
+                normal: normal.to_array(),
+                spacing_m: 1e-6,
+                ..Default::default()
+            }];
+            let mut sim = s.simulation(Vec::new());
+            let n = sim.state.pos.len();
+            sim.terms.push(Box::new(crate::dynamics::forces::External {
+                forces: (0..n as u32).map(|i| (i, push / n as f64)).collect(),
+            }));
+            let centroid = |p: &[DVec3]| p.iter().copied().sum::<DVec3>() / p.len() as f64;
+            let start = centroid(&sim.state.pos);
+            while sim.state.time_s < 2e-3 {
+                sim.step(2e-3).unwrap();
+            }
+            let drift = (centroid(&sim.state.pos) - start) / sim.state.time_s;
+            let volume = sim_volume(&s);
+            let (a, b) = equivalent_spheroid(7.82e-6, volume);
+            let (broad, edge) =
+                spheroid_friction_in_spheroidal_coordinates(s.fluid.viscosity_pa_s, a, b);
+            let zeta = if normal == DVec3::Y { broad } else { edge };
+            let expect = DVec3::new(0.0, s.fluid.mean_velocity_m_per_s, 0.0) + push / zeta;
+            assert!(
+                (drift - expect).length() < 1e-6 * expect.length(),
+                "{normal}: {drift} against {expect}"
+            );
+        }
+    }
+
+    /// The resting volume of the scenario's first cell, m³.
+    fn sim_volume(s: &Scenario) -> f64 {
+        s.cells[0].model().build_mesh().volume()
     }
 
     #[test]
@@ -495,7 +505,7 @@ mod tests {
         assert!(total.y > 0.0, "{total:?}");
         // No node inside a bead: the overlap is the contact spring's compression under the
         // cell's drag, a small fraction of a node radius.
-        let (a, r_node) = (s.beads.radius_m.mean_m(), 0.5 * setup.model.spacing_m);
+        let (a, r_node) = (s.beads.radius_m.mean_m(), setup.cell.node_radius_m());
         let (chain, nodes) = r.final_positions_m.split_at(setup.chain_beads);
         let closest = nodes
             .iter()

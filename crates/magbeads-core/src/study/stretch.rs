@@ -6,41 +6,30 @@
 //! no walls, no magnet, still fluid). The axial diameter is the extent of the node centres
 //! along the force, the transverse one across it in the disc plane.
 
-use crate::cell::{EvansFung, Mesh, MeshKind};
+use crate::cell::body::CellBody;
+use crate::cell::model::{CellDrag, CellModel};
+use crate::cell::Mesh;
 use crate::dipole::{DipoleSettings, SolverChoice};
-use crate::dynamics::forces::{Bond, Bonds, External, Surface};
+use crate::dynamics::forces::{External, ForceTerm};
 use crate::dynamics::near::Walls;
-use crate::dynamics::species::Species;
+use crate::dynamics::particles::Particles;
 use crate::dynamics::{DynamicsError, DynamicsSettings, Simulation};
 use crate::field::Magnet;
 use crate::fluid::{Flow, FlowProfile};
-use crate::moment::MomentLaw;
 use crate::mutual::InductionSettings;
 use glam::DVec3;
 
-/// The cell model and the test's settings.
+/// Contact stiffness of the test's nodes, N/m: the isolated cell has no contact term, but its
+/// nodes watch each other's approach (the step control's neighbour criterion and the contacts
+/// that close within a step), softly.
+const NODE_STIFFNESS_N_PER_M: f64 = 1e-3;
+
+/// The stretch test of a cell model: how it is held and when it counts as relaxed.
 #[derive(Clone, Debug, PartialEq)]
-pub struct StretchModel {
-    /// Resting shape.
-    pub shape: EvansFung,
-    /// Node spacing of the mesh, m.
-    pub spacing_m: f64,
-    /// The mesh: a triangulation or the paper's orthogonal grid.
-    pub mesh: MeshKind,
-    /// Quadratic spring constants k_s of the four concentric zones from the centre to the rim
-    /// (by the distance of a bond's midpoint from the axis, in quarters of the rim radius),
-    /// N/m² (the paper: 500, 400, 300, 200).
-    pub ks_n_per_m2: [f64; 4],
-    /// Linear spring constant k₁ of every bond, N/m (0: the paper's law).
-    pub k1_n_per_m: f64,
-    /// Global area constraint k_A, N/m (0: none; `dynamics::forces::Surface`).
-    pub area_stiffness_n_per_m: f64,
-    /// Global volume constraint k_V, N/m² (0: none).
-    pub volume_stiffness_n_per_m2: f64,
-    /// Bending stiffness k_b of each mesh edge, J (0: none).
-    pub bending_stiffness_j: f64,
-    /// Local area stiffness k_a of each triangle, N/m (0: none).
-    pub local_area_stiffness_n_per_m: f64,
+pub struct StretchTest {
+    /// The cell (its drag and node stiffness are the test's: 6πη·r per node in the test's
+    /// buffer, [`NODE_STIFFNESS_N_PER_M`]).
+    pub cell: CellModel,
     /// Radius of the patch of nodes each bead holds, m (the 2 µm beads of the experiment).
     pub patch_radius_m: f64,
     /// Viscosity of the fluid, Pa·s (sets the time scale of the relaxation, not its end state).
@@ -51,29 +40,24 @@ pub struct StretchModel {
     pub max_steps: u64,
 }
 
-impl StretchModel {
-    /// The model's mesh of its shape at its spacing.
-    pub fn build_mesh(&self) -> Mesh {
-        Mesh::of(self.mesh, &self.shape, self.spacing_m)
-    }
-}
-
-impl Default for StretchModel {
+impl Default for StretchTest {
     fn default() -> Self {
-        StretchModel {
-            shape: EvansFung::default(),
-            spacing_m: 0.5e-6,
-            mesh: MeshKind::Triangles,
-            ks_n_per_m2: [500.0, 400.0, 300.0, 200.0],
-            k1_n_per_m: 0.0,
-            area_stiffness_n_per_m: 0.0,
-            volume_stiffness_n_per_m2: 0.0,
-            bending_stiffness_j: 0.0,
-            local_area_stiffness_n_per_m: 0.0,
+        StretchTest {
+            cell: CellModel::default(),
             patch_radius_m: 1e-6,
             viscosity_pa_s: 1e-3,
             tolerance_m_per_s: 1e-7,
             max_steps: 200_000,
+        }
+    }
+}
+
+impl StretchTest {
+    /// The test of `cell` with the other settings at their defaults.
+    pub fn of(cell: CellModel) -> StretchTest {
+        StretchTest {
+            cell,
+            ..StretchTest::default()
         }
     }
 }
@@ -116,61 +100,39 @@ pub enum StretchError {
     },
 }
 
-/// The bonds of the mesh edges at their rest lengths, with the zone constants of `model`.
-pub fn cell_bonds(mesh: &Mesh, model: &StretchModel) -> Vec<Bond> {
-    let rim = model.shape.radius();
-    mesh.edges
-        .iter()
-        .map(|&(i, j)| {
-            let (p, q) = (mesh.nodes[i as usize], mesh.nodes[j as usize]);
-            let mid = 0.5 * (p + q);
-            let zone = ((mid.truncate().length() / rim * 4.0) as usize).min(3);
-            Bond {
-                a: i,
-                b: j,
-                rest_m: (p - q).length(),
-                k1_n_per_m: model.k1_n_per_m,
-                ks_n_per_m2: model.ks_n_per_m2[zone],
-            }
-        })
-        .collect()
-}
-
 /// Node indices of the two patches: within `patch_radius_m` of (−R, 0, 0) and (R, 0, 0).
-pub fn patches(mesh: &Mesh, model: &StretchModel) -> [Vec<u32>; 2] {
-    let rim = model.shape.radius();
+pub fn patches(mesh: &Mesh, test: &StretchTest) -> [Vec<u32>; 2] {
+    let rim = test.cell.shape.radius();
     [-1.0, 1.0].map(|side| {
         let at = DVec3::new(side * rim, 0.0, 0.0);
         (0..mesh.nodes.len() as u32)
-            .filter(|&i| (mesh.nodes[i as usize] - at).length() <= model.patch_radius_m)
+            .filter(|&i| (mesh.nodes[i as usize] - at).length() <= test.patch_radius_m)
             .collect()
     })
 }
 
-/// The simulation of the isolated cell: node species (radius half the spacing, Stokes drag of
-/// that radius, non-magnetic), the bonds and the patch forces as its only terms.
-fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
-    let radius = 0.5 * model.spacing_m;
+/// The simulation of the isolated cell at the origin, axis along z: its nodes (6πη·r drag in
+/// the test's buffer, the test's node stiffness, watching each other), its bonds, the patch
+/// forces ([`External`], the term at [`PATCH_TERM`]) and its membrane terms.
+fn cell_simulation(test: &StretchTest) -> Simulation {
     let far = 1e-3;
     let flow = Flow::new(
-        model.viscosity_pa_s,
+        test.viscosity_pa_s,
         1000.0,
         0.0,
         FlowProfile::Uniform,
         far,
         far,
     );
-    let node = Species {
-        name: "cell node".into(),
-        radius_m: radius,
-        law: MomentLaw::non_magnetic(),
-        friction_n_s_per_m: flow.friction(radius),
-        mass_kg: 1e-17,
-        weight_n: DVec3::ZERO,
-        contact_stiffness_n_per_m: 1e-3,
-        touches_own_kind: true,
-        bead: false,
+    let cell = CellModel {
+        drag: CellDrag::PerNode,
+        node_stiffness_n_per_m: NODE_STIFFNESS_N_PER_M,
+        ..test.cell.clone()
     };
+    let mut body = CellBody::new(&cell, DVec3::ZERO, DVec3::Z, test.viscosity_pa_s);
+    body.species.touches_own_kind = true;
+    let mut particles = Particles::default();
+    particles.add_body(&body);
     // Static end states only: steps may move neighbours by a fifth of a node radius, and no
     // overlap criterion applies (the model has no contacts).
     let settings = DynamicsSettings {
@@ -183,63 +145,39 @@ fn cell_simulation(mesh: &Mesh, model: &StretchModel) -> Simulation {
         enabled: false,
         ..InductionSettings::default()
     };
+    let dipoles = DipoleSettings {
+        solver: SolverChoice::Direct,
+        ..Default::default()
+    };
+    let magnet = Magnet {
+        sheets: Vec::new(),
+        bias: DVec3::ZERO,
+    };
+    let walls = Walls {
+        half_width: far,
+        half_height: far,
+    };
+    let mut terms = particles.body_terms();
+    let external: Box<dyn ForceTerm> = Box::new(External::default());
+    terms.insert(PATCH_TERM, external);
     let mut sim = Simulation::new(
-        Magnet {
-            sheets: Vec::new(),
-            bias: DVec3::ZERO,
-        },
+        magnet,
         flow,
-        Walls {
-            half_width: far,
-            half_height: far,
-        },
+        walls,
         1.0,
-        vec![node],
-        vec![0; mesh.nodes.len()],
-        DipoleSettings {
-            solver: SolverChoice::Direct,
-            ..Default::default()
-        },
+        particles.species,
+        particles.kind,
+        dipoles,
         induction,
         settings,
-        mesh.nodes.clone(),
+        particles.pos,
     );
-    sim.terms = vec![
-        Box::new(Bonds {
-            list: cell_bonds(mesh, model),
-        }),
-        Box::new(External::default()),
-    ];
-    if let Some(surface) = surface_of(mesh, model, 0) {
-        sim.terms.push(Box::new(surface));
-    }
+    sim.terms = terms;
     sim
 }
 
-/// The membrane terms of the model on `mesh` (global area and volume, local area, bending), for
-/// nodes of stable ids `first`…; `None` when every one of their stiffnesses is zero.
-pub fn surface_of(mesh: &Mesh, model: &StretchModel, first: u32) -> Option<Surface> {
-    let on = [
-        model.area_stiffness_n_per_m,
-        model.volume_stiffness_n_per_m2,
-        model.bending_stiffness_j,
-        model.local_area_stiffness_n_per_m,
-    ]
-    .iter()
-    .any(|k| *k > 0.0);
-    on.then(|| {
-        Surface::new(
-            mesh.triangles.clone(),
-            mesh.area(),
-            mesh.volume(),
-            model.area_stiffness_n_per_m,
-            model.volume_stiffness_n_per_m2,
-        )
-        .with_bending(model.bending_stiffness_j, &mesh.nodes)
-        .with_local_area(model.local_area_stiffness_n_per_m, &mesh.nodes)
-        .shifted(first)
-    })
-}
+/// Index of the patch forces among the test's terms (after the bonds, before the membrane).
+const PATCH_TERM: usize = 1;
 
 /// Midpoint of the node centres' extent along `axis`, m.
 fn midpoint(pos: &[DVec3], axis: usize) -> f64 {
@@ -264,13 +202,13 @@ fn span(pos: &[DVec3], axis: usize) -> (f64, f64) {
 /// Relaxes the cell at each force of `forces` (N per patch, in the order given, each from the
 /// last one's rest state); `progress` is called after each force.
 pub fn stretch(
-    model: &StretchModel,
+    test: &StretchTest,
     forces: &[f64],
     mut progress: impl FnMut(&StretchPoint),
 ) -> Result<Vec<StretchPoint>, StretchError> {
-    let mesh = model.build_mesh();
-    let [left, right] = patches(&mesh, model);
-    let mut sim = cell_simulation(&mesh, model);
+    let mesh = test.cell.build_mesh();
+    let [left, right] = patches(&mesh, test);
+    let mut sim = cell_simulation(test);
     let mut out = Vec::with_capacity(forces.len());
     for &f in forces {
         let pull: Vec<(u32, DVec3)> = left
@@ -282,7 +220,7 @@ pub fn stretch(
                     .map(|&i| (i, DVec3::new(f / right.len() as f64, 0.0, 0.0))),
             )
             .collect();
-        sim.terms[1] = Box::new(External { forces: pull });
+        sim.terms[PATCH_TERM] = Box::new(External { forces: pull });
         let start = sim.state.steps;
         let speed = loop {
             sim.evaluate()?;
@@ -293,15 +231,15 @@ pub fn stretch(
                 .map(|v| v.length())
                 .fold(0.0, f64::max);
             let steps = sim.state.steps - start;
-            if speed < model.tolerance_m_per_s {
+            if speed < test.tolerance_m_per_s {
                 break speed;
             }
-            if steps >= model.max_steps {
+            if steps >= test.max_steps {
                 return Err(StretchError::NotRelaxed {
                     force_n: f,
                     steps,
                     speed,
-                    tolerance: model.tolerance_m_per_s,
+                    tolerance: test.tolerance_m_per_s,
                 });
             }
             sim.step(f64::INFINITY)?;
@@ -344,33 +282,43 @@ pub fn shear_modulus(points: &[StretchPoint], max_force_n: f64) -> Option<f64> {
 mod tests {
     use super::*;
 
+    use crate::cell::MeshKind;
+
+    /// The test of the paper's cell with `edit` applied to it.
+    fn test_of(edit: impl FnOnce(&mut CellModel)) -> StretchTest {
+        let mut cell = CellModel::default();
+        edit(&mut cell);
+        StretchTest::of(cell)
+    }
+
     #[test]
-    fn the_patches_sit_at_the_rim_and_every_zone_has_bonds() {
-        let model = StretchModel::default();
-        let mesh = model.build_mesh();
-        let [l, r] = patches(&mesh, &model);
+    fn the_patches_sit_at_the_rim() {
+        let test = StretchTest::default();
+        let mesh = test.cell.build_mesh();
+        let [l, r] = patches(&mesh, &test);
         assert!(
             l.len() >= 4 && l.len() == r.len(),
             "{} {}",
             l.len(),
             r.len()
         );
-        let bonds = cell_bonds(&mesh, &model);
-        for k in model.ks_n_per_m2 {
-            assert!(bonds.iter().any(|b| b.ks_n_per_m2 == k));
+        let rim = test.cell.shape.radius();
+        for (side, patch) in [(-1.0, &l), (1.0, &r)] {
+            for &i in patch.iter() {
+                let p = mesh.nodes[i as usize];
+                assert!(p.x * side > rim - test.patch_radius_m, "{p}");
+            }
         }
-        assert!(bonds.iter().all(|b| b.rest_m > 0.0));
     }
 
     #[test]
     fn zero_load_keeps_the_rest_shape_and_the_curve_is_monotonic_and_centred() {
         // A coarse mesh (1 µm spacing) keeps the test short.
-        let model = StretchModel {
-            k1_n_per_m: 2e-6,
-            spacing_m: 1e-6,
-            ..StretchModel::default()
-        };
-        let points = stretch(&model, &[0.0, 20e-12, 60e-12], |p| println!("{p:?}")).unwrap();
+        let test = test_of(|c| {
+            c.k1_n_per_m = 2e-6;
+            c.spacing_m = 1e-6;
+        });
+        let points = stretch(&test, &[0.0, 20e-12, 60e-12], |p| println!("{p:?}")).unwrap();
         assert_eq!(points[0].steps, 0, "at rest from the start");
         assert!((points[0].axial_m - 7.82e-6).abs() < 1e-12);
         for w in points.windows(2) {
@@ -380,7 +328,7 @@ mod tests {
         // Pulled by ±F, the cell stays centred and mirror-symmetric: the patches at −x and +x
         // move out by the same amount, and nothing drifts across.
         for p in &points {
-            assert!(p.speed_m_per_s < model.tolerance_m_per_s);
+            assert!(p.speed_m_per_s < test.tolerance_m_per_s);
             assert!(
                 p.midpoint_m[0].abs() < 1e-3 * p.axial_m
                     && p.midpoint_m[1].abs() < 1e-3 * p.axial_m,
@@ -393,14 +341,11 @@ mod tests {
     fn a_volume_constraint_relaxes_and_holds_the_cell_wider() {
         // The global force relaxes, and a cell that may not lose volume narrows less under the
         // same pull.
-        let base = StretchModel {
-            spacing_m: 1e-6,
-            ..StretchModel::default()
-        };
-        let held = StretchModel {
-            volume_stiffness_n_per_m2: 100.0,
-            ..base.clone()
-        };
+        let base = test_of(|c| c.spacing_m = 1e-6);
+        let held = test_of(|c| {
+            c.spacing_m = 1e-6;
+            c.volume_stiffness_n_per_m2 = 100.0;
+        });
         let free = stretch(&base, &[0.0, 20e-12], |_| {}).unwrap();
         let kept = stretch(&held, &[0.0, 20e-12], |_| {}).unwrap();
         assert!(kept[1].speed_m_per_s < held.tolerance_m_per_s);
@@ -421,11 +366,8 @@ mod tests {
         // Without bending the springs' zero stiffness at rest lets the pulled disc fold across
         // the force; a membrane of bending stiffness κ ≈ 2e-19 J stays open.
         // (At 0.5 µm spacing: on the 1 µm mesh the disc does not fold without bending.)
-        let base = StretchModel::default();
-        let stiff = StretchModel {
-            bending_stiffness_j: 2.3e-19,
-            ..base.clone()
-        };
+        let base = StretchTest::default();
+        let stiff = test_of(|c| c.bending_stiffness_j = 2.3e-19);
         let forces = [0.0, 100e-12, 200e-12];
         let folded = stretch(&base, &forces, |_| {}).unwrap();
         let open = stretch(&stiff, &forces, |_| {}).unwrap();
@@ -446,14 +388,11 @@ mod tests {
     fn the_orthogonal_grid_stretches_monotonically_and_gives_way_more_than_the_triangulation() {
         // Springs along rings and meridians only: no spring resists shear across a grid
         // cell, so the same constants narrow the cell more than on the triangulation.
-        let triangles = StretchModel {
-            spacing_m: 1e-6,
-            ..StretchModel::default()
-        };
-        let grid = StretchModel {
-            mesh: MeshKind::Grid,
-            ..triangles.clone()
-        };
+        let triangles = test_of(|c| c.spacing_m = 1e-6);
+        let grid = test_of(|c| {
+            c.spacing_m = 1e-6;
+            c.mesh = MeshKind::Grid;
+        });
         let forces = [0.0, 20e-12, 60e-12];
         let on_grid = stretch(&grid, &forces, |_| {}).unwrap();
         let on_triangles = stretch(&triangles, &forces, |_| {}).unwrap();

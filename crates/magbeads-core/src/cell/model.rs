@@ -1,0 +1,224 @@
+//! The cell model: resting shape, mesh, spring law and zone constants, membrane terms, drag and
+//! node contact stiffness — everything that makes a cell, whatever study puts it where. Its
+//! bonds and membrane terms are built from its mesh here, and [`super::body::CellBody`] places
+//! it among the particles.
+
+use super::drag::{equivalent_spheroid, oblate_spheroid_friction};
+use super::{EvansFung, Mesh, MeshKind};
+use crate::dynamics::forces::{Bond, Surface};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Spring law of a cell's bonds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CellLaw {
+    /// The paper's F = ks·δ|δ| (no stiffness at rest).
+    Paper,
+    /// F = k1·δ + ks·δ|δ| (a finite small-strain modulus).
+    LinearQuadratic,
+}
+
+/// Drag of a cell's nodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CellDrag {
+    /// Per-node friction scaled so that the whole cell's drag in a uniform flow along y equals
+    /// the closed-form Stokes drag of the oblate spheroid of the cell's diameter and volume, in
+    /// the cell's starting orientation.
+    Spheroid,
+    /// Plain Stokes drag 6πη·r_n of each node (the paper's model; far more than a real cell's).
+    PerNode,
+}
+
+/// The paper's quadratic constants of the four zones from the centre to the rim, N/m².
+pub const PAPER_KS_N_PER_M2: [f64; 4] = [500.0, 400.0, 300.0, 200.0];
+/// Bending stiffness of the membrane model of docs/CELL.md, J per hinge: k_b = 2κ/√3 for a red
+/// cell's bending modulus κ ≈ 2e-19 J.
+pub const MEMBRANE_BENDING_J: f64 = 2.3e-19;
+/// Factor on the paper's zone constants of the membrane model: the scale `magbeads stretch
+/// --bending-stiffness 2.3e-19 --calibrate` fits to the data of Mills et al. (2004) on the
+/// 0.5 µm triangulation (docs/CELL.md).
+pub const MEMBRANE_KS_SCALE: f64 = 0.4421;
+/// Density of a red blood cell, kg/m³ (for the nodes' mass; the inertial integrator only).
+pub const CELL_DENSITY_KG_PER_M3: f64 = 1.1e3;
+
+/// A cell: its shape and mesh, the law and constants of its bonds, its membrane terms, the drag
+/// of its nodes and their contact stiffness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellModel {
+    /// Resting shape.
+    pub shape: EvansFung,
+    /// Node spacing of the mesh, m (node radius: half of it).
+    pub spacing_m: f64,
+    /// The mesh: a triangulation or the paper's orthogonal grid.
+    pub mesh: MeshKind,
+    /// Quadratic spring constants k_s of the four concentric zones from the centre to the rim
+    /// (by the distance of a bond's midpoint from the axis, in quarters of the rim radius),
+    /// N/m² (the paper: [`PAPER_KS_N_PER_M2`]).
+    pub ks_n_per_m2: [f64; 4],
+    /// Linear spring constant k₁ of every bond, N/m (0: the paper's law).
+    pub k1_n_per_m: f64,
+    /// Global area constraint k_A, N/m (0: none; `dynamics::forces::Surface`).
+    pub area_stiffness_n_per_m: f64,
+    /// Global volume constraint k_V, N/m² (0: none).
+    pub volume_stiffness_n_per_m2: f64,
+    /// Bending stiffness k_b of each mesh edge, J (0: none).
+    pub bending_stiffness_j: f64,
+    /// Local area stiffness k_a of each triangle, N/m (0: none).
+    pub local_area_stiffness_n_per_m: f64,
+    /// Drag of the nodes.
+    pub drag: CellDrag,
+    /// Contact stiffness of the nodes against beads, walls and other cells, N/m.
+    pub node_stiffness_n_per_m: f64,
+}
+
+impl Default for CellModel {
+    /// The paper's cell: zone constants 500…200 N/m², quadratic law, no membrane terms, on the
+    /// 0.5 µm triangulation, with the spheroid's drag and 0.05 N/m node contacts.
+    fn default() -> Self {
+        CellModel {
+            shape: EvansFung::default(),
+            spacing_m: 0.5e-6,
+            mesh: MeshKind::Triangles,
+            ks_n_per_m2: PAPER_KS_N_PER_M2,
+            k1_n_per_m: 0.0,
+            area_stiffness_n_per_m: 0.0,
+            volume_stiffness_n_per_m2: 0.0,
+            bending_stiffness_j: 0.0,
+            local_area_stiffness_n_per_m: 0.0,
+            drag: CellDrag::Spheroid,
+            node_stiffness_n_per_m: 0.05,
+        }
+    }
+}
+
+impl CellModel {
+    /// The paper's cell with `law`, the zone constants times `ks_scale`, k1 (N/m, unused by
+    /// `paper`) and a node spacing (m).
+    pub fn with_law(law: CellLaw, ks_scale: f64, k1: f64, spacing: f64) -> CellModel {
+        CellModel {
+            spacing_m: spacing,
+            ks_n_per_m2: PAPER_KS_N_PER_M2.map(|k| k * ks_scale),
+            k1_n_per_m: match law {
+                CellLaw::Paper => 0.0,
+                CellLaw::LinearQuadratic => k1,
+            },
+            ..CellModel::default()
+        }
+    }
+
+    /// The membrane model of docs/CELL.md at `spacing` (m): bending [`MEMBRANE_BENDING_J`] and
+    /// the paper's constants times [`MEMBRANE_KS_SCALE`].
+    pub fn membrane(spacing: f64) -> CellModel {
+        CellModel {
+            bending_stiffness_j: MEMBRANE_BENDING_J,
+            ..CellModel::with_law(CellLaw::Paper, MEMBRANE_KS_SCALE, 0.0, spacing)
+        }
+    }
+
+    /// The mesh of the shape at the spacing, centred at the origin with its axis along z.
+    pub fn build_mesh(&self) -> Mesh {
+        Mesh::of(self.mesh, &self.shape, self.spacing_m)
+    }
+
+    /// Radius of a node, m: half the spacing.
+    pub fn node_radius_m(&self) -> f64 {
+        0.5 * self.spacing_m
+    }
+
+    /// The bonds of the mesh edges at their rest lengths, with the zone constants.
+    pub fn bonds(&self, mesh: &Mesh) -> Vec<Bond> {
+        let rim = self.shape.radius();
+        mesh.edges
+            .iter()
+            .map(|&(i, j)| {
+                let (p, q) = (mesh.nodes[i as usize], mesh.nodes[j as usize]);
+                let mid = 0.5 * (p + q);
+                let zone = ((mid.truncate().length() / rim * 4.0) as usize).min(3);
+                Bond {
+                    a: i,
+                    b: j,
+                    rest_m: (p - q).length(),
+                    k1_n_per_m: self.k1_n_per_m,
+                    ks_n_per_m2: self.ks_n_per_m2[zone],
+                }
+            })
+            .collect()
+    }
+
+    /// The membrane terms on `mesh` (global area and volume, local area, bending) for node
+    /// indices 0…; `None` when every one of their stiffnesses is zero.
+    pub fn surface(&self, mesh: &Mesh) -> Option<Surface> {
+        let on = [
+            self.area_stiffness_n_per_m,
+            self.volume_stiffness_n_per_m2,
+            self.bending_stiffness_j,
+            self.local_area_stiffness_n_per_m,
+        ]
+        .iter()
+        .any(|k| *k > 0.0);
+        on.then(|| {
+            Surface::new(
+                mesh.triangles.clone(),
+                mesh.area(),
+                mesh.volume(),
+                self.area_stiffness_n_per_m,
+                self.volume_stiffness_n_per_m2,
+            )
+            .with_bending(self.bending_stiffness_j, &mesh.nodes)
+            .with_local_area(self.local_area_stiffness_n_per_m, &mesh.nodes)
+        })
+    }
+
+    /// Friction of one node of `mesh` (N·s/m) in a fluid of viscosity `viscosity` (Pa·s) for a
+    /// cell whose disc normal is `normal`: 6πη·r per node, or the spheroid's share.
+    pub fn node_friction(&self, mesh: &Mesh, viscosity: f64, normal: DVec3) -> f64 {
+        match self.drag {
+            CellDrag::PerNode => 6.0 * std::f64::consts::PI * viscosity * self.node_radius_m(),
+            CellDrag::Spheroid => spheroid_node_friction(
+                viscosity,
+                self.shape.diameter_m,
+                mesh.volume(),
+                normal,
+                mesh.nodes.len(),
+            ),
+        }
+    }
+}
+
+/// Friction of one of `n` nodes (N·s/m) so that together they drag as the oblate spheroid of
+/// diameter `diameter` (m) and volume `volume` (m³) moving along y with its disc normal `normal`
+/// (broadside for a normal along y, edgewise across it; in between by the projection), in a fluid
+/// of viscosity `viscosity` (Pa·s).
+pub fn spheroid_node_friction(
+    viscosity: f64,
+    diameter: f64,
+    volume: f64,
+    normal: DVec3,
+    n: usize,
+) -> f64 {
+    let (a, b) = equivalent_spheroid(diameter, volume);
+    let (broad, edge) = oblate_spheroid_friction(viscosity, a, b);
+    let c = normal.normalize().dot(DVec3::Y);
+    (broad * c * c + edge * (1.0 - c * c)) / n as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_zone_has_bonds_at_their_rest_lengths() {
+        let model = CellModel::default();
+        let mesh = model.build_mesh();
+        let bonds = model.bonds(&mesh);
+        for k in model.ks_n_per_m2 {
+            assert!(bonds.iter().any(|b| b.ks_n_per_m2 == k));
+        }
+        assert!(bonds.iter().all(|b| b.rest_m > 0.0));
+        assert_eq!(bonds.len(), mesh.edges.len());
+        assert!(model.surface(&mesh).is_none());
+        assert!(CellModel::membrane(0.5e-6).surface(&mesh).is_some());
+    }
+}
