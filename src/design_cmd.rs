@@ -5,6 +5,7 @@
 //! reused by later questions about the same scenario.
 
 use crate::cli::{DesignArgs, Format};
+use crate::design_search::{find_bias, Miss};
 use crate::input::{bad, load_scenario_from, memory_limit_bytes, parse_range_or_list};
 use crate::sweep::{run_in, Outcome};
 use magbeads_core::response::settle_time;
@@ -204,66 +205,32 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
     };
     let shared: Vec<PathBuf> = per_seed(a.seeds, |k| design.shared(k))?;
     let target = a.target_gap;
-    let mut evals: Vec<Evaluation> = Vec::new();
-    for &b in &grid {
-        evals.push(design.evaluate(b, &shared)?);
-    }
-    // The bracket: adjacent grid points with defined gaps on both sides of the target.
-    let bracket = evals.windows(2).find_map(|w| {
-        let (g0, g1) = (w[0].gap()?, w[1].gap()?);
-        ((g0 - target) * (g1 - target) <= 0.0).then(|| (w[0].clone(), w[1].clone()))
-    });
-    let reachable = bracket.is_some();
-    if let Some((mut lo, mut hi)) = bracket {
-        for _ in 0..a.iterations {
-            let (g_lo, g_hi) = (lo.gap().unwrap_or(target), hi.gap().unwrap_or(target));
-            if (g_lo - target).abs() <= a.tolerance_m || (g_hi - target).abs() <= a.tolerance_m {
-                break;
-            }
-            let t = ((target - g_lo) / (g_hi - g_lo)).clamp(0.1, 0.9);
-            let b = lo.bias_t + t * (hi.bias_t - lo.bias_t);
-            let e = design.evaluate(b, &shared)?;
-            evals.push(e.clone());
-            match e.gap() {
-                Some(g) if (g - target) * (g_lo - target) > 0.0 => lo = e,
-                Some(_) => hi = e,
-                None => break,
-            }
-        }
-    }
-    evals.sort_by(|x, y| x.bias_t.total_cmp(&y.bias_t));
-    let closest = evals
-        .iter()
-        .filter(|e| e.gap().is_some())
-        .min_by(|x, y| {
-            let d = |e: &Evaluation| (e.gap().unwrap_or(f64::INFINITY) - target).abs();
-            d(x).total_cmp(&d(y))
-        })
-        .cloned();
-    let defined: Vec<f64> = evals.iter().filter_map(|e| e.gap()).collect();
-    let advice = if reachable {
-        String::new()
-    } else if defined.is_empty() {
-        format!(
-            "no bias in [{}, {}] T gives two or more chains: the beads are washed out or gather in one chain; raise χ (or the magnet) or the bead density",
-            grid[0],
-            grid[grid.len() - 1]
-        )
-    } else if defined.iter().all(|g| *g > target) {
-        format!(
-            "every bias in [{}, {}] T gives gaps above the target (smallest {:.2} µm): smaller gaps need a lower χ or a higher bead density",
-            grid[0],
-            grid[grid.len() - 1],
-            defined.iter().cloned().fold(f64::INFINITY, f64::min) * 1e6
-        )
-    } else {
-        format!(
-            "every bias in [{}, {}] T gives gaps below the target (largest {:.2} µm): larger gaps need a higher χ, a lower bead density, or a bias beyond the range",
-            grid[0],
-            grid[grid.len() - 1],
-            defined.iter().cloned().fold(f64::NEG_INFINITY, f64::max) * 1e6
-        )
+    let found = find_bias(
+        &grid,
+        target,
+        a.tolerance_m,
+        a.iterations,
+        |b| design.evaluate(b, &shared),
+        Evaluation::gap,
+    )?;
+    let reachable = found.reachable;
+    let (lo, hi) = (grid[0], grid[grid.len() - 1]);
+    let advice = match found.miss {
+        None => String::new(),
+        Some(Miss::NoGap) => format!(
+            "no bias in [{lo}, {hi}] T gives two or more chains: the beads are washed out or gather in one chain; raise χ (or the magnet) or the bead density"
+        ),
+        Some(Miss::AllAbove(smallest)) => format!(
+            "every bias in [{lo}, {hi}] T gives gaps above the target (smallest {:.2} µm): smaller gaps need a lower χ or a higher bead density",
+            smallest * 1e6
+        ),
+        Some(Miss::AllBelow(largest)) => format!(
+            "every bias in [{lo}, {hi}] T gives gaps below the target (largest {:.2} µm): larger gaps need a higher χ, a lower bead density, or a bias beyond the range",
+            largest * 1e6
+        ),
     };
+    let closest = found.closest.map(|i| found.evaluated[i].1.clone());
+    let evals: Vec<Evaluation> = found.evaluated.into_iter().map(|(_, e)| e).collect();
     let runs = evals.len() * a.seeds;
     let answer = closest.as_ref();
     let doc = json!({

@@ -7,6 +7,7 @@ mod cell_chain_cmd;
 mod cell_model;
 mod cli;
 mod design_cmd;
+mod design_search;
 mod equilibrium_cmd;
 mod field_cmd;
 mod input;

@@ -326,3 +326,52 @@ fn plot(points: &[StretchPoint], data: &[MeasuredPoint], law: &str) -> Panel {
         ],
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Model points with the diameters of `data` shifted by `shift` (m), at the data's forces.
+    fn points_of(data: &[MeasuredPoint], shift: f64) -> Vec<StretchPoint> {
+        data.iter()
+            .map(|d| StretchPoint {
+                force_n: d.force_n,
+                axial_m: d.axial_m.0 + shift,
+                transverse_m: d.transverse_m.0 - shift,
+                midpoint_m: [0.0; 2],
+                steps: 0,
+                speed_m_per_s: 0.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_residual_is_the_rms_distance_over_both_diameters() {
+        let data = mills2004();
+        let (same, n) = residual(&points_of(&data, 0.0), &data);
+        assert_eq!((same, n), (Some(0.0), data.len()));
+        let (shifted, _) = residual(&points_of(&data, 1e-6), &data);
+        assert!((shifted.unwrap() - 1e-6).abs() < 1e-15, "{shifted:?}");
+        // One diameter off by 2 µm at every point: rms over both is √2 µm.
+        let mut one: Vec<StretchPoint> = points_of(&data, 0.0);
+        for p in &mut one {
+            p.axial_m += 2e-6;
+        }
+        let (r, _) = residual(&one, &data);
+        assert!((r.unwrap() - 2f64.sqrt() * 1e-6).abs() < 1e-15, "{r:?}");
+        // A curve beyond the data's forces overlaps none of them.
+        let far: Vec<StretchPoint> = points_of(&data, 0.0)
+            .into_iter()
+            .map(|p| StretchPoint {
+                force_n: p.force_n + 1e-9,
+                ..p
+            })
+            .collect();
+        assert_eq!(residual(&far, &data), (None, 0));
+        // Only the data inside the curve's force range count.
+        let half = &points_of(&data, 1e-6)[..data.len() / 2];
+        let (r, n) = residual(half, &data);
+        assert_eq!(n, data.len() / 2);
+        assert!((r.unwrap() - 1e-6).abs() < 1e-15);
+    }
+}

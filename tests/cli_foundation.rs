@@ -293,6 +293,32 @@ fn stretch_json_has_the_documented_keys_and_a_monotonic_curve() {
 }
 
 #[test]
+fn the_calibrated_membrane_model_stays_within_0_7_um_of_mills() {
+    // The membrane model of docs/CELL.md (bending 2.3e-19 J, the paper's constants × 0.4421,
+    // the 0.5 µm triangulation, 0-200 pN): 0.65 µm rms from the data of Mills et al. 2004 when
+    // it was calibrated. An absolute bound, not a comparison with another run of the code.
+    let o = magbeads(&[
+        "stretch",
+        "--bending-stiffness",
+        "2.3e-19",
+        "--ks-scale",
+        "0.4421",
+        "--format",
+        "json",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    let rms = v["residual_m"].as_f64().unwrap();
+    println!("membrane model: rms {rms:e} m from Mills et al.");
+    assert!(rms <= 0.7e-6, "{rms:e} m");
+    // Hénon's micropipette shear modulus is 2.5 ± 0.4 µN/m; the model's fitted µ lies within a
+    // factor 2 of it (3.75 µN/m when calibrated).
+    let mu = v["mu_N_per_m"].as_f64().unwrap();
+    assert!((1.25e-6..=5e-6).contains(&mu), "{mu:e} N/m");
+}
+
+#[test]
 fn stretch_calibration_reports_its_scale_and_beats_the_paper_constants() {
     let run = |extra: &[&str]| {
         let mut args = vec![
