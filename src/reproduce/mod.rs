@@ -2,6 +2,7 @@
 //! equilibrium and the stretch test) and writes a self-contained HTML report and a Markdown
 //! one with the paper's claims beside magbeads' numbers.
 
+pub mod claims;
 pub mod report;
 pub mod studies;
 
@@ -161,15 +162,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
         resumed: a.resume,
     };
     report::write(&out, &root, &header, &sections)?;
-    let (agree, disagree, unchecked) =
-        sections
-            .iter()
-            .flat_map(|s| &s.claims)
-            .fold((0, 0, 0), |(a, d, u), c| match c.verdict {
-                report::Verdict::Agree => (a + 1, d, u),
-                report::Verdict::Disagree => (a, d + 1, u),
-                report::Verdict::NotChecked => (a, d, u + 1),
-            });
+    let (agree, disagree, unchecked) = claims::tally(sections.iter().flat_map(|s| &s.claims));
     if !a.quiet {
         eprintln!(
             "done in {:.0} s: {agree} claims agree, {disagree} disagree, {unchecked} not checked; open {}",

@@ -2,6 +2,7 @@
 //! outputs and returns a [`Section`] with figures, tables and the paper's claims beside
 //! magbeads' numbers.
 
+use super::claims;
 use super::report::{Claim, Figure, Section, Table, Verdict};
 use super::Level;
 use crate::output::OutDir;
@@ -164,14 +165,6 @@ fn not_checked(claim: &str, paper: &str, why: &str) -> Claim {
     }
 }
 
-fn verdict(ok: bool) -> Verdict {
-    if ok {
-        Verdict::Agree
-    } else {
-        Verdict::Disagree
-    }
-}
-
 /// Single-bead equilibrium: F_g and F_d against position, y0 against bias, the holding bias.
 pub fn equilibrium(r: &Runner) -> anyhow::Result<Section> {
     let bias = match r.level {
@@ -219,13 +212,12 @@ pub fn equilibrium(r: &Runner) -> anyhow::Result<Section> {
         ]);
     }
     let h02 = holding(0.2);
-    let held = |chi: f64| holding(chi).is_some_and(|b| b == 0.0);
     let claims = vec![
         Claim {
             claim: "χ = 0.2: no equilibrium below a bias of 0.5 T (the drag exceeds the largest gradient force; Fig. FgFd a)".into(),
             paper: "0.5 T".into(),
             magbeads: h02.map_or("never held".into(), |b| format!("{b:.3} T")),
-            verdict: verdict(h02.is_some_and(|b| (b - 0.5).abs() <= 0.1)),
+            verdict: claims::holding_bias_chi02(h02),
             why: "Tolerance: within ±0.1 T. The paper's printed moment law m = VχB/µ0 (clip saturation, no demagnetisation) on the scenario's geometry holds χ = 0.2 from about 0.21 T; the paper's 0.5 T is reproduced only with demagnetisation and Fröhlich–Kennelly saturation (physics.md §8.10), so its code probably differs from its formulas.".into(),
         },
         Claim {
@@ -236,7 +228,7 @@ pub fn equilibrium(r: &Runner) -> anyhow::Result<Section> {
                 holding(0.4).map_or("never".into(), |b| format!("{b} T")),
                 holding(0.8).map_or("never".into(), |b| format!("{b} T"))
             ),
-            verdict: verdict(held(0.4) && held(0.8)),
+            verdict: claims::held_from_zero(holding(0.4), holding(0.8)),
             why: "Tolerance: both are held at 0 T.".into(),
         },
     ];
@@ -387,21 +379,21 @@ pub fn timeline(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section
             claim: "The beads self-organise into chains within a few µs".into(),
             paper: "a few µs".into(),
             magbeads: format!("cluster count peaks at {} (frames every {})", secs(t_peak), secs(Some(frame_step))),
-            verdict: verdict(t_peak.is_some_and(|t| t <= 1e-5)),
+            verdict: claims::chaining_time(t_peak),
             why: "Tolerance: the peak comes within 10 µs. Chaining is set by the dipolar attraction against Stokes drag over the mean bead distance: µs–sub-ms depending on χ, B and density (physics.md §8.11); the first frames after the start already hold most chains.".into(),
         },
         Claim {
             claim: "After about 16 s the chain array finds its equilibrium position".into(),
             paper: "16 s".into(),
             magbeads: format!("within 5 % of its position at {t_step} s after {}", secs(t_drift)),
-            verdict: verdict(t_drift.is_some_and(|t| (t - 16.0).abs() <= 4.0)),
+            verdict: claims::drift_time(t_drift),
             why: "Tolerance: within ±4 s. The time to within 5 % of the phase-1 end position; at 460 µm/s the drift over ~3 mm takes about that long for a single bead (the equilibrium section's drift time).".into(),
         },
         Claim {
             claim: "A bias step changes the gaps in around 0.13 s".into(),
             paper: "0.13 s".into(),
             magbeads: format!("gap within 10 % of its final change {} after the 0.5 T step", secs(t_gap)),
-            verdict: verdict(t_gap.is_some_and(|t| (0.065..=0.26).contains(&t))),
+            verdict: claims::gap_settle_time(t_gap),
             why: "Tolerance: within a factor 2. The gap follows the moments at once and then the array's slow drift to the new y0 (the bias also moves the equilibrium position), which stretches the settle time; the paper does not define how it measured its 0.13 s.".into(),
         },
     ];
@@ -538,13 +530,11 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
                 .filter_map(|b| Some((biases[b], mean_sd(&gaps(c, b))?.0)))
                 .collect();
             let r2 = linear_r2(&pts);
-            let ok = matches!((g0, g1), (Some(a), Some(b)) if (a.0 - 18e-6).abs() <= 3e-6 && (b.0 - 24e-6).abs() <= 3e-6)
-                && r2.is_some_and(|r| r >= 0.9);
             claims.push(Claim {
                 claim: "χ = 0.4: the gap grows linearly with the bias, from 18 µm at 0 T to 24 µm at 1 T".into(),
                 paper: "18 → 24 µm, linear".into(),
                 magbeads: format!("{} → {}, R² of a line {}", um(g0), um(g1), r2.map_or("—".into(), |r| format!("{r:.2}"))),
-                verdict: verdict(ok),
+                verdict: claims::gap_growth(g0.map(|g| g.0), g1.map(|g| g.0), r2),
                 why: "Tolerance: both ends are within ±3 µm and R² ≥ 0.9. The gap depends on the array's position (the bias also moves y0 upstream, into a stronger gradient) and on the bead count per chain; the paper does not say how long it let phase 2 run.".into(),
             });
         }
@@ -564,7 +554,7 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
             claim: "χ = 0.2: gaps only above 0.5 T; below, the beads are washed out".into(),
             paper: "chains from > 0.5 T".into(),
             magbeads: held.map_or("washed out at every bias".into(), |b| format!("most beads stay from {b} T")),
-            verdict: verdict(held.is_some_and(|b| (b - 0.5).abs() <= 0.125)),
+            verdict: claims::chains_from_bias_chi02(held),
             why: "Tolerance: within one bias step (0.125 T). With the printed moment law a single χ = 0.2 bead is held from about 0.21 T (equilibrium section); in the many-bead run the chains' mutual induction holds them at lower bias still (physics.md §8.10).".into(),
         });
     }
@@ -581,7 +571,7 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
             claim: "χ = 0.8: the beads saturate, so gaps are similar above 0.5 T".into(),
             paper: "similar above 0.5 T".into(),
             magbeads: spread.map_or("—".into(), |s| format!("gaps from 0.5 T on differ by {:.1} % of their mean", 100.0 * s)),
-            verdict: verdict(spread.is_some_and(|s| s <= 0.1)),
+            verdict: claims::saturated_gap_spread(spread),
             why: "Tolerance: the range of the mean gaps from 0.5 T on is at most 10 % of their mean (saturation at 1 T with clip saturation is reached near |B| = Ms/χ ≈ 1.25 T for χ = 0.8 at the centre field of about 1 T plus the bias).".into(),
         });
     }
@@ -599,7 +589,7 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
         claim: "The gaps change in around 0.13 s after the bias step".into(),
         paper: "0.13 s".into(),
         magbeads: format!("median settle time {} over {} runs with a bias step", secs(median), settles.len()),
-        verdict: verdict(median.is_some_and(|t| (0.065..=0.26).contains(&t))),
+        verdict: claims::gap_settle_time(median),
         why: "Tolerance: within a factor 2. Settle time: from the step until the gap stays within 10 % of its change around its final value. The gap jumps with the moments within a few frames and then creeps while the array drifts to its new y0, so the settle time measures the drift as well.".into(),
     });
     Ok(Section {
@@ -740,7 +730,7 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
                 claim: "Up to a density of 0.07 the chains are at most 2 beads thick; above, the beads get clumpy".into(),
                 paper: "≤ 2 thick up to 0.07; clumpy at 0.11".into(),
                 magbeads: format!("chains more than 2 thick: {:.0} % at 0.03, {:.0} % at 0.07, {:.0} % at 0.11", 100.0 * fa, 100.0 * fb, 100.0 * fc),
-                verdict: verdict(fa <= 0.2 && fb <= 0.2 && fc > fb),
+                verdict: claims::thickness_by_density(fa, fb, fc),
                 why: "Tolerance: at most 20 % of the chains are thicker than 2.5 beads at 0.03 and 0.07, and more at 0.11 than at 0.07. The paper judged its pictures; this is a count.".into(),
             }
         }
@@ -780,14 +770,14 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             claim: "The cell model has the shear modulus of Hénon et al. (D_T = D0 − F/(2πµ))".into(),
             paper: "µ = 2.5 ± 0.4 µN/m".into(),
             magbeads: mu.map_or("—".into(), |m| format!("µ = {:.2} µN/m (paper's spring constants)", m * 1e6)),
-            verdict: verdict(mu.is_some_and(|m| (m - 2.5e-6).abs() <= 0.4e-6)),
+            verdict: claims::shear_modulus(mu),
             why: "Tolerance: within Hénon's ±0.4 µN/m. The paper's law F = k_s·δ|δ| has no stiffness at rest and its k_s carry no units (physics.md §8.8, §8.9); docs/CELL.md gives the calibrated constants.".into(),
         },
         Claim {
             claim: "The model follows the optical-tweezers stretch data".into(),
             paper: "Mills et al. 2004 (0–193 pN)".into(),
             magbeads: residual.map_or("—".into(), |d| format!("rms distance from the data {:.2} µm", d * 1e6)),
-            verdict: verdict(residual.is_some_and(|d| d <= 0.5e-6)),
+            verdict: claims::stretch_residual(residual),
             why: "Tolerance: the rms distance of axial and transverse diameters from the data is at most 0.5 µm. The paper's model (no bending) folds across the force and collapses transversally, to one of several equilibria (docs/CELL.md); the membrane model below adds bending.".into(),
         },
     ];
@@ -814,7 +804,7 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             (Some(d), Some(m)) => format!("rms distance {:.2} µm, µ = {:.2} µN/m (bending {MEMBRANE_BENDING_J:e} J, constants × {MEMBRANE_KS_SCALE})", d * 1e6, m * 1e6),
             _ => "—".into(),
         },
-        verdict: verdict(residual_b.is_some_and(|d| d <= 0.5e-6)),
+        verdict: claims::stretch_residual(residual_b),
         why: "Same tolerance as above (0.5 µm rms). Bending keeps the pulled disc from folding across the force; the stiffness scale is the one `stretch --bending-stiffness 2.3e-19 --calibrate` fits. The data's own spread is about ±1 µm (physics.md §6.3).".into(),
     });
     // The spheroid drag only: with the paper's per-node drag (40 times more) the cell pressed
@@ -835,7 +825,7 @@ pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
             (Some(q), Some(f)) => format!("spheroid drag: largest {f:.2e} N per bead = {q:.2} × the drag"),
             _ => "—".into(),
         },
-        verdict: verdict(ratio.is_some_and(|q| q <= 2e-3)),
+        verdict: claims::cell_force_ratio(ratio),
         why: "Tolerance: a ratio of at most 2e-3. The cell pressed on a fixed chain by the flow pushes it with about its whole drag (spheroid: 4.5e-10 N for the cell), shared by the few beads it touches, so the force per bead is of the order of a bead's drag, not a thousandth of it; the paper does not say how it averaged or which force it compared.".into(),
     });
     let figures = vec![
