@@ -221,4 +221,108 @@ mod tests {
         assert!(model.surface(&mesh).is_none());
         assert!(CellModel::membrane(0.5e-6).surface(&mesh).is_some());
     }
+
+    /// Energy density (J/m²) of a flat triangular lattice of spacing `a` (m) of bonds `bond`
+    /// under the pure shear x → (1 + ε)x, y → (1 − ε)y: the six bonds of one node, each shared
+    /// with its neighbour, over the area √3a²/2 of a node.
+    fn shear_energy_density(bond: Bond, a: f64, eps: f64) -> f64 {
+        let strain = |v: DVec3| DVec3::new((1.0 + eps) * v.x, (1.0 - eps) * v.y, 0.0);
+        let six: f64 = (0..6)
+            .map(|k| {
+                let t = k as f64 * std::f64::consts::FRAC_PI_3;
+                let edge = a * DVec3::new(t.cos(), t.sin(), 0.0);
+                0.5 * bond.energy(strain(edge).length())
+            })
+            .sum();
+        six / (3f64.sqrt() / 2.0 * a * a)
+    }
+
+    #[test]
+    fn linear_springs_on_a_triangular_sheet_give_the_shear_modulus_root3_k_over_4() {
+        // 2-D elasticity: pure shear of strain ε stores W = 2µε² per area.
+        let (k, a) = (5.8e-6, 0.5e-6);
+        let linear = Bond {
+            a: 0,
+            b: 1,
+            rest_m: a,
+            k1_n_per_m: k,
+            ks_n_per_m2: 0.0,
+        };
+        for eps in [1e-3, 1e-4] {
+            let mu = shear_energy_density(linear, a, eps) / (2.0 * eps * eps);
+            let expect = 3f64.sqrt() * k / 4.0;
+            assert!(
+                (mu / expect - 1.0).abs() < 5.0 * eps,
+                "{eps}: {mu:e} vs {expect:e}"
+            );
+        }
+        // The paper's quadratic law has no modulus at rest: W/(2ε²) vanishes with ε.
+        let quadratic = Bond {
+            k1_n_per_m: 0.0,
+            ks_n_per_m2: 500.0,
+            ..linear
+        };
+        let mu = |eps: f64| shear_energy_density(quadratic, a, eps) / (2.0 * eps * eps);
+        assert!(mu(1e-4) < 0.11 * mu(1e-3) && mu(1e-3) > 0.0);
+    }
+
+    /// A strip of a triangulated cylinder of radius `r` (m) along z, or the same strip
+    /// unrolled flat (`flat`): `across` nodes per ring π/60 of arc apart, `rings` rings a height
+    /// √3/2 of the arc spacing apart, every other ring turned by half a step; the triangles
+    /// between rings, consistently oriented.
+    fn strip(r: f64, across: u32, rings: u32, flat: bool) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let step = std::f64::consts::PI / 60.0;
+        let h = 3f64.sqrt() / 2.0 * r * step;
+        let node = |ring: u32, k: u32| ring * across + k;
+        let mut pos = Vec::new();
+        for ring in 0..rings {
+            for k in 0..across {
+                let t = (k as f64 + 0.5 * (ring % 2) as f64) * step;
+                let z = ring as f64 * h;
+                pos.push(if flat {
+                    DVec3::new(r * t, 0.0, z)
+                } else {
+                    DVec3::new(r * t.cos(), r * t.sin(), z)
+                });
+            }
+        }
+        let mut triangles = Vec::new();
+        for ring in 0..rings - 1 {
+            for k in 0..across - 1 {
+                let (a, b) = (node(ring, k), node(ring, k + 1));
+                let (c, d) = (node(ring + 1, k), node(ring + 1, k + 1));
+                if ring % 2 == 0 {
+                    triangles.extend([[a, b, c], [b, d, c]]);
+                } else {
+                    triangles.extend([[a, d, c], [a, b, d]]);
+                }
+            }
+        }
+        (pos, triangles)
+    }
+
+    #[test]
+    fn hinges_on_a_cylinder_bend_with_the_helfrich_modulus_root3_kb_over_2() {
+        // Helfrich: a cylinder of radius R stores κ/(2R²) per area. Strips of the cylinder whose
+        // rest shape is the flat strip; the energy's edge and end parts cancel in the double
+        // difference over two widths and two lengths, which leaves the area term alone.
+        let (r, k_b) = (5e-6, 2.3e-19);
+        let energy = |across: u32, rings: u32| {
+            let (pos, triangles) = strip(r, across, rings, false);
+            let (flat, _) = strip(r, across, rings, true);
+            let ids: Vec<u32> = (0..pos.len() as u32).collect();
+            let surface = Surface::new(triangles, 1.0, 1.0, 0.0, 0.0).with_bending(k_b, &flat);
+            surface.energy(&pos, &ids)
+        };
+        let area_term = energy(40, 40) - energy(20, 40) - energy(40, 20) + energy(20, 20);
+        let a = r * std::f64::consts::PI / 60.0;
+        let area = 20.0 * a * 20.0 * 3f64.sqrt() / 2.0 * a;
+        let kappa = 3f64.sqrt() / 2.0 * k_b;
+        let expect = kappa / (2.0 * r * r);
+        let got = area_term / area;
+        assert!(
+            (got / expect - 1.0).abs() < 1e-3,
+            "{got:e} J/m² vs {expect:e} J/m²"
+        );
+    }
 }
