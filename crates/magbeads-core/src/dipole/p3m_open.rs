@@ -187,8 +187,8 @@ mod tests {
         let field = rel_rms(&out.field, &exact.field);
         println!("after the re-plan: force error {force:.3e}, field error {field:.3e}");
         assert!(
-            force < 3e-4 && field < 3e-4,
-            "force {force:e}, field {field:e}"
+            force < 1e-4 && field < 1e-4,
+            "force {force:e}, field {field:e} at the target 1e-4"
         );
     }
 
@@ -223,9 +223,23 @@ mod tests {
                 let mut out = DipoleOutput::default();
                 s.compute(p, m, &mut out);
                 let measured = rel_rms(&out.force, &exact.force);
-                let tor = rel_rms(&out.torque, &exact.torque);
                 let field = rel_rms(&out.field, &exact.field);
-                let energy = (out.energy - exact.energy).abs() / exact.energy.abs();
+                // Torque and energy are m_i × B_i and −½Σ m_i·B_i: their errors are bounded by
+                // the field's on the scale |m_i||B_i| (the plain relative errors are not: the
+                // cross product and the sum cancel where the moments follow the field).
+                let scale: Vec<f64> = m
+                    .iter()
+                    .zip(&exact.field)
+                    .map(|(a, b)| a.length() * b.length())
+                    .collect();
+                let torque_error: f64 = out
+                    .torque
+                    .iter()
+                    .zip(&exact.torque)
+                    .map(|(a, b)| (*a - *b).length_squared())
+                    .sum();
+                let tor = (torque_error / scale.iter().map(|x| x * x).sum::<f64>()).sqrt();
+                let energy = (out.energy - exact.energy).abs() / (0.5 * scale.iter().sum::<f64>());
                 println!("{name} {acc:e}: measured {measured:.3e} (self {self_measured:.3e}) estimate {estimate:.3e} torque {tor:.3e} field {field:.3e} energy {energy:.3e} params {:?}", s.parameters());
                 // The field (mutual induction iterates on it) within the target too.
                 assert!(
@@ -246,16 +260,11 @@ mod tests {
                 );
             }
         }
-        // The tuner aims at the force error only; torque and energy follow it within small
-        // factors (measured: torque up to 1.75× the target on the chains at 1e-4, energy up to
-        // 2.5× on the random set at 1e-3). These bounds hold that until the tuner judges them.
+        // On the scale |m_i||B_i| torque and energy are held by the target the field meets.
         for (name, acc, tor, energy) in others {
+            assert!(tor < acc, "{name}: torque error {tor:e} at target {acc:e}");
             assert!(
-                tor < 2.0 * acc,
-                "{name}: torque error {tor:e} at target {acc:e}"
-            );
-            assert!(
-                energy < 3.0 * acc,
+                energy < acc,
                 "{name}: energy error {energy:e} at target {acc:e}"
             );
         }
