@@ -115,6 +115,18 @@ mod tests {
     }
 
     #[test]
+    fn each_step_stays_a_tenth_inside_its_bracket() {
+        // Target near the bracket's end: regula falsi would jump to 0.9875 T at once; held a
+        // tenth inside [0.5, 1] T it goes to 0.95 T first, then to the answer.
+        let found = search(&[0.0, 0.5, 1.0], 12.1e-6, |b| Some(20e-6 - 8e-6 * b));
+        let biases: Vec<f64> = found.evaluated.iter().map(|e| e.0).collect();
+        assert_eq!(biases.len(), 5, "{biases:?}");
+        assert!((biases[2] - 0.95).abs() < 1e-12, "{biases:?}");
+        let (b, _) = found.evaluated[found.closest.unwrap()];
+        assert!((b - 0.9875).abs() < 1e-9, "{b}");
+    }
+
+    #[test]
     fn a_curved_gap_converges_within_the_tolerance() {
         // g(b) = 20 − 8b² µm, target 14 µm: b* = √0.75.
         let found = search(&[0.0, 0.5, 1.0], 14e-6, |b| {

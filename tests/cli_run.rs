@@ -37,6 +37,31 @@ fn read(p: &Path) -> String {
 }
 
 #[test]
+fn the_frame_estimate_bounds_the_frames_a_run_writes() {
+    // Frames every 0.3 ms over phases of 2 and 1 ms: 0, 0.3, …, 1.8, 2.0, 2.3, 2.6, 2.9 and the
+    // end, 12 frames, where d/Δ summed gives 11.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = run(&out, &["--set", "run.output_interval_s=0.0003"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let written = std::fs::read_dir(out.join("frames")).unwrap().count();
+    assert_eq!(written, 12);
+    assert_eq!(
+        read(&out.join("observables.csv")).lines().count(),
+        1 + written
+    );
+    let mut sets: Vec<String> = SMALL.chunks(2).map(|p| p[1].to_string()).collect();
+    sets.push("run.output_interval_s=0.0003".into());
+    let s = magbeads_core::scenario::load(magbeads_core::scenario::DEFAULT_TOML, "small", &sets)
+        .unwrap();
+    let estimate = s.run_estimate(None).frames;
+    assert!(
+        written as f64 <= estimate,
+        "{written} frames, estimate {estimate}"
+    );
+}
+
+#[test]
 fn a_small_run_writes_every_output() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r");

@@ -56,8 +56,10 @@ impl Scenario {
         };
         RunEstimate {
             beads,
+            // Each phase writes a frame at its start and every interval after it while before
+            // its end (at most ⌊d/Δ⌋ + 1), and the run one at its end: an upper bound.
             frames: (0..self.run.phases.len())
-                .map(|i| self.run.phases[i].duration_s / self.run.frame_interval(i))
+                .map(|i| (self.run.phases[i].duration_s / self.run.frame_interval(i)).floor() + 1.0)
                 .sum::<f64>()
                 + 1.0,
             min_steps: duration / largest_step,
@@ -176,9 +178,11 @@ mod tests {
         let s = Scenario::default();
         let e = s.check_run_limits(None, PLENTY).unwrap();
         assert_eq!(e.beads, s.bead_count());
-        // 20.5 s of phases at 0.05 s per frame: 410 frames plus the first.
+        // `magbeads run` of the default scenario writes 83 frames (observables.csv: 84 lines);
+        // the estimate bounds them by at most one more per phase.
         let duration: f64 = s.run.phases.iter().map(|p| p.duration_s).sum();
-        assert_eq!(e.frames, duration / s.run.output_interval_s + 1.0);
+        assert_eq!(s.run.frame_times().len(), 83);
+        assert!(83.0 <= e.frames && e.frames <= 85.0, "{}", e.frames);
         assert_eq!(e.min_steps, duration / s.dynamics.dt_max_s);
         assert!(s.check_run_limits(None, 1e3).is_err(), "1 kB is too little");
     }

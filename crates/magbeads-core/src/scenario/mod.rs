@@ -658,10 +658,8 @@ mod tests {
         cut.run.phases.truncate(1);
         let c = cut.run.frame_times();
         assert_eq!(c[..], t[..c.len()]);
-        assert_eq!(
-            s.run_estimate(Some(10)).frames,
-            1.0 / 0.3 + 0.25 / 0.1 + 1.0
-        );
+        // The estimate bounds the frames from above (⌊1/0.3⌋ + 1 + ⌊0.25/0.1⌋ + 1 + 1 = 8).
+        assert_eq!(s.run_estimate(Some(10)).frames, 8.0);
         let back = load(&s.to_toml(), "resolved.toml", &[]).unwrap();
         assert_eq!(back, s);
     }
