@@ -204,7 +204,7 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
     /// Override one scenario key, dotted path, applied before validation (repeatable),
-    /// e.g. --set beads.susceptibility=0.8 --set magnet.sheets[1].pole_density_T=-1.2
+    /// e.g. `--set beads.susceptibility=0.8 --set magnet.sheets[1].pole_density_T=-1.2`
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
 }
@@ -246,7 +246,7 @@ pub struct EquilibriumArgs {
 pub struct RunArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Output folder (default: runs/run-<unix time>); must be empty unless --resume.
+    /// Output folder (default: `runs/run-<unix time>`); must be empty unless --resume.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Continue the stopped run in --out DIR from its checkpoint.
@@ -267,7 +267,7 @@ pub struct SweepArgs {
     /// The sweep file (not with --merge).
     #[arg(value_name = "SWEEP.toml", required_unless_present = "merge")]
     pub file: Option<PathBuf>,
-    /// Output folder (default: sweeps/<file stem>); must be empty unless --resume.
+    /// Output folder (default: `sweeps/<file stem>`); must be empty unless --resume.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Runs at the same time (default: the cores); each gets cores/N threads.

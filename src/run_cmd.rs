@@ -251,6 +251,23 @@ impl Checkpoint {
                 format!("must be finite and >= 0, got {}", st.time_s),
             );
         }
+        // The frame counter follows the time: past every frame time before it, and at most
+        // those up to it (a step that ended on a frame time writes that frame next).
+        let times = s.run.frame_times();
+        let eps = 1e-12 * times.last().copied().unwrap_or(0.0);
+        let before = times.iter().filter(|&&t| t < st.time_s - eps).count();
+        let up_to = times.iter().filter(|&&t| t <= st.time_s + eps).count();
+        if !(before..=up_to).contains(&self.next_frame) {
+            return fail(
+                "next_frame",
+                format!(
+                    "is {} at t = {} s, where the run has written {before} to {up_to} of its {} frames",
+                    self.next_frame,
+                    st.time_s,
+                    times.len()
+                ),
+            );
+        }
         if !(st.dt_s.is_finite() && st.dt_s > 0.0) {
             return fail(
                 "state.dt_s",

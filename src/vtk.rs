@@ -100,7 +100,7 @@ pub fn pvd(frames: &[(f64, String)]) -> String {
     s
 }
 
-/// Positions (m) and the Int32 point array `name` of a `.vtu` file written by [`vtu`].
+/// Positions (m) and the Int32 point array `name` of a `.vtu` file written by `vtu`.
 pub fn read_vtu(text: &str, name: &str) -> Option<(Vec<[f64; 3]>, Vec<i64>)> {
     let body = |start: &str| -> Option<&str> {
         let i = text.find(start)? + start.len();

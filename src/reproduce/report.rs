@@ -98,7 +98,7 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// Escaped text with `code` spans as <code>.
+/// Escaped text with `code` spans as `<code>` elements.
 fn text_html(s: &str) -> String {
     esc(s)
         .split('`')

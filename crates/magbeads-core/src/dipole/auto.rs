@@ -159,6 +159,17 @@ mod tests {
         let stretched: Vec<DVec3> = pos.iter().map(|p| *p * DVec3::new(1.5, 1.0, 1.0)).collect();
         auto.update(&stretched, 1e-6, moments);
         assert_eq!(auto.report.tunings, 2);
+        // A tenth more beads inside the same box is within the retune fraction; a third more
+        // is not.
+        let grown = |extra: usize| -> Vec<DVec3> {
+            let mut p = stretched.clone();
+            p.extend((0..extra).map(|k| stretched[k] + DVec3::new(1e-6, 1e-6, 1e-6)));
+            p
+        };
+        auto.update(&grown(6), 1e-6, || panic!("6 of 64 more is no change"));
+        let more = grown(21);
+        auto.update(&more, 1e-6, || vec![DVec3::new(0.0, 0.0, 1e-12); 85]);
+        assert_eq!(auto.report.tunings, 3);
         assert!(auto.report.measured_rms_force_error < auto.settings.accuracy);
     }
 }

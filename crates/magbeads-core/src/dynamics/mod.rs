@@ -2,7 +2,7 @@
 //!
 //! Each step runs the stages in a fixed order, each with a timer: neighbours (Verlet list) →
 //! fields (magnet + bias at every bead) → moments (mutual induction) → forces (the list of
-//! [`forces::ForceTerm`]s: gradient, dipolar through the [`DipoleSolver`], walls, optional
+//! [`forces::ForceTerm`]s: gradient, dipolar through the [`crate::dipole::DipoleSolver`], walls, optional
 //! gravity, contacts) → drag (the velocity u + F/ζ) → integrate.
 //!
 //! Integrator (design note in `docs/INTEGRATOR.md`): inertialess v = u + F/ζ, advanced by a

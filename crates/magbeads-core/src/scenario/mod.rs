@@ -74,7 +74,7 @@ pub struct RunSpec {
     pub bead_density: f64,
     /// Number of beads; 0 derives it from `bead_density`.
     pub bead_count: usize,
-    /// The wrapping box spans the channel cross-section and y in [box_y_m[0], box_y_m[1]], m.
+    /// The wrapping box spans the channel cross-section and y from `box_y_m[0]` to `box_y_m[1]`, m.
     pub box_y_m: [f64; 2],
     /// CSV file with columns x,y,z (m) of the initial bead centres, instead of random placement
     /// ("" = random).

@@ -57,7 +57,7 @@ impl BeadRadius {
         }
     }
 
-    /// Mean bead volume, m³: 4π/3·E[a³] (E[a³] = mean³·(1 + cv²)³ for the untruncated law).
+    /// Mean bead volume, m³: 4π/3·E\[a³\] (E\[a³\] = mean³·(1 + cv²)³ for the untruncated law).
     pub fn mean_volume_m3(&self) -> f64 {
         let a = self.mean_m();
         let cv = match *self {

@@ -22,7 +22,7 @@ use glam::DVec3;
 /// Contact stiffness of the test's nodes, N/m: the isolated cell has no contact term, but its
 /// nodes watch each other's approach (the step control's neighbour criterion and the contacts
 /// that close within a step), softly.
-const NODE_STIFFNESS_N_PER_M: f64 = 1e-3;
+pub const NODE_STIFFNESS_N_PER_M: f64 = 1e-3;
 
 /// The stretch test of a cell model: how it is held and when it counts as relaxed.
 #[derive(Clone, Debug, PartialEq)]

@@ -10,7 +10,7 @@ use glam::DVec3;
 impl P3m {
     /// Tunes a solver for a target rms force error `accuracy` relative to the rms force of the
     /// configuration (`pos`, `mom`): the rms force is first estimated from a coarse evaluation
-    /// ([`P3m::rms_force`]), then the candidates of [`candidates`] that meet
+    /// (`P3m::rms_force`), then the candidates of [`candidates`] that meet
     /// `accuracy`·F_rms by the a priori estimate are ranked by cost and the cheapest few timed.
     /// Returns the solver and its estimated relative rms force error.
     pub fn tuned(
