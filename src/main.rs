@@ -9,6 +9,7 @@ mod cli;
 mod design_cmd;
 mod design_search;
 mod equilibrium_cmd;
+mod eta;
 mod field_cmd;
 mod input;
 mod output;

@@ -520,10 +520,11 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
         ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(4))
     };
     bar.set_style(
-        ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}, ETA {eta}]")
+        ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]")
             .expect("valid template"),
     );
     let start = Instant::now();
+    let mut eta = crate::eta::Eta::default();
     let mut last_checkpoint = Instant::now();
     let mut steps_this_session = 0u64;
     let mut steps_at_floor = 0u64;
@@ -601,13 +602,19 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
             return Err(failed(&out, &sim, &s, e));
         }
         bar.set_position((1000.0 * sim.state.time_s / total) as u64);
+        let wall = start.elapsed().as_secs_f64();
+        let left = eta
+            .update(wall, sim.state.time_s, total)
+            .map_or("ETA: not yet known".into(), |l| {
+                format!("ETA {}", crate::eta::human(l))
+            });
         bar.set_message(format!(
-            "t = {:.4} s, dt = {:.2e} s ({}), {} beads, {:.0} steps/s",
+            "t = {:.4} s, dt = {:.2e} s ({}), {} beads, {:.0} steps/s, {left}",
             sim.state.time_s,
             sim.state.dt_s,
             sim.limiter,
             sim.state.pos.len(),
-            steps_this_session as f64 / start.elapsed().as_secs_f64().max(1e-9)
+            steps_this_session as f64 / wall.max(1e-9)
         ));
         let stop_requested = stop_after_steps.is_some_and(|n| steps_this_session >= n);
         if interrupted() || stop_requested {

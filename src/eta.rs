@@ -1,0 +1,97 @@
+//! Time left of a run, from the simulated time per wall second of the recent past: the step of
+//! a run grows by orders of magnitude (µs steps while the chains form, ms ones while the array
+//! drifts), so the average since the start says nothing about the rest. No estimate until the
+//! window spans a few wall seconds.
+
+use std::collections::VecDeque;
+
+/// Wall seconds of the past that the rate is taken over.
+const WINDOW_S: f64 = 30.0;
+/// Wall seconds of samples needed before an estimate is shown.
+const MIN_SPAN_S: f64 = 3.0;
+
+/// Samples (wall s, simulated s) of the recent past.
+#[derive(Clone, Debug, Default)]
+pub struct Eta {
+    samples: VecDeque<(f64, f64)>,
+}
+
+impl Eta {
+    /// Records that the run reached simulated time `sim_s` at wall time `wall_s` (both s), and
+    /// returns the wall seconds left to `total_s` at the recent rate, if it means something
+    /// yet (samples over at least 3 s, and the simulated time moved).
+    pub fn update(&mut self, wall_s: f64, sim_s: f64, total_s: f64) -> Option<f64> {
+        self.samples.push_back((wall_s, sim_s));
+        while self
+            .samples
+            .front()
+            .is_some_and(|&(w, _)| wall_s - w > WINDOW_S)
+            && self.samples.len() > 2
+        {
+            self.samples.pop_front();
+        }
+        let &(w0, t0) = self.samples.front()?;
+        let (span, advanced) = (wall_s - w0, sim_s - t0);
+        (span >= MIN_SPAN_S && advanced > 0.0).then(|| (total_s - sim_s).max(0.0) * span / advanced)
+    }
+}
+
+/// A duration of `s` seconds as a person reads it: "45 s", "12 min", "3.2 h".
+pub fn human(s: f64) -> String {
+    if s < 90.0 {
+        format!("{s:.0} s")
+    } else if s < 5400.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_estimate_before_it_means_something() {
+        let mut eta = Eta::default();
+        assert_eq!(eta.update(0.0, 0.0, 3.5), None);
+        assert_eq!(
+            eta.update(1.0, 0.0, 3.5),
+            None,
+            "one wall second is too little"
+        );
+        assert_eq!(eta.update(4.0, 0.0, 3.5), None, "nothing moved");
+        let left = eta.update(5.0, 1e-3, 3.5).unwrap();
+        assert!((left - 3.499 * 5.0 / 1e-3).abs() < 1e-6, "{left}");
+    }
+
+    #[test]
+    fn the_estimate_follows_the_recent_rate_not_the_average() {
+        // A slow start (1 ms of simulated time in 60 s), then 0.05 s per wall second: the rest
+        // of a 3.5 s run after 40 s more takes 30 s, where the average since the start says
+        // 1.5 min.
+        let mut eta = Eta::default();
+        for k in 0..=60 {
+            eta.update(k as f64, 1e-3 * k as f64 / 60.0, 3.5);
+        }
+        let mut last = None;
+        for k in 1..=40 {
+            last = eta.update(60.0 + k as f64, 1e-3 + 0.05 * k as f64, 3.5);
+        }
+        let left = last.unwrap();
+        let expect: f64 = (3.5 - (1e-3 + 2.0)) / 0.05;
+        assert!((left - expect).abs() < 1e-9, "{left} vs {expect}");
+        let mut steady = Eta::default();
+        for k in 0..=10 {
+            last = steady.update(k as f64, 0.1 * k as f64, 3.5);
+        }
+        assert!((last.unwrap() - 25.0).abs() < 1e-9, "{last:?}");
+    }
+
+    #[test]
+    fn durations_read_as_a_person_writes_them() {
+        assert_eq!(human(14.2), "14 s");
+        assert_eq!(human(157.0), "3 min");
+        assert_eq!(human(9000.0), "2.5 h");
+    }
+}
