@@ -8,7 +8,7 @@ use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::cell::model::{CellDrag, CellModel};
-use magbeads_core::dynamics::DynamicsError;
+use magbeads_core::dynamics::{DynamicsError, StepLimit};
 use magbeads_core::study::cell_chain::{
     self, CellChainError, CellChainSetup, CellSample, ChainHold,
 };
@@ -114,9 +114,10 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
         CellChainError::Overlap(_) | CellChainError::WashedOut => {
             bad(format!("cell-on-chain: {e}"))
         }
-        CellChainError::Dynamics(DynamicsError::StepTooSmall { why, .. })
-            if why.contains("obstacle") =>
-        {
+        CellChainError::Dynamics(DynamicsError::StepTooSmall {
+            why: StepLimit::ObstacleApproach,
+            ..
+        }) => {
             anyhow::anyhow!(
                 "cell-on-chain: {e}: the cell presses its nodes into the chain beyond \
                  dynamics.max_overlap at this node stiffness; raise --node-stiffness (0.5 N/m \

@@ -178,7 +178,7 @@ mod tests {
     #[test]
     fn a_point_without_a_gap_inside_the_bracket_stops_the_refinement() {
         let found = search(&[0.0, 0.5, 1.0], 14e-6, |b| {
-            (b < 0.6 || b > 0.9).then(|| (20.0 - 8.0 * b) * 1e-6)
+            (!(0.6..=0.9).contains(&b)).then_some((20.0 - 8.0 * b) * 1e-6)
         });
         assert!(found.reachable);
         assert_eq!(found.evaluated.len(), 4);

@@ -11,7 +11,7 @@ use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::analysis::{chains_of, ChainStats, Observables};
 use magbeads_core::dynamics::neighbors::deepest_overlap;
-use magbeads_core::dynamics::{DynamicsError, Simulation, State};
+use magbeads_core::dynamics::{DynamicsError, Simulation, State, StepLimit};
 use magbeads_core::scenario::{self, Scenario};
 use magbeads_core::DVec3;
 use serde::{Deserialize, Serialize};
@@ -597,7 +597,7 @@ pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
             let e = DynamicsError::StepTooSmall {
                 dt_min: s.dynamics.dt_min_s,
                 time: sim.state.time_s,
-                why: "stalled: every step of the last 20 000 was within 10 times dynamics.dt_min_s",
+                why: StepLimit::Stalled,
             };
             return Err(failed(&out, &sim, &s, e));
         }

@@ -7,7 +7,7 @@
 //! velocity. The step must resolve the contact oscillation (dt ≪ √(m/k) ≈ 9 ns for the default
 //! bead and spring), so this integrator is for comparison with the overdamped one on short runs.
 
-use super::{DynamicsError, Simulation};
+use super::{DynamicsError, Simulation, StepLimit};
 use std::time::Instant;
 
 impl Simulation {
@@ -70,8 +70,10 @@ impl Simulation {
         s.dt_s = dt_full;
         s.steps += 1;
         s.dt_range_s = [s.dt_range_s[0].min(dt), s.dt_range_s[1].max(dt)];
-        *s.step_limiters.entry("inertial_dt_s".into()).or_default() += 1;
-        self.limiter = "inertial_dt_s";
+        self.limiter = StepLimit::InertialStep;
+        *s.step_limiters
+            .entry(self.limiter.name().into())
+            .or_default() += 1;
         self.remove_washed_out();
         self.times.integrate_s += t0.elapsed().as_secs_f64();
         Ok(())

@@ -23,6 +23,7 @@ pub mod neighbors;
 pub mod particles;
 pub mod placement;
 pub mod species;
+mod step_limit;
 #[cfg(test)]
 mod tests;
 
@@ -35,6 +36,7 @@ use glam::DVec3;
 use near::{Jacobian, Walls};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
+pub use step_limit::StepLimit;
 
 /// Settings of the integrator and the contact model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -212,7 +214,7 @@ pub enum DynamicsError {
         /// Time, s.
         time: f64,
         /// Which criterion kept failing.
-        why: &'static str,
+        why: StepLimit,
     },
 }
 
@@ -274,7 +276,7 @@ pub struct Simulation {
     /// Pairs within the watch cut-off of the last evaluation.
     pub pairs: Vec<(u32, u32)>,
     /// The step criterion that limited the last accepted step.
-    pub limiter: &'static str,
+    pub limiter: StepLimit,
     cells: neighbors::VerletList,
     columns: species::Columns,
     laws: Vec<MomentLaw>,
@@ -347,7 +349,7 @@ impl Simulation {
             times: StageTimes::default(),
             eval: Evaluation::default(),
             pairs: Vec::new(),
-            limiter: "none",
+            limiter: StepLimit::None,
             cells: neighbors::VerletList::default(),
             columns: species::Columns::default(),
             laws: Vec::new(),
@@ -554,12 +556,12 @@ impl Simulation {
 
     /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
     /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
-    fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, &'static str) {
+    fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
         let radius = &self.columns.radius;
         let s = &self.state;
         let set = &self.settings;
-        let mut worst = (0.0f64, "none");
-        let mut take = |r: f64, why: &'static str| {
+        let mut worst = (0.0f64, StepLimit::None);
+        let mut take = |r: f64, why: StepLimit| {
             if r > worst.0 {
                 worst = (r, why);
             }
@@ -580,7 +582,7 @@ impl Simulation {
             .max(set.max_relative_displacement * a);
             take(
                 (delta[iu] - delta[ju]).length() / limit,
-                "neighbour approach",
+                StepLimit::NeighbourApproach,
             );
             // An overlap may not grow beyond the limit (or beyond what it already was). A gate,
             // not a measure of the step: an overlap held by a steady force is the same at every
@@ -588,22 +590,23 @@ impl Simulation {
             let overlap = contact - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
             take(
                 beyond(overlap, (set.max_overlap * a).max(contact - d)),
-                "bead overlap",
+                StepLimit::BeadOverlap,
             );
         }
         for ((p, d), &a) in s.pos.iter().zip(delta).zip(radius) {
-            take(d.length() / set.max_displacement_m, "absolute displacement");
+            take(
+                d.length() / set.max_displacement_m,
+                StepLimit::AbsoluteDisplacement,
+            );
             let allowed = (set.max_overlap * a).max(self.walls.overlap(a, *p));
             take(
                 beyond(self.walls.overlap(a, *p + *d), allowed),
-                "wall overlap",
+                StepLimit::WallOverlap,
             );
         }
         for term in &self.terms {
-            take(
-                term.step_ratio(&s.pos, &s.ids, delta, radius, set),
-                "obstacle approach",
-            );
+            let (ratio, why) = term.step_ratio(&s.pos, &s.ids, delta, radius, set);
+            take(ratio, why);
         }
         // Motion relative to the median bead (componentwise median of the displacements).
         if !delta.is_empty() {
@@ -617,7 +620,7 @@ impl Simulation {
             for (d, &a) in delta.iter().zip(radius) {
                 take(
                     (*d - median).length() / (set.max_deviation * a),
-                    "deviation from the median bead",
+                    StepLimit::MedianDeviation,
                 );
             }
         }
@@ -648,7 +651,7 @@ impl Simulation {
                     self.state.cg_iterations += it as u64;
                     self.step_ratio(&delta)
                 }
-                Err(_) => (4.0, "indefinite implicit matrix"),
+                Err(_) => (4.0, StepLimit::IndefiniteMatrix),
             };
             if ratio <= 1.0 {
                 let s = &mut self.state;
@@ -667,11 +670,13 @@ impl Simulation {
                     proposal
                 };
                 self.limiter = if s.dt_s >= self.settings.dt_max_s {
-                    "dt_max_s"
+                    StepLimit::MaxStep
                 } else {
                     why
                 };
-                *s.step_limiters.entry(self.limiter.to_string()).or_default() += 1;
+                *s.step_limiters
+                    .entry(self.limiter.name().to_string())
+                    .or_default() += 1;
                 self.delta = delta;
                 break;
             }
@@ -680,7 +685,7 @@ impl Simulation {
             *self
                 .state
                 .step_rejections
-                .entry(why.to_string())
+                .entry(why.name().to_string())
                 .or_default() += 1;
             self.state.dt_s = dt * (0.7 / ratio).clamp(0.05, 0.7);
             if self.state.dt_s < self.settings.dt_min_s {

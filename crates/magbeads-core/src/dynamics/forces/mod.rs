@@ -31,7 +31,7 @@ pub use weight::Weight;
 use super::friction::{Contact, Spring};
 use super::near::{self, Jacobian, LowRank, Walls};
 use super::species::Species;
-use super::DynamicsSettings;
+use super::{DynamicsSettings, StepLimit};
 use crate::dipole::DipoleOutput;
 use crate::field::FieldSample;
 use glam::{DMat3, DVec3};
@@ -94,7 +94,7 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
     /// For a term with limits of its own (contacts outside the pair list, explicit global
     /// forces): the largest ratio of the trial displacements `delta` (m) of particles at `pos`
     /// (m, stable ids `ids`) of radii `radius` (m) to the term's step limits (≤ 1 accepts), by
-    /// the criteria of `settings`; 0 by default.
+    /// the criteria of `settings`, and which criterion it is; 0 by default.
     fn step_ratio(
         &self,
         _pos: &[DVec3],
@@ -102,8 +102,8 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
         _delta: &[DVec3],
         _radius: &[f64],
         _settings: &DynamicsSettings,
-    ) -> f64 {
-        0.0
+    ) -> (f64, StepLimit) {
+        (0.0, StepLimit::None)
     }
 }
 

@@ -5,7 +5,7 @@
 use super::{ForceInput, ForceOutput, ForceTerm};
 use crate::dynamics::near;
 use crate::dynamics::species::pair_stiffness;
-use crate::dynamics::DynamicsSettings;
+use crate::dynamics::{DynamicsSettings, StepLimit};
 use glam::DVec3;
 use std::sync::{Arc, Mutex};
 
@@ -63,7 +63,7 @@ impl ForceTerm for Obstacles {
         delta: &[DVec3],
         radius: &[f64],
         settings: &DynamicsSettings,
-    ) -> f64 {
+    ) -> (f64, StepLimit) {
         let mut worst = 0.0f64;
         for (i, (&p, &d)) in pos.iter().zip(delta).enumerate() {
             let a = radius[i];
@@ -87,6 +87,6 @@ impl ForceTerm for Obstacles {
                 ));
             }
         }
-        worst
+        (worst, StepLimit::ObstacleApproach)
     }
 }

@@ -16,6 +16,7 @@
 use super::bending::{dihedral, hinges, wrapped, Hinge};
 use super::{ForceInput, ForceOutput, ForceTerm};
 use crate::dynamics::near::LowRank;
+use crate::dynamics::StepLimit;
 use glam::DVec3;
 
 /// The constraints of one closed surface, on particles named by stable ids.
@@ -375,14 +376,14 @@ impl ForceTerm for Surface {
         delta: &[DVec3],
         _radius: &[f64],
         _settings: &super::DynamicsSettings,
-    ) -> f64 {
+    ) -> (f64, StepLimit) {
         let Some(corners) = self
             .corners
             .1
             .as_ref()
             .filter(|_| self.corners.0 == ids.len())
         else {
-            return 0.0;
+            return (0.0, StepLimit::MembraneLinearity);
         };
         let moved = |t: &[usize; 3]| t.map(|k| pos[corners.nodes[k]] + delta[corners.nodes[k]]);
         let (a1, v1) = area_and_volume(corners.triangles.iter().map(moved));
@@ -417,7 +418,7 @@ impl ForceTerm for Surface {
             v1,
             self.rest_volume_m3,
         );
-        area_ratio.max(volume_ratio)
+        (area_ratio.max(volume_ratio), StepLimit::MembraneLinearity)
     }
 }
 
