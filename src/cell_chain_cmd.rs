@@ -2,16 +2,14 @@
 //! force of the cell on each chain bead over time, against the drag and the gradient force.
 
 use crate::cell_model::{cell_spec, law_name};
-use crate::cli::{CellChainArgs, ChainMode, DragModel, Format};
+use crate::cli::{CellChainArgs, Format};
 use crate::input::{bad, load_scenario, parse_point};
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::cell::model::{CellDrag, CellModel};
 use magbeads_core::dynamics::{DynamicsError, StepLimit};
-use magbeads_core::study::cell_chain::{
-    self, CellChainError, CellChainSetup, CellSample, ChainHold,
-};
+use magbeads_core::study::cell_chain::{self, CellChainError, CellChainSetup, CellSample};
 use magbeads_core::DVec3;
 use serde_json::json;
 
@@ -89,20 +87,13 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
         return Err(bad("--offset-x-m: must lie inside the channel width"));
     }
     let cell = CellModel {
-        drag: match a.drag {
-            Some(DragModel::Spheroid) => CellDrag::Spheroid,
-            Some(DragModel::PerNode) => CellDrag::PerNode,
-            None => spec.drag,
-        },
+        drag: a.drag.unwrap_or(spec.drag),
         node_stiffness_n_per_m: node_stiffness,
         ..spec.model()
     };
     let setup = CellChainSetup {
         cell,
-        hold: match a.chain {
-            ChainMode::Fixed => ChainHold::Fixed,
-            ChainMode::Free => ChainHold::Free,
-        },
+        hold: a.chain,
         upstream_m: a.upstream_m,
         offset_x_m: a.offset_x_m,
         normal,

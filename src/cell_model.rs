@@ -1,30 +1,21 @@
 //! The cell model of `stretch` and `cell-on-chain`: the scenario's first `[[cells]]` entry (or
-//! the default cell) with each option of [`CellModelArgs`] overriding its constant, checked with
-//! the option named.
+//! the default cell) with each option of [`CellModelArgs`] written into it, checked by the
+//! scenario's own check of a cell (`scenario::check_cell`) with the option named.
 
-use crate::cli::{CellLaw, CellModelArgs, MeshChoice};
+use crate::cli::CellModelArgs;
 use crate::input::bad;
 use magbeads_core::cell::model::CellLaw as CoreLaw;
-use magbeads_core::cell::MeshKind;
-use magbeads_core::scenario::{CellSpec, Scenario, CELL_SPACING_RANGE_M};
+use magbeads_core::scenario::{check_cell, CellSpec, Scenario};
 
 /// The first cell of `scenario` (the default cell without one) with the overrides of `args`.
 pub fn cell_spec(args: &CellModelArgs, scenario: &Scenario) -> anyhow::Result<CellSpec> {
     let cell = scenario.cells.first().cloned().unwrap_or_default();
     let spec = CellSpec {
-        law: match args.law {
-            Some(CellLaw::Paper) => CoreLaw::Paper,
-            Some(CellLaw::LinearQuadratic) => CoreLaw::LinearQuadratic,
-            None => cell.law,
-        },
+        law: args.law.unwrap_or(cell.law),
         ks_scale: args.ks_scale.unwrap_or(cell.ks_scale),
         k1_n_per_m: args.k1.unwrap_or(cell.k1_n_per_m),
         spacing_m: args.spacing.unwrap_or(cell.spacing_m),
-        mesh: match args.mesh {
-            Some(MeshChoice::Triangles) => MeshKind::Triangles,
-            Some(MeshChoice::Grid) => MeshKind::Grid,
-            None => cell.mesh,
-        },
+        mesh: args.mesh.unwrap_or(cell.mesh),
         area_stiffness_n_per_m: args.area_stiffness.unwrap_or(cell.area_stiffness_n_per_m),
         volume_stiffness_n_per_m2: args
             .volume_stiffness
@@ -35,37 +26,21 @@ pub fn cell_spec(args: &CellModelArgs, scenario: &Scenario) -> anyhow::Result<Ce
             .unwrap_or(cell.local_area_stiffness_n_per_m),
         ..cell
     };
-    for (flag, v) in [
-        ("--area-stiffness", spec.area_stiffness_n_per_m),
-        ("--volume-stiffness", spec.volume_stiffness_n_per_m2),
-        ("--bending-stiffness", spec.bending_stiffness_j),
-        ("--local-area-stiffness", spec.local_area_stiffness_n_per_m),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(bad(format!("{flag} must be a finite number >= 0, got {v}")));
-        }
-    }
-    if !(spec.ks_scale.is_finite() && spec.ks_scale > 0.0) {
-        return Err(bad(format!(
-            "--ks-scale must be a finite number > 0, got {}",
-            spec.ks_scale
-        )));
-    }
-    if spec.law == CoreLaw::LinearQuadratic
-        && !(spec.k1_n_per_m.is_finite() && spec.k1_n_per_m > 0.0)
-    {
-        return Err(bad(format!(
-            "--k1 must be a finite number > 0, got {}",
-            spec.k1_n_per_m
-        )));
-    }
-    let (lo, hi) = CELL_SPACING_RANGE_M;
-    if !(lo..=hi).contains(&spec.spacing_m) {
-        return Err(bad(format!(
-            "--spacing must lie in [{lo:e}, {hi:e}] m (about 2400 to 20 nodes), got {}",
-            spec.spacing_m
-        )));
-    }
+    // The scenario's own check of a cell, with the option that set a constant named instead
+    // of its key.
+    check_cell(&spec).map_err(|(key, msg)| {
+        let flag = match key.as_str() {
+            "ks_scale" => "--ks-scale",
+            "k1_N_per_m" => "--k1",
+            "spacing_m" => "--spacing",
+            "area_stiffness_N_per_m" => "--area-stiffness",
+            "volume_stiffness_N_per_m2" => "--volume-stiffness",
+            "bending_stiffness_J" => "--bending-stiffness",
+            "local_area_stiffness_N_per_m" => "--local-area-stiffness",
+            _ => return bad(format!("cells[0].{key}: {msg}")),
+        };
+        bad(format!("{flag} {msg}"))
+    })?;
     Ok(spec)
 }
 

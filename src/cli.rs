@@ -1,6 +1,15 @@
 //! Command-line interface: subcommands and their options.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use magbeads_core::cell::model::{CellDrag, CellLaw};
+use magbeads_core::cell::MeshKind;
+use magbeads_core::study::cell_chain::ChainHold;
+
+/// An option's value as a core enum, by the same names the scenario files use.
+fn choice<T: serde::de::DeserializeOwned>(value: &str) -> Result<T, String> {
+    use serde::de::IntoDeserializer;
+    T::deserialize(value.into_deserializer()).map_err(|e: serde::de::value::Error| e.to_string())
+}
 use std::path::PathBuf;
 
 /// Design tool for lab-on-chip filters made of self-organising magnetic beads (SI units throughout).
@@ -290,40 +299,25 @@ pub struct SweepArgs {
     pub merge: Vec<PathBuf>,
 }
 
-/// How the chain of `cell-on-chain` is held.
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ChainMode {
-    /// Beads fixed in space (the paper's set-up).
-    Fixed,
-    /// Beads held only by the magnet and their neighbours.
-    Free,
-}
-
-/// Drag model of the cell's nodes.
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DragModel {
-    /// Node drag scaled to the oblate spheroid's Stokes drag of the cell.
-    Spheroid,
-    /// 6πη·r_n per node (the paper's model).
-    PerNode,
-}
-
 /// Options of `magbeads cell-on-chain`.
 #[derive(Args, Debug)]
 pub struct CellChainArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// How the chain is held.
-    #[arg(long, value_enum, default_value = "fixed")]
-    pub chain: ChainMode,
+    /// How the chain is held: `fixed` (beads fixed in space, the paper's set-up) or `free`
+    /// (held only by the magnet and their neighbours).
+    #[arg(long, value_parser = choice::<ChainHold>, default_value = "fixed")]
+    pub chain: ChainHold,
     /// The cell model of the first `[[cells]]` entry of the scenario (its constants, drag, node
     /// stiffness and normal; not its centre: the study places the cell), unless the cell
     /// options say otherwise.
     #[command(flatten)]
     pub cell: CellModelArgs,
-    /// Drag of the cell's nodes [default: the scenario's first cell's, else spheroid].
-    #[arg(long, value_enum)]
-    pub drag: Option<DragModel>,
+    /// Drag of the cell's nodes: `spheroid` (scaled to the oblate spheroid's Stokes drag of
+    /// the cell) or `per-node` (6πη·r_n per node, the paper's) [default: the scenario's first
+    /// cell's, else spheroid].
+    #[arg(long, value_parser = choice::<CellDrag>)]
+    pub drag: Option<CellDrag>,
     /// Contact stiffness of the cell's nodes, N/m [default: the scenario's first cell's, else
     /// 0.05].
     #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
@@ -413,30 +407,13 @@ pub struct ReproduceArgs {
     pub quiet: bool,
 }
 
-/// Mesh of the cell model.
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MeshChoice {
-    /// A triangulation: a spring on every side of every triangle.
-    Triangles,
-    /// The paper's orthogonal grid: springs along rings and meridians only.
-    Grid,
-}
-
-/// Spring law of the cell model.
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CellLaw {
-    /// The paper's F = ks·δ|δ| (no stiffness at rest).
-    Paper,
-    /// F = k1·δ + ks·δ|δ| (a finite small-strain modulus).
-    LinearQuadratic,
-}
-
 /// The cell model's options of `stretch` and `cell-on-chain`: each overrides the constant of
 /// the scenario's first `[[cells]]` entry (or of the default cell).
 #[derive(Args, Debug)]
 pub struct CellModelArgs {
-    /// Spring law [default: the scenario's first cell's, else paper].
-    #[arg(long, value_enum)]
+    /// Spring law: `paper` (F = ks·δ|δ|, no stiffness at rest) or `linear-quadratic`
+    /// (F = k1·δ + ks·δ|δ|) [default: the scenario's first cell's, else paper].
+    #[arg(long, value_parser = choice::<CellLaw>)]
     pub law: Option<CellLaw>,
     /// Factor on the paper's zone constants ks = 500, 400, 300, 200 N/m² [default: the
     /// scenario's first cell's, else 1].
@@ -449,10 +426,11 @@ pub struct CellModelArgs {
     /// Node spacing of the mesh, m [default: the scenario's first cell's, else 0.5e-6].
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub spacing: Option<f64>,
-    /// The mesh [default: the scenario's first cell's, else triangles; the grid at 0.5 µm has
-    /// 952 nodes, at 0.65 µm 496].
-    #[arg(long, value_enum)]
-    pub mesh: Option<MeshChoice>,
+    /// The mesh: `triangles` (a spring on every side of every triangle) or `grid` (the paper's
+    /// orthogonal grid, springs along rings and meridians only) [default: the scenario's first
+    /// cell's, else triangles; the grid at 0.5 µm has 952 nodes, at 0.65 µm 496].
+    #[arg(long, value_parser = choice::<MeshKind>)]
+    pub mesh: Option<MeshKind>,
     /// Global area constraint k_A, N/m: E = k_A·(A − A0)²/(2·A0) [default: the scenario's first
     /// cell's, else 0 = none].
     #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]

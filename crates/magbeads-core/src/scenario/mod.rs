@@ -18,7 +18,7 @@ pub use cells::{CellSpec, CELL_SPACING_RANGE_M};
 pub use limits::{LimitError, RunEstimate, MAX_BEADS};
 pub use load::{load, ScenarioError};
 pub use radius::{BeadRadius, MAX_RADIUS_CV};
-pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
+pub use validate::{check_cell, MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::cell::body::CellBody;
 use crate::dipole::DipoleSettings;

@@ -48,6 +48,46 @@ fn non_negative(key: &str, v: f64) -> Check {
     }
 }
 
+/// The constants of one `[[cells]]` entry, checked as the scenario checks them; an error names
+/// the entry's key (`law`, `k1_N_per_m`, …) without the `cells[k].` before it. Also what the
+/// options of `stretch` and `cell-on-chain` are checked by, once they are written into a cell.
+pub fn check_cell(c: &super::CellSpec) -> Result<(), (String, String)> {
+    let (lo, hi) = super::CELL_SPACING_RANGE_M;
+    finite3("center_m", &c.center_m)?;
+    finite3("normal", &c.normal)?;
+    let n = glam::DVec3::from_array(c.normal).length();
+    if (n - 1.0).abs() > 1e-6 {
+        return fail(
+            "normal",
+            format!("must be a unit vector, got one of length {}", show(n)),
+        );
+    }
+    positive("ks_scale", c.ks_scale)?;
+    if c.law == crate::cell::model::CellLaw::LinearQuadratic {
+        positive("k1_N_per_m", c.k1_n_per_m)?;
+    }
+    positive("node_stiffness_N_per_m", c.node_stiffness_n_per_m)?;
+    non_negative("area_stiffness_N_per_m", c.area_stiffness_n_per_m)?;
+    non_negative("volume_stiffness_N_per_m2", c.volume_stiffness_n_per_m2)?;
+    non_negative("bending_stiffness_J", c.bending_stiffness_j)?;
+    non_negative(
+        "local_area_stiffness_N_per_m",
+        c.local_area_stiffness_n_per_m,
+    )?;
+    if !(lo..=hi).contains(&c.spacing_m) {
+        return fail(
+            "spacing_m",
+            format!(
+                "must lie in [{}, {}] m, got {}",
+                show(lo),
+                show(hi),
+                show(c.spacing_m)
+            ),
+        );
+    }
+    Ok(())
+}
+
 fn finite3(key: &str, v: &[f64; 3]) -> Check {
     match v.iter().position(|x| !x.is_finite()) {
         Some(i) => fail(format!("{key}[{i}]"), "must be finite"),
@@ -381,44 +421,8 @@ impl Scenario {
     /// `[[cells]]`: constants in range, a unit normal, and every node inside the channel and
     /// clear of the other cells' nodes.
     fn validate_cells(&self) -> Check {
-        let (lo, hi) = super::CELL_SPACING_RANGE_M;
         for (k, c) in self.cells.iter().enumerate() {
-            let key = |name: &str| format!("cells[{k}].{name}");
-            finite3(&key("center_m"), &c.center_m)?;
-            finite3(&key("normal"), &c.normal)?;
-            let n = glam::DVec3::from_array(c.normal).length();
-            if (n - 1.0).abs() > 1e-6 {
-                return fail(
-                    key("normal"),
-                    format!("must be a unit vector, got one of length {}", show(n)),
-                );
-            }
-            positive(&key("ks_scale"), c.ks_scale)?;
-            if c.law == crate::cell::model::CellLaw::LinearQuadratic {
-                positive(&key("k1_N_per_m"), c.k1_n_per_m)?;
-            }
-            positive(&key("node_stiffness_N_per_m"), c.node_stiffness_n_per_m)?;
-            non_negative(&key("area_stiffness_N_per_m"), c.area_stiffness_n_per_m)?;
-            non_negative(
-                &key("volume_stiffness_N_per_m2"),
-                c.volume_stiffness_n_per_m2,
-            )?;
-            non_negative(&key("bending_stiffness_J"), c.bending_stiffness_j)?;
-            non_negative(
-                &key("local_area_stiffness_N_per_m"),
-                c.local_area_stiffness_n_per_m,
-            )?;
-            if !(lo..=hi).contains(&c.spacing_m) {
-                return fail(
-                    key("spacing_m"),
-                    format!(
-                        "must lie in [{}, {}] m, got {}",
-                        show(lo),
-                        show(hi),
-                        show(c.spacing_m)
-                    ),
-                );
-            }
+            check_cell(c).map_err(|(name, msg)| (format!("cells[{k}].{name}"), msg))?;
         }
         let walls = self.walls();
         let half_len = 0.5 * self.channel.length_m;

@@ -20,7 +20,8 @@ use glam::DVec3;
 use std::sync::{Arc, Mutex};
 
 /// How the chain is held.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum ChainHold {
     /// Beads fixed in space (the paper's set-up).
     Fixed,
