@@ -462,7 +462,9 @@ impl P3m {
         ]
     }
 
-    /// Field, force, torque and energy in the periodic box.
+    /// Field, force, torque and energy in the periodic box: particles sorted into mesh order,
+    /// moments assigned to the mesh, forward FFTs, the k-space products, inverse FFTs, the field
+    /// and its gradient interpolated back, then the real-space pairs; each stage timed.
     pub fn compute(&mut self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
         let n = pos.len();
         out.reset(n);
@@ -473,12 +475,45 @@ impl P3m {
             clock = now;
             dt
         };
-        let mesh = self.params.mesh;
-        let [mx, my, mz] = mesh;
-        let mzh = mz / 2 + 1;
-        let p = self.params.order;
+        self.sort_into_mesh_order(pos, mom);
+        self.assign();
+        self.times.assign_s = lap();
+        for a in 0..3 {
+            self.fft.forward(&mut self.real[a], &mut self.spec[a]);
+        }
+        self.times.fft_s = lap();
+        self.kspace_products();
+        self.times.kspace_s = lap();
+        for (real, spec) in self.real.iter_mut().zip(self.spec.iter_mut()) {
+            self.fft.inverse(spec, real);
+        }
+        self.times.fft_s += lap();
+        self.interpolate(out);
+        self.times.interpolate_s = lap();
+        self.real_space()
+            .compute(pos, mom, out, &mut self.real_scratch);
+        self.times.real_space_s = lap();
+        let mut energy = 0.0;
+        for i in 0..n {
+            out.torque[i] = mom[i].cross(out.field[i]);
+            energy -= 0.5 * mom[i].dot(out.field[i]);
+        }
+        out.energy = energy;
+    }
+
+    /// Mesh units of the box: mesh points per length along each axis, 1/m.
+    fn inverse_spacing(&self) -> DVec3 {
+        let [mx, my, mz] = self.params.mesh;
         let l = self.lengths;
-        let inv_h = DVec3::new(mx as f64 / l.x, my as f64 / l.y, mz as f64 / l.z);
+        DVec3::new(mx as f64 / l.x, my as f64 / l.y, mz as f64 / l.z)
+    }
+
+    /// Sorts the particles into mesh order and gathers their positions (mesh units) and
+    /// moments into `inputs` in that order.
+    fn sort_into_mesh_order(&mut self, pos: &[DVec3], mom: &[DVec3]) {
+        let n = pos.len();
+        let [mx, my, _] = self.params.mesh;
+        let inv_h = self.inverse_spacing();
         let wrap = |i: i64, m: usize| i.rem_euclid(m as i64) as usize;
         // Particles in mesh order (by the x-y row of their stencil's first node, a counting
         // sort), so that the assignment and interpolation stencils of consecutive particles
@@ -510,6 +545,14 @@ impl P3m {
             .par_iter_mut()
             .zip(order.par_iter())
             .for_each(|(v, &i)| *v = [pos[i as usize] * inv_h, mom[i as usize]]);
+    }
+
+    /// Assigns the moments of `inputs` to the real meshes of the three components.
+    fn assign(&mut self) {
+        let n = self.inputs.len();
+        let mesh = self.params.mesh;
+        let [_, my, mz] = mesh;
+        let p = self.params.order;
         let inputs = &self.inputs;
         // Assignment, in parallel into one interleaved mesh of the region per task, then summed
         // into the FFT meshes (zero beyond the region along z; rows outside it are not read).
@@ -567,11 +610,12 @@ impl P3m {
                     }
                 });
         }
-        self.times.assign_s = lap();
-        for a in 0..3 {
-            self.fft.forward(&mut self.real[a], &mut self.spec[a]);
-        }
-        self.times.fft_s = lap();
+    }
+
+    /// The k-space products on the spectra: the field and the field gradient of the mesh.
+    fn kspace_products(&mut self) {
+        let [mx, my, mz] = self.params.mesh;
+        let mzh = mz / 2 + 1;
         // k-space products, in parallel over x planes: s = G (k·M̂); field −k_a s (channels
         // 0–2, replacing M̂); gradient −i k_a k_b s (channels 3–8: xx, xy, xz, yy, yz, zz).
         let (kx, ky, kz, g) = (&self.kx, &self.ky, &self.kz, &self.influence);
@@ -607,11 +651,19 @@ impl P3m {
                 }
             }
         });
-        self.times.kspace_s = lap();
-        for (real, spec) in self.real.iter_mut().zip(self.spec.iter_mut()) {
-            self.fft.inverse(spec, real);
-        }
-        self.times.fft_s += lap();
+    }
+
+    /// Interpolates the field and its gradient back to the particles of `inputs`, adds the
+    /// self term, and writes field and force into `out` in input order.
+    fn interpolate(&mut self, out: &mut DipoleOutput) {
+        let n = self.inputs.len();
+        let mesh = self.params.mesh;
+        let [_, my, mz] = mesh;
+        let p = self.params.order;
+        let [_, ry, rz] = self.fft.region;
+        let lz = padded_row(rz, p);
+        let cells = self.fft.region[0] * ry * lz;
+        let (order, inputs) = (&self.order, &self.inputs);
         // Back-interpolation of 9 channels, interleaved per region node for locality; the
         // inverse FFT's 1/N is inside the influence function.
         self.packed.resize(cells, [0.0; 9]);
@@ -652,16 +704,6 @@ impl P3m {
             out.field[i as usize] = *b;
             out.force[i as usize] = *f;
         }
-        self.times.interpolate_s = lap();
-        self.real_space()
-            .compute(pos, mom, out, &mut self.real_scratch);
-        self.times.real_space_s = lap();
-        let mut energy = 0.0;
-        for i in 0..n {
-            out.torque[i] = mom[i].cross(out.field[i]);
-            energy -= 0.5 * mom[i].dot(out.field[i]);
-        }
-        out.energy = energy;
     }
 
     /// The real-space part of this solver.

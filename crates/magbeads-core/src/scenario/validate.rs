@@ -171,7 +171,8 @@ fn short_list(key: &str, len: usize) -> Check {
 }
 
 impl Scenario {
-    /// Checks every value; on failure returns the dotted key and what is wrong with it.
+    /// Checks every value, table by table; on failure returns the dotted key and what is wrong
+    /// with it.
     pub fn validate(&self) -> Result<(), (String, String)> {
         if self.version != 1 {
             return fail(
@@ -182,6 +183,20 @@ impl Scenario {
                 ),
             );
         }
+        self.validate_channel()?;
+        self.validate_beads()?;
+        self.validate_magnet()?;
+        self.validate_fluid()?;
+        self.validate_equilibrium()?;
+        self.validate_run()?;
+        self.validate_dynamics()?;
+        self.validate_dipoles()?;
+        self.validate_induction()?;
+        self.validate_cells()
+    }
+
+    /// `[channel]`: positive extents below the limit.
+    fn validate_channel(&self) -> Check {
         let c = &self.channel;
         positive("channel.width_m", c.width_m)?;
         positive("channel.length_m", c.length_m)?;
@@ -198,7 +213,12 @@ impl Scenario {
                 );
             }
         }
+        Ok(())
+    }
 
+    /// `[beads]`: radius or its distribution, material, and a bead that fits the channel.
+    fn validate_beads(&self) -> Check {
+        let c = &self.channel;
         let b = &self.beads;
         match b.radius_m {
             super::BeadRadius::Fixed(a) => positive("beads.radius_m", a)?,
@@ -230,7 +250,11 @@ impl Scenario {
                 return fail(key, format!("the channel ({extent} m) must be larger than a bead (diameter {diameter} m)"));
             }
         }
+        Ok(())
+    }
 
+    /// `[magnet]`: bias, sheets (one zero extent each) and cuboids within the limits.
+    fn validate_magnet(&self) -> Check {
         let m = &self.magnet;
         flux3("magnet.bias_T", &m.bias_t)?;
         for (i, s) in m.sheets.iter().enumerate() {
@@ -255,14 +279,23 @@ impl Scenario {
                 positive(&format!("{key}.size_m[{k}]"), *v)?;
             }
         }
+        Ok(())
+    }
 
+    /// `[fluid]`: viscosity, density, a finite mean velocity.
+    fn validate_fluid(&self) -> Check {
         let f = &self.fluid;
         positive("fluid.viscosity_Pa_s", f.viscosity_pa_s)?;
         positive("fluid.density_kg_per_m3", f.density_kg_per_m3)?;
         if !f.mean_velocity_m_per_s.is_finite() {
             return fail("fluid.mean_velocity_m_per_s", "must be finite");
         }
+        Ok(())
+    }
 
+    /// `[equilibrium]`: short lists of χ and bias, a step and a drift fraction that make sense.
+    fn validate_equilibrium(&self) -> Check {
+        let c = &self.channel;
         let e = &self.equilibrium;
         short_list("equilibrium.susceptibilities", e.susceptibilities.len())?;
         short_list("equilibrium.bias_T", e.bias_t.len())?;
@@ -291,6 +324,12 @@ impl Scenario {
                 ),
             );
         }
+        Ok(())
+    }
+
+    /// `[run]`: density, a wrapping box inside the channel, cadences and phases.
+    fn validate_run(&self) -> Check {
+        let (c, b) = (&self.channel, &self.beads);
         let r = &self.run;
         if !(r.bead_density >= 0.0 && r.bead_density < 0.5) {
             return fail(
@@ -328,6 +367,11 @@ impl Scenario {
                 positive(&format!("run.phases[{i}].output_interval_s"), dt)?;
             }
         }
+        Ok(())
+    }
+
+    /// `[dynamics]`: step control, contact model, friction and the inertial integrator.
+    fn validate_dynamics(&self) -> Check {
         let d = &self.dynamics;
         positive(
             "dynamics.max_relative_displacement",
@@ -385,6 +429,11 @@ impl Scenario {
         if !(0.0..1.0).contains(&d.local_damping) {
             return fail("dynamics.local_damping", "must lie in [0, 1)");
         }
+        Ok(())
+    }
+
+    /// `[dipoles]`: the accuracy P3M can reach, a positive retune fraction.
+    fn validate_dipoles(&self) -> Check {
         let dp = &self.dipoles;
         if !(dp.accuracy >= 1e-6 && dp.accuracy < 0.1) {
             return fail(
@@ -396,6 +445,11 @@ impl Scenario {
             );
         }
         positive("dipoles.retune", dp.retune)?;
+        Ok(())
+    }
+
+    /// `[induction]`: tolerance above round-off, iterations, relaxation.
+    fn validate_induction(&self) -> Check {
         let ind = &self.induction;
         if !(ind.tolerance >= 1e-13 && ind.tolerance < 1.0) {
             return fail(
@@ -415,7 +469,7 @@ impl Scenario {
                 format!("must lie in (0, 1], got {}", show(ind.relaxation)),
             );
         }
-        self.validate_cells()
+        Ok(())
     }
 
     /// `[[cells]]`: constants in range, a unit normal, and every node inside the channel and
