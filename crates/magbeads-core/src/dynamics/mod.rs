@@ -20,6 +20,7 @@ pub mod implicit;
 mod inertial;
 pub mod near;
 pub mod neighbors;
+mod overdamped;
 pub mod particles;
 pub mod placement;
 pub mod species;
@@ -554,79 +555,6 @@ impl Simulation {
         Ok(())
     }
 
-    /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
-    /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
-    fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
-        let radius = &self.columns.radius;
-        let s = &self.state;
-        let set = &self.settings;
-        let mut worst = (0.0f64, StepLimit::None);
-        let mut take = |r: f64, why: StepLimit| {
-            if r > worst.0 {
-                worst = (r, why);
-            }
-        };
-        let closing = self.closing.closing_pairs();
-        for &(i, j) in &self.pairs {
-            let (iu, ju) = (i as usize, j as usize);
-            let d = (s.pos[iu] - s.pos[ju]).length();
-            // Lengths in units of the smaller radius; contact at the sum of the radii.
-            let (a, contact) = (radius[iu].min(radius[ju]), radius[iu] + radius[ju]);
-            // A pair whose contact closes in this step (solved with its spring) may close the
-            // whole gap; others a fraction of it, so that a collision is approached and seen.
-            let limit = if closing.contains(&(i, j)) {
-                d - contact + (set.max_overlap + set.max_relative_displacement) * a
-            } else {
-                set.max_gap_closure * (d - contact)
-            }
-            .max(set.max_relative_displacement * a);
-            take(
-                (delta[iu] - delta[ju]).length() / limit,
-                StepLimit::NeighbourApproach,
-            );
-            // An overlap may not grow beyond the limit (or beyond what it already was). A gate,
-            // not a measure of the step: an overlap held by a steady force is the same at every
-            // dt, and as a ratio it would hold the step at its size however small.
-            let overlap = contact - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
-            take(
-                beyond(overlap, (set.max_overlap * a).max(contact - d)),
-                StepLimit::BeadOverlap,
-            );
-        }
-        for ((p, d), &a) in s.pos.iter().zip(delta).zip(radius) {
-            take(
-                d.length() / set.max_displacement_m,
-                StepLimit::AbsoluteDisplacement,
-            );
-            let allowed = (set.max_overlap * a).max(self.walls.overlap(a, *p));
-            take(
-                beyond(self.walls.overlap(a, *p + *d), allowed),
-                StepLimit::WallOverlap,
-            );
-        }
-        for term in &self.terms {
-            let (ratio, why) = term.step_ratio(&s.pos, &s.ids, delta, radius, set);
-            take(ratio, why);
-        }
-        // Motion relative to the median bead (componentwise median of the displacements).
-        if !delta.is_empty() {
-            let mut median = DVec3::ZERO;
-            for c in 0..3 {
-                self.scratch.clear();
-                self.scratch.extend(delta.iter().map(|d| d[c]));
-                let mid = self.scratch.len() / 2;
-                median[c] = *self.scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
-            }
-            for (d, &a) in delta.iter().zip(radius) {
-                take(
-                    (*d - median).length() / (set.max_deviation * a),
-                    StepLimit::MedianDeviation,
-                );
-            }
-        }
-        worst
-    }
-
     /// Advances by one accepted step of at most `t_limit − time` (s), with the integrator of
     /// the settings.
     pub fn step(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
@@ -634,131 +562,6 @@ impl Simulation {
             Integrator::Overdamped => self.step_overdamped(t_limit),
             Integrator::Inertial => self.step_inertial(t_limit),
         }
-    }
-
-    /// One accepted step of the overdamped, linearly implicit integrator.
-    fn step_overdamped(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
-        self.evaluate()?;
-        let t0 = Instant::now();
-        loop {
-            let remaining = t_limit - self.state.time_s;
-            let dt = self.state.dt_s.min(remaining);
-            let truncated = dt < self.state.dt_s;
-            let mut delta = std::mem::take(&mut self.delta);
-            let solved = self.solve_with_closing_contacts(dt, &mut delta);
-            let (ratio, why) = match solved {
-                Ok(it) => {
-                    self.state.cg_iterations += it as u64;
-                    self.step_ratio(&delta)
-                }
-                Err(_) => (4.0, StepLimit::IndefiniteMatrix),
-            };
-            if ratio <= 1.0 {
-                let s = &mut self.state;
-                for (p, d) in s.pos.iter_mut().zip(&delta) {
-                    *p += *d;
-                }
-                friction::advance(&self.contacts, &delta, &mut s.tangential_springs);
-                s.time_s = if truncated { t_limit } else { s.time_s + dt };
-                s.steps += 1;
-                s.dt_range_s = [s.dt_range_s[0].min(dt), s.dt_range_s[1].max(dt)];
-                let grow = (0.8 / ratio.max(1e-3)).clamp(0.2, 2.0);
-                let proposal = (dt * grow).clamp(self.settings.dt_min_s, self.settings.dt_max_s);
-                s.dt_s = if truncated {
-                    s.dt_s.max(proposal)
-                } else {
-                    proposal
-                };
-                self.limiter = if s.dt_s >= self.settings.dt_max_s {
-                    StepLimit::MaxStep
-                } else {
-                    why
-                };
-                *s.step_limiters
-                    .entry(self.limiter.name().to_string())
-                    .or_default() += 1;
-                self.delta = delta;
-                break;
-            }
-            self.delta = delta;
-            self.state.rejected += 1;
-            *self
-                .state
-                .step_rejections
-                .entry(why.name().to_string())
-                .or_default() += 1;
-            self.state.dt_s = dt * (0.7 / ratio).clamp(0.05, 0.7);
-            if self.state.dt_s < self.settings.dt_min_s {
-                return Err(DynamicsError::StepTooSmall {
-                    dt_min: self.settings.dt_min_s,
-                    time: self.state.time_s,
-                    why,
-                });
-            }
-        }
-        self.remove_washed_out();
-        self.times.integrate_s += t0.elapsed().as_secs_f64();
-        Ok(())
-    }
-
-    /// Solves the implicit system for the displacements of a step of `dt` (s) into `delta`,
-    /// with the contacts that close during the step (an active set, at most
-    /// `CLOSING_ITERATIONS` solves). Returns the CG iterations used.
-    fn solve_with_closing_contacts(
-        &mut self,
-        dt: f64,
-        delta: &mut Vec<DVec3>,
-    ) -> Result<usize, implicit::NotPositiveDefinite> {
-        const CLOSING_ITERATIONS: usize = 4;
-        self.mobility.clear();
-        self.mobility
-            .extend(self.columns.friction.iter().map(|zeta| dt / zeta));
-        let c = &self.mobility;
-        self.closing.start(&self.jac);
-        // The last trial's displacements, rescaled to this dt, start the iterative solver.
-        delta.clear();
-        if self.state.last_delta_dt_s > 0.0 {
-            let scale = dt / self.state.last_delta_dt_s;
-            delta.extend(self.state.last_delta.iter().map(|d| *d * scale));
-        }
-        let mut iterations = 0;
-        for _ in 0..CLOSING_ITERATIONS {
-            self.rhs.clear();
-            self.rhs.extend(self.eval.velocity.iter().map(|v| *v * dt));
-            let pos = &self.state.pos;
-            self.closing.apply(
-                pos,
-                &self.columns,
-                &self.walls,
-                c,
-                &mut self.jac,
-                &mut self.rhs,
-            );
-            friction::apply(&self.contacts, &mut self.jac, 1.0, c, &mut self.rhs);
-            let solved =
-                implicit::solve_blocks(&self.jac, c, &self.rhs, delta, &mut self.cg, 1e-10, 500);
-            friction::apply(&self.contacts, &mut self.jac, -1.0, c, &mut self.rhs);
-            match solved {
-                Ok(it) => iterations += it,
-                Err(e) => {
-                    self.closing.restore(&mut self.jac);
-                    return Err(e);
-                }
-            }
-            let closing =
-                self.closing
-                    .update(pos, delta, &self.pairs, &self.walls, &self.columns.radius);
-            let mu = self.settings.friction_coefficient;
-            let sliding = friction::update(&mut self.contacts, delta, mu);
-            if !closing && !sliding {
-                break;
-            }
-        }
-        self.closing.restore(&mut self.jac);
-        self.state.last_delta.clear();
-        self.state.last_delta.extend_from_slice(delta);
-        self.state.last_delta_dt_s = dt;
-        Ok(iterations)
     }
 
     /// Removes particles that left through an open end (|y| > half length), keeping the order;
