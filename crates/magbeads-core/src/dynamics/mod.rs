@@ -410,16 +410,35 @@ impl Simulation {
             .update(&s.pos, self.columns.max_radius, applied_moments);
     }
 
-    /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current state.
+    /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current
+    /// state, stage by stage, each under its timer.
     pub fn evaluate(&mut self) -> Result<(), DynamicsError> {
         self.refresh_columns();
         let tuning = Instant::now();
         self.choose_solver();
         self.times.dipole_tuning_s += tuning.elapsed().as_secs_f64();
-        let a = self.columns.max_radius;
-        let s = &mut self.state;
-        let n = s.pos.len();
         let t0 = Instant::now();
+        self.find_pairs();
+        let t1 = Instant::now();
+        self.sample_fields()?;
+        let t2 = Instant::now();
+        self.solve_moments()?;
+        let t3 = Instant::now();
+        self.sum_forces();
+        self.velocities()?;
+        let t4 = Instant::now();
+        self.times.neighbors_s += (t1 - t0).as_secs_f64();
+        self.times.fields_s += (t2 - t1).as_secs_f64();
+        self.times.moments_s += (t3 - t2).as_secs_f64();
+        self.times.forces_s += (t4 - t3).as_secs_f64();
+        Ok(())
+    }
+
+    /// The pairs within the watch cut-off, without the pairs of a species that does not touch
+    /// its own kind.
+    fn find_pairs(&mut self) {
+        let a = self.columns.max_radius;
+        let s = &self.state;
         self.cells
             .pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
         if self.species.iter().any(|k| !k.touches_own_kind) {
@@ -429,15 +448,26 @@ impl Simulation {
                 ki != kj || species[ki as usize].touches_own_kind
             });
         }
-        let t1 = Instant::now();
-        let e = &mut self.eval;
+    }
+
+    /// The magnet's field and gradient at every particle.
+    fn sample_fields(&mut self) -> Result<(), DynamicsError> {
+        let (s, e) = (&self.state, &mut self.eval);
         e.samples.clear();
         for p in &s.pos {
             e.samples.push(self.magnet.field(*p)?);
         }
         e.b_ext.clear();
         e.b_ext.extend(e.samples.iter().map(|f| f.b));
-        let t2 = Instant::now();
+        Ok(())
+    }
+
+    /// The moments by mutual induction (warm-started from the last two solves), with the
+    /// dipolar forces of its last full evaluation.
+    fn solve_moments(&mut self) -> Result<(), DynamicsError> {
+        let a = self.columns.max_radius;
+        let (s, e) = (&mut self.state, &mut self.eval);
+        let n = s.pos.len();
         let near = (self.settings.near_cutoff * a).powi(2);
         self.near_pairs.clear();
         self.near_pairs.extend(
@@ -485,7 +515,14 @@ impl Simulation {
             s.moment_rate.resize(n, DVec3::ZERO);
         }
         s.moment_time_s = s.time_s;
-        let t3 = Instant::now();
+        Ok(())
+    }
+
+    /// The dipolar forces where mutual induction did not compute them, then every force term
+    /// into the forces and the Jacobian.
+    fn sum_forces(&mut self) {
+        let (s, e) = (&self.state, &mut self.eval);
+        let n = s.pos.len();
         if !e.induction.forces {
             if self.species.iter().any(|sp| sp.is_magnetic()) {
                 self.dipoles
@@ -530,6 +567,12 @@ impl Simulation {
             term.add(&input, &mut output);
         }
         self.pair_blocks.assemble(&mut self.jac, &mut self.contacts);
+    }
+
+    /// The velocities u + F/ζ (or the inertial integrator's), checked finite with the forces.
+    fn velocities(&mut self) -> Result<(), DynamicsError> {
+        let (s, e) = (&self.state, &mut self.eval);
+        let n = s.pos.len();
         if self.settings.integrator == Integrator::Inertial && s.velocity.len() == n {
             e.velocity.extend_from_slice(&s.velocity);
         } else {
@@ -547,11 +590,6 @@ impl Simulation {
                 });
             }
         }
-        let t4 = Instant::now();
-        self.times.neighbors_s += (t1 - t0).as_secs_f64();
-        self.times.fields_s += (t2 - t1).as_secs_f64();
-        self.times.moments_s += (t3 - t2).as_secs_f64();
-        self.times.forces_s += (t4 - t3).as_secs_f64();
         Ok(())
     }
 
