@@ -41,7 +41,7 @@ fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
         .iter()
         .map(|r| (DVec3::new(r[0], r[1], r[2]), DVec3::new(r[3], r[4], r[5])))
         .unzip();
-    // Coincident: nearer than 1e-12 of the configuration's extent (exactly equal in practice).
+    // Coordinates beyond the range the solvers' arithmetic serves.
     if let Some(i) = pos
         .iter()
         .position(|p| p.abs().max_element() > MAX_COORDINATE)
@@ -55,6 +55,7 @@ fn read_dipoles(path: &Path) -> anyhow::Result<(Vec<DVec3>, Vec<DVec3>)> {
     let (lo, hi) = pos
         .iter()
         .fold((pos[0], pos[0]), |(a, b), p| (a.min(*p), b.max(*p)));
+    // Coincident: nearer than 1e-12 of the configuration's extent (exactly equal in practice).
     let tiny = 1e-12 * (hi - lo).max_element();
     refuse_close_pairs(
         path,

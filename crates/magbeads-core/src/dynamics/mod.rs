@@ -129,9 +129,10 @@ pub struct State {
     /// Species of each particle (index into `Simulation::species`).
     #[serde(default)]
     pub species: Vec<u32>,
-    /// Bead centres, m.
+    /// Particle centres (beads and cell nodes), m.
     pub pos: Vec<DVec3>,
-    /// Bead moments, A·m² (warm start of the next mutual-induction solve).
+    /// Particle moments, A·m² (zero for non-magnetic species; the warm start of the next
+    /// mutual-induction solve).
     pub moment: Vec<DVec3>,
     /// Beads (particles of a bead species) that left through an open end so far.
     pub washed_out: usize,
@@ -278,7 +279,7 @@ pub struct Simulation {
     pub pairs: Vec<(u32, u32)>,
     /// The step criterion that limited the last accepted step.
     pub limiter: StepLimit,
-    cells: neighbors::VerletList,
+    verlet: neighbors::VerletList,
     columns: species::Columns,
     laws: Vec<MomentLaw>,
     mobility: Vec<f64>,
@@ -351,7 +352,7 @@ impl Simulation {
             eval: Evaluation::default(),
             pairs: Vec::new(),
             limiter: StepLimit::None,
-            cells: neighbors::VerletList::default(),
+            verlet: neighbors::VerletList::default(),
             columns: species::Columns::default(),
             laws: Vec::new(),
             mobility: Vec::new(),
@@ -439,7 +440,7 @@ impl Simulation {
     fn find_pairs(&mut self) {
         let a = self.columns.max_radius;
         let s = &self.state;
-        self.cells
+        self.verlet
             .pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
         if self.species.iter().any(|k| !k.touches_own_kind) {
             let (kind, species) = (&s.species, &self.species);

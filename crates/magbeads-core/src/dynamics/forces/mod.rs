@@ -1,6 +1,7 @@
-//! The force terms of an evaluation, one small type each, run by `Simulation::evaluate` in a
-//! fixed order: gradient (magnet), dipolar, walls (with their Coulomb friction), weight, bead
-//! contacts (with their friction), bonds. Each adds its forces (N) into the per-particle sum
+//! The force terms of an evaluation, one small type each, run by `Simulation::evaluate` in the
+//! order of the simulation's list: [`standard_terms`] (gradient of the magnet, dipolar, walls
+//! with their Coulomb friction, weight, dipolar stiffness, contacts with their friction), then
+//! what a set-up adds (a body's bonds and membrane terms, prescribed forces, obstacles). Each adds its forces (N) into the per-particle sum
 //! and, if it is stiff, its 3×3 Jacobian blocks ∂F/∂r (N/m) for the implicit step: per-particle
 //! diagonal blocks, and per-pair blocks collected in a [`PairBlocks`] list that is merged into
 //! the Jacobian in pair order after the last term. A new term is one more type and one more
