@@ -17,7 +17,6 @@ use crate::dynamics::species::pair_stiffness;
 use crate::dynamics::{DynamicsError, Simulation};
 use crate::scenario::Scenario;
 use glam::DVec3;
-use std::sync::{Arc, Mutex};
 
 /// How the chain is held.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -114,17 +113,13 @@ pub struct CellChainResult {
     pub edges: Vec<(u32, u32)>,
 }
 
-/// What a fixed chain's obstacle term records: the force on each sphere, N, and the particles
-/// touching one.
-type ObstacleRecord = (Arc<Mutex<Vec<DVec3>>>, Arc<Mutex<usize>>);
-
-/// The particles and terms of the set-up: (simulation, node offset, chain bead positions, the
-/// fixed chain's obstacle term if any, the chain y).
+/// The particles and terms of the set-up: simulation, node offset, chain bead positions, the
+/// index of the fixed chain's obstacle term among the simulation's terms (if any), the chain y.
 struct Built {
     sim: Simulation,
     first_node: usize,
     chain: Vec<DVec3>,
-    obstacles: Option<ObstacleRecord>,
+    obstacles: Option<usize>,
     chain_y: f64,
     node_friction: f64,
     bead_drag: f64,
@@ -218,15 +213,13 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
     let obstacles = if free {
         None
     } else {
-        let term = Obstacles {
+        terms.push(Box::new(Obstacles {
             centres: chain.clone(),
             radius_m: a,
             stiffness_n_per_m: s.dynamics.contact_stiffness_n_per_m,
             ..Obstacles::default()
-        };
-        let handles = (term.reaction.clone(), term.touching.clone());
-        terms.push(Box::new(term));
-        Some(handles)
+        }));
+        Some(terms.len() - 1)
     };
     sim.terms = terms;
     Ok(Built {
@@ -277,12 +270,9 @@ fn sample(b: &Built, s: &Scenario) -> CellSample {
             });
         hi - lo
     };
-    let (force, contacts, shift) = match &b.obstacles {
-        Some((reaction, touching)) => (
-            reaction.lock().map(|r| r.clone()).unwrap_or_default(),
-            touching.lock().map(|t| *t).unwrap_or(0),
-            0.0,
-        ),
+    let held = b.obstacles.and_then(|k| sim.terms[k].reaction());
+    let (force, contacts, shift) = match held {
+        Some(r) => (r.force_n.clone(), r.touching, 0.0),
         None => {
             let a = s.beads.radius_m.mean_m();
             let k_node = sim.species[1].contact_stiffness_n_per_m;

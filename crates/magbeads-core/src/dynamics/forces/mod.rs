@@ -86,6 +86,16 @@ pub struct ForceOutput<'a> {
     pub low_rank: &'a mut LowRank,
 }
 
+/// What a term that holds fixed bodies (obstacles) records of the particles' push on them at
+/// the last evaluation, for its caller.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Reaction {
+    /// Force of the particles on each of the term's bodies, N.
+    pub force_n: Vec<DVec3>,
+    /// Particles touching one of them.
+    pub touching: usize,
+}
+
 /// One physical force of the model.
 pub trait ForceTerm: Send + Sync + std::fmt::Debug {
     /// Short name, for timers and messages.
@@ -105,6 +115,11 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
         _settings: &DynamicsSettings,
     ) -> (f64, StepLimit) {
         (0.0, StepLimit::None)
+    }
+    /// The push of the particles on the term's fixed bodies at the last evaluation, for a term
+    /// that has such bodies; `None` by default.
+    fn reaction(&self) -> Option<&Reaction> {
+        None
     }
 }
 

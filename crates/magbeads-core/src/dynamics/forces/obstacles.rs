@@ -2,12 +2,12 @@
 //! each sphere it overlaps, as the contacts between particles, and the reaction on each sphere
 //! recorded for the caller (the force the particles put on it).
 
+use super::Reaction;
 use super::{ForceInput, ForceOutput, ForceTerm};
 use crate::dynamics::near;
 use crate::dynamics::species::pair_stiffness;
 use crate::dynamics::{DynamicsSettings, StepLimit};
 use glam::DVec3;
-use std::sync::{Arc, Mutex};
 
 /// Spheres fixed in space and the forces on them of the last evaluation.
 #[derive(Clone, Debug, Default)]
@@ -18,10 +18,9 @@ pub struct Obstacles {
     pub radius_m: f64,
     /// Contact stiffness of the spheres, N/m (combined with a particle's as between particles).
     pub stiffness_n_per_m: f64,
-    /// Force of the particles on each sphere at the last evaluation, N.
-    pub reaction: Arc<Mutex<Vec<DVec3>>>,
-    /// Particles touching a sphere at the last evaluation.
-    pub touching: Arc<Mutex<usize>>,
+    /// Force of the particles on each sphere and the particles touching one, at the last
+    /// evaluation (read through [`ForceTerm::reaction`]).
+    pub last: Reaction,
 }
 
 impl ForceTerm for Obstacles {
@@ -49,8 +48,14 @@ impl ForceTerm for Obstacles {
             }
             touching += usize::from(touched);
         }
-        *self.reaction.lock().unwrap_or_else(|e| e.into_inner()) = reaction;
-        *self.touching.lock().unwrap_or_else(|e| e.into_inner()) = touching;
+        self.last = Reaction {
+            force_n: reaction,
+            touching,
+        };
+    }
+
+    fn reaction(&self) -> Option<&Reaction> {
+        Some(&self.last)
     }
 
     /// As between particles: a particle may close a fraction of its gap to a sphere per step
