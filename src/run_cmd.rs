@@ -212,7 +212,7 @@ impl Checkpoint {
         for (field, len, optional) in [
             ("state.pos", st.pos.len(), false),
             ("state.moment", st.moment.len(), false),
-            ("state.species", st.species.len(), false),
+            ("state.species_of", st.species_of.len(), false),
             ("state.velocity", st.velocity.len(), true),
             ("state.moment_rate", st.moment_rate.len(), true),
             ("state.last_delta", st.last_delta.len(), true),
@@ -224,12 +224,16 @@ impl Checkpoint {
         // The species the scenario makes: one per cell, then the beads' (one, or one per bead
         // drawn from a radius distribution).
         let table = s.simulation_from(st.clone()).species;
-        if let Some(i) = st.species.iter().position(|&k| k as usize >= table.len()) {
+        if let Some(i) = st
+            .species_of
+            .iter()
+            .position(|&k| k as usize >= table.len())
+        {
             return fail(
-                "state.species",
+                "state.species_of",
                 format!(
                     "entry {i} names species {}, the scenario has {} ({} for its cells, then the beads)",
-                    st.species[i],
+                    st.species_of[i],
                     table.len(),
                     s.cells.len()
                 ),
@@ -287,7 +291,7 @@ impl Checkpoint {
         }
         let walls = s.walls();
         let radii: Vec<f64> = st
-            .species
+            .species_of
             .iter()
             .map(|&k| table[k as usize].radius_m)
             .collect();
@@ -296,7 +300,7 @@ impl Checkpoint {
         // other beyond it (the run would start from forces it never produces). The nodes of a
         // cell are held apart by its bonds, not by contacts: only the beads are checked.
         let beads: Vec<usize> = (0..st.pos.len())
-            .filter(|&i| table[st.species[i] as usize].bead)
+            .filter(|&i| table[st.species_of[i] as usize].bead)
             .collect();
         let at = |v: &[f64]| beads.iter().map(|&i| v[i]).collect::<Vec<_>>();
         let bead_pos: Vec<DVec3> = beads.iter().map(|&i| st.pos[i]).collect();
@@ -705,7 +709,7 @@ fn write_frame(
             PointArray::Scalar("radius_m", (0..n).map(|i| sim.radius_of(i)).collect()),
             PointArray::Int(
                 "species",
-                sim.state.species.iter().map(|&k| k as i32).collect(),
+                sim.state.species_of.iter().map(|&k| k as i32).collect(),
             ),
             PointArray::Vector("moment_A_m2", v3(&sim.state.moment)),
             PointArray::Vector("force_N", v3(&e.force)),

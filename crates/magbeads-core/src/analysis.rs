@@ -163,7 +163,7 @@ pub fn chains_of(sim: &crate::dynamics::Simulation) -> ChainStats {
     let radius: Vec<f64> = (0..n).map(|i| sim.radius_of(i)).collect();
     let magnetic: Vec<bool> = sim
         .state
-        .species
+        .species_of
         .iter()
         .map(|&k| sim.species[k as usize].is_magnetic())
         .collect();
@@ -334,7 +334,7 @@ impl Observables {
 
     /// Observables of a simulation right after [`crate::dynamics::Simulation::evaluate`], with its chains.
     pub fn of(sim: &crate::dynamics::Simulation, stats: &ChainStats) -> Observables {
-        let is_bead = |i: &usize| sim.species[sim.state.species[*i] as usize].bead;
+        let is_bead = |i: &usize| sim.species[sim.state.species_of[*i] as usize].bead;
         let beads: Vec<usize> = (0..sim.state.pos.len()).filter(is_bead).collect();
         let n = beads.len();
         let speed = if n > 0 {

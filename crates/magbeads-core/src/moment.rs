@@ -144,13 +144,13 @@ pub struct Materials<'a> {
     /// Law of each species.
     pub laws: &'a [MomentLaw],
     /// Species of each particle (index into `laws`).
-    pub kind: &'a [u32],
+    pub species_of: &'a [u32],
 }
 
 impl Materials<'_> {
     /// Moment of particle `i` in the local field `b` (T), A·m².
     pub fn moment(&self, i: usize, b: DVec3) -> DVec3 {
-        self.laws[self.kind[i] as usize].moment(b)
+        self.laws[self.species_of[i] as usize].moment(b)
     }
 }
 

@@ -286,7 +286,7 @@ mod tests {
         let kind = vec![0u32; pos.len()];
         let materials = Materials {
             laws: &[law],
-            kind: &kind,
+            species_of: &kind,
         };
         let r = solve(
             &mut solver,
@@ -383,9 +383,9 @@ mod tests {
         let mut solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
         let mut out = DipoleOutput::default();
         solver.compute(&pos, &m, &mut out);
-        for i in 0..pos.len() {
-            let b_loc = DVec3::new(0.1, 0.0, 1.0) + out.field[i];
-            assert!(m[i].cross(b_loc).length() < 1e-9 * m[i].length() * b_loc.length());
+        for (mi, bi) in m.iter().zip(&out.field) {
+            let b_loc = DVec3::new(0.1, 0.0, 1.0) + *bi;
+            assert!(mi.cross(b_loc).length() < 1e-9 * mi.length() * b_loc.length());
         }
     }
 
@@ -422,7 +422,7 @@ mod tests {
             let kind = vec![0u32; pos.len()];
             let materials = Materials {
                 laws: std::slice::from_ref(&law),
-                kind: &kind,
+                species_of: &kind,
             };
             let r = solve(
                 &mut solver,

@@ -127,8 +127,8 @@ pub struct State {
     /// Stable particle ids (index at placement).
     pub ids: Vec<u32>,
     /// Species of each particle (index into `Simulation::species`).
-    #[serde(default)]
-    pub species: Vec<u32>,
+    #[serde(default, rename = "species")]
+    pub species_of: Vec<u32>,
     /// Particle centres (beads and cell nodes), m.
     pub pos: Vec<DVec3>,
     /// Particle moments, A·m² (zero for non-magnetic species; the warm start of the next
@@ -298,7 +298,7 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// A simulation of particles at `pos` (m) of species `kind` (indices into `species`) at
+    /// A simulation of particles at `pos` (m) of species `species_of` (indices into `species`) at
     /// time 0.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
@@ -307,19 +307,19 @@ impl Simulation {
         walls: Walls,
         half_length: f64,
         species: Vec<species::Species>,
-        kind: Vec<u32>,
+        species_of: Vec<u32>,
         dipoles: DipoleSettings,
         induction: InductionSettings,
         settings: DynamicsSettings,
         pos: Vec<DVec3>,
     ) -> Simulation {
         let n = pos.len();
-        assert_eq!(kind.len(), n, "one species per particle");
+        assert_eq!(species_of.len(), n, "one species per particle");
         let state = State {
             time_s: 0.0,
             dt_s: settings.dt_initial_s,
             ids: (0..n as u32).collect(),
-            species: kind,
+            species_of,
             pos,
             moment: vec![DVec3::ZERO; n],
             washed_out: 0,
@@ -372,17 +372,17 @@ impl Simulation {
 
     /// Radius of particle `i`, m.
     pub fn radius_of(&self, i: usize) -> f64 {
-        self.species[self.state.species[i] as usize].radius_m
+        self.species[self.state.species_of[i] as usize].radius_m
     }
 
     /// Friction coefficient ζ of particle `i`, N·s/m.
     pub fn friction_of(&self, i: usize) -> f64 {
-        self.species[self.state.species[i] as usize].friction_n_s_per_m
+        self.species[self.state.species_of[i] as usize].friction_n_s_per_m
     }
 
     /// Refreshes the per-particle columns and the moment laws from the species table.
     fn refresh_columns(&mut self) {
-        self.columns.refresh(&self.species, &self.state.species);
+        self.columns.refresh(&self.species, &self.state.species_of);
         self.laws.clear();
         self.laws.extend(self.species.iter().map(|s| s.law));
     }
@@ -394,7 +394,7 @@ impl Simulation {
         let applied_moments = || {
             let materials = Materials {
                 laws,
-                kind: &s.species,
+                species_of: &s.species_of,
             };
             s.pos
                 .iter()
@@ -443,9 +443,9 @@ impl Simulation {
         self.verlet
             .pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
         if self.species.iter().any(|k| !k.touches_own_kind) {
-            let (kind, species) = (&s.species, &self.species);
+            let (species_of, species) = (&s.species_of, &self.species);
             self.pairs.retain(|&(i, j)| {
-                let (ki, kj) = (kind[i as usize], kind[j as usize]);
+                let (ki, kj) = (species_of[i as usize], species_of[j as usize]);
                 ki != kj || species[ki as usize].touches_own_kind
             });
         }
@@ -491,7 +491,7 @@ impl Simulation {
             &mut self.dipoles.solver,
             Materials {
                 laws: &self.laws,
-                kind: &s.species,
+                species_of: &s.species_of,
             },
             &self.induction,
             &s.pos,
@@ -548,7 +548,7 @@ impl Simulation {
             dipoles: &e.dipoles,
             pairs: &self.pairs,
             walls: &self.walls,
-            kind: &s.species,
+            species_of: &s.species_of,
             species: &self.species,
             radius: &self.columns.radius,
             friction: &self.columns.friction,
@@ -613,7 +613,7 @@ impl Simulation {
         }
         let keep: Vec<bool> = s.pos.iter().map(|p| p.y.abs() <= h).collect();
         let species = &self.species;
-        let lost_beads = (keep.iter().zip(&s.species))
+        let lost_beads = (keep.iter().zip(&s.species_of))
             .filter(|(k, kind)| !**k && species[**kind as usize].bead)
             .count();
         let mut it = keep.iter();
@@ -623,7 +623,7 @@ impl Simulation {
         let mut it = keep.iter();
         s.ids.retain(|_| *it.next().unwrap());
         let mut it = keep.iter();
-        s.species.retain(|_| *it.next().unwrap());
+        s.species_of.retain(|_| *it.next().unwrap());
         if s.velocity.len() == keep.len() {
             let mut it = keep.iter();
             s.velocity.retain(|_| *it.next().unwrap());

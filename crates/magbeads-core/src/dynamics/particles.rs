@@ -26,7 +26,7 @@ pub struct Particles {
     /// The species table.
     pub species: Vec<Species>,
     /// Each particle's index into `species`.
-    pub kind: Vec<u32>,
+    pub species_of: Vec<u32>,
     /// Each particle's position, m.
     pub pos: Vec<DVec3>,
     /// The bonds of all bodies, between stable particle ids.
@@ -42,12 +42,10 @@ impl Particles {
         (self.species.len() - 1) as u32
     }
 
-    /// Adds particles of species `kind` at `pos` (m).
-    pub fn add(&mut self, kind: u32, pos: impl IntoIterator<Item = DVec3>) {
-        let before = self.pos.len();
+    /// Adds particles of species `species` (an index into the table) at `pos` (m).
+    pub fn add(&mut self, species: u32, pos: impl IntoIterator<Item = DVec3>) {
         self.pos.extend(pos);
-        self.kind.resize(self.pos.len(), kind);
-        debug_assert!(self.kind[before..].iter().all(|&k| k == kind));
+        self.species_of.resize(self.pos.len(), species);
     }
 
     /// Adds a body: its species, its particles after those already there, and its bonds and
@@ -139,7 +137,7 @@ mod tests {
             }],
         };
         assert_eq!(p.add_body(&body), 3);
-        assert_eq!(p.kind, vec![0, 0, 0, 1, 1]);
+        assert_eq!(p.species_of, vec![0, 0, 0, 1, 1]);
         assert_eq!(p.species[1].name, "node");
         assert_eq!((p.bonds[0].a, p.bonds[0].b), (3, 4));
         assert_eq!(p.pos[4], 2.0 * DVec3::Z);

@@ -66,19 +66,20 @@ pub struct Columns {
 }
 
 impl Columns {
-    /// Fills the columns for particles of species `kind` (indices into `species`).
-    pub fn refresh(&mut self, species: &[Species], kind: &[u32]) {
+    /// Fills the columns for particles of species `species_of` (indices into `species`).
+    pub fn refresh(&mut self, species: &[Species], species_of: &[u32]) {
         let of = |k: &u32| &species[*k as usize];
         self.radius.clear();
-        self.radius.extend(kind.iter().map(|k| of(k).radius_m));
+        self.radius
+            .extend(species_of.iter().map(|k| of(k).radius_m));
         self.friction.clear();
         self.friction
-            .extend(kind.iter().map(|k| of(k).friction_n_s_per_m));
+            .extend(species_of.iter().map(|k| of(k).friction_n_s_per_m));
         self.stiffness.clear();
         self.stiffness
-            .extend(kind.iter().map(|k| of(k).contact_stiffness_n_per_m));
+            .extend(species_of.iter().map(|k| of(k).contact_stiffness_n_per_m));
         self.mass.clear();
-        self.mass.extend(kind.iter().map(|k| of(k).mass_kg));
+        self.mass.extend(species_of.iter().map(|k| of(k).mass_kg));
         self.max_radius = species.iter().map(|s| s.radius_m).fold(0.0, f64::max);
     }
 }

@@ -473,7 +473,7 @@ fn a_second_species_drifts_with_its_own_friction_and_carries_no_moment() {
     let s = uniform_field(0.5);
     let mut sim = s.simulation(vec![DVec3::ZERO, DVec3::new(0.0, 0.0, 6e-6)]);
     sim.species.push(small_heavy_species(100.0));
-    sim.state.species[1] = 1;
+    sim.state.species_of[1] = 1;
     sim.evaluate().unwrap();
     // Far from the bead and the walls: only its weight, so v = W/ζ exactly (no flow).
     let v = sim.eval.velocity[1];
@@ -496,7 +496,7 @@ fn particles_of_two_species_touch_at_the_sum_of_their_radii() {
         DVec3::new(0.0, 0.0, -h + 2.6e-6),
     ]);
     sim.species.push(small_heavy_species(20.0));
-    sim.state.species[1] = 1;
+    sim.state.species_of[1] = 1;
     run_until(&mut sim, 0.05);
     let d = (sim.state.pos[1] - sim.state.pos[0]).length();
     let k = super::species::pair_stiffness(100.0, 20.0);
@@ -592,7 +592,7 @@ fn washed_out_beads_are_removed_in_order_and_counted() {
         DVec3::new(2e-6, h + 3e-6, 0.0),
         DVec3::new(3e-6, h, 0.0),
     ]);
-    sim.state.species = vec![0, 0, 0, 0];
+    sim.state.species_of = vec![0, 0, 0, 0];
     sim.remove_washed_out();
     assert_eq!(sim.state.ids, vec![1, 3]);
     assert_eq!(sim.state.washed_out, 2);
@@ -600,7 +600,7 @@ fn washed_out_beads_are_removed_in_order_and_counted() {
         sim.state.pos,
         vec![DVec3::new(1e-6, 0.0, 0.0), DVec3::new(3e-6, h, 0.0)]
     );
-    assert_eq!(sim.state.species.len(), 2);
+    assert_eq!(sim.state.species_of.len(), 2);
     assert_eq!(sim.state.moment.len(), 2);
 }
 

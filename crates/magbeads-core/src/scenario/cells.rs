@@ -105,13 +105,15 @@ mod tests {
     fn a_cell_pressed_onto_a_wall_stays_in_the_channel() {
         // A coarse cell lying flat 1 µm below the top wall (z = +10 µm), every node pushed up:
         // 2e-9 N in all, four times its spheroid drag at the mean flow speed.
-        let mut s = crate::scenario::Scenario::default();
-        s.cells = vec![CellSpec {
-            center_m: [0.0, 0.0, 7.5e-6],
-            normal: [0.0, 0.0, 1.0],
-            spacing_m: 1e-6,
-            ..CellSpec::default()
-        }];
+        let s = crate::scenario::Scenario {
+            cells: vec![CellSpec {
+                center_m: [0.0, 0.0, 7.5e-6],
+                normal: [0.0, 0.0, 1.0],
+                spacing_m: 1e-6,
+                ..CellSpec::default()
+            }],
+            ..Default::default()
+        };
         let mut sim = s.simulation(Vec::new());
         let n = sim.state.pos.len();
         let push = DVec3::new(0.0, 0.0, 2e-9 / n as f64);

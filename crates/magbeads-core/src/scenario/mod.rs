@@ -520,7 +520,7 @@ impl Scenario {
     pub fn simulation_from(&self, state: crate::dynamics::State) -> Simulation {
         let cells = self.cells.len();
         let beads = state
-            .species
+            .species_of
             .iter()
             .filter(|&&k| k as usize >= cells)
             .max()
@@ -538,14 +538,14 @@ impl Scenario {
             particles.add_body(&body);
         }
         let cells = particles.species.len() as u32;
-        let (bead_species, bead_kind) = self.bead_species_table(beads);
+        let (bead_species, bead_species_of) = self.bead_species_table(beads);
         particles.species.extend(bead_species);
         particles
-            .kind
-            .extend(bead_kind[..pos.len()].iter().map(|k| k + cells));
+            .species_of
+            .extend(bead_species_of[..pos.len()].iter().map(|k| k + cells));
         particles.pos.extend(pos);
         let terms = particles.body_terms();
-        let mut sim = self.simulation_of(particles.species, particles.kind, particles.pos);
+        let mut sim = self.simulation_of(particles.species, particles.species_of, particles.pos);
         sim.terms.extend(terms);
         sim
     }
@@ -572,12 +572,12 @@ impl Scenario {
             .collect()
     }
 
-    /// A simulation of particles of `species` (`kind`: each particle's index into it) at `pos`
+    /// A simulation of particles of `species` (`species_of`: each particle's index into it) at `pos`
     /// (m) in this scenario's magnet, flow and channel, with the bias of the first phase.
     pub fn simulation_of(
         &self,
         species: Vec<Species>,
-        kind: Vec<u32>,
+        species_of: Vec<u32>,
         pos: Vec<DVec3>,
     ) -> Simulation {
         let bias = self
@@ -592,7 +592,7 @@ impl Scenario {
             self.walls(),
             0.5 * self.channel.length_m,
             species,
-            kind,
+            species_of,
             self.dipoles.clone(),
             self.induction,
             self.dynamics.clone(),

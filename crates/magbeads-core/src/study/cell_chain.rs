@@ -204,7 +204,7 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         walls,
         0.5 * s.channel.length_m,
         particles.species,
-        particles.kind,
+        particles.species_of,
         s.dipoles.clone(),
         s.induction,
         s.dynamics.clone(),
@@ -427,12 +427,14 @@ mod tests {
             (DVec3::Y, DVec3::new(0.0, 2e-12, 0.0)),
             (DVec3::X, DVec3::new(1e-12, -1e-12, 0.0)),
         ] {
-            let mut s = Scenario::default();
-            s.cells = vec![crate::scenario::CellSpec {
-                normal: normal.to_array(),
-                spacing_m: 1e-6,
+            let s = Scenario {
+                cells: vec![crate::scenario::CellSpec {
+                    normal: normal.to_array(),
+                    spacing_m: 1e-6,
+                    ..Default::default()
+                }],
                 ..Default::default()
-            }];
+            };
             let mut sim = s.simulation(Vec::new());
             let n = sim.state.pos.len();
             sim.terms.push(Box::new(crate::dynamics::forces::External {

@@ -166,7 +166,7 @@ fn cell_simulation(test: &StretchTest) -> Simulation {
         walls,
         1.0,
         particles.species,
-        particles.kind,
+        particles.species_of,
         dipoles,
         induction,
         settings,

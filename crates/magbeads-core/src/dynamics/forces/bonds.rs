@@ -190,7 +190,7 @@ mod tests {
                 dipoles: &dipoles,
                 pairs: &[],
                 walls: &walls,
-                kind: &[],
+                species_of: &[],
                 species: &[],
                 radius: &[],
                 friction: &[],

@@ -55,7 +55,7 @@ pub struct ForceInput<'a> {
     /// Channel walls.
     pub walls: &'a Walls,
     /// Species of each particle (index into `species`).
-    pub kind: &'a [u32],
+    pub species_of: &'a [u32],
     /// The species table.
     pub species: &'a [Species],
     /// Radius of each particle, m.

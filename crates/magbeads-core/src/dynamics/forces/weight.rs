@@ -12,7 +12,7 @@ impl ForceTerm for Weight {
     }
 
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
-        for (f, k) in out.force.iter_mut().zip(input.kind) {
+        for (f, k) in out.force.iter_mut().zip(input.species_of) {
             *f += input.species[*k as usize].weight_n;
         }
     }
