@@ -11,7 +11,8 @@ use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::analysis::{chains_of, ChainStats, Observables};
 use magbeads_core::dynamics::neighbors::deepest_overlap;
-use magbeads_core::dynamics::{DynamicsError, Simulation, State, StepLimit};
+use magbeads_core::dynamics::{DynamicsError, Simulation, State};
+use magbeads_core::run::{check_state, drive, Control, DriveError, Observer, Outcome, Protocol};
 use magbeads_core::scenario::{self, Scenario};
 use magbeads_core::DVec3;
 use serde::{Deserialize, Serialize};
@@ -43,8 +44,6 @@ pub struct Checkpoint {
 }
 
 const CHECKPOINT: &str = "checkpoint.json";
-/// Steps in a row at (within 10 times) the smallest step after which a run counts as stalled.
-const MAX_STEPS_AT_FLOOR: u64 = 20_000;
 /// Layout version of `checkpoint.json`.
 const CHECKPOINT_FORMAT: u32 = 1;
 
@@ -184,8 +183,10 @@ fn read_checkpoint_file(file: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
 }
 
 impl Checkpoint {
-    /// Consistency of a checkpoint with itself and with its scenario: format and version,
-    /// array lengths, finite values, beads inside the channel. Names the field that is wrong.
+    /// Consistency of a checkpoint with itself and with its scenario: format and version, as
+    /// many observables rows as frames, a state the scenario can continue
+    /// ([`magbeads_core::run::check_state`]) and a frame counter that fits its time. Names the
+    /// field that is wrong.
     fn check(&self, s: &Scenario) -> Result<(), (String, String)> {
         let fail = |field: &str, msg: String| Err((field.to_string(), msg));
         if self.format != CHECKPOINT_FORMAT {
@@ -207,38 +208,6 @@ impl Checkpoint {
                 ),
             );
         }
-        let st = &self.state;
-        let n = st.ids.len();
-        for (field, len, optional) in [
-            ("state.pos", st.pos.len(), false),
-            ("state.moment", st.moment.len(), false),
-            ("state.species_of", st.species_of.len(), false),
-            ("state.velocity", st.velocity.len(), true),
-            ("state.moment_rate", st.moment_rate.len(), true),
-            ("state.last_delta", st.last_delta.len(), true),
-        ] {
-            if len != n && !(optional && len == 0) {
-                return fail(field, format!("has {len} entries, state.ids has {n}"));
-            }
-        }
-        // The species the scenario makes: one per cell, then the beads' (one, or one per bead
-        // drawn from a radius distribution).
-        let table = s.simulation_from(st.clone()).species;
-        if let Some(i) = st
-            .species_of
-            .iter()
-            .position(|&k| k as usize >= table.len())
-        {
-            return fail(
-                "state.species_of",
-                format!(
-                    "entry {i} names species {}, the scenario has {} ({} for its cells, then the beads)",
-                    st.species_of[i],
-                    table.len(),
-                    s.cells.len()
-                ),
-            );
-        }
         if self.rows.len() != self.frames.len() {
             return fail(
                 "rows",
@@ -249,83 +218,10 @@ impl Checkpoint {
                 ),
             );
         }
-        if !(st.time_s.is_finite() && st.time_s >= 0.0) {
-            return fail(
-                "state.time_s",
-                format!("must be finite and >= 0, got {}", st.time_s),
-            );
-        }
-        // The frame counter follows the time: past every frame time before it, and at most
-        // those up to it (a step that ended on a frame time writes that frame next).
-        let times = s.run.frame_times();
-        let eps = 1e-12 * times.last().copied().unwrap_or(0.0);
-        let before = times.iter().filter(|&&t| t < st.time_s - eps).count();
-        let up_to = times.iter().filter(|&&t| t <= st.time_s + eps).count();
-        if !(before..=up_to).contains(&self.next_frame) {
-            return fail(
-                "next_frame",
-                format!(
-                    "is {} at t = {} s, where the run has written {before} to {up_to} of its {} frames",
-                    self.next_frame,
-                    st.time_s,
-                    times.len()
-                ),
-            );
-        }
-        if !(st.dt_s.is_finite() && st.dt_s > 0.0) {
-            return fail(
-                "state.dt_s",
-                format!("must be finite and > 0, got {}", st.dt_s),
-            );
-        }
-        for (field, values) in [
-            ("state.pos", &st.pos),
-            ("state.moment", &st.moment),
-            ("state.velocity", &st.velocity),
-            ("state.moment_rate", &st.moment_rate),
-            ("state.last_delta", &st.last_delta),
-        ] {
-            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                return fail(field, format!("entry {i} is not finite"));
-            }
-        }
-        let walls = s.walls();
-        let radii: Vec<f64> = st
-            .species_of
-            .iter()
-            .map(|&k| table[k as usize].radius_m)
-            .collect();
-        let (half_len, fraction) = (0.5 * s.channel.length_m, s.dynamics.max_overlap);
-        // Beads may overlap by the contact model's own limit, never coincide or sink into each
-        // other beyond it (the run would start from forces it never produces). The nodes of a
-        // cell are held apart by its bonds, not by contacts: only the beads are checked.
-        let beads: Vec<usize> = (0..st.pos.len())
-            .filter(|&i| table[st.species_of[i] as usize].bead)
-            .collect();
-        let at = |v: &[f64]| beads.iter().map(|&i| v[i]).collect::<Vec<_>>();
-        let bead_pos: Vec<DVec3> = beads.iter().map(|&i| st.pos[i]).collect();
-        if let Some((i, j, d, contact)) = deepest_overlap(&bead_pos, &at(&radii), fraction) {
-            return fail(
-                "state.pos",
-                format!(
-                    "beads {} and {} are {d:e} m apart, less than (a_i + a_j)·(1 − dynamics.max_overlap) = {:e} m",
-                    st.ids[beads[i]], st.ids[beads[j]], contact * (1.0 - fraction)
-                ),
-            );
-        }
-        if let Some(i) = (0..st.pos.len()).position(|i| {
-            walls.overlap(radii[i], st.pos[i]) > fraction * radii[i] || st.pos[i].y.abs() > half_len
-        }) {
-            return fail(
-                "state.pos",
-                format!(
-                    "bead {} at {:?} m lies outside the channel of the scenario",
-                    st.ids[i],
-                    st.pos[i].to_array()
-                ),
-            );
-        }
-        Ok(())
+        check_state(s, &self.state).map_err(|(field, msg)| (format!("state.{field}"), msg))?;
+        Protocol::new(s, self.next_frame)
+            .check_next_frame(self.state.time_s, self.next_frame)
+            .map_err(|msg| ("next_frame".to_string(), msg))
     }
 }
 
@@ -488,188 +384,225 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
 }
 
 /// Runs one job to its end or to a stop, writing its folder.
-pub fn execute(job: RunJob) -> anyhow::Result<RunEnd> {
-    let RunJob {
-        scenario: s,
-        out: out_path,
-        start: begin,
-        quiet,
-        stop_after_steps,
-        save_branch_point,
-    } = job;
-    let mut sim: Simulation;
-    let (mut frames, mut rows, mut next_frame, wall_before) = match begin {
+pub fn execute(mut job: RunJob) -> anyhow::Result<RunEnd> {
+    let start = std::mem::replace(&mut job.start, Start::Fresh);
+    let s = &job.scenario;
+    let (mut sim, saved) = match start {
         Start::Checkpoint(cp) => {
             let cp = *cp;
-            sim = s.simulation_from(cp.state);
-            (cp.frames, cp.rows, cp.next_frame, cp.wall_s)
+            let saved = Saved {
+                frames: cp.frames,
+                rows: cp.rows,
+                next_frame: cp.next_frame,
+                wall_s: cp.wall_s,
+            };
+            (s.simulation_from(cp.state), saved)
         }
-        Start::Fresh => {
-            sim = s.simulation(initial_positions(&s)?);
-            (Vec::new(), Vec::new(), 0, 0.0)
-        }
+        Start::Fresh => (s.simulation(initial_positions(s)?), Saved::default()),
     };
-    let out = OutDir::create(&out_path)?;
+    let out = OutDir::create(&job.out)?;
     std::fs::create_dir_all(out.file("frames"))
         .map_err(|e| bad(format!("--out: cannot create the frames folder: {e}")))?;
+    let mut protocol = Protocol::new(s, saved.next_frame);
+    let mut writer = RunWriter::new(&job, out, saved, protocol.total_s());
+    match drive(&mut sim, &mut protocol, &mut writer) {
+        Ok(Outcome::Complete) => {}
+        Ok(Outcome::Stopped) => return Ok(RunEnd::Stopped),
+        Err(DriveError::Dynamics(e)) => return Err(failed(&writer.out, &sim, s, e)),
+        Err(DriveError::Observer(e)) => return Err(e),
+    }
+    writer.finish(&mut sim, protocol.next_frame())?;
+    Ok(RunEnd::Complete)
+}
 
-    let phase_ends = s.run.phase_ends();
-    let total = *phase_ends.last().expect("validated: at least one phase");
-    let frame_times = s.run.frame_times();
-    let bond_ids = s.cell_bond_ids();
-    let eps = 1e-12 * total;
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(4))
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]")
-            .expect("valid template"),
-    );
-    let start = Instant::now();
-    let mut eta = crate::eta::Eta::default();
-    let mut last_checkpoint = Instant::now();
-    let mut steps_this_session = 0u64;
-    let mut steps_at_floor = 0u64;
-    let save_as = |file: &str,
-                   sim: &Simulation,
-                   frames: &Vec<(f64, String)>,
-                   rows: &Vec<String>,
-                   next_frame: usize|
-     -> anyhow::Result<()> {
+/// What a run has written before this session: frames, observables rows, the frame counter,
+/// the wall time.
+#[derive(Default)]
+struct Saved {
+    frames: Vec<(f64, String)>,
+    rows: Vec<String>,
+    next_frame: usize,
+    wall_s: f64,
+}
+
+/// The run's output as the protocol goes: frames and observables, progress, checkpoints,
+/// the stop requests.
+struct RunWriter<'a> {
+    job: &'a RunJob,
+    out: OutDir,
+    bond_ids: Vec<(u32, u32)>,
+    saved: Saved,
+    /// The last frame's observables and chains.
+    last: Option<(Observables, ChainStats)>,
+    bar: ProgressBar,
+    eta: crate::eta::Eta,
+    total_s: f64,
+    start: Instant,
+    last_checkpoint: Instant,
+    steps_this_session: u64,
+}
+
+impl<'a> RunWriter<'a> {
+    fn new(job: &'a RunJob, out: OutDir, saved: Saved, total_s: f64) -> RunWriter<'a> {
+        let bar = if job.quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(4))
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]")
+                .expect("valid template"),
+        );
+        RunWriter {
+            bond_ids: job.scenario.cell_bond_ids(),
+            job,
+            out,
+            saved,
+            last: None,
+            bar,
+            eta: crate::eta::Eta::default(),
+            total_s,
+            start: Instant::now(),
+            last_checkpoint: Instant::now(),
+            steps_this_session: 0,
+        }
+    }
+
+    /// Writes the checkpoint `file` of `sim` with `next_frame` frames written.
+    fn save_as(&self, file: &str, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
         let cp = Checkpoint {
             format: CHECKPOINT_FORMAT,
             magbeads_version: env!("CARGO_PKG_VERSION").into(),
-            scenario_toml: s.to_toml(),
+            scenario_toml: self.job.scenario.to_toml(),
             state: sim.state.clone(),
-            frames: frames.clone(),
-            rows: rows.clone(),
+            frames: self.saved.frames.clone(),
+            rows: self.saved.rows.clone(),
             next_frame,
-            wall_s: wall_before + start.elapsed().as_secs_f64(),
+            wall_s: self.saved.wall_s + self.start.elapsed().as_secs_f64(),
         };
-        out.write(file, serde_json::to_string(&cp)?.as_bytes())
-    };
-    let save = |sim: &Simulation, frames: &Vec<(f64, String)>, rows: &Vec<String>, next: usize| {
-        save_as(CHECKPOINT, sim, frames, rows, next)
-    };
-    let mut last: Option<(Observables, ChainStats)> = None;
-    loop {
-        let time = sim.state.time_s;
-        let phase = phase_ends
-            .iter()
-            .position(|end| time < end - eps)
-            .unwrap_or(phase_ends.len() - 1);
-        sim.magnet.bias = DVec3::from_array(s.run.phases[phase].bias_t);
-        // Written once: a run resumed from its final checkpoint is past this point already.
-        if save_branch_point && time >= total - eps && !out.file(BRANCH_POINT).exists() {
-            save_as(BRANCH_POINT, &sim, &frames, &rows, next_frame)?;
-        }
-        // A frame at each frame time (each phase's start among them) and at the end.
-        if frame_times
-            .get(next_frame)
-            .is_some_and(|&t| time >= t - eps)
-        {
-            sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
-            let (obs, stats) = write_frame(&out, &sim, &bond_ids, &mut frames, &mut rows)?;
-            last = Some((obs, stats));
-            while frame_times
-                .get(next_frame)
-                .is_some_and(|&t| t <= time + eps)
-            {
-                next_frame += 1;
-            }
-        }
-        if time >= total - eps {
-            break;
-        }
-        let t_limit = frame_times
-            .get(next_frame)
-            .copied()
-            .unwrap_or(total)
-            .min(phase_ends[phase]);
-        sim.step(t_limit).map_err(|e| failed(&out, &sim, &s, e))?;
-        steps_this_session += 1;
-        // A run that only creeps on at the smallest step has stalled: fail it with the reason
-        // instead of spending hours (a sweep records it and goes on).
-        if sim.state.dt_s <= 10.0 * s.dynamics.dt_min_s {
-            steps_at_floor += 1;
-        } else {
-            steps_at_floor = 0;
-        }
-        if steps_at_floor > MAX_STEPS_AT_FLOOR {
-            let e = DynamicsError::StepTooSmall {
-                dt_min: s.dynamics.dt_min_s,
-                time: sim.state.time_s,
-                why: StepLimit::Stalled,
-            };
-            return Err(failed(&out, &sim, &s, e));
-        }
-        bar.set_position((1000.0 * sim.state.time_s / total) as u64);
-        let wall = start.elapsed().as_secs_f64();
-        let left = eta
-            .update(wall, sim.state.time_s, total)
+        self.out.write(file, serde_json::to_string(&cp)?.as_bytes())
+    }
+
+    /// The progress bar's message after a step.
+    fn show_progress(&mut self, sim: &Simulation) {
+        self.bar
+            .set_position((1000.0 * sim.state.time_s / self.total_s) as u64);
+        let wall = self.start.elapsed().as_secs_f64();
+        let left = self
+            .eta
+            .update(wall, sim.state.time_s, self.total_s)
             .map_or("ETA: not yet known".into(), |l| {
                 format!("ETA {}", crate::eta::human(l))
             });
-        bar.set_message(format!(
+        self.bar.set_message(format!(
             "t = {:.4} s, dt = {:.2e} s ({}), {} beads, {:.0} steps/s, {left}",
             sim.state.time_s,
             sim.state.dt_s,
             sim.limiter,
             sim.state.pos.len(),
-            steps_this_session as f64 / wall.max(1e-9)
+            self.steps_this_session as f64 / wall.max(1e-9)
         ));
-        let stop_requested = stop_after_steps.is_some_and(|n| steps_this_session >= n);
-        if interrupted() || stop_requested {
-            save(&sim, &frames, &rows, next_frame)?;
-            bar.abandon();
-            if !quiet {
-                eprintln!(
-                    "steps limited by: {:?}; rejected by: {:?}",
-                    sim.state.step_limiters, sim.state.step_rejections
-                );
-                eprintln!(
-                    "stopped at t = {:.6e} s after {} steps",
-                    sim.state.time_s, sim.state.steps,
-                );
+    }
+
+    /// Saves the checkpoint of a stopped run and says where it stopped.
+    fn stop(&self, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
+        self.save_as(CHECKPOINT, sim, next_frame)?;
+        self.bar.abandon();
+        if !self.job.quiet {
+            eprintln!(
+                "steps limited by: {:?}; rejected by: {:?}",
+                sim.state.step_limiters, sim.state.step_rejections
+            );
+            eprintln!(
+                "stopped at t = {:.6e} s after {} steps",
+                sim.state.time_s, sim.state.steps,
+            );
+        }
+        Ok(())
+    }
+
+    /// The results of the finished run: chain table, pictures, summary, then the checkpoint
+    /// at the end (after the summary: a checkpoint at the end exists only beside a complete
+    /// summary, so a run killed before it resumes from a state whose last frame is still to
+    /// be written).
+    fn finish(mut self, sim: &mut Simulation, next_frame: usize) -> anyhow::Result<()> {
+        self.bar.finish_and_clear();
+        let s = &self.job.scenario;
+        let (obs, stats) = match self.last.take() {
+            Some(last) => last,
+            None => {
+                sim.evaluate().map_err(|e| failed(&self.out, sim, s, e))?;
+                let stats = chains_of(sim);
+                (Observables::of(sim, &stats), stats)
             }
-            return Ok(RunEnd::Stopped);
+        };
+        let session = self.start.elapsed().as_secs_f64();
+        write_final(
+            &self.out,
+            sim,
+            s,
+            &obs,
+            &stats,
+            [self.saved.wall_s + session, session],
+        )?;
+        self.save_as(CHECKPOINT, sim, next_frame)?;
+        if !self.job.quiet {
+            eprintln!(
+                "done: t = {:.3} s in {} steps; {} chains ({}), {} beads, {} washed out; results in {}",
+                obs.time_s,
+                sim.state.steps,
+                obs.chains,
+                chain_words(&obs),
+                obs.beads,
+                obs.washed_out,
+                self.job.out.display()
+            );
         }
-        if last_checkpoint.elapsed() > Duration::from_secs_f64(s.run.checkpoint_interval_s) {
-            save(&sim, &frames, &rows, next_frame)?;
-            last_checkpoint = Instant::now();
-        }
+        Ok(())
     }
-    bar.finish_and_clear();
-    let (obs, stats) = match last {
-        Some(l) => l,
-        None => {
-            sim.evaluate().map_err(|e| failed(&out, &sim, &s, e))?;
-            let stats = chains_of(&sim);
-            (Observables::of(&sim, &stats), stats)
+}
+
+impl Observer for RunWriter<'_> {
+    type Error = anyhow::Error;
+
+    /// Writes the branch point once: a run resumed from its final checkpoint is past it.
+    fn reached_end(&mut self, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
+        if self.job.save_branch_point && !self.out.file(BRANCH_POINT).exists() {
+            self.save_as(BRANCH_POINT, sim, next_frame)?;
         }
-    };
-    write_final(&out, &sim, &s, &obs, &stats, {
-        let session = start.elapsed().as_secs_f64();
-        [wall_before + session, session]
-    })?;
-    // After the summary: a checkpoint at the end exists only beside a complete summary, so a
-    // run killed before it resumes from a state whose last frame is still to be written.
-    save(&sim, &frames, &rows, next_frame)?;
-    if !quiet {
-        eprintln!(
-            "done: t = {:.3} s in {} steps; {} chains ({}), {} beads, {} washed out; results in {}",
-            obs.time_s,
-            sim.state.steps,
-            obs.chains,
-            chain_words(&obs),
-            obs.beads,
-            obs.washed_out,
-            out_path.display()
-        );
+        Ok(())
     }
-    Ok(RunEnd::Complete)
+
+    fn frame(&mut self, sim: &Simulation) -> anyhow::Result<()> {
+        let frame = write_frame(
+            &self.out,
+            sim,
+            &self.bond_ids,
+            &mut self.saved.frames,
+            &mut self.saved.rows,
+        )?;
+        self.last = Some(frame);
+        Ok(())
+    }
+
+    fn stepped(&mut self, sim: &Simulation, next_frame: usize) -> anyhow::Result<Control> {
+        self.steps_this_session += 1;
+        self.show_progress(sim);
+        let stop_requested = self
+            .job
+            .stop_after_steps
+            .is_some_and(|n| self.steps_this_session >= n);
+        if interrupted() || stop_requested {
+            self.stop(sim, next_frame)?;
+            return Ok(Control::Stop);
+        }
+        let interval = Duration::from_secs_f64(self.job.scenario.run.checkpoint_interval_s);
+        if self.last_checkpoint.elapsed() > interval {
+            self.save_as(CHECKPOINT, sim, next_frame)?;
+            self.last_checkpoint = Instant::now();
+        }
+        Ok(Control::Continue)
+    }
 }
 
 /// Analyses the current (evaluated) state, writes its VTU file (with the cells' bonds between

@@ -17,6 +17,7 @@ pub mod fluid;
 pub mod moment;
 pub mod mutual;
 pub mod response;
+pub mod run;
 pub mod scenario;
 pub mod study;
 mod union_find;

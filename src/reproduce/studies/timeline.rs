@@ -14,29 +14,95 @@ fn snapshot(out: &OutDir, dir: &Path, k: usize, file: &str, title: &str) -> anyh
     out.write_png(file, |p| draw_scatter(p, &top, width, 420))
 }
 
+/// The timeline run's series and the times read from them.
+struct Timeline {
+    dir: PathBuf,
+    /// Start of the last phase (the bias step), s.
+    t_step: f64,
+    /// Frame times, s.
+    times: Vec<f64>,
+    /// Frame at which the cluster count peaks.
+    peak: usize,
+    t_peak: Option<f64>,
+    /// Time the array comes within 5 % of its phase-1 end position, s.
+    t_drift: Option<f64>,
+    /// Settle time of the gap after the bias step, s.
+    t_gap: Option<f64>,
+    y: Vec<(f64, f64)>,
+    gap: Vec<(f64, f64)>,
+}
+
+impl Timeline {
+    /// Reads the run in `dir`.
+    fn read(dir: PathBuf) -> anyhow::Result<Timeline> {
+        let ends = phase_ends(&dir)?;
+        let t_step = ends[ends.len() - 2];
+        let chains = series(&dir, "chains");
+        let peak = chains
+            .windows(2)
+            .position(|w| w[1].1 < w[0].1 && w[0].1 > 0.0)
+            .unwrap_or(chains.len().saturating_sub(1));
+        let t_peak = chains.get(peak).map(|c| c.0);
+        let y = series(&dir, "mean_chain_y_m");
+        let drift: Vec<(f64, f64)> = y
+            .iter()
+            .copied()
+            .filter(|(t, _)| t_peak.is_some_and(|tp| *t >= tp) && *t <= t_step * (1.0 + 1e-12))
+            .collect();
+        let t_drift = t_peak.and_then(|tp| settle_time(&drift, tp, 0.05).map(|d| d + tp));
+        let gap = series(&dir, "mean_gap_m");
+        let t_gap = settle_time(&gap, t_step, 0.1);
+        Ok(Timeline {
+            times: chains.iter().map(|c| c.0).collect(),
+            dir,
+            t_step,
+            peak,
+            t_peak,
+            t_drift,
+            t_gap,
+            y,
+            gap,
+        })
+    }
+
+    /// The first frame at or after time `t` (s).
+    fn frame_at(&self, t: f64) -> usize {
+        self.times.iter().position(|&x| x >= t - 1e-12).unwrap_or(0)
+    }
+
+    /// The frame interval at the start, s.
+    fn frame_step(&self) -> f64 {
+        self.times
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .find(|d| *d > 0.0)
+            .unwrap_or(0.0)
+    }
+}
+
 /// The timeline: chaining, drift to y0, response to the bias step.
 pub fn timeline(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section> {
-    let dir = r.sweep(file, "timeline")?.join("runs/00000");
-    let ends = phase_ends(&dir)?;
-    let t_step = ends[ends.len() - 2];
-    let chains = series(&dir, "chains");
-    let peak = chains
-        .windows(2)
-        .position(|w| w[1].1 < w[0].1 && w[0].1 > 0.0)
-        .unwrap_or(chains.len().saturating_sub(1));
-    let t_peak = chains.get(peak).map(|c| c.0);
-    let y = series(&dir, "mean_chain_y_m");
-    let drift: Vec<(f64, f64)> = y
-        .iter()
-        .copied()
-        .filter(|(t, _)| t_peak.is_some_and(|tp| *t >= tp) && *t <= t_step * (1.0 + 1e-12))
-        .collect();
-    let t_drift = t_peak.and_then(|tp| settle_time(&drift, tp, 0.05).map(|d| d + tp));
-    let gap = series(&dir, "mean_gap_m");
-    let t_gap = settle_time(&gap, t_step, 0.1);
-    let times: Vec<f64> = chains.iter().map(|c| c.0).collect();
-    let frame_at = |t: f64| times.iter().position(|&x| x >= t - 1e-12).unwrap_or(0);
-    let last = times.len().saturating_sub(1);
+    let tl = Timeline::read(r.sweep(file, "timeline")?.join("runs/00000"))?;
+    let mut figures = snapshots(out, &tl)?;
+    let panels = curves(&tl);
+    out.write_png("timeline_curves.png", |p| {
+        draw_panels(p, &panels, 1500, 450)
+    })?;
+    figures.push(figure("timeline_curves.png", "Mean chain position y (mm), mean bead speed (µm/s) and mean gap (µm) against time (s); the bias step is at the start of the last phase."));
+    Ok(Section {
+        title: "Timeline: chaining, drift, bias step".into(),
+        text: "One run of the canonical chip (χ = 0.4, density 0.03, studies/timeline.toml): random beads, 20 s without bias (frames every 50 µs at first), then 1 s at 0.5 T.".into(),
+        figures,
+        tables: Vec::new(),
+        claims: timeline_claims(&tl),
+        wall_s: 0.0,
+    })
+}
+
+/// Top views at the start, at the chaining peak, before and after the bias step.
+fn snapshots(out: &OutDir, tl: &Timeline) -> anyhow::Result<Vec<Figure>> {
+    let (t_peak, t_step) = (tl.t_peak, tl.t_step);
+    let last = tl.times.len().saturating_sub(1);
     let shots = [
         (
             0,
@@ -44,12 +110,12 @@ pub fn timeline(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section
             "a: start (random beads)".to_string(),
         ),
         (
-            peak,
+            tl.peak,
             "timeline_b_chained.png",
             format!("b: chained (cluster count peaks at {})", secs(t_peak)),
         ),
         (
-            frame_at(t_step),
+            tl.frame_at(t_step),
             "timeline_c_equilibrium.png",
             format!("c: before the bias step, t = {t_step} s"),
         ),
@@ -61,27 +127,32 @@ pub fn timeline(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section
     ];
     let mut figures = Vec::new();
     for (k, name, title) in &shots {
-        snapshot(out, &dir, *k, name, title)?;
+        snapshot(out, &tl.dir, *k, name, title)?;
         figures.push(figure(
             name,
             &format!("Top view (x across, y along the flow, µm), colour = chain: {title}."),
         ));
     }
-    let speed = series(&dir, "mean_speed_m_per_s");
+    Ok(figures)
+}
+
+/// Chain position, bead speed and gap against time.
+fn curves(tl: &Timeline) -> [Panel; 3] {
+    let speed = series(&tl.dir, "mean_speed_m_per_s");
     let line = |label: &str, pts: Vec<(f64, f64)>| Series {
         label: label.into(),
         points: pts,
         reference: false,
         error_bars: Vec::new(),
     };
-    let panels = [
+    [
         Panel {
             title: "mean chain position".into(),
             x_label: "time (s)".into(),
             y_label: "y (mm)".into(),
             series: vec![line(
                 "mean chain y",
-                y.iter().map(|p| (p.0, p.1 * 1e3)).collect(),
+                tl.y.iter().map(|p| (p.0, p.1 * 1e3)).collect(),
             )],
         },
         Panel {
@@ -99,24 +170,20 @@ pub fn timeline(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section
             y_label: "gap (µm)".into(),
             series: vec![line(
                 "mean gap",
-                gap.iter().map(|p| (p.0, p.1 * 1e6)).collect(),
+                tl.gap.iter().map(|p| (p.0, p.1 * 1e6)).collect(),
             )],
         },
-    ];
-    out.write_png("timeline_curves.png", |p| {
-        draw_panels(p, &panels, 1500, 450)
-    })?;
-    figures.push(figure("timeline_curves.png", "Mean chain position y (mm), mean bead speed (µm/s) and mean gap (µm) against time (s); the bias step is at the start of the last phase."));
-    let frame_step = times
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .find(|d| *d > 0.0)
-        .unwrap_or(0.0);
-    let claims = vec![
+    ]
+}
+
+/// The paper's timing claims: chaining, drift, gap response.
+fn timeline_claims(tl: &Timeline) -> Vec<Claim> {
+    let (t_peak, t_drift, t_gap, t_step) = (tl.t_peak, tl.t_drift, tl.t_gap, tl.t_step);
+    vec![
         Claim {
             claim: "The beads self-organise into chains within a few µs".into(),
             paper: "a few µs".into(),
-            magbeads: format!("cluster count peaks at {} (frames every {})", secs(t_peak), secs(Some(frame_step))),
+            magbeads: format!("cluster count peaks at {} (frames every {})", secs(t_peak), secs(Some(tl.frame_step()))),
             verdict: claims::chaining_time(t_peak),
             why: "Tolerance: the peak comes within 10 µs. Chaining is set by the dipolar attraction against Stokes drag over the mean bead distance: µs–sub-ms depending on χ, B and density (physics.md §8.11); the first frames after the start already hold most chains.".into(),
         },
@@ -134,13 +201,5 @@ pub fn timeline(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section
             verdict: claims::gap_settle_time(t_gap),
             why: "Tolerance: within a factor 2. The gap follows the moments at once and then the array's slow drift to the new y0 (the bias also moves the equilibrium position), which stretches the settle time; the paper does not define how it measured its 0.13 s.".into(),
         },
-    ];
-    Ok(Section {
-        title: "Timeline: chaining, drift, bias step".into(),
-        text: "One run of the canonical chip (χ = 0.4, density 0.03, studies/timeline.toml): random beads, 20 s without bias (frames every 50 µs at first), then 1 s at 0.5 T.".into(),
-        figures,
-        tables: Vec::new(),
-        claims,
-        wall_s: 0.0,
-    })
+    ]
 }
