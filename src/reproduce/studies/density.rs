@@ -2,6 +2,113 @@
 
 use super::*;
 
+/// The chains of the runs at one density, over all seeds.
+struct DensityChains {
+    /// Thickness of every chain (beads across).
+    thickness: Vec<f64>,
+    /// Chains that do not span the channel height.
+    not_spanning: usize,
+    /// Beads of the first run.
+    beads: u64,
+}
+
+impl DensityChains {
+    /// Reads the chain tables of `runs`.
+    fn read(runs: &[&SweepRow]) -> DensityChains {
+        let mut thickness = Vec::new();
+        let mut not_spanning = 0usize;
+        for run in runs {
+            for c in columns(&run.folder.join("chains.csv"), &["thickness"]) {
+                if let Some(t) = c[0] {
+                    thickness.push(t);
+                }
+            }
+            let text = std::fs::read_to_string(run.folder.join("chains.csv")).unwrap_or_default();
+            not_spanning += text
+                .lines()
+                .skip(1)
+                .filter(|l| l.contains(",false,"))
+                .count();
+        }
+        let beads = runs
+            .first()
+            .and_then(|r| r.last["beads"].as_u64())
+            .unwrap_or(0);
+        DensityChains {
+            thickness,
+            not_spanning,
+            beads,
+        }
+    }
+
+    /// Chain count as a divisor (at least 1).
+    fn n(&self) -> f64 {
+        self.thickness.len().max(1) as f64
+    }
+
+    /// Fraction of the chains more than 2 beads thick (thickness > 2.5).
+    fn thick_fraction(&self) -> f64 {
+        self.thickness.iter().filter(|t| **t > 2.5).count() as f64 / self.n()
+    }
+
+    /// The table row of density `rho`.
+    fn row(&self, rho: f64) -> Vec<String> {
+        vec![
+            format!("{rho}"),
+            format!("{}", self.beads),
+            format!("{}", self.thickness.len()),
+            mean_sd(&self.thickness).map_or("—".into(), |m| format!("{:.2}", m.0)),
+            format!("{:.0} %", 100.0 * self.thick_fraction()),
+            format!("{:.0} %", 100.0 * self.not_spanning as f64 / self.n()),
+        ]
+    }
+
+    /// Thickness histogram of density `rho`: fraction of chains per 0.5-wide bin.
+    fn histogram(&self, rho: f64) -> Series {
+        let bins: Vec<(f64, f64)> = (0..16)
+            .map(|b| {
+                let lo = 0.5 + 0.5 * b as f64;
+                let count = self
+                    .thickness
+                    .iter()
+                    .filter(|t| **t >= lo && **t < lo + 0.5)
+                    .count();
+                (lo + 0.25, count as f64 / self.n())
+            })
+            .collect();
+        Series {
+            label: format!("density {rho}"),
+            points: bins,
+            reference: false,
+            error_bars: Vec::new(),
+        }
+    }
+}
+
+/// The top and side views of the first seed's run at density `rho`.
+fn views(r: &Runner, runs: &[&SweepRow], rho: f64) -> Vec<Figure> {
+    let Some(run) = runs.iter().find(|r| r.repeat == 0) else {
+        return Vec::new();
+    };
+    ["top_view.png", "side_view.png"]
+        .iter()
+        .map(|view| {
+            let rel = run
+                .folder
+                .strip_prefix(&r.root)
+                .unwrap_or(&run.folder)
+                .join(view);
+            figure(
+                &rel.display().to_string(),
+                &format!(
+                    "Density {rho}, final configuration, {} (µm), colour = chain.",
+                    view.trim_end_matches(".png").replace('_', " ")
+                ),
+            )
+        })
+        .collect()
+}
+
 /// Chains at three bead densities: thickness, spanning, clumps.
 pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section> {
     let dir = r.sweep(file, "density")?;
@@ -17,68 +124,11 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
     let mut figures = Vec::new();
     for (k, rho) in densities.iter().enumerate() {
         let runs: Vec<&SweepRow> = rows.iter().filter(|r| r.coords == [k]).collect();
-        let mut thickness = Vec::new();
-        let mut not_spanning = 0usize;
-        for run in &runs {
-            for c in columns(&run.folder.join("chains.csv"), &["thickness"]) {
-                if let Some(t) = c[0] {
-                    thickness.push(t);
-                }
-            }
-            let text = std::fs::read_to_string(run.folder.join("chains.csv")).unwrap_or_default();
-            not_spanning += text
-                .lines()
-                .skip(1)
-                .filter(|l| l.contains(",false,"))
-                .count();
-        }
-        let n = thickness.len().max(1) as f64;
-        let thick = thickness.iter().filter(|t| **t > 2.5).count() as f64 / n;
-        thick_fraction.push(thick);
-        let beads = runs
-            .first()
-            .and_then(|r| r.last["beads"].as_u64())
-            .unwrap_or(0);
-        table.rows.push(vec![
-            format!("{rho}"),
-            format!("{beads}"),
-            format!("{}", thickness.len()),
-            mean_sd(&thickness).map_or("—".into(), |m| format!("{:.2}", m.0)),
-            format!("{:.0} %", 100.0 * thick),
-            format!("{:.0} %", 100.0 * not_spanning as f64 / n),
-        ]);
-        let bins: Vec<(f64, f64)> = (0..16)
-            .map(|b| {
-                let lo = 0.5 + 0.5 * b as f64;
-                let count = thickness
-                    .iter()
-                    .filter(|t| **t >= lo && **t < lo + 0.5)
-                    .count();
-                (lo + 0.25, count as f64 / n)
-            })
-            .collect();
-        histogram.push(Series {
-            label: format!("density {rho}"),
-            points: bins,
-            reference: false,
-            error_bars: Vec::new(),
-        });
-        if let Some(run) = runs.iter().find(|r| r.repeat == 0) {
-            for view in ["top_view.png", "side_view.png"] {
-                let rel = run
-                    .folder
-                    .strip_prefix(&r.root)
-                    .unwrap_or(&run.folder)
-                    .join(view);
-                figures.push(figure(
-                    &rel.display().to_string(),
-                    &format!(
-                        "Density {rho}, final configuration, {} (µm), colour = chain.",
-                        view.trim_end_matches(".png").replace('_', " ")
-                    ),
-                ));
-            }
-        }
+        let chains = DensityChains::read(&runs);
+        thick_fraction.push(chains.thick_fraction());
+        table.rows.push(chains.row(*rho));
+        histogram.push(chains.histogram(*rho));
+        figures.extend(views(r, &runs, *rho));
     }
     let panel = Panel {
         title: "chain thickness".into(),
@@ -90,8 +140,25 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
         draw_panels(p, &[panel], 900, 450)
     })?;
     figures.insert(0, figure("density_thickness.png", "Histogram of chain thickness (members · 2a / length) per bead density, fraction of chains per 0.5-wide bin."));
+    Ok(Section {
+        title: "Bead density".into(),
+        text: format!(
+            "`magbeads sweep {}`: densities {:?} (bead volume over the wrapping box), {} seed(s), no bias.",
+            file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+            densities,
+            doc["seeds"].as_u64().unwrap_or(1)
+        ),
+        figures,
+        tables: vec![table],
+        claims: vec![thickness_claim(&densities, &thick_fraction)],
+        wall_s: 0.0,
+    })
+}
+
+/// At most 2 beads thick up to density 0.07, clumpy above; `thick_fraction` per density.
+fn thickness_claim(densities: &[f64], thick_fraction: &[f64]) -> Claim {
     let idx = |x: f64| densities.iter().position(|d| (d - x).abs() < 1e-12);
-    let claim = match (idx(0.03), idx(0.07), idx(0.11)) {
+    match (idx(0.03), idx(0.07), idx(0.11)) {
         (Some(a), Some(b), Some(c)) => {
             let (fa, fb, fc) = (thick_fraction[a], thick_fraction[b], thick_fraction[c]);
             Claim {
@@ -107,18 +174,5 @@ pub fn density(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section>
             "0.07",
             "the sweep lacks one of the densities 0.03, 0.07, 0.11",
         ),
-    };
-    Ok(Section {
-        title: "Bead density".into(),
-        text: format!(
-            "`magbeads sweep {}`: densities {:?} (bead volume over the wrapping box), {} seed(s), no bias.",
-            file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
-            densities,
-            doc["seeds"].as_u64().unwrap_or(1)
-        ),
-        figures,
-        tables: vec![table],
-        claims: vec![claim],
-        wall_s: 0.0,
-    })
+    }
 }
