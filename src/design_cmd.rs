@@ -140,6 +140,61 @@ fn per_seed<T: Send>(
 
 /// Runs the subcommand.
 pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
+    check_options(a)?;
+    let grid = bias_grid(&a.bias)?;
+    let mut edits = a.scenario.set.clone();
+    if let Some(chi) = a.chi {
+        edits.push(format!("beads.susceptibility={chi}"));
+    }
+    let base = load_scenario_from(a.scenario.scenario.as_deref(), &edits)?;
+    if base.run.phases.len() < 2 {
+        return Err(bad(
+            "run.phases: design needs at least two phases (the bias goes into the last one)",
+        ));
+    }
+    base.check_run_limits(None, memory_limit_bytes() / a.seeds as f64)
+        .map_err(|(key, msg)| bad(format!("{key}: {msg}")))?;
+    let dir = cache_folder(a, &base)?;
+    crate::run_cmd::catch_interrupt();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let design = Design {
+        base,
+        seeds: a.seeds,
+        dir: dir.clone(),
+        threads: (cores / a.seeds).max(1),
+        quiet: a.quiet || a.format == Format::Json,
+    };
+    let shared: Vec<PathBuf> = per_seed(a.seeds, |k| design.shared(k))?;
+    let found = find_bias(
+        &grid,
+        a.target_gap,
+        a.tolerance_m,
+        a.iterations,
+        |b| design.evaluate(b, &shared),
+        Evaluation::gap,
+    )?;
+    let advice = found
+        .miss
+        .as_ref()
+        .map_or(String::new(), |m| advice(m, grid[0], grid[grid.len() - 1]));
+    let reachable = found.reachable;
+    let closest = found.closest.map(|i| found.evaluated[i].1.clone());
+    let evals: Vec<Evaluation> = found.evaluated.into_iter().map(|(_, e)| e).collect();
+    let runs = evals.len() * a.seeds;
+    let answer = closest.as_ref();
+    match a.format {
+        Format::Json => {
+            let doc = answer_json(a.target_gap, &evals, answer, reachable, &advice, runs, &dir);
+            println!("{doc}");
+        }
+        Format::Csv => print_csv(&evals),
+        Format::Table => print_table(a.target_gap, &evals, answer, reachable, &advice, runs, &dir),
+    }
+    Ok(())
+}
+
+/// The numeric options in their ranges.
+fn check_options(a: &DesignArgs) -> anyhow::Result<()> {
     if !(a.target_gap.is_finite() && a.target_gap > 0.0 && a.target_gap < 1e-3) {
         return Err(bad(format!(
             "--target-gap: must be a gap in metres in (0, 1e-3), got {}",
@@ -161,7 +216,12 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
             a.tolerance_m
         )));
     }
-    let grid = parse_range_or_list(&a.bias, "--bias")?;
+    Ok(())
+}
+
+/// The bias grid of `--bias`: 2 to 101 increasing values within ±100 T.
+fn bias_grid(text: &str) -> anyhow::Result<Vec<f64>> {
+    let grid = parse_range_or_list(text, "--bias")?;
     if grid.len() < 2 || grid.len() > 101 || grid.windows(2).any(|w| w[1] <= w[0]) {
         return Err(bad(
             "--bias: give 2 to 101 increasing values (a list or START:STOP:STEP)",
@@ -170,18 +230,12 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
     if grid.iter().any(|b| b.abs() > 100.0) {
         return Err(bad("--bias: values beyond ±100 T"));
     }
-    let mut edits = a.scenario.set.clone();
-    if let Some(chi) = a.chi {
-        edits.push(format!("beads.susceptibility={chi}"));
-    }
-    let base = load_scenario_from(a.scenario.scenario.as_deref(), &edits)?;
-    if base.run.phases.len() < 2 {
-        return Err(bad(
-            "run.phases: design needs at least two phases (the bias goes into the last one)",
-        ));
-    }
-    base.check_run_limits(None, memory_limit_bytes() / a.seeds as f64)
-        .map_err(|(key, msg)| bad(format!("{key}: {msg}")))?;
+    Ok(grid)
+}
+
+/// The cache folder of scenario `base` under `--out` (`designs/` by default):
+/// `scenario-HASH/` with `shared/`, `runs/` and the scenario.
+fn cache_folder(a: &DesignArgs, base: &Scenario) -> anyhow::Result<PathBuf> {
     let hash: String = Sha256::digest(base.to_toml().as_bytes())
         .iter()
         .take(6)
@@ -194,46 +248,37 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
             .map_err(|e| bad(format!("--out {}: cannot create {d}: {e}", root.display())))?;
     }
     std::fs::write(dir.join("scenario.toml"), base.to_toml())?;
-    crate::run_cmd::catch_interrupt();
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let design = Design {
-        base,
-        seeds: a.seeds,
-        dir: dir.clone(),
-        threads: (cores / a.seeds).max(1),
-        quiet: a.quiet || a.format == Format::Json,
-    };
-    let shared: Vec<PathBuf> = per_seed(a.seeds, |k| design.shared(k))?;
-    let target = a.target_gap;
-    let found = find_bias(
-        &grid,
-        target,
-        a.tolerance_m,
-        a.iterations,
-        |b| design.evaluate(b, &shared),
-        Evaluation::gap,
-    )?;
-    let reachable = found.reachable;
-    let (lo, hi) = (grid[0], grid[grid.len() - 1]);
-    let advice = match found.miss {
-        None => String::new(),
-        Some(Miss::NoGap) => format!(
+    Ok(dir)
+}
+
+/// What to change when the target gap is out of reach on the grid `[lo, hi]` T.
+fn advice(miss: &Miss, lo: f64, hi: f64) -> String {
+    match miss {
+        Miss::NoGap => format!(
             "no bias in [{lo}, {hi}] T gives two or more chains: the beads are washed out or gather in one chain; raise χ (or the magnet) or the bead density"
         ),
-        Some(Miss::AllAbove(smallest)) => format!(
+        Miss::AllAbove(smallest) => format!(
             "every bias in [{lo}, {hi}] T gives gaps above the target (smallest {:.2} µm): smaller gaps need a lower χ or a higher bead density",
             smallest * 1e6
         ),
-        Some(Miss::AllBelow(largest)) => format!(
+        Miss::AllBelow(largest) => format!(
             "every bias in [{lo}, {hi}] T gives gaps below the target (largest {:.2} µm): larger gaps need a higher χ, a lower bead density, or a bias beyond the range",
             largest * 1e6
         ),
-    };
-    let closest = found.closest.map(|i| found.evaluated[i].1.clone());
-    let evals: Vec<Evaluation> = found.evaluated.into_iter().map(|(_, e)| e).collect();
-    let runs = evals.len() * a.seeds;
-    let answer = closest.as_ref();
-    let doc = json!({
+    }
+}
+
+/// The answer and every evaluation as JSON.
+fn answer_json(
+    target: f64,
+    evals: &[Evaluation],
+    answer: Option<&Evaluation>,
+    reachable: bool,
+    advice: &str,
+    runs: usize,
+    dir: &Path,
+) -> serde_json::Value {
+    json!({
         "target_gap_m": target,
         "bias_T": answer.map(|e| e.bias_t),
         "gap_m": answer.and_then(Evaluation::gap),
@@ -251,26 +296,23 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
             "seeds": e.seeds,
             "settle_time_s": e.settle(),
         })).collect::<Vec<_>>(),
-    });
-    match a.format {
-        Format::Json => println!("{doc}"),
-        Format::Csv => {
-            println!("bias_T,gap_m,gap_spread_m,seeds_with_gap,settle_time_s");
-            let o = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
-            for e in &evals {
-                println!(
-                    "{:e},{},{},{},{}",
-                    e.bias_t,
-                    o(e.gap()),
-                    o(e.spread()),
-                    e.gaps.len(),
-                    o(e.settle())
-                );
-            }
-        }
-        Format::Table => print_table(target, &evals, answer, reachable, &advice, runs, &dir),
+    })
+}
+
+/// Every evaluation as a CSV row.
+fn print_csv(evals: &[Evaluation]) {
+    println!("bias_T,gap_m,gap_spread_m,seeds_with_gap,settle_time_s");
+    let o = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
+    for e in evals {
+        println!(
+            "{:e},{},{},{},{}",
+            e.bias_t,
+            o(e.gap()),
+            o(e.spread()),
+            e.gaps.len(),
+            o(e.settle())
+        );
     }
-    Ok(())
 }
 
 fn print_table(

@@ -50,21 +50,22 @@ fn residual(points: &[StretchPoint], data: &[MeasuredPoint]) -> (Option<f64>, us
     )
 }
 
+/// A computed stretch curve and what is read from it.
+struct StretchResult {
+    model: StretchTest,
+    law: &'static str,
+    points: Vec<StretchPoint>,
+    calibration: Option<Calibration>,
+    /// Shear modulus of the small-strain fit, N/m.
+    mu: Option<f64>,
+    /// Rms distance from the data, m, and the measured forces it used.
+    residual: (Option<f64>, usize),
+}
+
 /// Runs the subcommand.
 pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     let (model, law) = model_of(a)?;
-    let mut forces = parse_range_or_list(&a.forces, "--forces")?;
-    if forces.len() > MAX_FORCES {
-        return Err(bad(format!("--forces: more than {MAX_FORCES} forces")));
-    }
-    if let Some(f) = forces.iter().find(|f| !(**f >= 0.0 && **f <= 1e-9)) {
-        return Err(bad(format!(
-            "--forces: each force must lie in [0, 1e-9] N (optical tweezers reach a few hundred pN), got {f:e}"
-        )));
-    }
-    // Relaxed in increasing order, each from the last rest state.
-    forces.sort_by(f64::total_cmp);
-    forces.dedup();
+    let forces = forces_of(&a.forces)?;
     let out = a.out.as_deref().map(OutDir::create).transpose()?;
     let started = std::time::Instant::now();
     let data = mills2004();
@@ -86,9 +87,53 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         })?;
         (model, points, None)
     };
-    let mu = shear_modulus(&points, LINEAR_REGIME_N);
-    let (res, used) = residual(&points, &data);
-    let summary = json!({
+    let r = StretchResult {
+        mu: shear_modulus(&points, LINEAR_REGIME_N),
+        residual: residual(&points, &data),
+        model,
+        law,
+        points,
+        calibration,
+    };
+    let summary = summary_of(&r, started.elapsed().as_secs_f64());
+    let csv = csv_of(&r.points);
+    if let Some(out) = &out {
+        out.write("stretch.csv", csv.as_bytes())?;
+        out.write("summary.json", format!("{summary:#}\n").as_bytes())?;
+        out.write_png("stretch.png", |p| {
+            draw_panels(p, &[plot(&r.points, &data, law)], 900, 600)
+        })?;
+    }
+    match a.format {
+        Format::Json => println!("{summary}"),
+        Format::Csv => print!("{csv}"),
+        Format::Table => print_table(&r),
+    }
+    Ok(())
+}
+
+/// The forces of `--forces`, N: at most [`MAX_FORCES`] in [0, 1e-9] N, in increasing order
+/// without repeats (each is relaxed from the last rest state).
+fn forces_of(text: &str) -> anyhow::Result<Vec<f64>> {
+    let mut forces = parse_range_or_list(text, "--forces")?;
+    if forces.len() > MAX_FORCES {
+        return Err(bad(format!("--forces: more than {MAX_FORCES} forces")));
+    }
+    if let Some(f) = forces.iter().find(|f| !(**f >= 0.0 && **f <= 1e-9)) {
+        return Err(bad(format!(
+            "--forces: each force must lie in [0, 1e-9] N (optical tweezers reach a few hundred pN), got {f:e}"
+        )));
+    }
+    forces.sort_by(f64::total_cmp);
+    forces.dedup();
+    Ok(forces)
+}
+
+/// `summary.json` of the test, with its wall time `wall_s` (s).
+fn summary_of(r: &StretchResult, wall_s: f64) -> serde_json::Value {
+    let (model, law, points, calibration, mu) = (&r.model, r.law, &r.points, r.calibration, r.mu);
+    let (res, used) = r.residual;
+    json!({
         "law": law,
         "constants": {
             "ks_N_per_m2": model.cell.ks_n_per_m2,
@@ -108,7 +153,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         "residual_points": used,
         "calibrated_scale": calibration.map(|c| c.scale),
         "calibrated_k1_factor": calibration.and_then(|c| c.k1_factor),
-        "wall_time_s": started.elapsed().as_secs_f64(),
+        "wall_time_s": wall_s,
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "points": points.iter().map(|p| json!({
             "force_N": p.force_n,
@@ -116,71 +161,67 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
             "transverse_m": p.transverse_m,
             "steps": p.steps,
         })).collect::<Vec<_>>(),
-    });
-    let csv = {
-        let mut s = String::from("force_N,axial_m,transverse_m,steps\n");
-        for p in &points {
-            s.push_str(&format!(
-                "{:e},{:e},{:e},{}\n",
-                p.force_n, p.axial_m, p.transverse_m, p.steps
-            ));
-        }
-        s
-    };
-    if let Some(out) = &out {
-        out.write("stretch.csv", csv.as_bytes())?;
-        out.write("summary.json", format!("{summary:#}\n").as_bytes())?;
-        out.write_png("stretch.png", |p| {
-            draw_panels(p, &[plot(&points, &data, law)], 900, 600)
-        })?;
+    })
+}
+
+/// The curve as CSV.
+fn csv_of(points: &[StretchPoint]) -> String {
+    let mut s = String::from("force_N,axial_m,transverse_m,steps\n");
+    for p in points {
+        s.push_str(&format!(
+            "{:e},{:e},{:e},{}\n",
+            p.force_n, p.axial_m, p.transverse_m, p.steps
+        ));
     }
-    match a.format {
-        Format::Json => println!("{summary}"),
-        Format::Csv => print!("{csv}"),
-        Format::Table => {
-            println!(
-                "law {law}, ks {:?} N/m², k1 {:e} N/m",
-                model.cell.ks_n_per_m2, model.cell.k1_n_per_m
-            );
-            if let Some(c) = calibration {
-                println!(
-                    "calibrated: the stiffnesses scaled by {:.4} (zone ratios 5:4:3:2 kept){} minimise the rms distance from the data",
-                    c.scale,
-                    c.k1_factor
-                        .map_or(String::new(), |t| format!(", then k1 alone by {t:.4}"))
-                );
-            }
-            println!(
-                "{:>10} {:>12} {:>16} {:>8}",
-                "force_pN", "axial_um", "transverse_um", "steps"
-            );
-            for p in &points {
-                println!(
-                    "{:>10.1} {:>12.3} {:>16.3} {:>8}",
-                    p.force_n * 1e12,
-                    p.axial_m * 1e6,
-                    p.transverse_m * 1e6,
-                    p.steps
-                );
-            }
-            match mu {
-                Some(mu) => println!(
-                    "shear modulus from D_T = D0 - F/(2 pi mu), F <= {:.0} pN: {:.3} uN/m (Henon et al. 1999: 2.5 +- 0.4 uN/m)",
-                    LINEAR_REGIME_N * 1e12,
-                    mu * 1e6
-                ),
-                None => println!("shear modulus: no force in (0, {:.0} pN] shrinks the cell", LINEAR_REGIME_N * 1e12),
-            }
-            match res {
-                Some(r) => println!(
-                    "rms distance from Mills et al. 2004 (both diameters, {used} forces): {:.3} um",
-                    r * 1e6
-                ),
-                None => println!("rms distance from Mills et al. 2004: no measured force inside the computed range"),
-            }
-        }
+    s
+}
+
+/// The curve, the shear modulus and the distance from the data as a table.
+fn print_table(r: &StretchResult) {
+    let (model, law, points, calibration, mu) = (&r.model, r.law, &r.points, r.calibration, r.mu);
+    let (res, used) = r.residual;
+    println!(
+        "law {law}, ks {:?} N/m², k1 {:e} N/m",
+        model.cell.ks_n_per_m2, model.cell.k1_n_per_m
+    );
+    if let Some(c) = calibration {
+        println!(
+            "calibrated: the stiffnesses scaled by {:.4} (zone ratios 5:4:3:2 kept){} minimise the rms distance from the data",
+            c.scale,
+            c.k1_factor
+                .map_or(String::new(), |t| format!(", then k1 alone by {t:.4}"))
+        );
     }
-    Ok(())
+    println!(
+        "{:>10} {:>12} {:>16} {:>8}",
+        "force_pN", "axial_um", "transverse_um", "steps"
+    );
+    for p in points {
+        println!(
+            "{:>10.1} {:>12.3} {:>16.3} {:>8}",
+            p.force_n * 1e12,
+            p.axial_m * 1e6,
+            p.transverse_m * 1e6,
+            p.steps
+        );
+    }
+    match mu {
+        Some(mu) => println!(
+            "shear modulus from D_T = D0 - F/(2 pi mu), F <= {:.0} pN: {:.3} uN/m (Henon et al. 1999: 2.5 +- 0.4 uN/m)",
+            LINEAR_REGIME_N * 1e12,
+            mu * 1e6
+        ),
+        None => println!("shear modulus: no force in (0, {:.0} pN] shrinks the cell", LINEAR_REGIME_N * 1e12),
+    }
+    match res {
+        Some(r) => println!(
+            "rms distance from Mills et al. 2004 (both diameters, {used} forces): {:.3} um",
+            r * 1e6
+        ),
+        None => println!(
+            "rms distance from Mills et al. 2004: no measured force inside the computed range"
+        ),
+    }
 }
 
 /// Curves of one golden-section search of a calibration (on the logarithm of a factor).

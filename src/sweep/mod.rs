@@ -69,8 +69,7 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
         .transpose()
         .map_err(bad)?;
     let branch = !a.no_branch;
-    let all_units = spec::units(&sweep.points, branch);
-    let units: Vec<Unit> = all_units
+    let units: Vec<Unit> = spec::units(&sweep.points, branch)
         .into_iter()
         .enumerate()
         .filter(|(u, _)| shard.map_or(true, |(k, n)| u % n == k - 1))
@@ -81,87 +80,21 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
     if jobs == 0 || jobs > 4096 {
         return Err(bad(format!("--jobs: must be 1 to 4096, got {jobs}")));
     }
-    let memory = memory_limit_bytes() / jobs.min(units.len().max(1)) as f64;
-    for p in &sweep.points {
-        p.scenario
-            .check_run_limits(None, memory)
-            .map_err(|(key, msg)| {
-                bad(format!(
-                    "{}: point {}: {key}: {msg} (memory shared by --jobs {jobs})",
-                    file.display(),
-                    p.index
-                ))
-            })?;
-    }
+    check_limits(file, &sweep, jobs, units.len())?;
     let plan = Plan::of(&sweep, &units, shard, branch);
-    let out_path = a.out.clone().unwrap_or_else(|| {
-        let stem = file
-            .file_stem()
-            .map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
-        PathBuf::from("sweeps").join(stem)
-    });
-    if a.resume {
-        let stored = Plan::read(&out_path)?;
-        if stored.sweep_hash != plan.sweep_hash
-            || stored.shard != plan.shard
-            || stored.branch != plan.branch
-        {
-            return Err(bad(format!(
-                "{}: holds another sweep, shard or branching (sweep hash {}, shard {:?}); resume with the same file and options, or use a new --out",
-                out_path.display(),
-                &stored.sweep_hash[..12],
-                stored.shard
-            )));
-        }
-    } else if run_cmd::is_nonempty_dir(&out_path) {
-        return Err(bad(format!(
-            "{} is not empty: continue a stopped sweep there with --resume, or choose another --out",
-            out_path.display()
-        )));
-    }
-    let out = OutDir::create(&out_path)?;
-    out.write(PLAN, serde_json::to_string_pretty(&plan)?.as_bytes())?;
-    for d in ["runs", "shared"] {
-        std::fs::create_dir_all(out.file(d))
-            .map_err(|e| bad(format!("--out: cannot create {d}: {e}")))?;
-    }
+    let out_path = a.out.clone().unwrap_or_else(|| default_out(file));
+    let out = prepare_out(&out_path, &plan, a.resume)?;
     run_cmd::catch_interrupt();
-    let n_points = plan.points.len();
-    let bar = if a.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(n_points as u64), ProgressDrawTarget::stderr_with_hz(2))
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}, ETA {eta}]",
-        )
-        .expect("valid template"),
-    );
     let workers = Workers {
         out: out_path.clone(),
         threads: (cores / jobs).max(1),
-        bar,
+        bar: progress_bar(a.quiet, plan.points.len()),
         finished: AtomicUsize::new(0),
         failed: AtomicUsize::new(0),
         stopped: AtomicBool::new(false),
     };
-    let queue = Queue {
-        state: Mutex::new((units.iter().map(|u| Task::Unit(u.clone())).collect(), 0)),
-        ready: Condvar::new(),
-        error: Mutex::new(None),
-    };
-    std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| workers.work(&sweep, &queue));
-        }
-    });
-    if let Some(e) = queue.error.into_inner().unwrap_or_else(|p| p.into_inner()) {
-        return Err(e);
-    }
-    workers.bar.finish_and_clear();
-    let stopped = workers.stopped.load(Ordering::SeqCst);
-    if stopped {
+    workers.run_all(&sweep, &units, jobs)?;
+    if workers.stopped.load(Ordering::SeqCst) {
         eprintln!(
             "stopped; continue with `magbeads sweep {} --out {} --resume{}`",
             file.display(),
@@ -173,14 +106,93 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
         );
         std::process::exit(130);
     }
+    write_results(&out, &out_path, &plan, a.quiet)
+}
+
+/// Every point's run against the resource limits, with the memory shared by `jobs` runs at a
+/// time (at most `units` of them).
+fn check_limits(file: &Path, sweep: &Sweep, jobs: usize, units: usize) -> anyhow::Result<()> {
+    let memory = memory_limit_bytes() / jobs.min(units.max(1)) as f64;
+    for p in &sweep.points {
+        p.scenario
+            .check_run_limits(None, memory)
+            .map_err(|(key, msg)| {
+                bad(format!(
+                    "{}: point {}: {key}: {msg} (memory shared by --jobs {jobs})",
+                    file.display(),
+                    p.index
+                ))
+            })?;
+    }
+    Ok(())
+}
+
+/// `sweeps/STEM` of the sweep file.
+fn default_out(file: &Path) -> PathBuf {
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("sweeps").join(stem)
+}
+
+/// The sweep's folder with its plan, `runs/` and `shared/`: a new or empty one, or on
+/// `resume` one that holds the same sweep, shard and branching.
+fn prepare_out(out_path: &Path, plan: &Plan, resume: bool) -> anyhow::Result<OutDir> {
+    if resume {
+        let stored = Plan::read(out_path)?;
+        if stored.sweep_hash != plan.sweep_hash
+            || stored.shard != plan.shard
+            || stored.branch != plan.branch
+        {
+            return Err(bad(format!(
+                "{}: holds another sweep, shard or branching (sweep hash {}, shard {:?}); resume with the same file and options, or use a new --out",
+                out_path.display(),
+                &stored.sweep_hash[..12],
+                stored.shard
+            )));
+        }
+    } else if run_cmd::is_nonempty_dir(out_path) {
+        return Err(bad(format!(
+            "{} is not empty: continue a stopped sweep there with --resume, or choose another --out",
+            out_path.display()
+        )));
+    }
+    let out = OutDir::create(out_path)?;
+    out.write(PLAN, serde_json::to_string_pretty(plan)?.as_bytes())?;
+    for d in ["runs", "shared"] {
+        std::fs::create_dir_all(out.file(d))
+            .map_err(|e| bad(format!("--out: cannot create {d}: {e}")))?;
+    }
+    Ok(out)
+}
+
+/// The bar of finished runs out of `n_points` (hidden when `quiet`).
+fn progress_bar(quiet: bool, n_points: usize) -> ProgressBar {
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(n_points as u64), ProgressDrawTarget::stderr_with_hz(2))
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}, ETA {eta}]",
+        )
+        .expect("valid template"),
+    );
+    bar
+}
+
+/// The table, JSON and plots of the sweep's runs in `out` (at `out_path`); an error if any run
+/// failed.
+fn write_results(out: &OutDir, out_path: &Path, plan: &Plan, quiet: bool) -> anyhow::Result<()> {
     let rows: Vec<table::Row> = plan
         .points
         .iter()
         .map(|p| table::row_of(p, &out.file("runs").join(&p.run)))
         .collect();
-    table::write_results(&out, &plan, &rows)?;
+    table::write_results(out, plan, &rows)?;
     let failed = rows.iter().filter(|r| r.status != "complete").count();
-    if !a.quiet {
+    if !quiet {
         eprintln!(
             "done: {} runs ({} failed); sweep.csv, sweep.json and plots in {}",
             rows.len(),
@@ -198,6 +210,25 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
 }
 
 impl Workers {
+    /// Runs `units` on `jobs` workers; the first error.
+    fn run_all(&self, sweep: &Sweep, units: &[Unit], jobs: usize) -> anyhow::Result<()> {
+        let queue = Queue {
+            state: Mutex::new((units.iter().map(|u| Task::Unit(u.clone())).collect(), 0)),
+            ready: Condvar::new(),
+            error: Mutex::new(None),
+        };
+        std::thread::scope(|scope| {
+            for _ in 0..jobs {
+                scope.spawn(|| self.work(sweep, &queue));
+            }
+        });
+        if let Some(e) = queue.error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            return Err(e);
+        }
+        self.bar.finish_and_clear();
+        Ok(())
+    }
+
     /// A worker: takes tasks until none is left or running (a running unit may add its
     /// branches); each task's run gets a rayon pool of its own, so `--jobs` bounds the runs.
     fn work(&self, sweep: &Sweep, queue: &Queue) {
