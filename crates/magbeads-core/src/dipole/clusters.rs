@@ -72,49 +72,44 @@ impl ClusterPairs {
         self.bounds.len()
     }
 
+    /// Builds the layout and the pair list for `pos` in the box `lengths` with cut-off `rc`.
     fn build(&mut self, pos: &[DVec3], lengths: DVec3, rc: f64) {
-        let n = pos.len();
-        let cols = columns(lengths, n);
-        let side = [lengths.x / cols[0] as f64, lengths.y / cols[1] as f64];
-        let folded: Vec<DVec3> = pos
-            .iter()
-            .map(|p| {
-                let f = *p - lengths * (*p / lengths).floor();
-                // Rounding can fold onto the upper face.
-                DVec3::select(f.cmpge(lengths), DVec3::ZERO, f)
-            })
-            .collect();
-        let column_of = |p: DVec3| {
-            let cx = ((p.x / side[0]) as usize).min(cols[0] - 1);
-            let cy = ((p.y / side[1]) as usize).min(cols[1] - 1);
-            cx * cols[1] + cy
-        };
-        // Counting sort by column, then by z inside each column.
-        let ncol = cols[0] * cols[1];
-        let mut col_start = vec![0usize; ncol + 1];
-        for p in &folded {
-            col_start[column_of(*p) + 1] += 1;
-        }
-        for c in 0..ncol {
-            col_start[c + 1] += col_start[c];
-        }
-        let mut fill = col_start.clone();
-        let mut sorted = vec![0u32; n];
-        for (i, p) in folded.iter().enumerate() {
-            let c = column_of(*p);
-            sorted[fill[c]] = i as u32;
-            fill[c] += 1;
-        }
-        for c in 0..ncol {
-            sorted[col_start[c]..col_start[c + 1]]
-                .sort_unstable_by(|a, b| folded[*a as usize].z.total_cmp(&folded[*b as usize].z));
-        }
+        let grid = ColumnGrid::new(lengths, pos.len());
+        let folded: Vec<DVec3> = pos.iter().map(|p| fold(*p, lengths)).collect();
+        let (col_start, sorted) = grid.sort(&folded);
         // Clusters: each column's particles in runs of CLUSTER, the last one padded.
+        let ncol = grid.count();
         let mut col_clusters = vec![0usize; ncol + 1];
         for c in 0..ncol {
             let count = col_start[c + 1] - col_start[c];
             col_clusters[c + 1] = col_clusters[c] + count.div_ceil(CLUSTER);
         }
+        self.fill_slots(&folded, &col_start, &sorted, &col_clusters);
+        self.shifts = image_shifts(lengths);
+        let lists = self.partner_lists(&grid, &col_clusters, rc);
+        self.start.clear();
+        self.start.push(0);
+        self.partners.clear();
+        for l in &lists {
+            self.partners.extend_from_slice(l);
+            self.start.push(self.partners.len());
+        }
+        self.key.clear();
+        self.key.extend_from_slice(pos);
+        self.key_box = (lengths, rc);
+        self.generation += 1;
+    }
+
+    /// Writes the folded positions into the slots (padding at [`FAR`]), the slot of each
+    /// particle and each cluster's bounding box.
+    fn fill_slots(
+        &mut self,
+        folded: &[DVec3],
+        col_start: &[usize],
+        sorted: &[u32],
+        col_clusters: &[usize],
+    ) {
+        let ncol = col_start.len() - 1;
         let clusters = col_clusters[ncol];
         let slots = clusters * CLUSTER;
         for v in self.soa.iter_mut() {
@@ -125,9 +120,12 @@ impl ClusterPairs {
             v.fill(FAR);
         }
         self.slot_of.clear();
-        self.slot_of.resize(n, 0);
-        let mut lo = vec![DVec3::splat(f64::INFINITY); clusters];
-        let mut hi = vec![DVec3::splat(f64::NEG_INFINITY); clusters];
+        self.slot_of.resize(folded.len(), 0);
+        self.bounds.clear();
+        self.bounds.resize(
+            clusters,
+            [DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)],
+        );
         for c in 0..ncol {
             for (k, &i) in sorted[col_start[c]..col_start[c + 1]].iter().enumerate() {
                 let cl = col_clusters[c] + k / CLUSTER;
@@ -137,28 +135,31 @@ impl ClusterPairs {
                 self.soa[1][s] = p.y;
                 self.soa[2][s] = p.z;
                 self.slot_of[i as usize] = s;
-                lo[cl] = lo[cl].min(p);
-                hi[cl] = hi[cl].max(p);
+                let b = &mut self.bounds[cl];
+                b[0] = b[0].min(p);
+                b[1] = b[1].max(p);
             }
         }
-        let mut shifts = [DVec3::ZERO; 27];
-        for (k, s) in shifts.iter_mut().enumerate() {
-            let o = DVec3::new(
-                (k / 9) as f64 - 1.0,
-                ((k / 3) % 3) as f64 - 1.0,
-                (k % 3) as f64 - 1.0,
-            );
-            *s = o * lengths;
-        }
-        // Partners of each cluster: the clusters of the neighbour columns (each one image in
-        // x and y) in each of the three z images whose bounding boxes come within the cut-off;
-        // each unordered pair once (J > I, or J = I with a positive shift).
-        let reach = [0, 1].map(|d| reach(side[d], rc) as i64);
+    }
+
+    /// Partners of each cluster: the clusters of the neighbour columns (each one image in x
+    /// and y) in each of the three z images whose bounding boxes come within the cut-off `rc`;
+    /// each unordered pair once (J > I, or J = I with a positive shift).
+    fn partner_lists(
+        &self,
+        grid: &ColumnGrid,
+        col_clusters: &[usize],
+        rc: f64,
+    ) -> Vec<Vec<(u32, u8)>> {
+        let clusters = self.bounds.len();
+        let cols = grid.cols;
+        let reach = [0, 1].map(|d| reach(grid.side[d], rc) as i64);
         let rc2 = rc * rc;
         let column_cluster: Vec<usize> = (0..clusters)
             .map(|cl| col_clusters.partition_point(|&s| s <= cl) - 1)
             .collect();
-        let lists: Vec<Vec<(u32, u8)>> = (0..clusters)
+        let (bounds, shifts) = (&self.bounds, &self.shifts);
+        (0..clusters)
             .into_par_iter()
             .map(|ci| {
                 // The cluster with itself (pairs j > i) first.
@@ -177,9 +178,9 @@ impl ClusterPairs {
                                     continue;
                                 }
                                 let sh = shifts[k as usize];
-                                let gap = (lo[cj] + sh - hi[ci])
-                                    .max(lo[ci] - hi[cj] - sh)
-                                    .max(DVec3::ZERO);
+                                let [lo_i, hi_i] = bounds[ci];
+                                let [lo_j, hi_j] = bounds[cj];
+                                let gap = (lo_j + sh - hi_i).max(lo_i - hi_j - sh).max(DVec3::ZERO);
                                 if gap.length_squared() < rc2 {
                                     list.push((cj as u32, k));
                                 }
@@ -189,22 +190,84 @@ impl ClusterPairs {
                 }
                 list
             })
-            .collect();
-        self.start.clear();
-        self.start.push(0);
-        self.partners.clear();
-        for l in &lists {
-            self.partners.extend_from_slice(l);
-            self.start.push(self.partners.len());
+            .collect()
+    }
+}
+
+/// `p` folded into the box [0, lengths).
+fn fold(p: DVec3, lengths: DVec3) -> DVec3 {
+    let f = p - lengths * (p / lengths).floor();
+    // Rounding can fold onto the upper face.
+    DVec3::select(f.cmpge(lengths), DVec3::ZERO, f)
+}
+
+/// The 27 image shifts: index 9·sx + 3·sy + sz with s = 0, 1, 2 for −L, 0, +L.
+fn image_shifts(lengths: DVec3) -> [DVec3; 27] {
+    let mut shifts = [DVec3::ZERO; 27];
+    for (k, s) in shifts.iter_mut().enumerate() {
+        let o = DVec3::new(
+            (k / 9) as f64 - 1.0,
+            ((k / 3) % 3) as f64 - 1.0,
+            (k % 3) as f64 - 1.0,
+        );
+        *s = o * lengths;
+    }
+    shifts
+}
+
+/// The x-y columns of the box.
+struct ColumnGrid {
+    /// Columns in x and y.
+    cols: [usize; 2],
+    /// Column widths in x and y, m.
+    side: [f64; 2],
+}
+
+impl ColumnGrid {
+    /// The columns of the box `lengths` for `n` particles ([`columns`]).
+    fn new(lengths: DVec3, n: usize) -> ColumnGrid {
+        let cols = columns(lengths, n);
+        ColumnGrid {
+            cols,
+            side: [lengths.x / cols[0] as f64, lengths.y / cols[1] as f64],
         }
-        self.shifts = shifts;
-        self.bounds.clear();
-        self.bounds
-            .extend(lo.iter().zip(&hi).map(|(a, b)| [*a, *b]));
-        self.key.clear();
-        self.key.extend_from_slice(pos);
-        self.key_box = (lengths, rc);
-        self.generation += 1;
+    }
+
+    /// Number of columns.
+    fn count(&self) -> usize {
+        self.cols[0] * self.cols[1]
+    }
+
+    /// Column of the folded position `p`.
+    fn column_of(&self, p: DVec3) -> usize {
+        let cx = ((p.x / self.side[0]) as usize).min(self.cols[0] - 1);
+        let cy = ((p.y / self.side[1]) as usize).min(self.cols[1] - 1);
+        cx * self.cols[1] + cy
+    }
+
+    /// The particles sorted by column (a counting sort), then by z inside each column: the
+    /// start of each column in the order, and the order.
+    fn sort(&self, folded: &[DVec3]) -> (Vec<usize>, Vec<u32>) {
+        let ncol = self.count();
+        let mut col_start = vec![0usize; ncol + 1];
+        for p in folded {
+            col_start[self.column_of(*p) + 1] += 1;
+        }
+        for c in 0..ncol {
+            col_start[c + 1] += col_start[c];
+        }
+        let mut fill = col_start.clone();
+        let mut sorted = vec![0u32; folded.len()];
+        for (i, p) in folded.iter().enumerate() {
+            let c = self.column_of(*p);
+            sorted[fill[c]] = i as u32;
+            fill[c] += 1;
+        }
+        for c in 0..ncol {
+            sorted[col_start[c]..col_start[c + 1]]
+                .sort_unstable_by(|a, b| folded[*a as usize].z.total_cmp(&folded[*b as usize].z));
+        }
+        (col_start, sorted)
     }
 }
 
