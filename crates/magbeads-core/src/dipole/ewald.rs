@@ -54,14 +54,30 @@ impl Ewald {
     pub fn compute(&mut self, pos: &[DVec3], mom: &[DVec3], out: &mut DipoleOutput) {
         let n = pos.len();
         out.reset(n);
+        let real = self.real_space(pos, mom);
+        let (recip, u_k, self_coef) = self.reciprocal(pos, mom);
+        let k = self.prefactor;
+        let mut u = u_k - 0.5 * self_coef * mom.iter().map(|m| m.length_squared()).sum::<f64>();
+        for i in 0..n {
+            out.field[i] = k * (real[i].0 + recip[i].0);
+            out.force[i] = k * (real[i].1 + recip[i].1);
+            out.torque[i] = mom[i].cross(out.field[i]);
+            u += real[i].2;
+        }
+        out.energy = k * u;
+    }
+
+    /// The screened real-space sum over every image within the cut-off: per particle the
+    /// field, force and half its pair energy (without the prefactor).
+    fn real_space(&self, pos: &[DVec3], mom: &[DVec3]) -> Vec<(DVec3, DVec3, f64)> {
+        let n = pos.len();
         let (alpha, rc, l) = (self.alpha, self.r_cut, self.lengths);
         let shells = [
             (rc / l.x).ceil() as i64,
             (rc / l.y).ceil() as i64,
             (rc / l.z).ceil() as i64,
         ];
-        // Real space.
-        let real: Vec<(DVec3, DVec3, f64)> = (0..n)
+        (0..n)
             .into_par_iter()
             .map(|i| {
                 let (mut b, mut f, mut u) = (DVec3::ZERO, DVec3::ZERO, 0.0);
@@ -90,8 +106,13 @@ impl Ewald {
                 }
                 (b, f, 0.5 * u)
             })
-            .collect();
-        // Reciprocal space over half of k-space (k and −k contribute equally).
+            .collect()
+    }
+
+    /// The wave vectors within the cut-off over half of k-space (k and −k contribute
+    /// equally), each with its weight exp(−k²/4α²)/k².
+    fn k_vectors(&self) -> Vec<(DVec3, f64)> {
+        let (alpha, l) = (self.alpha, self.lengths);
         let two_pi = 2.0 * PI;
         let nmax = [
             (self.k_cut * l.x / two_pi).floor() as i64,
@@ -114,6 +135,14 @@ impl Ewald {
                 }
             }
         }
+        kvecs
+    }
+
+    /// The reciprocal-space sum: per particle the field (with the self term) and force, the
+    /// reciprocal energy, and the self-term coefficient (without the prefactor).
+    fn reciprocal(&self, pos: &[DVec3], mom: &[DVec3]) -> (Vec<(DVec3, DVec3)>, f64, f64) {
+        let (n, alpha, l) = (pos.len(), self.alpha, self.lengths);
+        let kvecs = self.k_vectors();
         let volume = l.x * l.y * l.z;
         let structure: Vec<Complex64> = kvecs
             .par_iter()
@@ -132,7 +161,7 @@ impl Ewald {
             * PI
             / volume;
         let self_coef = 4.0 * alpha.powi(3) / (3.0 * PI.sqrt());
-        let recip: Vec<(DVec3, DVec3)> = (0..n)
+        let recip = (0..n)
             .into_par_iter()
             .map(|i| {
                 let (mut b, mut f) = (DVec3::ZERO, DVec3::ZERO);
@@ -147,14 +176,6 @@ impl Ewald {
                 )
             })
             .collect();
-        let k = self.prefactor;
-        let mut u = u_k - 0.5 * self_coef * mom.iter().map(|m| m.length_squared()).sum::<f64>();
-        for i in 0..n {
-            out.field[i] = k * (real[i].0 + recip[i].0);
-            out.force[i] = k * (real[i].1 + recip[i].1);
-            out.torque[i] = mom[i].cross(out.field[i]);
-            u += real[i].2;
-        }
-        out.energy = k * u;
+        (recip, u_k, self_coef)
     }
 }
