@@ -142,48 +142,13 @@ pub fn load(path: &Path) -> anyhow::Result<Sweep> {
             file.seeds
         )));
     }
-    let (base_text, base_origin) = if file.scenario.is_empty() {
-        (
-            DEFAULT_TOML.to_string(),
-            "built-in default scenario".to_string(),
-        )
-    } else {
-        let p = path.parent().unwrap_or(Path::new(".")).join(&file.scenario);
-        (
-            read_text(&p).map_err(|e| bad(format!("{at}: scenario: {e:#}")))?,
-            p.display().to_string(),
-        )
-    };
-    let base = scenario::load(&base_text, &base_origin, &file.set)
-        .map_err(|e| bad(format!("{at}: set: {e}")))?;
-    let mut axes = Vec::new();
-    for (i, a) in file.axes.iter().enumerate() {
-        let name = format!("{at}: axes[{i}] (key = \"{}\")", a.key);
-        let values = match (&a.values, &a.range) {
-            (Some(v), None) => v.clone(),
-            (None, Some(r)) => range_values(r).map_err(|e| bad(format!("{name}: {e}")))?,
-            _ => return Err(bad(format!("{name}: give exactly one of values or range"))),
-        };
-        if values.is_empty() {
-            return Err(bad(format!("{name}: the axis has no values")));
-        }
-        if a.key.trim().is_empty() || a.key.trim() == "seed" {
-            return Err(bad(format!(
-                "{name}: name a scenario key (the seed is swept by `seeds`)"
-            )));
-        }
-        // Each value on the base alone: an unknown key or a bad value is named by its axis.
-        for v in &values {
-            let mut edits = file.set.clone();
-            edits.push(format!("{}={}", a.key, set_text(v)));
-            scenario::load(&base_text, &base_origin, &edits)
-                .map_err(|e| bad(format!("{name}: value {}: {e}", set_text(v))))?;
-        }
-        axes.push(Axis {
-            key: a.key.clone(),
-            values,
-        });
-    }
+    let base = BaseScenario::of(path, &file)?;
+    let axes = file
+        .axes
+        .iter()
+        .enumerate()
+        .map(|(i, a)| axis_of(&at, i, a, &file, &base))
+        .collect::<anyhow::Result<Vec<Axis>>>()?;
     let count = axes
         .iter()
         .try_fold(file.seeds, |n, a| n.checked_mul(a.values.len()))
@@ -193,28 +158,10 @@ pub fn load(path: &Path) -> anyhow::Result<Sweep> {
     let mut hasher = Sha256::new();
     hasher.update(env!("CARGO_PKG_VERSION").as_bytes());
     for index in 0..count {
-        let mut rest = index / file.seeds;
-        let repeat = index % file.seeds;
-        let mut coords = vec![0; axes.len()];
-        for (k, a) in axes.iter().enumerate().rev() {
-            coords[k] = rest % a.values.len();
-            rest /= a.values.len();
-        }
-        let mut edits = file.set.clone();
-        for (a, &c) in axes.iter().zip(&coords) {
-            edits.push(format!("{}={}", a.key, set_text(&a.values[c])));
-        }
-        edits.push(format!("seed={}", base.seed + repeat as u64));
-        let scenario = scenario::load(&base_text, &base_origin, &edits)
-            .map_err(|e| bad(format!("{at}: point {index} ({}): {e}", edits.join(" "))))?;
+        let point = point_of(&at, index, &axes, &file, &base)?;
         hasher.update(index.to_le_bytes());
-        hasher.update(scenario.to_toml().as_bytes());
-        points.push(Point {
-            index,
-            coords,
-            repeat,
-            scenario,
-        });
+        hasher.update(point.scenario.to_toml().as_bytes());
+        points.push(point);
     }
     let hash = hasher
         .finalize()
@@ -227,6 +174,112 @@ pub fn load(path: &Path) -> anyhow::Result<Sweep> {
         seeds: file.seeds,
         points,
         hash,
+    })
+}
+
+/// The scenario a sweep file starts from: its text, where it came from, and it resolved with
+/// the file's `set`.
+struct BaseScenario {
+    text: String,
+    origin: String,
+    scenario: Scenario,
+}
+
+impl BaseScenario {
+    /// The base of the sweep file `file` at `path`: its `scenario` (relative to the file) or
+    /// the built-in default.
+    fn of(path: &Path, file: &SweepFile) -> anyhow::Result<BaseScenario> {
+        let at = path.display();
+        let (text, origin) = if file.scenario.is_empty() {
+            (
+                DEFAULT_TOML.to_string(),
+                "built-in default scenario".to_string(),
+            )
+        } else {
+            let p = path.parent().unwrap_or(Path::new(".")).join(&file.scenario);
+            (
+                read_text(&p).map_err(|e| bad(format!("{at}: scenario: {e:#}")))?,
+                p.display().to_string(),
+            )
+        };
+        let scenario = scenario::load(&text, &origin, &file.set)
+            .map_err(|e| bad(format!("{at}: set: {e}")))?;
+        Ok(BaseScenario {
+            text,
+            origin,
+            scenario,
+        })
+    }
+
+    /// The base with `edits` applied.
+    fn with(&self, edits: &[String]) -> Result<Scenario, scenario::ScenarioError> {
+        scenario::load(&self.text, &self.origin, edits)
+    }
+}
+
+/// Axis `i` of the file (`at` names it): its values, each checked on the base alone, so that
+/// an unknown key or a bad value is named by its axis.
+fn axis_of(
+    at: &str,
+    i: usize,
+    a: &AxisFile,
+    file: &SweepFile,
+    base: &BaseScenario,
+) -> anyhow::Result<Axis> {
+    let name = format!("{at}: axes[{i}] (key = \"{}\")", a.key);
+    let values = match (&a.values, &a.range) {
+        (Some(v), None) => v.clone(),
+        (None, Some(r)) => range_values(r).map_err(|e| bad(format!("{name}: {e}")))?,
+        _ => return Err(bad(format!("{name}: give exactly one of values or range"))),
+    };
+    if values.is_empty() {
+        return Err(bad(format!("{name}: the axis has no values")));
+    }
+    if a.key.trim().is_empty() || a.key.trim() == "seed" {
+        return Err(bad(format!(
+            "{name}: name a scenario key (the seed is swept by `seeds`)"
+        )));
+    }
+    for v in &values {
+        let mut edits = file.set.clone();
+        edits.push(format!("{}={}", a.key, set_text(v)));
+        base.with(&edits)
+            .map_err(|e| bad(format!("{name}: value {}: {e}", set_text(v))))?;
+    }
+    Ok(Axis {
+        key: a.key.clone(),
+        values,
+    })
+}
+
+/// Point `index` of the sweep: the seed varies fastest, then the last axis.
+fn point_of(
+    at: &str,
+    index: usize,
+    axes: &[Axis],
+    file: &SweepFile,
+    base: &BaseScenario,
+) -> anyhow::Result<Point> {
+    let mut rest = index / file.seeds;
+    let repeat = index % file.seeds;
+    let mut coords = vec![0; axes.len()];
+    for (k, a) in axes.iter().enumerate().rev() {
+        coords[k] = rest % a.values.len();
+        rest /= a.values.len();
+    }
+    let mut edits = file.set.clone();
+    for (a, &c) in axes.iter().zip(&coords) {
+        edits.push(format!("{}={}", a.key, set_text(&a.values[c])));
+    }
+    edits.push(format!("seed={}", base.scenario.seed + repeat as u64));
+    let scenario = base
+        .with(&edits)
+        .map_err(|e| bad(format!("{at}: point {index} ({}): {e}", edits.join(" "))))?;
+    Ok(Point {
+        index,
+        coords,
+        repeat,
+        scenario,
     })
 }
 

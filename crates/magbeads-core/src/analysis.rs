@@ -61,6 +61,38 @@ pub fn chains(
     half_height: f64,
     pairs: &[(u32, u32)],
 ) -> ChainStats {
+    let mut stats = ChainStats::default();
+    for g in linked_groups(pos, radius, magnetic, pairs) {
+        if g.len() < 2 {
+            stats.singles += 1;
+        } else {
+            stats.chains.push(chain_of(g, pos, radius, half_height));
+        }
+    }
+    let c = &stats.chains;
+    let nc = c.len();
+    stats.spanning = c.iter().filter(|ch| ch.spans_height).count();
+    let mean = |f: fn(&Chain) -> f64| {
+        if nc > 0 {
+            c.iter().map(f).sum::<f64>() / nc as f64
+        } else {
+            f64::NAN
+        }
+    };
+    stats.mean_thickness = mean(|ch| ch.thickness);
+    stats.mean_chain_y_m = mean(|ch| ch.y_m);
+    (stats.mean_gap_m, stats.mean_spacing_m) = nearest_neighbour_means(&stats.chains);
+    stats
+}
+
+/// The groups of linked magnetic particles (within [`CHAIN_LINK_RADII`]/2 · (a_i + a_j)
+/// among `pairs`), each non-empty, in the order of their smallest member's root.
+fn linked_groups(
+    pos: &[DVec3],
+    radius: &[f64],
+    magnetic: &[bool],
+    pairs: &[(u32, u32)],
+) -> Vec<Vec<usize>> {
     let n = pos.len();
     let mut parent: Vec<usize> = (0..n).collect();
     let link = 0.5 * CHAIN_LINK_RADII;
@@ -76,84 +108,73 @@ pub fn chains(
         let r = find(&mut parent, i);
         groups[r].push(i);
     }
-    let mut stats = ChainStats::default();
-    for g in groups.into_iter().filter(|g| !g.is_empty()) {
-        if g.len() < 2 {
-            stats.singles += 1;
-            continue;
-        }
-        let k = g.len() as f64;
-        let (x, y) = (
-            g.iter().map(|&i| pos[i].x).sum::<f64>() / k,
-            g.iter().map(|&i| pos[i].y).sum::<f64>() / k,
-        );
-        let bottom = g
-            .iter()
-            .map(|&i| pos[i].z - radius[i])
-            .fold(f64::INFINITY, f64::min);
-        let top = g
-            .iter()
-            .map(|&i| pos[i].z + radius[i])
-            .fold(f64::NEG_INFINITY, f64::max);
-        let length = top - bottom;
-        let half_width = g
-            .iter()
-            .map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt() + radius[i])
-            .fold(0.0, f64::max);
-        let touches = |wall: f64| {
-            g.iter().any(|&i| {
-                let a = radius[i];
-                if wall < 0.0 {
-                    pos[i].z - a <= wall + 0.1 * a
-                } else {
-                    pos[i].z + a >= wall - 0.1 * a
-                }
-            })
-        };
-        stats.chains.push(Chain {
-            thickness: g.iter().map(|&i| 2.0 * radius[i]).sum::<f64>() / length,
-            spans_height: touches(-half_height) && touches(half_height),
-            members: g,
-            x_m: x,
-            y_m: y,
-            length_m: length,
-            half_width_m: half_width,
-        });
-    }
-    let c = &stats.chains;
-    let nc = c.len();
-    stats.spanning = c.iter().filter(|ch| ch.spans_height).count();
-    stats.mean_thickness = if nc > 0 {
-        c.iter().map(|ch| ch.thickness).sum::<f64>() / nc as f64
-    } else {
-        f64::NAN
-    };
-    stats.mean_chain_y_m = if nc > 0 {
-        c.iter().map(|ch| ch.y_m).sum::<f64>() / nc as f64
-    } else {
-        f64::NAN
-    };
-    if nc >= 2 {
-        let (mut gap, mut spacing) = (0.0, 0.0);
-        for (i, ci) in c.iter().enumerate() {
-            let (mut best, mut best_j) = (f64::INFINITY, 0);
-            for (j, cj) in c.iter().enumerate() {
-                let d = ((ci.x_m - cj.x_m).powi(2) + (ci.y_m - cj.y_m).powi(2)).sqrt();
-                if j != i && d < best {
-                    best = d;
-                    best_j = j;
-                }
+    groups.retain(|g| !g.is_empty());
+    groups
+}
+
+/// The chain of the particles `g` (two or more): centre, extent in z, thickness, half-width,
+/// and whether it touches both walls at ±`half_height` (within a tenth of a radius).
+fn chain_of(g: Vec<usize>, pos: &[DVec3], radius: &[f64], half_height: f64) -> Chain {
+    let k = g.len() as f64;
+    let (x, y) = (
+        g.iter().map(|&i| pos[i].x).sum::<f64>() / k,
+        g.iter().map(|&i| pos[i].y).sum::<f64>() / k,
+    );
+    let bottom = g
+        .iter()
+        .map(|&i| pos[i].z - radius[i])
+        .fold(f64::INFINITY, f64::min);
+    let top = g
+        .iter()
+        .map(|&i| pos[i].z + radius[i])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let length = top - bottom;
+    let half_width = g
+        .iter()
+        .map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt() + radius[i])
+        .fold(0.0, f64::max);
+    let touches = |wall: f64| {
+        g.iter().any(|&i| {
+            let a = radius[i];
+            if wall < 0.0 {
+                pos[i].z - a <= wall + 0.1 * a
+            } else {
+                pos[i].z + a >= wall - 0.1 * a
             }
-            spacing += best;
-            gap += best - ci.half_width_m - c[best_j].half_width_m;
-        }
-        stats.mean_gap_m = gap / nc as f64;
-        stats.mean_spacing_m = spacing / nc as f64;
-    } else {
-        stats.mean_gap_m = f64::NAN;
-        stats.mean_spacing_m = f64::NAN;
+        })
+    };
+    Chain {
+        thickness: g.iter().map(|&i| 2.0 * radius[i]).sum::<f64>() / length,
+        spans_height: touches(-half_height) && touches(half_height),
+        members: g,
+        x_m: x,
+        y_m: y,
+        length_m: length,
+        half_width_m: half_width,
     }
-    stats
+}
+
+/// Mean surface gap and mean centre spacing to each chain's nearest neighbour in the x-y
+/// plane, m (NaN with fewer than two chains).
+fn nearest_neighbour_means(c: &[Chain]) -> (f64, f64) {
+    let nc = c.len();
+    if nc < 2 {
+        return (f64::NAN, f64::NAN);
+    }
+    let (mut gap, mut spacing) = (0.0, 0.0);
+    for (i, ci) in c.iter().enumerate() {
+        let (mut best, mut best_j) = (f64::INFINITY, 0);
+        for (j, cj) in c.iter().enumerate() {
+            let d = ((ci.x_m - cj.x_m).powi(2) + (ci.y_m - cj.y_m).powi(2)).sqrt();
+            if j != i && d < best {
+                best = d;
+                best_j = j;
+            }
+        }
+        spacing += best;
+        gap += best - ci.half_width_m - c[best_j].half_width_m;
+    }
+    (gap / nc as f64, spacing / nc as f64)
 }
 
 /// The chains of a simulation's magnetic particles (each with the radius of its species),

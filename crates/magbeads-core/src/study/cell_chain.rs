@@ -146,6 +146,8 @@ pub enum CellChainError {
     Dynamics(#[from] DynamicsError),
 }
 
+/// The set-up built: the equilibrium position of the chain, the chain, the cell released
+/// clear of walls and chain, and the simulation of both.
 fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> {
     let chi = s.beads.susceptibility;
     let bias = s.magnet.bias_t[2];
@@ -157,20 +159,47 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         .iter()
         .fold(0.0f64, |m, f| m.max(f.abs()));
     let bead_drag = eq.curve.drag_n.first().copied().unwrap_or(0.0).abs();
+    let chain = chain_at(s, setup.chain_beads, chain_y)?;
+    let centre = DVec3::new(setup.offset_x_m, chain_y - setup.upstream_m, 0.0);
+    let body = CellBody::new(&setup.cell, centre, setup.normal, s.fluid.viscosity_pa_s);
+    check_release(s, &body, &chain)?;
+    let (sim, first_node, obstacles) = simulation_of(s, setup.hold, &body, &chain);
+    let n_chain = setup.chain_beads as u32;
+    Ok(Built {
+        sim,
+        first_node,
+        chain,
+        obstacles,
+        chain_y,
+        node_friction: body.species.friction_n_s_per_m,
+        bead_drag,
+        peak_gradient,
+        edges: body
+            .bonds
+            .iter()
+            .map(|b| (b.a + n_chain, b.b + n_chain))
+            .collect(),
+    })
+}
+
+/// `n_chain` beads touching each other along z at y = `chain_y` (m), centred in the height,
+/// m; an error if they do not fit it.
+fn chain_at(s: &Scenario, n_chain: usize, chain_y: f64) -> Result<Vec<DVec3>, CellChainError> {
     let a = s.beads.radius_m.mean_m();
     let h = 0.5 * s.channel.height_m;
-    let n_chain = setup.chain_beads;
-    // Beads touching each other along z, the chain centred in the height.
-    let chain: Vec<DVec3> = (0..n_chain)
-        .map(|k| DVec3::new(0.0, chain_y, (2 * k) as f64 * a - (n_chain - 1) as f64 * a))
-        .collect();
     if n_chain as f64 * 2.0 * a > 2.0 * h * (1.0 + 1e-9) {
         return Err(CellChainError::Overlap(format!(
             "{n_chain} beads of radius {a:e} m do not fit the channel height"
         )));
     }
-    let centre = DVec3::new(setup.offset_x_m, chain_y - setup.upstream_m, 0.0);
-    let body = CellBody::new(&setup.cell, centre, setup.normal, s.fluid.viscosity_pa_s);
+    Ok((0..n_chain)
+        .map(|k| DVec3::new(0.0, chain_y, (2 * k) as f64 * a - (n_chain - 1) as f64 * a))
+        .collect())
+}
+
+/// The cell's nodes clear of the walls and of the chain.
+fn check_release(s: &Scenario, body: &CellBody, chain: &[DVec3]) -> Result<(), CellChainError> {
+    let a = s.beads.radius_m.mean_m();
     let r_node = body.species.radius_m;
     let walls = s.walls();
     if let Some(p) = body.nodes.iter().find(|p| walls.overlap(r_node, **p) > 0.0) {
@@ -189,19 +218,30 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
             p.to_array()
         )));
     }
-    let free = setup.hold == ChainHold::Free;
+    Ok(())
+}
+
+/// The simulation of the cell and the chain: the chain's beads as particles when `hold` is
+/// free, else as fixed obstacles (their term's index returned); the index of the first node.
+fn simulation_of(
+    s: &Scenario,
+    hold: ChainHold,
+    body: &CellBody,
+    chain: &[DVec3],
+) -> (Simulation, usize, Option<usize>) {
+    let free = hold == ChainHold::Free;
     let mut particles = Particles::default();
     let bead = particles.add_species(s.bead_species());
     if free {
         particles.add(bead, chain.iter().copied());
     }
-    let first_node = particles.add_body(&body) as usize;
+    let first_node = particles.add_body(body) as usize;
     let mut terms: Vec<Box<dyn ForceTerm>> = standard_terms();
     terms.extend(particles.body_terms());
     let mut sim = Simulation::new(
         s.magnet().with_bias(DVec3::from_array(s.magnet.bias_t)),
         s.flow(),
-        walls,
+        s.walls(),
         0.5 * s.channel.length_m,
         particles.species,
         particles.species_of,
@@ -214,29 +254,15 @@ fn build(s: &Scenario, setup: &CellChainSetup) -> Result<Built, CellChainError> 
         None
     } else {
         terms.push(Box::new(Obstacles {
-            centres: chain.clone(),
-            radius_m: a,
+            centres: chain.to_vec(),
+            radius_m: s.beads.radius_m.mean_m(),
             stiffness_n_per_m: s.dynamics.contact_stiffness_n_per_m,
             ..Obstacles::default()
         }));
         Some(terms.len() - 1)
     };
     sim.terms = terms;
-    Ok(Built {
-        sim,
-        first_node,
-        chain,
-        obstacles,
-        chain_y,
-        node_friction: body.species.friction_n_s_per_m,
-        bead_drag,
-        peak_gradient,
-        edges: body
-            .bonds
-            .iter()
-            .map(|b| (b.a + n_chain as u32, b.b + n_chain as u32))
-            .collect(),
-    })
+    (sim, first_node, obstacles)
 }
 
 /// Checks that the set-up can start (a chain position, the cell clear of walls and chain)
