@@ -379,7 +379,19 @@ fn write_files(
     frames: &[(f64, String)],
     summary: &serde_json::Value,
 ) -> anyhow::Result<()> {
-    let (bins, beads) = (&st.bins, st.peak.len());
+    o.write("force.csv", force_csv(&st.bins, st.peak.len()).as_bytes())?;
+    o.write("cell.pvd", pvd(frames).as_bytes())?;
+    let panel = force_panel(r, &st.bins);
+    o.write_png("force.png", |p| draw_panels(p, &[panel], 1000, 500))?;
+    o.write(
+        "summary.json",
+        serde_json::to_string_pretty(summary)?.as_bytes(),
+    )?;
+    Ok(())
+}
+
+/// The binned forces on each of the `beads` chain beads and the cell's state as CSV.
+fn force_csv(bins: &[Bin<'_>], beads: usize) -> String {
     let mut csv = String::from("time_s");
     for b in 0..beads {
         csv.push_str(&format!(",force_bead{b}_N"));
@@ -403,11 +415,15 @@ fn write_files(
             last.chain_shift_m
         ));
     }
-    o.write("force.csv", csv.as_bytes())?;
-    o.write("cell.pvd", pvd(frames).as_bytes())?;
+    csv
+}
+
+/// The force plot: largest force per bead and net push against the bead's drag and peak
+/// gradient force.
+fn force_panel(r: &CellChainResult, bins: &[Bin<'_>]) -> Panel {
     let log = |v: f64| v.max(1e-30).log10();
     let t_end = bins.last().map_or(1e-3, |x| x.t);
-    let panel = Panel {
+    Panel {
         title: "force of the cell on the chain beads (1 ms means)".into(),
         x_label: "time (ms)".into(),
         y_label: "log10 force (N)".into(),
@@ -448,13 +464,7 @@ fn write_files(
                 error_bars: Vec::new(),
             },
         ],
-    };
-    o.write_png("force.png", |p| draw_panels(p, &[panel], 1000, 500))?;
-    o.write(
-        "summary.json",
-        serde_json::to_string_pretty(summary)?.as_bytes(),
-    )?;
-    Ok(())
+    }
 }
 
 /// The result as lines of text.

@@ -38,29 +38,7 @@ pub fn random_around(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let a = radii.iter().copied().fold(0.0, f64::max);
     let (lo, hi) = (lo + DVec3::splat(a), hi - DVec3::splat(a));
-    // Cells at least one largest diameter wide (so that the 27 around a point hold every bead
-    // that could overlap it), and no more cells than about 8 per bead.
-    let fixed_r = around.iter().map(|f| f.1).fold(0.0, f64::max);
-    let cell = (2.0 * a)
-        .max(a + fixed_r)
-        .max(((hi - lo).element_product() / (8.0 * n.max(1) as f64)).cbrt());
-    let dims = ((hi - lo) / cell).ceil().max(DVec3::ONE);
-    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
-    let index = |p: DVec3| {
-        let q = (p - lo) / cell;
-        [
-            (q.x as usize).min(nx - 1),
-            (q.y as usize).min(ny - 1),
-            (q.z as usize).min(nz - 1),
-        ]
-    };
-    // The fixed spheres in their own grid of the same cells (beyond the box: in its edge cells).
-    let mut fixed: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
-    for (k, f) in around.iter().enumerate() {
-        let [i, j, l] = index(f.0);
-        fixed[(i * ny + j) * nz + l].push(k as u32);
-    }
+    let mut grid = PlacementGrid::new(lo, hi, a, n, around);
     let mut out: Vec<DVec3> = Vec::with_capacity(n);
     let mut attempts = 0usize;
     while out.len() < n {
@@ -81,35 +59,106 @@ pub fn random_around(
             rng.gen_range(l.y..=h.y),
             rng.gen_range(l.z..=h.z),
         );
-        let [i, j, k] = index(p);
-        let mut free = true;
-        'scan: for a_ in i.saturating_sub(1)..=(i + 1).min(nx - 1) {
+        if grid.is_free(p, ai, &out, radii, around) {
+            grid.insert(p, out.len() as u32);
+            out.push(p);
+        }
+    }
+    Ok(out)
+}
+
+/// The placed beads and the fixed spheres by grid cell.
+struct PlacementGrid {
+    lo: DVec3,
+    /// Cell side, m.
+    cell: f64,
+    dims: [usize; 3],
+    /// Indices of the placed beads per cell.
+    beads: Vec<Vec<u32>>,
+    /// Indices of the fixed spheres per cell (beyond the box: in its edge cells).
+    fixed: Vec<Vec<u32>>,
+}
+
+impl PlacementGrid {
+    /// The grid of the box `[lo, hi]` (m) for `n` beads of largest radius `a` (m) among the
+    /// spheres `around`: cells at least one largest diameter wide (so that the 27 around a
+    /// point hold every bead that could overlap it), and no more cells than about 8 per bead.
+    fn new(lo: DVec3, hi: DVec3, a: f64, n: usize, around: &[(DVec3, f64)]) -> PlacementGrid {
+        let fixed_r = around.iter().map(|f| f.1).fold(0.0, f64::max);
+        let cell = (2.0 * a)
+            .max(a + fixed_r)
+            .max(((hi - lo).element_product() / (8.0 * n.max(1) as f64)).cbrt());
+        let d = ((hi - lo) / cell).ceil().max(DVec3::ONE);
+        let dims = [d.x as usize, d.y as usize, d.z as usize];
+        let count = dims[0] * dims[1] * dims[2];
+        let mut grid = PlacementGrid {
+            lo,
+            cell,
+            dims,
+            beads: vec![Vec::new(); count],
+            fixed: vec![Vec::new(); count],
+        };
+        for (k, f) in around.iter().enumerate() {
+            let at = grid.flat(grid.index(f.0));
+            grid.fixed[at].push(k as u32);
+        }
+        grid
+    }
+
+    /// Cell of point `p` (clamped into the grid).
+    fn index(&self, p: DVec3) -> [usize; 3] {
+        let q = (p - self.lo) / self.cell;
+        [
+            (q.x as usize).min(self.dims[0] - 1),
+            (q.y as usize).min(self.dims[1] - 1),
+            (q.z as usize).min(self.dims[2] - 1),
+        ]
+    }
+
+    /// Flat index of cell `[i, j, k]`.
+    fn flat(&self, [i, j, k]: [usize; 3]) -> usize {
+        (i * self.dims[1] + j) * self.dims[2] + k
+    }
+
+    /// Records bead `q` at `p`.
+    fn insert(&mut self, p: DVec3, q: u32) {
+        let at = self.flat(self.index(p));
+        self.beads[at].push(q);
+    }
+
+    /// Whether a bead of radius `ai` (m) at `p` is clear of the placed beads `out` (radii
+    /// `radii`) and of the spheres `around`.
+    fn is_free(
+        &self,
+        p: DVec3,
+        ai: f64,
+        out: &[DVec3],
+        radii: &[f64],
+        around: &[(DVec3, f64)],
+    ) -> bool {
+        let [i, j, k] = self.index(p);
+        let [nx, ny, nz] = self.dims;
+        for a_ in i.saturating_sub(1)..=(i + 1).min(nx - 1) {
             for b_ in j.saturating_sub(1)..=(j + 1).min(ny - 1) {
                 for c_ in k.saturating_sub(1)..=(k + 1).min(nz - 1) {
-                    let at = (a_ * ny + b_) * nz + c_;
-                    for &q in &grid[at] {
+                    let at = self.flat([a_, b_, c_]);
+                    for &q in &self.beads[at] {
                         let contact = radii[q as usize] + ai;
                         if (out[q as usize] - p).length_squared() < contact * contact {
-                            free = false;
-                            break 'scan;
+                            return false;
                         }
                     }
-                    for &q in &fixed[at] {
+                    for &q in &self.fixed[at] {
                         let (c, r) = around[q as usize];
                         if (c - p).length_squared() < (r + ai) * (r + ai) {
-                            free = false;
-                            break 'scan;
+                            return false;
                         }
                     }
                 }
             }
         }
-        if free {
-            grid[(i * ny + j) * nz + k].push(out.len() as u32);
-            out.push(p);
-        }
+        true
     }
-    Ok(out)
 }
 
 /// `n` unit vectors uniformly distributed on the sphere, reproducible from `seed` (a stream
