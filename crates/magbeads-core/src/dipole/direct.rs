@@ -127,12 +127,14 @@ impl Lanes {
     }
 }
 
-/// Field, force and energy of the pairs (target at `p` with moment `m`) × (sources
-/// `s[lo..hi]`, a multiple of `LANES`). With `SYM` the sources' share (their field from the
-/// target, minus the force) goes into `part[lo..hi]`; without it a source at the target's own
-/// position contributes nothing (the diagonal block).
+/// The pairs (target at `p` with moment `m`) × (sources `s[lo..hi]`, a multiple of `LANES`):
+/// the field on the target, and with `FORCE` also the force and the energy. With `SYM` the
+/// sources' share (their field from the target, and minus the force) goes into
+/// `part[lo..hi]`; without it a source at the target's own position contributes nothing (the
+/// diagonal block). One kernel for both: `FORCE` is a constant, so the field-only version
+/// carries none of the force's arithmetic.
 #[inline(always)]
-fn pairs_all<const SYM: bool>(
+fn pairs<const SYM: bool, const FORCE: bool>(
     s: &Soa,
     lo: usize,
     hi: usize,
@@ -140,8 +142,6 @@ fn pairs_all<const SYM: bool>(
     acc: &mut Lanes,
     part: &mut Partial,
 ) {
-    let [pbx, pby, pbz] = &mut part.b;
-    let [pfx, pfy, pfz] = &mut part.f;
     let (mut bx, mut by, mut bz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
     let (mut fx_, mut fy_, mut fz_) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
     let mut u = [0.0; LANES];
@@ -163,37 +163,33 @@ fn pairs_all<const SYM: bool>(
             let a = 3.0 * inv_r3 * inv_r2;
             let mjr = mxj * dx + myj * dy + mzj * dz;
             let mir = m.x * dx + m.y * dy + m.z * dz;
-            let mimj = m.x * mxj + m.y * myj + m.z * mzj;
             let t = a * mjr;
             bx[l] += t * dx - mxj * inv_r3;
             by[l] += t * dy - myj * inv_r3;
             bz[l] += t * dz - mzj * inv_r3;
-            let cc = mimj - 5.0 * mir * mjr * inv_r2;
-            let fx = a * (mjr * m.x + mir * mxj + cc * dx);
-            let fy = a * (mjr * m.y + mir * myj + cc * dy);
-            let fz = a * (mjr * m.z + mir * mzj + cc * dz);
-            fx_[l] += fx;
-            fy_[l] += fy;
-            fz_[l] += fz;
-            u[l] += mimj * inv_r3 - mir * t;
             let ti = a * mir;
             jb[0][l] = ti * dx - m.x * inv_r3;
             jb[1][l] = ti * dy - m.y * inv_r3;
             jb[2][l] = ti * dz - m.z * inv_r3;
-            jf[0][l] = -fx;
-            jf[1][l] = -fy;
-            jf[2][l] = -fz;
+            if FORCE {
+                let mimj = m.x * mxj + m.y * myj + m.z * mzj;
+                let cc = mimj - 5.0 * mir * mjr * inv_r2;
+                let fx = a * (mjr * m.x + mir * mxj + cc * dx);
+                let fy = a * (mjr * m.y + mir * myj + cc * dy);
+                let fz = a * (mjr * m.z + mir * mzj + cc * dz);
+                fx_[l] += fx;
+                fy_[l] += fy;
+                fz_[l] += fz;
+                u[l] += mimj * inv_r3 - mir * t;
+                jf[0][l] = -fx;
+                jf[1][l] = -fy;
+                jf[2][l] = -fz;
+            }
         }
         if SYM {
-            for (dst, src) in [
-                &mut *pbx, &mut *pby, &mut *pbz, &mut *pfx, &mut *pfy, &mut *pfz,
-            ]
-            .into_iter()
-            .zip(jb.iter().chain(&jf))
-            {
-                for (d, v) in dst[c..c + LANES].iter_mut().zip(src) {
-                    *d += v;
-                }
+            add_lanes(&mut part.b, &jb, c);
+            if FORCE {
+                add_lanes(&mut part.f, &jf, c);
             }
         }
     }
@@ -201,59 +197,22 @@ fn pairs_all<const SYM: bool>(
         acc.b[0][l] += bx[l];
         acc.b[1][l] += by[l];
         acc.b[2][l] += bz[l];
-        acc.f[0][l] += fx_[l];
-        acc.f[1][l] += fy_[l];
-        acc.f[2][l] += fz_[l];
-        acc.u[l] += u[l];
+        if FORCE {
+            acc.f[0][l] += fx_[l];
+            acc.f[1][l] += fy_[l];
+            acc.f[2][l] += fz_[l];
+            acc.u[l] += u[l];
+        }
     }
 }
 
-/// Only the field of the pairs (target at `p` with moment `m`) × (sources `s[lo..hi]`); with
-/// `SYM` the sources' field from the target goes into `part`.
+/// Adds the lanes `src` of the three components into `dst[..][c..c + LANES]`.
 #[inline(always)]
-fn pairs_field<const SYM: bool>(
-    s: &Soa,
-    lo: usize,
-    hi: usize,
-    (p, m): (DVec3, DVec3),
-    acc: &mut Lanes,
-    part: &mut Partial,
-) {
-    let [pbx, pby, pbz] = &mut part.b;
-    let (mut bx, mut by, mut bz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-    for c in (lo..hi).step_by(LANES) {
-        let r = c..c + LANES;
-        let (xs, ys, zs) = (&s.x[r.clone()], &s.y[r.clone()], &s.z[r.clone()]);
-        let (mxs, mys, mzs) = (&s.mx[r.clone()], &s.my[r.clone()], &s.mz[r.clone()]);
-        let mut jb = [[0.0; LANES]; 3];
-        for l in 0..LANES {
-            let (dx, dy, dz) = (p.x - xs[l], p.y - ys[l], p.z - zs[l]);
-            let r2 = dx * dx + dy * dy + dz * dz;
-            let inv_r2 = if SYM || r2 > 0.0 { 1.0 / r2 } else { 0.0 };
-            let inv_r = inv_r2.sqrt();
-            let inv_r3 = inv_r * inv_r2;
-            let a = 3.0 * inv_r3 * inv_r2;
-            let t = a * (mxs[l] * dx + mys[l] * dy + mzs[l] * dz);
-            bx[l] += t * dx - mxs[l] * inv_r3;
-            by[l] += t * dy - mys[l] * inv_r3;
-            bz[l] += t * dz - mzs[l] * inv_r3;
-            let ti = a * (m.x * dx + m.y * dy + m.z * dz);
-            jb[0][l] = ti * dx - m.x * inv_r3;
-            jb[1][l] = ti * dy - m.y * inv_r3;
-            jb[2][l] = ti * dz - m.z * inv_r3;
+fn add_lanes(dst: &mut [Vec<f64>; 3], src: &[[f64; LANES]; 3], c: usize) {
+    for (d, v) in dst.iter_mut().zip(src) {
+        for (d, v) in d[c..c + LANES].iter_mut().zip(v) {
+            *d += v;
         }
-        if SYM {
-            for (dst, src) in [&mut *pbx, &mut *pby, &mut *pbz].into_iter().zip(&jb) {
-                for (d, v) in dst[c..c + LANES].iter_mut().zip(src) {
-                    *d += v;
-                }
-            }
-        }
-    }
-    for l in 0..LANES {
-        acc.b[0][l] += bx[l];
-        acc.b[1][l] += by[l];
-        acc.b[2][l] += bz[l];
     }
 }
 
@@ -270,11 +229,11 @@ fn sweep_rows(s: &Soa, bs: usize, rows: (usize, usize), with_force: bool, part: 
             let target = s.get(i);
             let mut acc = Lanes::default();
             if with_force {
-                pairs_all::<false>(s, ilo, ihi, target, &mut acc, part);
+                pairs::<false, true>(s, ilo, ihi, target, &mut acc, part);
                 let mut own = Lanes::default();
                 for bj in bi + 1..nb {
                     let (jlo, jhi) = block(bj);
-                    pairs_all::<true>(s, jlo, jhi, target, &mut own, part);
+                    pairs::<true, true>(s, jlo, jhi, target, &mut own, part);
                 }
                 // Ordered pairs of the diagonal block count half, each unordered pair once.
                 energy += 0.5 * Lanes::total(&acc.u) + Lanes::total(&own.u);
@@ -283,10 +242,10 @@ fn sweep_rows(s: &Soa, bs: usize, rows: (usize, usize), with_force: bool, part: 
                     part.b[a][i] += Lanes::total(&acc.b[a]) + Lanes::total(&own.b[a]);
                 }
             } else {
-                pairs_field::<false>(s, ilo, ihi, target, &mut acc, part);
+                pairs::<false, false>(s, ilo, ihi, target, &mut acc, part);
                 for bj in bi + 1..nb {
                     let (jlo, jhi) = block(bj);
-                    pairs_field::<true>(s, jlo, jhi, target, &mut acc, part);
+                    pairs::<true, false>(s, jlo, jhi, target, &mut acc, part);
                 }
                 for a in 0..3 {
                     part.b[a][i] += Lanes::total(&acc.b[a]);
