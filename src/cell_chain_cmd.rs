@@ -62,7 +62,7 @@ fn per_ms(samples: &[CellSample]) -> Vec<Bin<'_>> {
 pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
     let (s, spec, setup) = setup_of(a)?;
     cell_chain::check(&s, &setup).map_err(refuse)?;
-    let out = a.out.as_ref().map(|p| OutDir::create(p)).transpose()?;
+    let out = a.out.as_ref().map(|p| OutDir::create_new(p)).transpose()?;
     if let Some(o) = &out {
         std::fs::create_dir_all(o.file("frames"))
             .map_err(|e| bad(format!("--out: cannot create frames: {e}")))?;

@@ -15,6 +15,9 @@ const MAX_HOLDING_BIAS_T: f64 = 10.0;
 /// Runs the subcommand.
 pub fn run(a: &EquilibriumArgs) -> anyhow::Result<()> {
     let s = load_scenario(&a.scenario)?;
+    if let Some(dir) = &a.out {
+        OutDir::refuse_nonempty(dir)?;
+    }
     let chis = match &a.chi {
         Some(c) => parse_list(c, "--chi")?,
         None => s.equilibrium.susceptibilities.clone(),

@@ -25,6 +25,24 @@ impl OutDir {
         })
     }
 
+    /// Refuses a folder `path` that holds anything (exit code 2, naming it): magbeads never
+    /// writes into a folder with earlier results. Called before any work is done.
+    pub fn refuse_nonempty(path: &Path) -> anyhow::Result<()> {
+        if is_nonempty_dir(path) {
+            return Err(bad(format!(
+                "--out {}: the folder is not empty: choose another --out, or remove what is there first (magbeads does not overwrite results)",
+                path.display()
+            )));
+        }
+        Ok(())
+    }
+
+    /// [`OutDir::create`] of a folder that must be new or empty ([`OutDir::refuse_nonempty`]).
+    pub fn create_new(path: &Path) -> anyhow::Result<OutDir> {
+        OutDir::refuse_nonempty(path)?;
+        OutDir::create(path)
+    }
+
     /// Path of a file `name` in the folder.
     pub fn file(&self, name: &str) -> PathBuf {
         self.path.join(name)
@@ -49,6 +67,13 @@ impl OutDir {
             .with_context(|| format!("cannot rename to {}", target.display()))?;
         Ok(())
     }
+}
+
+/// Whether `p` is a folder with at least one entry.
+pub fn is_nonempty_dir(p: &Path) -> bool {
+    std::fs::read_dir(p)
+        .map(|mut d| d.next().is_some())
+        .unwrap_or(false)
 }
 
 /// Writes `bytes` to `target` through a hidden temporary file beside it and a rename.

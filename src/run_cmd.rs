@@ -5,7 +5,7 @@ use crate::cli::RunArgs;
 use crate::input::{
     bad, load_scenario, memory_limit_bytes, points_of, read_csv, refuse_close_pairs,
 };
-use crate::output::OutDir;
+use crate::output::{is_nonempty_dir, OutDir};
 use crate::plot::{bead_views, draw_scatter};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -53,12 +53,6 @@ fn default_out() -> PathBuf {
         .map(|d| d.as_secs())
         .unwrap_or(0);
     PathBuf::from("runs").join(format!("run-{secs}"))
-}
-
-pub fn is_nonempty_dir(p: &Path) -> bool {
-    std::fs::read_dir(p)
-        .map(|mut d| d.next().is_some())
-        .unwrap_or(false)
 }
 
 /// The run's sizes against the resource limits, for `beads` beads (the placement's if `None`).

@@ -66,7 +66,7 @@ struct StretchResult {
 pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
     let (model, law) = model_of(a)?;
     let forces = forces_of(&a.forces)?;
-    let out = a.out.as_deref().map(OutDir::create).transpose()?;
+    let out = a.out.as_deref().map(OutDir::create_new).transpose()?;
     let started = std::time::Instant::now();
     let data = mills2004();
     let (model, points, calibration) = if a.calibrate {

@@ -37,6 +37,9 @@ struct Case {
     /// A folder the command must not create (default `{dir}/out` for exit code 2).
     #[serde(default)]
     not_created: Option<String>,
+    /// Files (written by `files` or the setup) that the command must leave as they were.
+    #[serde(default)]
+    unchanged: Vec<String>,
 }
 
 /// Replace the value at a JSON pointer of a file written by the setup.
@@ -149,6 +152,11 @@ fn check(case: &Case) -> Result<(), String> {
             .ok_or_else(|| format!("no {} in {}", e.pointer, path.display()))? = e.value.clone();
         std::fs::write(&path, v.to_string()).unwrap();
     }
+    let before: Vec<(String, Vec<u8>)> = case
+        .unchanged
+        .iter()
+        .map(|f| (sub(f), std::fs::read(sub(f)).unwrap_or_default()))
+        .collect();
     let args: Vec<String> = case.args.iter().map(|a| sub(a)).collect();
     let o = run(&args, tmp.path());
     let Some(code) = o.code else {
@@ -187,6 +195,11 @@ fn check(case: &Case) -> Result<(), String> {
     if let Some(p) = not_created {
         if Path::new(&p).exists() {
             return Err(format!("left {p} behind"));
+        }
+    }
+    for (f, bytes) in before {
+        if std::fs::read(&f).unwrap_or_default() != bytes {
+            return Err(format!("changed {f}"));
         }
     }
     Ok(())

@@ -109,7 +109,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
     if jobs == 0 || jobs > 4096 {
         return Err(bad(format!("--jobs: must be 1 to 4096, got {jobs}")));
     }
-    if crate::run_cmd::is_nonempty_dir(&root) && !a.resume {
+    if crate::output::is_nonempty_dir(&root) && !a.resume {
         return Err(bad(format!(
             "{} is not empty: continue a stopped report there with --resume (finished studies are kept), or choose another --out",
             root.display()

@@ -151,7 +151,7 @@ fn prepare_out(out_path: &Path, plan: &Plan, resume: bool) -> anyhow::Result<Out
                 stored.shard
             )));
         }
-    } else if run_cmd::is_nonempty_dir(out_path) {
+    } else if crate::output::is_nonempty_dir(out_path) {
         return Err(bad(format!(
             "{} is not empty: continue a stopped sweep there with --resume, or choose another --out",
             out_path.display()

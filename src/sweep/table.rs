@@ -412,7 +412,7 @@ pub fn merge(dirs: &[PathBuf], out_path: &Path) -> anyhow::Result<()> {
             )));
         }
     }
-    if crate::run_cmd::is_nonempty_dir(out_path) {
+    if crate::output::is_nonempty_dir(out_path) {
         return Err(bad(format!(
             "--out {}: not empty; merge into a new folder",
             out_path.display()

@@ -5,9 +5,9 @@ use super::*;
 /// The blood cell: the stretch test against Mills et al. and the force of a cell on a chain.
 pub fn blood_cell(r: &Runner) -> anyhow::Result<Section> {
     let forces: &[&str] = match r.level {
-        Level::Full => &[],
-        Level::Quick => &["--forces", "0:200e-12:20e-12"],
-        Level::Smoke => &["--forces", "0,40e-12", "--spacing", "1.2e-6"],
+        Level::Full => &["--quiet"],
+        Level::Quick => &["--quiet", "--forces", "0:200e-12:20e-12"],
+        Level::Smoke => &["--quiet", "--forces", "0,40e-12", "--spacing", "1.2e-6"],
     };
     let mut claims = paper_model_claims(r, forces)?;
     claims.push(membrane_claim(r, forces)?);
@@ -85,8 +85,8 @@ fn cell_force_claim(r: &Runner) -> anyhow::Result<Claim> {
     // The spheroid drag only: with the paper's per-node drag (40 times more) the cell pressed
     // on the chain advances by ever smaller steps (docs/CELL.md), too slow for a report.
     let short: &[&str] = match r.level {
-        Level::Full | Level::Quick => &[],
-        Level::Smoke => &["--upstream-m", "5.5e-6", "--duration-s", "0.004"],
+        Level::Full | Level::Quick => &["--quiet"],
+        Level::Smoke => &["--quiet", "--upstream-m", "5.5e-6", "--duration-s", "0.004"],
     };
     let chain = summary_of_run(r, "cell-on-chain", "cell_on_chain", short)?;
     let (ratio, force) = (

@@ -8,22 +8,12 @@ pub fn equilibrium(r: &Runner) -> anyhow::Result<Section> {
         Level::Smoke => "0,0.5,1",
         _ => "0:1:0.125",
     };
-    let dir = r.root.join("equilibrium");
-    r.magbeads(
-        &[
-            "equilibrium".into(),
-            "--chi".into(),
-            "0.2,0.4,0.8".into(),
-            "--bias".into(),
-            bias.into(),
-            "--out".into(),
-            dir.display().to_string(),
-            "--format".into(),
-            "json".into(),
-        ],
-        false,
+    let summary = summary_of_run(
+        r,
+        "equilibrium",
+        "equilibrium",
+        &["--chi", "0.2,0.4,0.8", "--bias", bias],
     )?;
-    let summary = json(&dir.join("summary.json"))?;
     let holding = |chi: f64| {
         summary["holding_bias"]
             .as_array()?

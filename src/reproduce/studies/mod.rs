@@ -88,10 +88,19 @@ impl Runner {
     }
 }
 
-/// Runs `magbeads SUB ARGS… --out root/NAME --format json --quiet` and reads the
+/// Runs `magbeads SUB ARGS… --out root/NAME --format json` and reads the
 /// `summary.json` it writes there.
 fn summary_of_run(r: &Runner, sub: &str, name: &str, args: &[&str]) -> anyhow::Result<Value> {
     let dir = r.root.join(name);
+    // A resumed report keeps a study that finished (its summary is written last) and redoes
+    // one that stopped half-way: the folder is the report's own.
+    if dir.join("summary.json").exists() {
+        return json(&dir.join("summary.json"));
+    }
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)
+            .map_err(|e| anyhow::anyhow!("cannot clear {}: {e}", dir.display()))?;
+    }
     let mut all: Vec<String> = vec![sub.into()];
     all.extend(args.iter().map(|a| a.to_string()));
     all.extend([
@@ -99,7 +108,6 @@ fn summary_of_run(r: &Runner, sub: &str, name: &str, args: &[&str]) -> anyhow::R
         dir.display().to_string(),
         "--format".into(),
         "json".into(),
-        "--quiet".into(),
     ]);
     r.magbeads(&all, false)?;
     json(&dir.join("summary.json"))
