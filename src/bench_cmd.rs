@@ -386,7 +386,7 @@ impl Report<'_> {
             self.boundary()
         );
         for (k, v) in solver.parameters() {
-            println!("  {k:<24} {v:.6e}");
+            println!("  {k:<24} {}", crate::output::number(v));
         }
         println!(
             "threads                    {}",

@@ -4,7 +4,7 @@
 use crate::cell_model::{cell_spec, law_name};
 use crate::cli::{CellChainArgs, Format};
 use crate::input::{bad, load_scenario, parse_point};
-use crate::output::OutDir;
+use crate::output::{name_of, OutDir};
 use crate::plot::{draw_panels, Panel, Series};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::cell::model::{CellDrag, CellModel};
@@ -112,7 +112,8 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
     }
     match a.format {
         Format::Json => println!("{summary}"),
-        _ => print_result(a, &s, &setup, &r, &stats),
+        Format::Csv => print!("{}", force_csv(&stats.bins, stats.peak.len())),
+        Format::Table => print_result(a, &s, &setup, &r, &stats),
     }
     Ok(())
 }
@@ -274,7 +275,7 @@ impl<'a> Stats<'a> {
             .windows(2)
             .filter(|w| w[0].contacts > 0)
             .map(|w| w[1].time_s - w[0].time_s)
-            .sum::<f64>();
+            .fold(0.0, |t, d| t + d);
         let peak_max = peak.iter().cloned().fold(0.0, f64::max);
         // The net push along the flow on the whole chain (1 ms means): at most the cell's drag
         // in a quasi-static balance; the magnitudes per bead add the squeeze across it.
@@ -333,7 +334,7 @@ fn summary_of(
         "status": "complete",
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "seed": s.seed,
-        "chain": format!("{:?}", a.chain).to_lowercase(),
+        "chain": name_of(&a.chain),
         "drag": match setup.cell.drag { CellDrag::Spheroid => "spheroid", CellDrag::PerNode => "per-node" },
         "law": law_name(spec.law),
         "constants": {
@@ -344,7 +345,7 @@ fn summary_of(
             "bending_stiffness_J": setup.cell.bending_stiffness_j,
             "local_area_stiffness_N_per_m": setup.cell.local_area_stiffness_n_per_m,
             "spacing_m": setup.cell.spacing_m,
-            "mesh": format!("{:?}", setup.cell.mesh).to_lowercase(),
+            "mesh": name_of(&setup.cell.mesh),
             "node_stiffness_N_per_m": setup.cell.node_stiffness_n_per_m,
             "normal": setup.normal.to_array(),
         },
@@ -362,7 +363,7 @@ fn summary_of(
         "peak_force_over_drag": peak_max / r.bead_drag_n,
         "mean_force_over_drag": mean_max / r.bead_drag_n,
         "passed": r.passed,
-        "contact_time_s": contact_time,
+        "contact_time_s": crate::output::tidy(contact_time),
         "simulated_s": r.samples.last().map(|x| x.time_s),
         "largest_chain_shift_m": r.samples.iter().map(|x| x.chain_shift_m).fold(0.0, f64::max),
         "beads_off_chain": r.beads_off_chain,
@@ -483,10 +484,10 @@ fn print_result(
         st.cell_friction,
     );
     println!(
-        "chain of {beads} beads at y = {:.4} mm ({:?}); cell drag {:?}: {:.3e} N·s/m per node, {:.3e} N·s/m in all",
+        "chain of {beads} beads at y = {:.4} mm ({}); cell drag {}: {:.3e} N·s/m per node, {:.3e} N·s/m in all",
         r.chain_y_m * 1e3,
-        a.chain,
-        setup.cell.drag,
+        name_of(&a.chain),
+        name_of(&setup.cell.drag),
         r.node_friction_n_s_per_m,
         cell_friction
     );
@@ -502,9 +503,16 @@ fn print_result(
         peak_net_y,
         cell_friction * s.fluid.mean_velocity_m_per_s
     );
-    println!(
-        "in contact for {:.4} s; the cell {} the chain",
-        contact_time,
-        if r.passed { "passed" } else { "did not pass" }
-    );
+    let touched = r.samples.iter().any(|x| x.contacts > 0);
+    match (touched, r.samples.last()) {
+        (false, Some(last)) => println!(
+            "the cell did not reach the chain within the simulated {} s: release it closer (--upstream-m) or run longer (--duration-s)",
+            crate::output::tidy(last.time_s)
+        ),
+        _ => println!(
+            "in contact for {} s; the cell {} the chain",
+            crate::output::tidy(contact_time),
+            if r.passed { "passed" } else { "did not pass" }
+        ),
+    }
 }

@@ -341,7 +341,8 @@ pub struct CellChainArgs {
     /// Write force.csv, force.png, summary.json and the VTK series (cell.pvd) here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
-    /// Format of the results on standard output.
+    /// Format of the results on standard output: `table` the result in words, `csv` the
+    /// binned forces (the rows of force.csv), `json` the summary.
     #[arg(long, value_enum, default_value_t)]
     pub format: Format,
     /// No progress line.

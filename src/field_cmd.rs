@@ -108,12 +108,12 @@ pub fn run(a: &FieldArgs) -> anyhow::Result<()> {
         Format::Table => {
             for r in &rows {
                 out.push_str(&format!(
-                    "point (m)      {:>14.6e} {:>14.6e} {:>14.6e}\n",
-                    r[0], r[1], r[2]
+                    "{:<18}{:>14.6e} {:>14.6e} {:>14.6e}\n",
+                    "point (m)", r[0], r[1], r[2]
                 ));
                 out.push_str(&format!(
-                    "B (T)          {:>14.6e} {:>14.6e} {:>14.6e}\n",
-                    r[3], r[4], r[5]
+                    "{:<18}{:>14.6e} {:>14.6e} {:>14.6e}\n",
+                    "B (T)", r[3], r[4], r[5]
                 ));
                 for (k, name) in ["dBx/d(x,y,z)", "dBy/d(x,y,z)", "dBz/d(x,y,z)"]
                     .iter()
@@ -121,8 +121,11 @@ pub fn run(a: &FieldArgs) -> anyhow::Result<()> {
                 {
                     let g = &r[6 + 3 * k..9 + 3 * k];
                     out.push_str(&format!(
-                        "{name:<12} T/m {:>14.6e} {:>14.6e} {:>14.6e}\n",
-                        g[0], g[1], g[2]
+                        "{:<18}{:>14.6e} {:>14.6e} {:>14.6e}\n",
+                        format!("{name} T/m"),
+                        g[0],
+                        g[1],
+                        g[2]
                     ));
                 }
                 out.push('\n');

@@ -73,7 +73,7 @@ pub fn parse_range_or_list(s: &str, what: &str) -> anyhow::Result<Vec<f64>> {
     if n > 100_000 {
         return Err(bad(format!("{what}: `{s}` gives more than 100000 values")));
     }
-    Ok((0..=n).map(|k| start + k as f64 * step).collect())
+    Ok(magbeads_core::numbers::grid(start, step, n))
 }
 
 /// Parses `X,Y,Z` into three finite numbers.

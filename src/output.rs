@@ -98,3 +98,57 @@ fn temporary(target: &Path) -> PathBuf {
 pub fn csv_opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x:e}")).unwrap_or_default()
 }
+
+/// The scenario name of an enum value (its serde name, e.g. `spheroid`, `orthogonal-grid`).
+pub fn name_of<T: serde::Serialize>(value: &T) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        Ok(other) => other.to_string(),
+        Err(_) => "?".into(),
+    }
+}
+
+/// A number as a person writes it: an integral value as an integer, anything else in the
+/// shortest exponent form that reads back to the same value.
+pub fn number(x: f64) -> String {
+    if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+pub use magbeads_core::numbers::tidy;
+
+/// Counts by name as `name n, name n` (or `none`).
+pub fn counts<'a>(items: impl IntoIterator<Item = (&'a String, &'a u64)>) -> String {
+    let parts: Vec<String> = items.into_iter().map(|(k, v)| format!("{k} {v}")).collect();
+    if parts.is_empty() {
+        "none".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_and_names_read_as_a_person_writes_them() {
+        assert_eq!(number(40.0), "40");
+        assert_eq!(number(6.0), "6");
+        assert_eq!(number(0.15), "1.5e-1");
+        assert_eq!(number(1.5e20), "1.5e20");
+        assert_eq!(number(f64::NAN), "NaN");
+        assert_eq!(
+            name_of(&magbeads_core::cell::model::CellDrag::Spheroid),
+            "spheroid"
+        );
+        let mut m = std::collections::BTreeMap::new();
+        assert_eq!(counts(&m), "none");
+        m.insert("contact".to_string(), 3u64);
+        m.insert("approach".to_string(), 1u64);
+        assert_eq!(counts(&m), "approach 1, contact 3");
+    }
+}

@@ -5,7 +5,7 @@ use crate::cli::RunArgs;
 use crate::input::{
     bad, load_scenario, memory_limit_bytes, points_of, read_csv, refuse_close_pairs,
 };
-use crate::output::{is_nonempty_dir, OutDir};
+use crate::output::{counts, is_nonempty_dir, OutDir};
 use crate::plot::{bead_views, draw_scatter};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -504,8 +504,9 @@ impl<'a> RunWriter<'a> {
         self.bar.abandon();
         if !self.job.quiet {
             eprintln!(
-                "steps limited by: {:?}; rejected by: {:?}",
-                sim.state.step_limiters, sim.state.step_rejections
+                "steps limited by: {}; rejected by: {}",
+                counts(&sim.state.step_limiters),
+                counts(&sim.state.step_rejections)
             );
             eprintln!(
                 "stopped at t = {:.6e} s after {} steps",
@@ -708,8 +709,8 @@ fn write_final(
         "session_wall_time_s": wall[1],
         "steps": st.steps,
         "rejected_steps": st.rejected,
-        "dt_min_s": st.dt_range_s[0],
-        "dt_max_s": st.dt_range_s[1],
+        "smallest_step_s": st.dt_range_s[0],
+        "largest_step_s": st.dt_range_s[1],
         "induction_iterations": st.induction_iterations,
         "cg_iterations": st.cg_iterations,
         "step_limiters": st.step_limiters,

@@ -4,7 +4,7 @@
 use crate::cell_model::{cell_spec, law_name};
 use crate::cli::{Format, StretchArgs};
 use crate::input::{bad, load_scenario, parse_range_or_list};
-use crate::output::OutDir;
+use crate::output::{name_of, number, OutDir};
 use crate::plot::{draw_panels, Panel, Series};
 use magbeads_core::cell::mills::{interpolate, mills2004, MeasuredPoint};
 use magbeads_core::study::stretch::{shear_modulus, stretch, StretchPoint, StretchTest};
@@ -143,7 +143,7 @@ fn summary_of(r: &StretchResult, wall_s: f64) -> serde_json::Value {
             "bending_stiffness_J": model.cell.bending_stiffness_j,
             "local_area_stiffness_N_per_m": model.cell.local_area_stiffness_n_per_m,
             "spacing_m": model.cell.spacing_m,
-            "mesh": format!("{:?}", model.cell.mesh).to_lowercase(),
+            "mesh": name_of(&model.cell.mesh),
             "patch_radius_m": model.patch_radius_m,
             "tolerance_m_per_s": model.tolerance_m_per_s,
         },
@@ -181,8 +181,9 @@ fn print_table(r: &StretchResult) {
     let (model, law, points, calibration, mu) = (&r.model, r.law, &r.points, r.calibration, r.mu);
     let (res, used) = r.residual;
     println!(
-        "law {law}, ks {:?} N/m², k1 {:e} N/m",
-        model.cell.ks_n_per_m2, model.cell.k1_n_per_m
+        "law {law}, ks {} N/m², k1 {} N/m",
+        model.cell.ks_n_per_m2.map(number).join(", "),
+        number(model.cell.k1_n_per_m)
     );
     if let Some(c) = calibration {
         println!(

@@ -145,10 +145,10 @@ fn prepare_out(out_path: &Path, plan: &Plan, resume: bool) -> anyhow::Result<Out
             || stored.branch != plan.branch
         {
             return Err(bad(format!(
-                "{}: holds another sweep, shard or branching (sweep hash {}, shard {:?}); resume with the same file and options, or use a new --out",
+                "{}: holds another sweep, shard or branching (sweep hash {}, {}); resume with the same file and options, or use a new --out",
                 out_path.display(),
                 &stored.sweep_hash[..12],
-                stored.shard
+                stored.shard.map_or("no shard".into(), |[k, n]| format!("shard {k}/{n}"))
             )));
         }
     } else if crate::output::is_nonempty_dir(out_path) {

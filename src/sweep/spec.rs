@@ -120,7 +120,7 @@ fn range_values(r: &[f64]) -> Result<Vec<toml::Value>, String> {
         return Err(format!("range gives {n:.0} values, more than {MAX_POINTS}"));
     }
     Ok((0..n as usize)
-        .map(|k| toml::Value::Float(start + k as f64 * step))
+        .map(|k| toml::Value::Float(magbeads_core::numbers::tidy(start + k as f64 * step)))
         .collect())
 }
 

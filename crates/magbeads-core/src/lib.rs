@@ -16,6 +16,7 @@ pub mod field;
 pub mod fluid;
 pub mod moment;
 pub mod mutual;
+pub mod numbers;
 pub mod response;
 pub mod run;
 pub mod scenario;

@@ -88,12 +88,12 @@ pub struct RunSpec {
 }
 
 impl RunSpec {
-    /// Simulated time at the end of each phase, s.
+    /// Simulated time at the end of each phase, s (tidied sums: 0.1 + 0.2 ends at 0.3 s).
     pub fn phase_ends(&self) -> Vec<f64> {
         self.phases
             .iter()
             .scan(0.0, |t, p| {
-                *t += p.duration_s;
+                *t = crate::numbers::tidy(*t + p.duration_s);
                 Some(*t)
             })
             .collect()
@@ -106,8 +106,8 @@ impl RunSpec {
             .unwrap_or(self.output_interval_s)
     }
 
-    /// Times of the frames, s: each phase from its start in steps of its interval, and the end
-    /// of the run. A phase's start is always a frame, so the frames of a run cut after phase k
+    /// Times of the frames, s: each phase from its start in steps of its interval (each time
+    /// [`crate::numbers::tidy`]: 0.15 s, not 0.15000000000000002 s), and the end of the run. A phase's start is always a frame, so the frames of a run cut after phase k
     /// are the first frames of the whole run (what lets a sweep branch at a phase).
     pub fn frame_times(&self) -> Vec<f64> {
         let ends = self.phase_ends();
@@ -123,7 +123,7 @@ impl RunSpec {
                 if t >= end - eps {
                     break;
                 }
-                times.push(t);
+                times.push(crate::numbers::tidy(t));
                 k += 1;
             }
             start = *end;
