@@ -8,20 +8,21 @@ use crate::cli::{DesignArgs, Format};
 use crate::design_search::{find_bias, Miss};
 use crate::input::{bad, load_scenario_from, memory_limit_bytes, parse_range_or_list};
 use crate::sweep::{run_in, Outcome};
-use magbeads_core::response::settle_time;
+use crate::sweep::table::PhaseEnd;
 use magbeads_core::scenario::Scenario;
 use serde_json::json;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
-/// One evaluated bias: the mean gap over seeds and its spread.
+/// One evaluated bias: the mean gap over seeds and its spread, how the gap settled, whether
+/// the arrays are held.
 #[derive(Clone, Debug)]
 struct Evaluation {
     bias_t: f64,
     /// Gaps of the seeds that have one (two or more chains), m.
     gaps: Vec<f64>,
-    /// Settle times of the seeds, s.
-    settles: Vec<f64>,
+    /// How the last phase of each seed ended.
+    ends: Vec<PhaseEnd>,
     seeds: usize,
 }
 
@@ -34,9 +35,21 @@ impl Evaluation {
         let n = self.gaps.len() as f64;
         Some((self.gaps.iter().map(|g| (g - m).powi(2)).sum::<f64>() / n).sqrt())
     }
+    /// Mean settle time over the seeds, s: only when every seed's gap settled.
     fn settle(&self) -> Option<f64> {
-        (!self.settles.is_empty())
-            .then(|| self.settles.iter().sum::<f64>() / self.settles.len() as f64)
+        let t: Vec<f64> = self.ends.iter().filter_map(|e| e.settle_time_s).collect();
+        (!t.is_empty() && t.len() == self.ends.len()).then(|| t.iter().sum::<f64>() / t.len() as f64)
+    }
+    /// Why there is no settle time (the first seed's reason).
+    fn settle_note(&self) -> Option<String> {
+        self.ends.iter().find_map(|e| e.settle_note.clone())
+    }
+    /// Seeds whose array still drifts at the end.
+    fn drifting(&self) -> usize {
+        self.ends
+            .iter()
+            .filter(|e| e.array_held == Some(false))
+            .count()
     }
 }
 
@@ -72,7 +85,7 @@ impl Design {
 
     /// Runs (or reads) every seed at `bias` (T along z in the last phase).
     fn evaluate(&self, bias: f64, shared: &[PathBuf]) -> anyhow::Result<Evaluation> {
-        let results: Vec<(Option<f64>, Option<f64>)> = per_seed(self.seeds, |k| {
+        let results: Vec<(Option<f64>, PhaseEnd)> = per_seed(self.seeds, |k| {
             let mut s = self.seeded(k);
             let last = s.run.phases.len() - 1;
             s.run.phases[last].bias_t[2] = bias;
@@ -89,17 +102,12 @@ impl Design {
             let summary: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
             let gap = summary["final"]["mean_gap_m"].as_f64();
-            let ends = s.run.phase_ends();
-            let curve = crate::sweep::table::gap_curve(&dir);
-            Ok((
-                gap,
-                settle_time(&curve, ends[last - 1], crate::sweep::table::SETTLE_FRACTION),
-            ))
+            Ok((gap, PhaseEnd::of(&s, &dir)))
         })?;
         let e = Evaluation {
             bias_t: bias,
             gaps: results.iter().filter_map(|r| r.0).collect(),
-            settles: results.iter().filter_map(|r| r.1).collect(),
+            ends: results.into_iter().map(|r| r.1).collect(),
             seeds: self.seeds,
         };
         if !self.quiet {
@@ -284,6 +292,8 @@ fn answer_json(
         "gap_m": answer.and_then(Evaluation::gap),
         "gap_spread_m": answer.and_then(Evaluation::spread),
         "settle_time_s": answer.and_then(Evaluation::settle),
+        "settle_note": answer.and_then(Evaluation::settle_note),
+        "seeds_still_drifting": answer.map(Evaluation::drifting),
         "runs": runs,
         "reachable": reachable,
         "advice": if reachable { serde_json::Value::Null } else { json!(advice) },
@@ -295,6 +305,8 @@ fn answer_json(
             "seeds_with_gap": e.gaps.len(),
             "seeds": e.seeds,
             "settle_time_s": e.settle(),
+            "settle_note": e.settle_note(),
+            "seeds_still_drifting": e.drifting(),
         })).collect::<Vec<_>>(),
     })
 }
@@ -325,30 +337,44 @@ fn print_table(
     dir: &Path,
 ) {
     println!(
-        "{:>10} {:>12} {:>12} {:>9} {:>12}",
+        "{:>10} {:>12} {:>12} {:>9} {:>12}  array",
         "bias_T", "gap_um", "spread_um", "seeds", "settle_s"
     );
     let o = |v: Option<f64>, k: f64, p: usize| v.map_or("-".into(), |x| format!("{:.*}", p, x * k));
     for e in evals {
         println!(
-            "{:>10.4} {:>12} {:>12} {:>9} {:>12}",
+            "{:>10.4} {:>12} {:>12} {:>9} {:>12}  {}",
             e.bias_t,
             o(e.gap(), 1e6, 2),
             o(e.spread(), 1e6, 2),
             format!("{}/{}", e.gaps.len(), e.seeds),
-            o(e.settle(), 1.0, 3)
+            o(e.settle(), 1.0, 3),
+            array_words(e)
         );
+    }
+    let notes: Vec<String> = evals.iter().filter_map(Evaluation::settle_note).collect();
+    if let Some(n) = notes.first() {
+        println!("settle_s \"-\": {n}");
     }
     match (reachable, answer) {
         (true, Some(e)) => println!(
-            "target gap {:.2} µm: bias {:.4} T gives {} ± {} µm (settle time {} s); {runs} runs in {}",
+            "target gap {:.2} µm: bias {:.4} T gives {} ± {} µm (settle time {} s; array {}); {runs} runs in {}",
             target * 1e6,
             e.bias_t,
             o(e.gap(), 1e6, 2),
             o(e.spread(), 1e6, 2),
             o(e.settle(), 1.0, 3),
+            array_words(e),
             dir.display()
         ),
         _ => println!("target gap {:.2} µm not reachable: {advice}", target * 1e6),
+    }
+}
+
+/// "held", or how many seeds' arrays still drift at the end of the phase.
+fn array_words(e: &Evaluation) -> String {
+    match e.drifting() {
+        0 => "held".into(),
+        n => format!("still drifting ({n}/{} seeds)", e.seeds),
     }
 }

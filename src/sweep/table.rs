@@ -6,7 +6,9 @@ use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series};
 use crate::sweep::spec::{value_text, Sweep, Unit};
 use magbeads_core::analysis::Observables;
-use magbeads_core::response::settle_time;
+use magbeads_core::numbers::tidy;
+use magbeads_core::scenario::Scenario;
+use magbeads_core::response::{array_held, settle_time};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -145,22 +147,79 @@ pub struct Row {
     pub last_csv: String,
     /// Mean gap at the start of the last phase (the bias step), m.
     pub gap_before_step_m: Option<f64>,
-    /// Time from the start of the last phase until the mean gap stays within 10 % of its
-    /// change around its final value, s (resolution: the phase's frame interval).
-    pub settle_time_s: Option<f64>,
+    /// How the last phase ended: the gap's settle time after the bias step and whether the
+    /// array is held.
+    #[serde(flatten)]
+    pub end: PhaseEnd,
     /// The run's folder.
     pub folder: String,
 }
 
+/// Band of "held": the mean bead speed over the last tenth of the last phase below this
+/// fraction of the mean flow speed.
+pub const HELD_FRACTION: f64 = 0.01;
+
+/// How a run's last phase ended.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PhaseEnd {
+    /// Time from the start of the last phase (the bias step) until the mean gap stays within
+    /// 10 % of its change around its final value, s; `None` with `settle_note` saying why.
+    pub settle_time_s: Option<f64>,
+    /// Spacing of the frames where the gap settles (the settle time's resolution), s.
+    pub settle_resolution_s: Option<f64>,
+    /// Why there is no settle time ("no bias step", "not settled within the phase", …).
+    pub settle_note: Option<String>,
+    /// Whether the array is held at the end: the mean bead speed of every frame in the last
+    /// tenth of the last phase below 1 % of the mean flow speed ([`HELD_FRACTION`]).
+    pub array_held: Option<bool>,
+    /// The largest mean bead speed of the frames in that last tenth, m/s.
+    pub array_speed_m_per_s: Option<f64>,
+}
+
+impl PhaseEnd {
+    /// The end of the last phase of the run of `s` in `dir` (from its `observables.csv`).
+    pub fn of(s: &Scenario, dir: &Path) -> PhaseEnd {
+        let ends = s.run.phase_ends();
+        let last = ends.len() - 1;
+        let start = if last > 0 { ends[last - 1] } else { 0.0 };
+        let speeds = column_curve(dir, "mean_speed_m_per_s");
+        let held = array_held(
+            &speeds,
+            (start, ends[last]),
+            s.fluid.mean_velocity_m_per_s,
+            HELD_FRACTION,
+        );
+        let phases = &s.run.phases;
+        let bias_step = last > 0 && phases[last].bias_t != phases[last - 1].bias_t;
+        let settle = if bias_step {
+            settle_time(&gap_curve(dir), start, SETTLE_FRACTION).map_err(|e| e.to_string())
+        } else {
+            Err("no bias step".to_string())
+        };
+        PhaseEnd {
+            settle_time_s: settle.as_ref().ok().map(|x| tidy(x.time_s)),
+            settle_resolution_s: settle.as_ref().ok().map(|x| tidy(x.resolution_s)),
+            settle_note: settle.err(),
+            array_held: held.map(|h| h.0),
+            array_speed_m_per_s: held.map(|h| h.1),
+        }
+    }
+}
+
 /// (time, mean gap) of each frame in a run's `observables.csv` with a defined gap.
 pub fn gap_curve(dir: &Path) -> Vec<(f64, f64)> {
+    column_curve(dir, "mean_gap_m")
+}
+
+/// (time, value) of column `name` of each frame in a run's `observables.csv` where defined.
+pub fn column_curve(dir: &Path, name: &str) -> Vec<(f64, f64)> {
     let Ok(text) = std::fs::read_to_string(dir.join("observables.csv")) else {
         return Vec::new();
     };
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name);
-    let (Some(t), Some(g)) = (col("time_s"), col("mean_gap_m")) else {
+    let (Some(t), Some(g)) = (col("time_s"), col(name)) else {
         return Vec::new();
     };
     lines
@@ -197,7 +256,7 @@ pub fn row_of(point: &PointPlan, dir: &Path) -> Row {
         last: None,
         last_csv: String::new(),
         gap_before_step_m: None,
-        settle_time_s: None,
+        end: PhaseEnd::default(),
         folder: dir.display().to_string(),
     };
     let Some(summary) = summary_of(dir) else {
@@ -209,16 +268,18 @@ pub fn row_of(point: &PointPlan, dir: &Path) -> Row {
     let scenario = summary["scenario_toml"]
         .as_str()
         .and_then(|t| magbeads_core::scenario::load(t, "summary.json", &[]).ok());
-    if let Some(s) = scenario.filter(|s| s.run.phases.len() >= 2) {
+    let Some(s) = scenario else {
+        return row;
+    };
+    if s.run.phases.len() >= 2 {
         let ends = s.run.phase_ends();
         let t_step = ends[ends.len() - 2];
-        let curve = gap_curve(dir);
-        row.gap_before_step_m = curve
+        row.gap_before_step_m = gap_curve(dir)
             .iter()
             .find(|(t, _)| (t - t_step).abs() <= 1e-9 * t_step)
             .map(|p| p.1);
-        row.settle_time_s = settle_time(&curve, t_step, SETTLE_FRACTION);
     }
+    row.end = PhaseEnd::of(&s, dir);
     row
 }
 
@@ -235,7 +296,7 @@ pub fn csv(plan: &Plan, rows: &[Row]) -> String {
     }
     out.push_str(",seed,status,");
     out.push_str(Observables::HEADER);
-    out.push_str(",gap_before_step_m,settle_time_s\n");
+    out.push_str(",gap_before_step_m,settle_time_s,settle_resolution_s,settle_note,array_held,array_speed_m_per_s\n");
     let empty_obs = ",".repeat(Observables::HEADER.matches(',').count());
     for r in rows {
         out.push_str(&r.point.run);
@@ -248,12 +309,17 @@ pub fn csv(plan: &Plan, rows: &[Row]) -> String {
         } else {
             &r.last_csv
         };
+        let e = &r.end;
         out.push_str(&format!(
-            ",{},{},{obs},{},{}\n",
+            ",{},{},{obs},{},{},{},{},{},{}\n",
             r.point.seed,
             r.status,
             opt(r.gap_before_step_m),
-            opt(r.settle_time_s)
+            opt(e.settle_time_s),
+            opt(e.settle_resolution_s),
+            e.settle_note.as_deref().unwrap_or(""),
+            e.array_held.map_or(String::new(), |h| h.to_string()),
+            opt(e.array_speed_m_per_s)
         ));
     }
     out
@@ -291,7 +357,7 @@ pub fn write_results(out: &OutDir, plan: &Plan, rows: &[Row]) -> anyhow::Result<
                     .map(|y| y * 1e3)
             }),
             axis_panel(plan, rows, k, &xs, &label, "settle time (s)", |r| {
-                r.settle_time_s
+                r.end.settle_time_s
             }),
         ];
         out.write_png(&name, |p| draw_panels(p, &panels, 1500, 450))?;

@@ -27,7 +27,7 @@ mod tests {
         assert_eq!(tidy(3.0 * 0.05), 0.15);
         assert_eq!(tidy(-0.0).to_bits(), 0.0f64.to_bits());
         assert_eq!(tidy(1.0 / 3.0), 0.333333333333);
-        assert_eq!(tidy(1.234567890123e-11), 1.234567890123e-11);
+        assert_eq!(tidy(1.23456789012e-11), 1.23456789012e-11);
         assert!(tidy(f64::NAN).is_nan());
         assert_eq!(grid(0.0, 0.1, 10)[3], 0.3);
         assert_eq!(grid(0.0, 20e-12, 10)[7], 1.4e-10);

@@ -18,9 +18,12 @@ impl GapSweep {
 
     /// The final mean gaps of `(c, b)`, m.
     fn gaps(&self, c: usize, b: usize) -> Vec<f64> {
-        self.at(c, b)
-            .filter_map(|r| r.last["mean_gap_m"].as_f64())
-            .collect()
+        self.finals(c, b, "mean_gap_m")
+    }
+
+    /// The final values of observable `key` of `(c, b)`.
+    fn finals(&self, c: usize, b: usize, key: &str) -> Vec<f64> {
+        self.at(c, b).filter_map(|r| r.last[key].as_f64()).collect()
     }
 
     /// Mean washed-out fraction of `(c, b)` (1 without rows).
@@ -33,6 +36,14 @@ impl GapSweep {
             })
             .collect();
         mean_sd(&f).map_or(1.0, |m| m.0)
+    }
+
+    /// Whether every run of `(c, b)` ends with its array held, and the fastest array's mean
+    /// bead speed over the last tenth of the phase, m/s.
+    fn held(&self, c: usize, b: usize) -> (bool, f64) {
+        let held = self.at(c, b).all(|r| r.held == Some(true));
+        let speed = self.at(c, b).filter_map(|r| r.speed).fold(0.0, f64::max);
+        (held, speed)
     }
 
     /// Index of susceptibility `x` on the sweep's axis.
@@ -58,7 +69,7 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
     };
     let panels = response_panels(&g);
     out.write_png("gap_response.png", |p| draw_panels(p, &panels, 1500, 450))?;
-    let mut claims = vec![gap_growth_claim(&g)];
+    let mut claims = gap_growth_claims(&g);
     claims.extend(chi02_claim(&g));
     claims.extend(chi08_claim(&g));
     claims.push(settle_claim(&g));
@@ -85,8 +96,8 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
 /// Final gap, washout, array position and settle time of each (χ, bias).
 fn result_table(g: &GapSweep) -> Table {
     let mut table = Table {
-        caption: "Final mean gap (mean ± sd over seeds), washed-out fraction, chain array position and settle time of the gap after the bias step".into(),
-        header: vec!["χ".into(), "bias (T)".into(), "gap".into(), "washed out".into(), "array y (mm)".into(), "settle time (s)".into()],
+        caption: "Final mean gap (mean ± sd over seeds), washed-out fraction, chain array position, whether the array is held at the end (the mean bead speed of every frame in the phase's last tenth below 1 % of the mean flow) or still drifting (the fastest seed's speed), and the settle time of the gap after the bias step (— where it did not settle within the phase)".into(),
+        header: vec!["χ".into(), "bias (T)".into(), "gap".into(), "washed out".into(), "array y (mm)".into(), "array at the end".into(), "settle time (s)".into()],
         rows: Vec::new(),
     };
     for (c, chi) in g.chis.iter().enumerate() {
@@ -102,6 +113,10 @@ fn result_table(g: &GapSweep) -> Table {
                 um(mean_sd(&g.gaps(c, b))),
                 format!("{:.0} %", 100.0 * g.washed(c, b)),
                 mean_sd(&ys).map_or("—".into(), |m| format!("{:.3}", m.0 * 1e3)),
+                match g.held(c, b) {
+                    (true, _) => "held".to_string(),
+                    (false, v) => format!("drifting ({:.0} µm/s)", v * 1e6),
+                },
                 mean_sd(&st).map_or("—".into(), |m| format!("{:.2}", m.0)),
             ]);
         }
@@ -143,44 +158,68 @@ fn response_panels(g: &GapSweep) -> Vec<Panel> {
         .collect()
 }
 
-/// χ = 0.4: linear growth of the gap from 0 T to 1 T.
-fn gap_growth_claim(g: &GapSweep) -> Claim {
-    match (g.chi_index(0.4), g.bias_index(0.0), g.bias_index(1.0)) {
-        (Some(c), Some(b0), Some(b1)) => {
-            let (g0, g1) = (mean_sd(&g.gaps(c, b0)), mean_sd(&g.gaps(c, b1)));
-            let pts: Vec<(f64, f64)> = (0..g.biases.len())
-                .filter_map(|b| Some((g.biases[b], mean_sd(&g.gaps(c, b))?.0)))
-                .collect();
-            let r2 = linear_r2(&pts);
-            Claim {
-                claim: "χ = 0.4: the gap grows linearly with the bias, from 18 µm at 0 T to 24 µm at 1 T".into(),
-                paper: "18 → 24 µm, linear".into(),
-                magbeads: format!("{} → {}, R² of a line {}", um(g0), um(g1), r2.map_or("—".into(), |r| format!("{r:.2}"))),
-                verdict: claims::gap_growth(g0.map(|g| g.0), g1.map(|g| g.0), r2),
-                why: "Tolerance: both ends are within ±3 µm and R² ≥ 0.9. The gap depends on the array's position (the bias also moves y0 upstream, into a stronger gradient) and on the bead count per chain; the paper does not say how long it let phase 2 run.".into(),
-            }
-        }
-        _ => not_checked(
+/// χ = 0.4: linear growth of the gap from 0 T to 1 T, read as the surface gap and as the
+/// centre spacing (the paper does not define its gap), each against the same tolerance.
+fn gap_growth_claims(g: &GapSweep) -> Vec<Claim> {
+    let (Some(c), Some(b0), Some(b1)) = (g.chi_index(0.4), g.bias_index(0.0), g.bias_index(1.0))
+    else {
+        return vec![not_checked(
             "χ = 0.4: gap 18 → 24 µm",
             "18 → 24 µm",
             "the sweep has no χ = 0.4 with biases 0 and 1 T",
-        ),
-    }
+        )];
+    };
+    [
+        ("mean_gap_m", "the surface gap between neighbouring chains"),
+        ("mean_spacing_m", "the centre-to-centre spacing of neighbouring chains"),
+    ]
+    .iter()
+    .map(|(key, reading)| {
+        let at = |b: usize| mean_sd(&g.finals(c, b, key));
+        let (g0, g1) = (at(b0), at(b1));
+        let pts: Vec<(f64, f64)> = (0..g.biases.len())
+            .filter_map(|b| Some((g.biases[b], at(b)?.0)))
+            .collect();
+        let r2 = linear_r2(&pts);
+        Claim {
+            claim: format!("χ = 0.4: the gap grows linearly with the bias, from 18 µm at 0 T to 24 µm at 1 T — the gap read as {reading}"),
+            paper: "18 → 24 µm, linear".into(),
+            magbeads: format!("{} → {}, R² of a line {}", um(g0), um(g1), r2.map_or("—".into(), |r| format!("{r:.2}"))),
+            verdict: claims::gap_growth(g0.map(|g| g.0), g1.map(|g| g.0), r2),
+            why: "Tolerance: both ends are within ±3 µm and R² ≥ 0.9, the same for both readings of the paper's undefined gap. The gap depends on the array's position (the bias also moves y0 upstream, into a stronger gradient) and on the bead count per chain; the paper does not say how long it let phase 2 run.".into(),
+        }
+    })
+    .collect()
 }
 
-/// χ = 0.2: the bias from which most beads stay.
+/// χ = 0.2: the bias from which most beads stay, held: "not yet washed out" is not "held",
+/// so a bias whose arrays still drift leaves the claim unjudged.
 fn chi02_claim(g: &GapSweep) -> Option<Claim> {
     let c = g.chi_index(0.2)?;
-    let held = g
+    let staying = g
         .biases
         .iter()
         .enumerate()
-        .find(|(b, _)| g.washed(c, *b) < 0.5)
-        .map(|(_, v)| *v);
+        .find(|(b, _)| g.washed(c, *b) < 0.5);
+    let claim = "χ = 0.2: gaps only above 0.5 T; below, the beads are washed out";
+    let paper = "chains from > 0.5 T";
+    if let Some((b, bias)) = staying {
+        let (held, speed) = g.held(c, b);
+        if !held {
+            return Some(Claim {
+                claim: claim.into(),
+                paper: paper.into(),
+                magbeads: format!("most beads are still in the channel from {bias} T, but the array there still drifts at {:.1} µm/s at the end of the phase", speed * 1e6),
+                verdict: Verdict::NotChecked,
+                why: format!("Held means a near-stationary array: the mean bead speed over the phase's last tenth below {:.0} % of the mean flow. An array that still drifts is not yet washed out, not held; a longer phase 2 would tell.", 100.0 * crate::sweep::table::HELD_FRACTION),
+            });
+        }
+    }
+    let held = staying.map(|(_, v)| *v);
     Some(Claim {
-        claim: "χ = 0.2: gaps only above 0.5 T; below, the beads are washed out".into(),
-        paper: "chains from > 0.5 T".into(),
-        magbeads: held.map_or("washed out at every bias".into(), |b| format!("most beads stay from {b} T")),
+        claim: claim.into(),
+        paper: paper.into(),
+        magbeads: held.map_or("washed out at every bias".into(), |b| format!("most beads stay from {b} T (held)")),
         verdict: claims::chains_from_bias_chi02(held),
         why: "Tolerance: within one bias step (0.125 T). With the printed moment law a single χ = 0.2 bead is held from about 0.21 T (equilibrium section); in the many-bead run the chains' mutual induction holds them at lower bias still (physics.md §8.10).".into(),
     })
@@ -208,7 +247,7 @@ fn chi08_claim(g: &GapSweep) -> Option<Claim> {
 
 /// The median settle time of the gap after a bias step.
 fn settle_claim(g: &GapSweep) -> Claim {
-    let settles: Vec<f64> = g
+    let stepped: Vec<&SweepRow> = g
         .rows
         .iter()
         .filter(|r| {
@@ -216,14 +255,15 @@ fn settle_claim(g: &GapSweep) -> Claim {
                 .get(1)
                 .is_some_and(|&b| g.biases.get(b).is_some_and(|v| *v > 0.0))
         })
-        .filter_map(|r| r.settle)
         .collect();
+    let settles: Vec<f64> = stepped.iter().filter_map(|r| r.settle).collect();
+    let unsettled = stepped.len() - settles.len();
     let median = median(&settles);
     Claim {
         claim: "The gaps change in around 0.13 s after the bias step".into(),
         paper: "0.13 s".into(),
-        magbeads: format!("median settle time {} over {} runs with a bias step", secs(median), settles.len()),
+        magbeads: format!("median settle time {} over the {} of {} runs with a bias step whose gap settled within the phase", secs(median), settles.len(), stepped.len()),
         verdict: claims::gap_settle_time(median),
-        why: "Tolerance: within a factor 2. Settle time: from the step until the gap stays within 10 % of its change around its final value. The gap jumps with the moments within a few frames and then creeps while the array drifts to its new y0, so the settle time measures the drift as well.".into(),
+        why: format!("Tolerance: within a factor 2. Settle time: from the step until the gap stays within 10 % of its change around its final value for at least two frames; {unsettled} run(s) did not settle within the phase (no settle time, not the phase's length). The gap jumps with the moments within a few frames and then creeps while the array drifts to its new y0, so the settle time measures the drift as well."),
     }
 }

@@ -210,6 +210,10 @@ struct SweepRow {
     repeat: usize,
     last: Value,
     settle: Option<f64>,
+    /// Whether the array is held at the end (`None`: unknown), and its largest mean bead
+    /// speed over the last tenth of the phase, m/s.
+    held: Option<bool>,
+    speed: Option<f64>,
     folder: PathBuf,
 }
 
@@ -229,6 +233,8 @@ fn sweep_rows(dir: &Path) -> anyhow::Result<(Value, Vec<SweepRow>)> {
             repeat: r["repeat"].as_u64().unwrap_or(0) as usize,
             last: r["final"].clone(),
             settle: r["settle_time_s"].as_f64(),
+            held: r["array_held"].as_bool(),
+            speed: r["array_speed_m_per_s"].as_f64(),
             folder: PathBuf::from(r["folder"].as_str().unwrap_or("")),
         })
         .collect();

@@ -49,9 +49,9 @@ impl Timeline {
             .copied()
             .filter(|(t, _)| t_peak.is_some_and(|tp| *t >= tp) && *t <= t_step * (1.0 + 1e-12))
             .collect();
-        let t_drift = t_peak.and_then(|tp| settle_time(&drift, tp, 0.05).map(|d| d + tp));
+        let t_drift = t_peak.and_then(|tp| settle_time(&drift, tp, 0.05).ok().map(|d| d.time_s + tp));
         let gap = series(&dir, "mean_gap_m");
-        let t_gap = settle_time(&gap, t_step, 0.1);
+        let t_gap = settle_time(&gap, t_step, 0.1).ok().map(|d| d.time_s);
         Ok(Timeline {
             times: chains.iter().map(|c| c.0).collect(),
             dir,
@@ -88,7 +88,7 @@ pub fn timeline(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Section
     out.write_png("timeline_curves.png", |p| {
         draw_panels(p, &panels, 1500, 450)
     })?;
-    figures.push(figure("timeline_curves.png", "Mean chain position y (mm), mean bead speed (µm/s) and mean gap (µm) against time (s); the bias step is at the start of the last phase."));
+    figures.push(figure("timeline_curves.png", "Mean chain position y (mm), mean bead speed (log10 of µm/s) and mean gap (µm) against time (s); the bias step is at the start of the last phase. The speed is on a log scale: the spikes at t = 0 and at the bias step (10⁴–10⁵ µm/s) are the first steps' collisions of beads pulled together, which a linear axis would let hide the slow drift of the array (tens of µm/s)."));
     Ok(Section {
         title: "Timeline: chaining, drift, bias step".into(),
         text: "One run of the canonical chip (χ = 0.4, density 0.03, studies/timeline.toml): random beads, 20 s without bias (frames every 50 µs at first), then 1 s at 0.5 T.".into(),
@@ -156,12 +156,16 @@ fn curves(tl: &Timeline) -> [Panel; 3] {
             )],
         },
         Panel {
-            title: "mean bead speed".into(),
+            title: "mean bead speed (log scale)".into(),
             x_label: "time (s)".into(),
-            y_label: "speed (µm/s)".into(),
+            y_label: "log10 speed (µm/s)".into(),
             series: vec![line(
                 "mean speed",
-                speed.iter().map(|p| (p.0, p.1 * 1e6)).collect(),
+                speed
+                    .iter()
+                    .filter(|p| p.1 > 0.0)
+                    .map(|p| (p.0, (p.1 * 1e6).log10()))
+                    .collect(),
             )],
         },
         Panel {
