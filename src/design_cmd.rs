@@ -7,12 +7,15 @@
 use crate::cli::{DesignArgs, Format};
 use crate::design_search::{find_bias, Miss};
 use crate::input::{bad, load_scenario_from, memory_limit_bytes, parse_range_or_list};
-use crate::sweep::{run_in, Outcome};
+use crate::progress::Reporter;
 use crate::sweep::table::PhaseEnd;
+use crate::sweep::{run_in, Outcome};
 use magbeads_core::scenario::Scenario;
 use serde_json::json;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
 /// One evaluated bias: the mean gap over seeds and its spread, how the gap settled, whether
 /// the arrays are held.
@@ -38,7 +41,8 @@ impl Evaluation {
     /// Mean settle time over the seeds, s: only when every seed's gap settled.
     fn settle(&self) -> Option<f64> {
         let t: Vec<f64> = self.ends.iter().filter_map(|e| e.settle_time_s).collect();
-        (!t.is_empty() && t.len() == self.ends.len()).then(|| t.iter().sum::<f64>() / t.len() as f64)
+        (!t.is_empty() && t.len() == self.ends.len())
+            .then(|| t.iter().sum::<f64>() / t.len() as f64)
     }
     /// Why there is no settle time (the first seed's reason).
     fn settle_note(&self) -> Option<String> {
@@ -74,13 +78,29 @@ impl Design {
         let mut cut = self.seeded(k);
         cut.run.phases.pop();
         let dir = self.dir.join("shared").join(format!("seed{k}"));
-        match run_in(&cut, &dir, None, true, self.threads)? {
+        let report = self.reporter(format!("shared first phases, seed {k}"));
+        match run_in(&cut, &dir, None, true, self.threads, report)? {
             Outcome::Done => Ok(dir),
             Outcome::Failed(why) => Err(anyhow::anyhow!(
                 "the first phases of seed {k} failed: {why}"
             )),
             Outcome::Stopped => Err(anyhow::anyhow!("stopped")),
         }
+    }
+
+    /// A line `design: LABEL: t = … s of … s` every 10 s of a run (none when quiet).
+    fn reporter(&self, label: String) -> Option<Reporter> {
+        if self.quiet {
+            return None;
+        }
+        let last = Mutex::new(Instant::now());
+        Some(Arc::new(move |line: &str| {
+            let mut last = last.lock().unwrap_or_else(|p| p.into_inner());
+            if last.elapsed().as_secs_f64() >= 10.0 {
+                *last = Instant::now();
+                eprintln!("design: {label}: {line}");
+            }
+        }))
     }
 
     /// Runs (or reads) every seed at `bias` (T along z in the last phase).
@@ -90,7 +110,8 @@ impl Design {
             let last = s.run.phases.len() - 1;
             s.run.phases[last].bias_t[2] = bias;
             let dir = self.dir.join("runs").join(format!("bias{bias:.6}_seed{k}"));
-            match run_in(&s, &dir, Some(&shared[k]), false, self.threads)? {
+            let report = self.reporter(format!("bias {bias:.4} T, seed {k}"));
+            match run_in(&s, &dir, Some(&shared[k]), false, self.threads, report)? {
                 Outcome::Done => {}
                 Outcome::Failed(why) => {
                     return Err(anyhow::anyhow!(

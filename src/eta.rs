@@ -1,7 +1,9 @@
 //! Time left of a run, from the simulated time per wall second of the recent past: the step of
 //! a run grows by orders of magnitude (µs steps while the chains form, ms ones while the array
 //! drifts), so the average since the start says nothing about the rest. No estimate until the
-//! window spans a few wall seconds.
+//! window spans a few wall seconds, nor while the rate still grows (the newer half of the
+//! window more than twice as fast as the older: any estimate then is too long by the growth
+//! still to come).
 
 use std::collections::VecDeque;
 
@@ -9,6 +11,8 @@ use std::collections::VecDeque;
 const WINDOW_S: f64 = 30.0;
 /// Wall seconds of samples needed before an estimate is shown.
 const MIN_SPAN_S: f64 = 3.0;
+/// Largest ratio of the newer half's rate to the older half's at which an estimate is shown.
+const MAX_GROWTH: f64 = 2.0;
 
 /// Samples (wall s, simulated s) of the recent past.
 #[derive(Clone, Debug, Default)]
@@ -32,7 +36,25 @@ impl Eta {
         }
         let &(w0, t0) = self.samples.front()?;
         let (span, advanced) = (wall_s - w0, sim_s - t0);
-        (span >= MIN_SPAN_S && advanced > 0.0).then(|| (total_s - sim_s).max(0.0) * span / advanced)
+        if span < MIN_SPAN_S || advanced <= 0.0 || self.accelerating() {
+            return None;
+        }
+        Some((total_s - sim_s).max(0.0) * span / advanced)
+    }
+
+    /// Whether the simulated time per wall second of the newer half of the window is more
+    /// than [`MAX_GROWTH`] times that of the older half.
+    fn accelerating(&self) -> bool {
+        let (Some(&(w0, t0)), Some(&(w1, t1))) = (self.samples.front(), self.samples.back()) else {
+            return false;
+        };
+        let mid = 0.5 * (w0 + w1);
+        let Some(&(wm, tm)) = self.samples.iter().find(|(w, _)| *w >= mid) else {
+            return false;
+        };
+        let older = (tm - t0) / (wm - w0).max(1e-9);
+        let newer = (t1 - tm) / (w1 - wm).max(1e-9);
+        newer > MAX_GROWTH * older
     }
 }
 
@@ -61,8 +83,31 @@ mod tests {
             "one wall second is too little"
         );
         assert_eq!(eta.update(4.0, 0.0, 3.5), None, "nothing moved");
-        let left = eta.update(5.0, 1e-3, 3.5).unwrap();
-        assert!((left - 3.499 * 5.0 / 1e-3).abs() < 1e-6, "{left}");
+        assert_eq!(
+            eta.update(5.0, 1e-3, 3.5),
+            None,
+            "the rate jumped from nothing: it still grows"
+        );
+    }
+
+    #[test]
+    fn no_estimate_while_the_rate_still_grows() {
+        // The step doubling every wall second (chains forming): a rate-based estimate would be
+        // too long by far, so none is shown; once the rate is steady, one is.
+        let mut eta = Eta::default();
+        let mut sim = 0.0;
+        for k in 0..=20 {
+            sim += 1e-6 * 2f64.powi(k);
+            assert_eq!(eta.update(k as f64, sim, 200.0), None, "at {k} s");
+        }
+        let rate = 1e-6 * 2f64.powi(20);
+        let mut last = None;
+        for k in 21..=60 {
+            sim += rate;
+            last = eta.update(k as f64, sim, 200.0);
+        }
+        let left = last.unwrap();
+        assert!((left - (200.0 - sim) / rate).abs() < 1e-6 * left, "{left}");
     }
 
     #[test]

@@ -14,6 +14,7 @@ mod field_cmd;
 mod input;
 mod output;
 mod plot;
+mod progress;
 mod reproduce;
 mod run_cmd;
 mod scenario_cmd;

@@ -7,8 +7,8 @@ use crate::input::{
 };
 use crate::output::{counts, is_nonempty_dir, OutDir};
 use crate::plot::{bead_views, draw_scatter};
+use crate::progress::{Progress, Reporter};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::analysis::{chains_of, ChainStats, Observables};
 use magbeads_core::dynamics::neighbors::deepest_overlap;
 use magbeads_core::dynamics::{DynamicsError, Simulation, State};
@@ -265,6 +265,8 @@ pub struct RunJob {
     /// Also write [`BRANCH_POINT`]: the state at the end before its last frame, from which a
     /// run with more phases continues (its own frame there has the next phase's bias).
     pub save_branch_point: bool,
+    /// Where the run reports its progress every few seconds (a sweep's or design's display).
+    pub report: Option<Reporter>,
 }
 
 /// Checkpoint of a run at its end, before the last frame: where longer runs branch off.
@@ -364,6 +366,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<()> {
         quiet: a.quiet,
         stop_after_steps: a.stop_after_steps,
         save_branch_point: false,
+        report: None,
     };
     match execute(job)? {
         RunEnd::Complete => Ok(()),
@@ -399,6 +402,7 @@ pub fn execute(mut job: RunJob) -> anyhow::Result<RunEnd> {
         .map_err(|e| bad(format!("--out: cannot create the frames folder: {e}")))?;
     let mut protocol = Protocol::new(s, saved.next_frame);
     let mut writer = RunWriter::new(&job, out, saved, protocol.total_s());
+    writer.particles = particles_in_words(&sim, !job.quiet);
     match drive(&mut sim, &mut protocol, &mut writer) {
         Ok(Outcome::Complete) => {}
         Ok(Outcome::Stopped) => return Ok(RunEnd::Stopped),
@@ -407,6 +411,25 @@ pub fn execute(mut job: RunJob) -> anyhow::Result<RunEnd> {
     }
     writer.finish(&mut sim, protocol.next_frame())?;
     Ok(RunEnd::Complete)
+}
+
+/// The particles of `sim` in words ("716 beads", "716 beads + 556 cell nodes"); with `say`
+/// also what the cells cost, at the start.
+fn particles_in_words(sim: &Simulation, say: bool) -> String {
+    let n = sim.state.pos.len();
+    let beads = (0..n)
+        .filter(|&i| sim.species[sim.state.species_of[i] as usize].bead)
+        .count();
+    let nodes = n - beads;
+    if nodes == 0 {
+        return format!("{beads} beads");
+    }
+    if say {
+        eprintln!(
+            "{nodes} cell nodes among {beads} beads: the membrane's stiff terms hold the step down and every step solves the cells' coupled nodes, so expect a run several times slower than with the beads alone"
+        );
+    }
+    format!("{beads} beads + {nodes} cell nodes")
 }
 
 /// What a run has written before this session: frames, observables rows, the frame counter,
@@ -428,24 +451,25 @@ struct RunWriter<'a> {
     saved: Saved,
     /// The last frame's observables and chains.
     last: Option<(Observables, ChainStats)>,
-    bar: ProgressBar,
+    bar: Progress,
     eta: crate::eta::Eta,
+    /// When the progress was last reported to `job.report`.
+    last_report: Instant,
     total_s: f64,
     start: Instant,
     last_checkpoint: Instant,
     steps_this_session: u64,
+    /// The particles in words: "716 beads" or "716 beads + 556 cell nodes".
+    particles: String,
 }
 
 impl<'a> RunWriter<'a> {
     fn new(job: &'a RunJob, out: OutDir, saved: Saved, total_s: f64) -> RunWriter<'a> {
-        let bar = if job.quiet {
-            ProgressBar::hidden()
-        } else {
-            ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(4))
-        };
-        bar.set_style(
-            ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]")
-                .expect("valid template"),
+        let bar = Progress::new(
+            job.quiet,
+            1000,
+            "{bar:30} {percent:>3}% {msg} [{elapsed_precise}]",
+            "run: ",
         );
         RunWriter {
             bond_ids: job.scenario.cell_bond_ids(),
@@ -458,7 +482,9 @@ impl<'a> RunWriter<'a> {
             total_s,
             start: Instant::now(),
             last_checkpoint: Instant::now(),
+            last_report: Instant::now(),
             steps_this_session: 0,
+            particles: String::new(),
         }
     }
 
@@ -477,25 +503,33 @@ impl<'a> RunWriter<'a> {
         self.out.write(file, serde_json::to_string(&cp)?.as_bytes())
     }
 
-    /// The progress bar's message after a step.
+    /// The progress bar's message after a step, and the short line to `job.report` every
+    /// few seconds.
     fn show_progress(&mut self, sim: &Simulation) {
-        self.bar
-            .set_position((1000.0 * sim.state.time_s / self.total_s) as u64);
+        let (t, total) = (sim.state.time_s, self.total_s);
         let wall = self.start.elapsed().as_secs_f64();
         let left = self
             .eta
-            .update(wall, sim.state.time_s, self.total_s)
+            .update(wall, t, total)
             .map_or("ETA: not yet known".into(), |l| {
                 format!("ETA {}", crate::eta::human(l))
             });
-        self.bar.set_message(format!(
-            "t = {:.4} s, dt = {:.2e} s ({}), {} beads, {:.0} steps/s, {left}",
-            sim.state.time_s,
-            sim.state.dt_s,
-            sim.limiter,
-            sim.state.pos.len(),
-            self.steps_this_session as f64 / wall.max(1e-9)
-        ));
+        if let Some(report) = &self.job.report {
+            if self.last_report.elapsed() > Duration::from_secs(2) {
+                self.last_report = Instant::now();
+                report(&format!("t = {t:.4} s of {total} s, {left}"));
+            }
+        }
+        self.bar.set(
+            (1000.0 * t / total) as u64,
+            format!(
+                "t = {t:.4} s, dt = {:.2e} s ({}), {}, {:.0} steps/s, {left}",
+                sim.state.dt_s,
+                sim.limiter,
+                self.particles,
+                self.steps_this_session as f64 / wall.max(1e-9)
+            ),
+        );
     }
 
     /// Saves the checkpoint of a stopped run and says where it stopped.
@@ -521,7 +555,7 @@ impl<'a> RunWriter<'a> {
     /// summary, so a run killed before it resumes from a state whose last frame is still to
     /// be written).
     fn finish(mut self, sim: &mut Simulation, next_frame: usize) -> anyhow::Result<()> {
-        self.bar.finish_and_clear();
+        self.bar.finish();
         let s = &self.job.scenario;
         let (obs, stats) = match self.last.take() {
             Some(last) => last,

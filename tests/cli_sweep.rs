@@ -77,7 +77,7 @@ fn a_branched_point_equals_its_run_alone() {
     );
     let header = csv.lines().next().unwrap();
     assert!(header.starts_with("run,beads.susceptibility,run.phases[1].bias_T,seed,status,time_s,"));
-    assert!(header.ends_with(",gap_before_step_m,settle_time_s"));
+    assert!(header.ends_with(",gap_before_step_m,settle_time_s,settle_resolution_s,settle_note,array_held,array_speed_m_per_s"));
     for png in ["sweep_axis0.png", "sweep_axis1.png"] {
         assert!(branched.join(png).metadata().unwrap().len() > 1000, "{png}");
     }

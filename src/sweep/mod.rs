@@ -9,15 +9,15 @@ pub mod table;
 use crate::cli::SweepArgs;
 use crate::input::{bad, memory_limit_bytes, InputError};
 use crate::output::OutDir;
+use crate::progress::{Progress, Reporter};
 use crate::run_cmd::{self, RunEnd, RunJob, Start};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use magbeads_core::scenario::Scenario;
 use serde_json::json;
 use spec::{Point, Sweep, Unit};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Condvar, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 use table::{Plan, PLAN};
 
 /// How one run of a sweep ended.
@@ -34,7 +34,7 @@ pub enum Outcome {
 struct Workers {
     out: PathBuf,
     threads: usize,
-    bar: ProgressBar,
+    bar: Progress,
     finished: AtomicUsize,
     failed: AtomicUsize,
     stopped: AtomicBool,
@@ -166,20 +166,14 @@ fn prepare_out(out_path: &Path, plan: &Plan, resume: bool) -> anyhow::Result<Out
     Ok(out)
 }
 
-/// The bar of finished runs out of `n_points` (hidden when `quiet`).
-fn progress_bar(quiet: bool, n_points: usize) -> ProgressBar {
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(n_points as u64), ProgressDrawTarget::stderr_with_hz(2))
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}, ETA {eta}]",
-        )
-        .expect("valid template"),
-    );
-    bar
+/// The bar of finished runs out of `n_points` (hidden when `quiet`; lines on a non-terminal).
+fn progress_bar(quiet: bool, n_points: usize) -> Progress {
+    Progress::new(
+        quiet,
+        n_points as u64,
+        "{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}]",
+        "sweep: ",
+    )
 }
 
 /// The table, JSON and plots of the sweep's runs in `out` (at `out_path`); an error if any run
@@ -225,7 +219,7 @@ impl Workers {
         if let Some(e) = queue.error.into_inner().unwrap_or_else(|p| p.into_inner()) {
             return Err(e);
         }
-        self.bar.finish_and_clear();
+        self.bar.finish();
         Ok(())
     }
 
@@ -343,9 +337,10 @@ impl Workers {
             }
         };
         let n = self.finished.fetch_add(1, Ordering::SeqCst) + 1;
-        self.bar.set_position(n as u64);
-        self.bar
-            .set_message(format!("({} failed)", self.failed.load(Ordering::SeqCst)));
+        self.bar.set(
+            n as u64,
+            format!("({} failed)", self.failed.load(Ordering::SeqCst)),
+        );
         self.bar.println(format!("run {} {what}", p.name()));
     }
 
@@ -357,7 +352,19 @@ impl Workers {
         branch_from: Option<&Path>,
         save_branch_point: bool,
     ) -> anyhow::Result<Outcome> {
-        run_in(s, dir, branch_from, save_branch_point, self.threads)
+        let name = dir
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        let bar = self.bar.clone();
+        let report: Reporter = Arc::new(move |line: &str| bar.message(format!("{name}: {line}")));
+        run_in(
+            s,
+            dir,
+            branch_from,
+            save_branch_point,
+            self.threads,
+            Some(report),
+        )
     }
 }
 
@@ -371,6 +378,7 @@ pub fn run_in(
     branch_from: Option<&Path>,
     save_branch_point: bool,
     threads: usize,
+    report: Option<Reporter>,
 ) -> anyhow::Result<Outcome> {
     if dir.is_dir() {
         return Ok(match table::status_of(dir) {
@@ -409,6 +417,7 @@ pub fn run_in(
         quiet: true,
         stop_after_steps: None,
         save_branch_point,
+        report,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

@@ -31,7 +31,11 @@ pub enum Unsettled {
 /// enter it, or whose only sample in the band is the last one, has not settled within the
 /// samples (the phase's end is no settle time). Samples are (time s, value), in time
 /// order; the resolution is their spacing where it settles.
-pub fn settle_time(samples: &[(f64, f64)], t_step: f64, fraction: f64) -> Result<Settled, Unsettled> {
+pub fn settle_time(
+    samples: &[(f64, f64)],
+    t_step: f64,
+    fraction: f64,
+) -> Result<Settled, Unsettled> {
     let eps = 1e-12 * t_step.abs().max(1e-30);
     let after: Vec<(f64, f64)> = samples
         .iter()
@@ -138,7 +142,10 @@ mod tests {
         let none = |s: &[(f64, f64)], t| settle_time(s, t, 0.1).unwrap_err();
         assert_eq!(none(&[(0.0, 1.0), (1.0, 1.0)], 0.0), Unsettled::NoChange);
         assert_eq!(none(&[(0.0, 1.0)], 0.0), Unsettled::TooFewSamples);
-        assert_eq!(none(&[(0.0, 1.0), (1.0, 2.0)], 5.0), Unsettled::TooFewSamples);
+        assert_eq!(
+            none(&[(0.0, 1.0), (1.0, 2.0)], 5.0),
+            Unsettled::TooFewSamples
+        );
     }
 
     #[test]
@@ -163,7 +170,9 @@ mod tests {
     #[test]
     fn an_array_is_held_only_when_it_stops_in_the_last_tenth() {
         // A 10 s phase with samples every second: the last tenth holds t = 9 and 10 s.
-        let slowing: Vec<(f64, f64)> = (0..=10).map(|k| (k as f64, 1e-4 / (1 + k) as f64)).collect();
+        let slowing: Vec<(f64, f64)> = (0..=10)
+            .map(|k| (k as f64, 1e-4 / (1 + k) as f64))
+            .collect();
         let flow = 460e-6;
         let (held, fastest) = array_held(&slowing, (0.0, 10.0), flow, 0.01).unwrap();
         assert!(!held);

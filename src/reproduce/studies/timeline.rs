@@ -49,7 +49,8 @@ impl Timeline {
             .copied()
             .filter(|(t, _)| t_peak.is_some_and(|tp| *t >= tp) && *t <= t_step * (1.0 + 1e-12))
             .collect();
-        let t_drift = t_peak.and_then(|tp| settle_time(&drift, tp, 0.05).ok().map(|d| d.time_s + tp));
+        let t_drift =
+            t_peak.and_then(|tp| settle_time(&drift, tp, 0.05).ok().map(|d| d.time_s + tp));
         let gap = series(&dir, "mean_gap_m");
         let t_gap = settle_time(&gap, t_step, 0.1).ok().map(|d| d.time_s);
         Ok(Timeline {
