@@ -58,7 +58,7 @@ pub enum Command {
     /// sharded over cluster jobs; one table, plots and a JSON of the final observables.
     #[command(
         allow_negative_numbers = true,
-        after_help = "Example:\n  magbeads sweep studies/gap_vs_bias.toml --out gap --jobs 4\n  magbeads sweep studies/gap_vs_bias.toml --out gap --resume          # after a stop or a crash\n  magbeads sweep studies/gap_vs_bias.toml --out part1 --shard 1/2     # on one cluster job\n  magbeads sweep --merge part1 part2 --out gap\n\nA sweep file (TOML):\n  scenario = \"\"                        # base scenario file (relative to this file); \"\" = the built-in default\n  set = [\"run.bead_count=40\"]          # edits of the base, as --set takes them\n  seeds = 3                            # repeats with seed, seed+1, ...\n  [[axes]]\n  key = \"beads.susceptibility\"\n  values = [0.4, 0.8]\n  [[axes]]\n  key = \"run.phases[1].bias_T.2\"\n  range = [0.0, 1.0, 0.125]            # start, stop (inclusive), step\n\nPoints that agree in everything but their later phases share one run of the common phases\nand continue from its checkpoint (bit for bit the run they would be alone; --no-branch turns it off)."
+        after_help = "Example:\n  magbeads sweep studies/gap_vs_bias.toml --out gap --jobs 4\n  magbeads sweep studies/gap_vs_bias.toml --out gap --resume          # after a stop or a crash\n  magbeads sweep studies/gap_vs_bias.toml --out part1 --shard 1/2     # on one cluster job\n  magbeads sweep studies/gap_vs_bias.toml --out part2 --shard 2/2     # on another\n  magbeads sweep --merge part1 part2 --out gap-all\n\nA sweep file (TOML):\n  scenario = \"\"                        # base scenario file (relative to this file); \"\" = the built-in default\n  set = [\"run.bead_count=40\"]          # edits of the base, as --set takes them\n  seeds = 3                            # repeats with seed, seed+1, ...\n  [[axes]]\n  key = \"beads.susceptibility\"\n  values = [0.4, 0.8]\n  [[axes]]\n  key = \"run.phases[1].bias_T.2\"\n  range = [0.0, 1.0, 0.125]            # start, stop (inclusive), step\n\nPoints that agree in everything but their later phases share one run of the common phases\nand continue from its checkpoint (bit for bit the run they would be alone; --no-branch turns it off)."
     )]
     Sweep(SweepArgs),
     /// Run the paper's studies and write a self-contained HTML report (and Markdown) with the
@@ -70,7 +70,7 @@ pub enum Command {
     /// Which bias field gives a target mean gap between chains (bisection over branching runs).
     #[command(
         allow_negative_numbers = true,
-        after_help = "Example:\n  magbeads design --target-gap 20e-6 --chi 0.4\n  magbeads design --target-gap 20e-6 --seeds 3 --set run.phases[1].duration_s=2 --format json\n\nThe phases before the last run once per seed (in --out/scenario-<hash>/shared); each candidate\nbias (along z, in the last phase) continues from there, on the --bias grid first, then by\nregula falsi between the two grid points that bracket the target. Runs are kept and reused by\nlater questions about the same scenario. The answer is the evaluated bias whose mean gap is\nclosest to the target; `reachable` is false when no grid interval brackets it."
+        after_help = "Example:\n  magbeads design --target-gap 15.5e-6 --chi 0.4   # reachable: between the gaps at 0 T and 1 T\n  magbeads design --target-gap 20e-6 --chi 0.4     # not reachable: says what to change\n  magbeads design --target-gap 20e-6 --seeds 3 --set run.phases[1].duration_s=2 --format json\n\nThe phases before the last run once per seed (in --out/scenario-<hash>/shared); each candidate\nbias (along z, in the last phase) continues from there, on the --bias grid first, then by\nregula falsi between the two grid points that bracket the target. Runs are kept and reused by\nlater questions about the same scenario. The answer is the evaluated bias whose mean gap is\nclosest to the target; `reachable` is false when no grid interval brackets it."
     )]
     Design(DesignArgs),
     /// A red blood cell carried by the flow onto a chain of beads: the force on each bead.
@@ -91,7 +91,7 @@ pub enum BenchCommand {
     /// Time the dipolar solvers on an interchange CSV (header x,y,z,mx,my,mz).
     #[command(
         allow_negative_numbers = true,
-        after_help = "Example:\n  magbeads bench generate --count 10000 --seed 1 --out d.csv\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 45.6,45.6,18.2 --solver ewald"
+        after_help = "Example:\n  magbeads bench generate --count 2000 --seed 1 --out d.csv   # prints its box: 37.4110,37.4110,14.9644\n  magbeads bench dipoles --input d.csv --units reduced --check\n  magbeads bench dipoles --input d.csv --units reduced --periodic 37.4110,37.4110,14.9644 --solver ewald"
     )]
     Dipoles(BenchDipolesArgs),
     /// Write random non-overlapping unit dipoles as an interchange CSV (input of `bench dipoles`).

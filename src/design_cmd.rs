@@ -193,7 +193,8 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
         threads: (cores / a.seeds).max(1),
         quiet: a.quiet || a.format == Format::Json,
     };
-    let shared: Vec<PathBuf> = per_seed(a.seeds, |k| design.shared(k))?;
+    let shared: Vec<PathBuf> =
+        per_seed(a.seeds, |k| design.shared(k)).map_err(|e| stop_or(e, &dir))?;
     let found = find_bias(
         &grid,
         a.target_gap,
@@ -201,7 +202,8 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
         a.iterations,
         |b| design.evaluate(b, &shared),
         Evaluation::gap,
-    )?;
+    )
+    .map_err(|e| stop_or(e, &dir))?;
     let advice = found
         .miss
         .as_ref()
@@ -220,6 +222,19 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
         Format::Table => print_table(a.target_gap, &evals, answer, reachable, &advice, runs, &dir),
     }
     Ok(())
+}
+
+/// The error `e`, or, after Ctrl-C, the exit of a stopped design (code 130): its finished
+/// runs stay in the cache folder `dir`, and the same command continues.
+fn stop_or(e: anyhow::Error, dir: &Path) -> anyhow::Error {
+    if crate::run_cmd::interrupted() {
+        eprintln!(
+            "stopped; the finished runs are kept in {}: the same command continues from them",
+            dir.display()
+        );
+        std::process::exit(130);
+    }
+    e
 }
 
 /// The numeric options in their ranges.
@@ -373,9 +388,13 @@ fn print_table(
             array_words(e)
         );
     }
-    let notes: Vec<String> = evals.iter().filter_map(Evaluation::settle_note).collect();
-    if let Some(n) = notes.first() {
-        println!("settle_s \"-\": {n}");
+    let notes: Vec<String> = evals
+        .iter()
+        .filter(|e| e.settle().is_none())
+        .filter_map(|e| Some(format!("{} T: {}", e.bias_t, e.settle_note()?)))
+        .collect();
+    if !notes.is_empty() {
+        println!("settle_s \"-\": {}", notes.join("; "));
     }
     match (reachable, answer) {
         (true, Some(e)) => println!(

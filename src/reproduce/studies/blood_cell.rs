@@ -38,7 +38,7 @@ fn paper_model_claims(r: &Runner, forces: &[&str]) -> anyhow::Result<Vec<Claim>>
             paper: "µ = 2.5 ± 0.4 µN/m".into(),
             magbeads: mu.map_or("—".into(), |m| format!("µ = {:.2} µN/m (paper's spring constants)", m * 1e6)),
             verdict: claims::shear_modulus(mu),
-            why: "Tolerance: within Hénon's ±0.4 µN/m. The paper's law F = k_s·δ|δ| has no stiffness at rest and its k_s carry no units (physics.md §8.8, §8.9); docs/CELL.md gives the calibrated constants.".into(),
+            why: "Tolerance: within Hénon's ±0.4 µN/m. The paper's law F = k_s·δ|δ| has no stiffness at rest and its k_s carry no units (docs/PHYSICS.md §8.8, §8.9); docs/CELL.md gives the calibrated constants.".into(),
         },
         Claim {
             claim: "The model follows the optical-tweezers stretch data".into(),
@@ -76,7 +76,7 @@ fn membrane_claim(r: &Runner, forces: &[&str]) -> anyhow::Result<Claim> {
             _ => "—".into(),
         },
         verdict: claims::stretch_residual(residual_b),
-        why: "Same tolerance as above (0.5 µm rms). Bending keeps the pulled disc from folding across the force; the stiffness scale is the one `stretch --bending-stiffness 2.3e-19 --calibrate` fits. The data's own spread is about ±1 µm (physics.md §6.3).".into(),
+        why: "Same tolerance as above (0.5 µm rms). Bending keeps the pulled disc from folding across the force; the stiffness scale is the one `stretch --bending-stiffness 2.3e-19 --calibrate` fits. The data's own spread is about ±1 µm (docs/PHYSICS.md §6.3).".into(),
     })
 }
 

@@ -45,7 +45,7 @@ pub fn equilibrium(r: &Runner) -> anyhow::Result<Section> {
             paper: "0.5 T".into(),
             magbeads: h02.map_or("never held".into(), |b| format!("{b:.3} T")),
             verdict: claims::holding_bias_chi02(h02),
-            why: "Tolerance: within ±0.1 T. The paper's printed moment law m = VχB/µ0 (clip saturation, no demagnetisation) on the scenario's geometry holds χ = 0.2 from about 0.21 T; the paper's 0.5 T is reproduced only with demagnetisation and Fröhlich–Kennelly saturation (physics.md §8.10), so its code probably differs from its formulas.".into(),
+            why: "Tolerance: within ±0.1 T. The paper's printed moment law m = VχB/µ0 (clip saturation, no demagnetisation) on the scenario's geometry holds χ = 0.2 from about 0.21 T; the paper's 0.5 T is reproduced only with demagnetisation and Fröhlich–Kennelly saturation (docs/PHYSICS.md §8.10), so its code probably differs from its formulas.".into(),
         },
         Claim {
             claim: "χ = 0.4 and 0.8: held at every bias (Fig. FgFd b, c)".into(),

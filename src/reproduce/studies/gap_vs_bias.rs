@@ -221,7 +221,7 @@ fn chi02_claim(g: &GapSweep) -> Option<Claim> {
         paper: paper.into(),
         magbeads: held.map_or("washed out at every bias".into(), |b| format!("most beads stay from {b} T (held)")),
         verdict: claims::chains_from_bias_chi02(held),
-        why: "Tolerance: within one bias step (0.125 T). With the printed moment law a single χ = 0.2 bead is held from about 0.21 T (equilibrium section); in the many-bead run the chains' mutual induction holds them at lower bias still (physics.md §8.10).".into(),
+        why: "Tolerance: within one bias step (0.125 T). With the printed moment law a single χ = 0.2 bead is held from about 0.21 T (equilibrium section); in the many-bead run the chains' mutual induction holds them at lower bias still (docs/PHYSICS.md §8.10).".into(),
     })
 }
 

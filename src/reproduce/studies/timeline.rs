@@ -190,7 +190,7 @@ fn timeline_claims(tl: &Timeline) -> Vec<Claim> {
             paper: "a few µs".into(),
             magbeads: format!("cluster count peaks at {} (frames every {})", secs(t_peak), secs(Some(tl.frame_step()))),
             verdict: claims::chaining_time(t_peak),
-            why: "Tolerance: the peak comes within 10 µs. Chaining is set by the dipolar attraction against Stokes drag over the mean bead distance: µs–sub-ms depending on χ, B and density (physics.md §8.11); the first frames after the start already hold most chains.".into(),
+            why: "Tolerance: the peak comes within 10 µs. Chaining is set by the dipolar attraction against Stokes drag over the mean bead distance: µs–sub-ms depending on χ, B and density (docs/PHYSICS.md §8.11); the first frames after the start already hold most chains.".into(),
         },
         Claim {
             claim: "After about 16 s the chain array finds its equilibrium position".into(),
