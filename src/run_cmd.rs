@@ -602,7 +602,7 @@ impl Observer for RunWriter<'_> {
         Ok(())
     }
 
-    fn frame(&mut self, sim: &Simulation) -> anyhow::Result<()> {
+    fn frame(&mut self, sim: &mut Simulation) -> anyhow::Result<()> {
         let frame = write_frame(
             &self.out,
             sim,
@@ -639,7 +639,7 @@ impl Observer for RunWriter<'_> {
 /// observables CSV.
 fn write_frame(
     out: &OutDir,
-    sim: &Simulation,
+    sim: &mut Simulation,
     bond_ids: &[(u32, u32)],
     frames: &mut Vec<(f64, String)>,
     rows: &mut Vec<String>,
@@ -654,6 +654,9 @@ fn write_frame(
         }
     }
     let v3 = |v: &[DVec3]| v.iter().map(|x| x.to_array()).collect::<Vec<_>>();
+    let magnetic = sim.force_of_terms(|t| t == "gradient" || t == "dipolar");
+    let contact = sim.force_of_terms(|t| t == "walls" || t == "contacts" || t == "obstacles");
+    let sim = &*sim;
     let e = &sim.eval;
     let drag: Vec<DVec3> = (0..n)
         .map(|i| (sim.flow.velocity(sim.state.pos[i]) - e.velocity[i]) * sim.friction_of(i))
@@ -675,6 +678,8 @@ fn write_frame(
             ),
             PointArray::Vector("moment_A_m2", v3(&sim.state.moment)),
             PointArray::Vector("force_N", v3(&e.force)),
+            PointArray::Vector("magnetic_force_N", v3(&magnetic)),
+            PointArray::Vector("contact_force_N", v3(&contact)),
             PointArray::Vector("drag_N", v3(&drag)),
             PointArray::Vector("velocity_m_per_s", v3(&e.velocity)),
             PointArray::Int("chain_id", chain_id),

@@ -181,8 +181,9 @@ pub trait Observer {
     /// Called once the run has reached its end, before its last frame; `next_frame` is the
     /// protocol's frame counter then.
     fn reached_end(&mut self, sim: &Simulation, next_frame: usize) -> Result<(), Self::Error>;
-    /// A frame of `sim`, evaluated at its current state.
-    fn frame(&mut self, sim: &Simulation) -> Result<(), Self::Error>;
+    /// A frame of `sim`, evaluated at its current state (mutable: the observer may evaluate
+    /// force terms apart, [`Simulation::force_of_terms`]).
+    fn frame(&mut self, sim: &mut Simulation) -> Result<(), Self::Error>;
     /// After each step; `next_frame` is the protocol's frame counter.
     fn stepped(&mut self, sim: &Simulation, next_frame: usize) -> Result<Control, Self::Error>;
 }
@@ -451,7 +452,7 @@ mod tests {
             self.ends += 1;
             Ok(())
         }
-        fn frame(&mut self, sim: &Simulation) -> Result<(), ()> {
+        fn frame(&mut self, sim: &mut Simulation) -> Result<(), ()> {
             self.frames.push((sim.state.time_s, sim.magnet.bias));
             Ok(())
         }

@@ -297,6 +297,30 @@ pub struct Simulation {
     scratch: Vec<f64>,
 }
 
+/// The [`forces::ForceInput`] of simulation `$sim` at state `$s` with evaluation `$e` (a macro,
+/// so that it borrows the fields it reads and leaves the force terms free to borrow mutably).
+macro_rules! force_input {
+    ($sim:expr, $s:expr, $e:expr) => {
+        forces::ForceInput {
+            pos: &$s.pos,
+            ids: &$s.ids,
+            moment: &$s.moment,
+            samples: &$e.samples,
+            dipoles: &$e.dipoles,
+            pairs: &$sim.pairs,
+            walls: &$sim.walls,
+            species_of: &$s.species_of,
+            species: &$sim.species,
+            radius: &$sim.columns.radius,
+            friction: &$sim.columns.friction,
+            stiffness: &$sim.columns.stiffness,
+            dt: $s.dt_s,
+            settings: &$sim.settings,
+            springs: &$s.tangential_springs,
+        }
+    };
+}
+
 impl Simulation {
     /// A simulation of particles at `pos` (m) of species `species_of` (indices into `species`) at
     /// time 0.
@@ -540,23 +564,7 @@ impl Simulation {
         self.jac.reset(n);
         self.contacts.clear();
         self.pair_blocks.clear();
-        let input = forces::ForceInput {
-            pos: &s.pos,
-            ids: &s.ids,
-            moment: &s.moment,
-            samples: &e.samples,
-            dipoles: &e.dipoles,
-            pairs: &self.pairs,
-            walls: &self.walls,
-            species_of: &s.species_of,
-            species: &self.species,
-            radius: &self.columns.radius,
-            friction: &self.columns.friction,
-            stiffness: &self.columns.stiffness,
-            dt: s.dt_s,
-            settings: &self.settings,
-            springs: &s.tangential_springs,
-        };
+        let input = force_input!(self, s, e);
         let mut output = forces::ForceOutput {
             force: &mut e.force,
             diagonal: &mut self.jac.diagonal,
@@ -568,6 +576,32 @@ impl Simulation {
             term.add(&input, &mut output);
         }
         self.pair_blocks.assemble(&mut self.jac, &mut self.contacts);
+    }
+
+    /// The force on each particle of the terms whose names `which` accepts (e.g. "gradient"
+    /// and "dipolar": the magnetic force), N, at the state of the last
+    /// [`Simulation::evaluate`]: those terms are evaluated once more there, into scratch
+    /// arrays. For output (the frames), not for the step.
+    pub fn force_of_terms(&mut self, which: impl Fn(&str) -> bool) -> Vec<DVec3> {
+        let (s, e) = (&self.state, &self.eval);
+        let n = s.pos.len();
+        let mut force = vec![DVec3::ZERO; n];
+        let mut jac = Jacobian::default();
+        jac.reset(n);
+        let mut blocks = forces::PairBlocks::default();
+        let mut contacts = Vec::new();
+        let input = force_input!(self, s, e);
+        let mut output = forces::ForceOutput {
+            force: &mut force,
+            diagonal: &mut jac.diagonal,
+            blocks: &mut blocks,
+            contacts: &mut contacts,
+            low_rank: &mut jac.low_rank,
+        };
+        for term in self.terms.iter_mut().filter(|t| which(t.name())) {
+            term.add(&input, &mut output);
+        }
+        force
     }
 
     /// The velocities u + F/ζ (or the inertial integrator's), checked finite with the forces.

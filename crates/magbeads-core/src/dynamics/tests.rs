@@ -652,3 +652,39 @@ fn a_steady_overlap_under_the_limit_lets_the_step_grow() {
     assert_eq!(sim.state.dt_s, s.dynamics.dt_max_s, "the step stayed small");
     assert!(sim.state.steps < 100, "{} steps", sim.state.steps);
 }
+
+#[test]
+fn the_forces_of_the_terms_add_up_to_the_total_and_the_magnetic_part_is_the_dipole_law() {
+    // Two χ = 0.4 beads touching along a uniform 0.5 T field (no gradient, no flow): the
+    // magnetic force on each is the dipole-dipole force; the contact pushes them apart; the
+    // groups add up to the total force of the evaluation.
+    let mut s = uniform_field(0.5);
+    s.induction.enabled = false;
+    let a = s.beads.radius_m.mean_m();
+    let mut sim = s.simulation(vec![
+        DVec3::new(0.0, 0.0, -a),
+        DVec3::new(0.0, 0.0, a * 0.999),
+    ]);
+    sim.evaluate().unwrap();
+    let magnetic = sim.force_of_terms(|n| n == "gradient" || n == "dipolar");
+    let rest = sim.force_of_terms(|n| n != "gradient" && n != "dipolar");
+    for i in 0..2 {
+        let sum = magnetic[i] + rest[i];
+        assert!(
+            (sum - sim.eval.force[i]).length() <= 1e-12 * sim.eval.force[i].length().max(1e-30)
+        );
+    }
+    // Two equal moments m ∥ z at distance d along z attract with 6µ0m²/(4πd⁴).
+    let m = sim.state.moment[0].length();
+    let d = a * 1.999;
+    let attraction = 6.0 * crate::constants::MU0_OVER_4PI * m * m / d.powi(4);
+    assert!(
+        (magnetic[0].z - attraction).abs() < 1e-9 * attraction,
+        "{magnetic:?}"
+    );
+    assert!((magnetic[1].z + attraction).abs() < 1e-9 * attraction);
+    assert!(
+        rest[0].z < 0.0 && rest[1].z > 0.0,
+        "the contact pushes apart: {rest:?}"
+    );
+}
