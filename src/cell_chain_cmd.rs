@@ -5,7 +5,7 @@ use crate::cell_model::{cell_spec, law_name};
 use crate::cli::{CellChainArgs, Format};
 use crate::input::{bad, load_scenario, parse_point};
 use crate::output::{name_of, OutDir};
-use crate::plot::{draw_panels, Panel, Series};
+use crate::plot::{draw_panels, Panel, Series, Style};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::cell::model::{CellDrag, CellModel};
 use magbeads_core::dynamics::{DynamicsError, StepLimit};
@@ -436,7 +436,7 @@ fn force_panel(r: &CellChainResult, bins: &[Bin<'_>]) -> Panel {
                     .filter(|x| x.force.iter().any(|f| *f > 0.0))
                     .map(|x| (x.t * 1e3, log(x.force.iter().cloned().fold(0.0, f64::max))))
                     .collect(),
-                reference: false,
+                style: Style::Palette,
                 error_bars: Vec::new(),
             },
             Series {
@@ -446,13 +446,13 @@ fn force_panel(r: &CellChainResult, bins: &[Bin<'_>]) -> Panel {
                     .filter(|x| x.net_y > 0.0)
                     .map(|x| (x.t * 1e3, log(x.net_y)))
                     .collect(),
-                reference: false,
+                style: Style::Palette,
                 error_bars: Vec::new(),
             },
             Series {
                 label: format!("bead drag {:.2e} N", r.bead_drag_n),
                 points: vec![(0.0, log(r.bead_drag_n)), (t_end * 1e3, log(r.bead_drag_n))],
-                reference: true,
+                style: Style::Reference,
                 error_bars: Vec::new(),
             },
             Series {
@@ -461,7 +461,7 @@ fn force_panel(r: &CellChainResult, bins: &[Bin<'_>]) -> Panel {
                     (0.0, log(r.peak_gradient_n)),
                     (t_end * 1e3, log(r.peak_gradient_n)),
                 ],
-                reference: true,
+                style: Style::Reference,
                 error_bars: Vec::new(),
             },
         ],

@@ -3,7 +3,7 @@
 use crate::cli::{EquilibriumArgs, Format};
 use crate::input::{bad, load_scenario, parse_list, parse_range_or_list};
 use crate::output::{csv_opt, OutDir};
-use crate::plot::{draw_panels, Panel, Series};
+use crate::plot::{draw_panels, Panel, Series, Style};
 use magbeads_core::scenario::{Scenario, MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 use magbeads_core::study::equilibrium::{holding_bias, solve, EquilibriumResult};
 use rayon::prelude::*;
@@ -227,7 +227,7 @@ fn force_panels(results: &[EquilibriumResult], chis: &[f64]) -> Vec<Panel> {
                         .zip(&r.curve.gradient_force_n)
                         .map(|(y, g)| (y * 1e3, -g * 1e12))
                         .collect(),
-                    reference: false,
+                    style: Style::Palette,
                     error_bars: Vec::new(),
                 })
                 .collect();
@@ -241,7 +241,7 @@ fn force_panels(results: &[EquilibriumResult], chis: &[f64]) -> Vec<Panel> {
                         .zip(&r.curve.drag_n)
                         .map(|(y, d)| (y * 1e3, d * 1e12))
                         .collect(),
-                    reference: true,
+                    style: Style::Reference,
                     error_bars: Vec::new(),
                 });
             }
@@ -269,7 +269,7 @@ fn y0_panel(results: &[EquilibriumResult], chis: &[f64]) -> Panel {
                     .filter(|r| r.chi == chi)
                     .filter_map(|r| r.y0_m.map(|y| (r.bias_t, y * 1e3)))
                     .collect(),
-                reference: false,
+                style: Style::Palette,
                 error_bars: Vec::new(),
             })
             .collect(),

@@ -5,7 +5,7 @@ use crate::cell_model::{cell_spec, law_name};
 use crate::cli::{Format, StretchArgs};
 use crate::input::{bad, load_scenario, parse_range_or_list};
 use crate::output::{name_of, number, OutDir};
-use crate::plot::{draw_panels, Panel, Series};
+use crate::plot::{draw_panels, Panel, Series, Style};
 use magbeads_core::cell::mills::{interpolate, mills2004, MeasuredPoint};
 use magbeads_core::study::stretch::{shear_modulus, stretch, StretchPoint, StretchTest};
 use serde_json::json;
@@ -101,7 +101,7 @@ pub fn run(a: &StretchArgs) -> anyhow::Result<()> {
         out.write("stretch.csv", csv.as_bytes())?;
         out.write("summary.json", format!("{summary:#}\n").as_bytes())?;
         out.write_png("stretch.png", |p| {
-            draw_panels(p, &[plot(&r.points, &data, law)], 900, 600)
+            draw_panels(p, &[plot(&r.points, &data, &model_name(&r))], 900, 600)
         })?;
     }
     match a.format {
@@ -162,6 +162,21 @@ fn summary_of(r: &StretchResult, wall_s: f64) -> serde_json::Value {
             "steps": p.steps,
         })).collect::<Vec<_>>(),
     })
+}
+
+/// The model in a few words for the plot's title: its law, first zone constant and bending.
+fn model_name(r: &StretchResult) -> String {
+    let c = &r.model.cell;
+    let bending = if c.bending_stiffness_j > 0.0 {
+        format!(", bending {:e} J", c.bending_stiffness_j)
+    } else {
+        ", no bending".into()
+    };
+    format!(
+        "model ({} law, ks {} N/m² at the rim{bending})",
+        r.law,
+        number(crate::output::tidy(c.ks_n_per_m2[0]))
+    )
 }
 
 /// The curve as CSV.
@@ -312,7 +327,7 @@ fn calibrate(
 }
 
 /// The model's diameters against the measured ones and their bands, µm against pN.
-fn plot(points: &[StretchPoint], data: &[MeasuredPoint], law: &str) -> Panel {
+fn plot(points: &[StretchPoint], data: &[MeasuredPoint], model_name: &str) -> Panel {
     let model = |f: fn(&StretchPoint) -> f64| {
         points
             .iter()
@@ -325,44 +340,56 @@ fn plot(points: &[StretchPoint], data: &[MeasuredPoint], law: &str) -> Panel {
             .collect()
     };
     Panel {
-        title: format!("red blood cell stretch: model ({law}) against Mills et al. 2004"),
+        title: format!("red blood cell stretch: {model_name} against Mills et al. 2004"),
         x_label: "force per patch (pN)".into(),
-        y_label: "diameter (um)".into(),
+        y_label: "diameter (µm)".into(),
         series: vec![
             Series {
                 label: "model axial".into(),
                 points: model(|p| p.axial_m),
-                reference: false,
+                style: Style::Palette,
                 error_bars: Vec::new(),
             },
             Series {
                 label: "model transverse".into(),
                 points: model(|p| p.transverse_m),
-                reference: false,
+                style: Style::Palette,
                 error_bars: Vec::new(),
             },
             Series {
                 label: "Mills axial".into(),
                 points: measured(|d| d.axial_m.0),
-                reference: true,
+                style: Style::Reference,
                 error_bars: Vec::new(),
             },
             Series {
                 label: "Mills transverse".into(),
                 points: measured(|d| d.transverse_m.0),
-                reference: true,
+                style: Style::Reference,
                 error_bars: Vec::new(),
             },
             Series {
-                label: "Mills axial, top of band".into(),
+                label: "Mills axial, band".into(),
                 points: measured(|d| d.axial_m.1[1]),
-                reference: false,
+                style: Style::Band,
                 error_bars: Vec::new(),
             },
             Series {
-                label: "Mills transverse, bottom of band".into(),
+                label: String::new(),
+                points: measured(|d| d.axial_m.1[0]),
+                style: Style::Band,
+                error_bars: Vec::new(),
+            },
+            Series {
+                label: "Mills transverse, band".into(),
                 points: measured(|d| d.transverse_m.1[0]),
-                reference: false,
+                style: Style::Band,
+                error_bars: Vec::new(),
+            },
+            Series {
+                label: String::new(),
+                points: measured(|d| d.transverse_m.1[1]),
+                style: Style::Band,
                 error_bars: Vec::new(),
             },
         ],

@@ -3,7 +3,7 @@
 
 use crate::input::bad;
 use crate::output::OutDir;
-use crate::plot::{draw_panels, Panel, Series};
+use crate::plot::{draw_panels, Panel, Series, Style};
 use crate::sweep::spec::{value_text, Sweep, Unit};
 use magbeads_core::analysis::Observables;
 use magbeads_core::numbers::tidy;
@@ -370,7 +370,7 @@ pub fn write_results(out: &OutDir, plan: &Plan, rows: &[Row]) -> anyhow::Result<
 fn numeric_axis(axis: &AxisPlan) -> Option<(String, Vec<f64>)> {
     let num = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
     if let Some(xs) = axis.values.iter().map(num).collect::<Option<Vec<f64>>>() {
-        return Some((axis.key.clone(), xs));
+        return Some((axis_label(&axis.key), xs));
     }
     let arrays: Vec<Vec<f64>> = axis
         .values
@@ -385,7 +385,41 @@ fn numeric_axis(axis: &AxisPlan) -> Option<(String, Vec<f64>)> {
         .iter()
         .map(|a| a.get(c).copied())
         .collect::<Option<Vec<f64>>>()?;
-    Some((format!("{}[{c}]", axis.key), xs))
+    Some((axis_label(&format!("{}.{c}", axis.key)), xs))
+}
+
+/// A sweep key as an axis label with its unit: `run.phases[1].bias_T.2` → "run.phases[1].bias,
+/// z (T)", `beads.radius_m` → "beads.radius (m)", `beads.susceptibility` → "beads.susceptibility
+/// (no unit)".
+pub fn axis_label(key: &str) -> String {
+    const UNITS: [(&str, &str); 11] = [
+        ("_m_per_s", "m/s"),
+        ("_kg_per_m3", "kg/m³"),
+        ("_N_per_m2", "N/m²"),
+        ("_N_per_m", "N/m"),
+        ("_N_s_per_m", "N·s/m"),
+        ("_Pa_s", "Pa·s"),
+        ("_T", "T"),
+        ("_m", "m"),
+        ("_s", "s"),
+        ("_J", "J"),
+        ("_N", "N"),
+    ];
+    let (path, component) = match key.rsplit_once('.') {
+        Some((p, c)) if c.parse::<usize>().is_ok() => (p, c.parse::<usize>().ok()),
+        _ => (key, None),
+    };
+    let (name, unit) = UNITS
+        .iter()
+        .find_map(|(suffix, unit)| path.strip_suffix(suffix).map(|n| (n, *unit)))
+        .unwrap_or((path, "no unit"));
+    let component = component.map_or(String::new(), |c| match c {
+        0 => ", x".into(),
+        1 => ", y".into(),
+        2 => ", z".into(),
+        k => format!(", component {k}"),
+    });
+    format!("{name}{component} ({unit})")
 }
 
 /// Mean and standard deviation over seeds of `y` against axis `k`, one series per combination
@@ -447,7 +481,7 @@ fn axis_panel(
                     label
                 },
                 points,
-                reference: false,
+                style: Style::Palette,
                 error_bars: bars,
             }
         })
@@ -514,4 +548,26 @@ pub fn merge(dirs: &[PathBuf], out_path: &Path) -> anyhow::Result<()> {
         out_path.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sweep_keys_read_as_labels_with_their_units() {
+        assert_eq!(
+            axis_label("run.phases[1].bias_T.2"),
+            "run.phases[1].bias, z (T)"
+        );
+        assert_eq!(axis_label("beads.radius_m"), "beads.radius (m)");
+        assert_eq!(
+            axis_label("beads.susceptibility"),
+            "beads.susceptibility (no unit)"
+        );
+        assert_eq!(
+            axis_label("fluid.mean_velocity_m_per_s"),
+            "fluid.mean_velocity (m/s)"
+        );
+    }
 }

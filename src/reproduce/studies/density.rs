@@ -79,7 +79,7 @@ impl DensityChains {
         Series {
             label: format!("density {rho}"),
             points: bins,
-            reference: false,
+            style: Style::Palette,
             error_bars: Vec::new(),
         }
     }

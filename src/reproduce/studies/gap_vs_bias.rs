@@ -149,7 +149,7 @@ fn response_panels(g: &GapSweep) -> Vec<Panel> {
                             .filter(|p| p.0 >= t0 - 1e-9)
                             .map(|p| (p.0 - t0, p.1 * 1e6))
                             .collect(),
-                        reference: false,
+                        style: Style::Palette,
                         error_bars: Vec::new(),
                     })
                 })

@@ -6,7 +6,7 @@ use super::claims;
 use super::report::{Claim, Figure, Section, Table, Verdict};
 use super::Level;
 use crate::output::OutDir;
-use crate::plot::{bead_views, draw_panels, draw_scatter, Panel, Series};
+use crate::plot::{bead_views, draw_panels, draw_scatter, Panel, Series, Style};
 use crate::vtk::read_vtu;
 use magbeads_core::cell::model::{MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE};
 use magbeads_core::response::settle_time;

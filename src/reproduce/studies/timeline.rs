@@ -143,7 +143,7 @@ fn curves(tl: &Timeline) -> [Panel; 3] {
     let line = |label: &str, pts: Vec<(f64, f64)>| Series {
         label: label.into(),
         points: pts,
-        reference: false,
+        style: Style::Palette,
         error_bars: Vec::new(),
     };
     [
