@@ -213,13 +213,19 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
     let evals: Vec<Evaluation> = found.evaluated.into_iter().map(|(_, e)| e).collect();
     let runs = evals.len() * a.seeds;
     let answer = closest.as_ref();
+    let found = Answer {
+        target: a.target_gap,
+        evals: &evals,
+        answer,
+        reachable,
+        advice: &advice,
+        runs,
+        dir: &dir,
+    };
     match a.format {
-        Format::Json => {
-            let doc = answer_json(a.target_gap, &evals, answer, reachable, &advice, runs, &dir);
-            println!("{doc}");
-        }
+        Format::Json => println!("{}", answer_json(&found)),
         Format::Csv => print_csv(&evals),
-        Format::Table => print_table(a.target_gap, &evals, answer, reachable, &advice, runs, &dir),
+        Format::Table => print_table(&found),
     }
     Ok(())
 }
@@ -312,16 +318,29 @@ fn advice(miss: &Miss, lo: f64, hi: f64) -> String {
     }
 }
 
-/// The answer and every evaluation as JSON.
-fn answer_json(
+/// What a design found: the target, every evaluation, the closest one, whether the target is
+/// reached, what to change if not, the runs and the cache folder.
+struct Answer<'a> {
     target: f64,
-    evals: &[Evaluation],
-    answer: Option<&Evaluation>,
+    evals: &'a [Evaluation],
+    answer: Option<&'a Evaluation>,
     reachable: bool,
-    advice: &str,
+    advice: &'a str,
     runs: usize,
-    dir: &Path,
-) -> serde_json::Value {
+    dir: &'a Path,
+}
+
+/// The answer and every evaluation as JSON.
+fn answer_json(a: &Answer<'_>) -> serde_json::Value {
+    let Answer {
+        target,
+        evals,
+        answer,
+        reachable,
+        advice,
+        runs,
+        dir,
+    } = *a;
     json!({
         "target_gap_m": target,
         "bias_T": answer.map(|e| e.bias_t),
@@ -349,29 +368,35 @@ fn answer_json(
 
 /// Every evaluation as a CSV row.
 fn print_csv(evals: &[Evaluation]) {
-    println!("bias_T,gap_m,gap_spread_m,seeds_with_gap,settle_time_s");
+    println!(
+        "bias_T,gap_m,gap_spread_m,seeds_with_gap,settle_time_s,settle_note,seeds_still_drifting"
+    );
     let o = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
     for e in evals {
         println!(
-            "{:e},{},{},{},{}",
+            "{:e},{},{},{},{},{},{}",
             e.bias_t,
             o(e.gap()),
             o(e.spread()),
             e.gaps.len(),
-            o(e.settle())
+            o(e.settle()),
+            e.settle_note().unwrap_or_default(),
+            e.drifting()
         );
     }
 }
 
-fn print_table(
-    target: f64,
-    evals: &[Evaluation],
-    answer: Option<&Evaluation>,
-    reachable: bool,
-    advice: &str,
-    runs: usize,
-    dir: &Path,
-) {
+/// The evaluations and the answer as a table.
+fn print_table(a: &Answer<'_>) {
+    let Answer {
+        target,
+        evals,
+        answer,
+        reachable,
+        advice,
+        runs,
+        dir,
+    } = *a;
     println!(
         "{:>10} {:>12} {:>12} {:>9} {:>12}  array",
         "bias_T", "gap_um", "spread_um", "seeds", "settle_s"
