@@ -332,28 +332,19 @@ struct Answer<'a> {
 
 /// The answer and every evaluation as JSON.
 fn answer_json(a: &Answer<'_>) -> serde_json::Value {
-    let Answer {
-        target,
-        evals,
-        answer,
-        reachable,
-        advice,
-        runs,
-        dir,
-    } = *a;
     json!({
-        "target_gap_m": target,
-        "bias_T": answer.map(|e| e.bias_t),
-        "gap_m": answer.and_then(Evaluation::gap),
-        "gap_spread_m": answer.and_then(Evaluation::spread),
-        "settle_time_s": answer.and_then(Evaluation::settle),
-        "settle_note": answer.and_then(Evaluation::settle_note),
-        "seeds_still_drifting": answer.map(Evaluation::drifting),
-        "runs": runs,
-        "reachable": reachable,
-        "advice": if reachable { serde_json::Value::Null } else { json!(advice) },
-        "folder": dir.display().to_string(),
-        "evaluations": evals.iter().map(|e| json!({
+        "target_gap_m": a.target,
+        "bias_T": a.answer.map(|e| e.bias_t),
+        "gap_m": a.answer.and_then(Evaluation::gap),
+        "gap_spread_m": a.answer.and_then(Evaluation::spread),
+        "settle_time_s": a.answer.and_then(Evaluation::settle),
+        "settle_note": a.answer.and_then(Evaluation::settle_note),
+        "seeds_still_drifting": a.answer.map(Evaluation::drifting),
+        "runs": a.runs,
+        "reachable": a.reachable,
+        "advice": if a.reachable { serde_json::Value::Null } else { json!(a.advice) },
+        "folder": a.dir.display().to_string(),
+        "evaluations": a.evals.iter().map(|e| json!({
             "bias_T": e.bias_t,
             "gap_m": e.gap(),
             "gap_spread_m": e.spread(),
@@ -388,21 +379,12 @@ fn print_csv(evals: &[Evaluation]) {
 
 /// The evaluations and the answer as a table.
 fn print_table(a: &Answer<'_>) {
-    let Answer {
-        target,
-        evals,
-        answer,
-        reachable,
-        advice,
-        runs,
-        dir,
-    } = *a;
     println!(
         "{:>10} {:>12} {:>12} {:>9} {:>12}  array",
         "bias_T", "gap_um", "spread_um", "seeds", "settle_s"
     );
     let o = |v: Option<f64>, k: f64, p: usize| v.map_or("-".into(), |x| format!("{:.*}", p, x * k));
-    for e in evals {
+    for e in a.evals {
         println!(
             "{:>10.4} {:>12} {:>12} {:>9} {:>12}  {}",
             e.bias_t,
@@ -413,7 +395,8 @@ fn print_table(a: &Answer<'_>) {
             array_words(e)
         );
     }
-    let notes: Vec<String> = evals
+    let notes: Vec<String> = a
+        .evals
         .iter()
         .filter(|e| e.settle().is_none())
         .filter_map(|e| Some(format!("{} T: {}", e.bias_t, e.settle_note()?)))
@@ -421,18 +404,23 @@ fn print_table(a: &Answer<'_>) {
     if !notes.is_empty() {
         println!("settle_s \"-\": {}", notes.join("; "));
     }
-    match (reachable, answer) {
+    match (a.reachable, a.answer) {
         (true, Some(e)) => println!(
-            "target gap {:.2} µm: bias {:.4} T gives {} ± {} µm (settle time {} s; array {}); {runs} runs in {}",
-            target * 1e6,
+            "target gap {:.2} µm: bias {:.4} T gives {} ± {} µm (settle time {} s; array {}); {} runs in {}",
+            a.target * 1e6,
             e.bias_t,
             o(e.gap(), 1e6, 2),
             o(e.spread(), 1e6, 2),
             o(e.settle(), 1.0, 3),
             array_words(e),
-            dir.display()
+            a.runs,
+            a.dir.display()
         ),
-        _ => println!("target gap {:.2} µm not reachable: {advice}", target * 1e6),
+        _ => println!(
+            "target gap {:.2} µm not reachable: {}",
+            a.target * 1e6,
+            a.advice
+        ),
     }
 }
 
