@@ -388,9 +388,9 @@ fn numeric_axis(axis: &AxisPlan) -> Option<(String, Vec<f64>)> {
     Some((axis_label(&format!("{}.{c}", axis.key)), xs))
 }
 
-/// A sweep key as an axis label with its unit: `run.phases[1].bias_T.2` → "run.phases[1].bias,
-/// z (T)", `beads.radius_m` → "beads.radius (m)", `beads.susceptibility` → "beads.susceptibility
-/// (no unit)".
+/// A sweep key as an axis label with its unit: `run.phases[1].bias_T.2` →
+/// `run.phases[1].bias, z (T)`, `beads.radius_m` → `beads.radius (m)`, `beads.susceptibility` →
+/// `beads.susceptibility (no unit)`.
 pub fn axis_label(key: &str) -> String {
     const UNITS: [(&str, &str); 11] = [
         ("_m_per_s", "m/s"),
