@@ -148,10 +148,12 @@ pub fn draw_panels(path: &Path, panels: &[Panel], width: u32, height: u32) -> an
             .y_label_area_size(70)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| anyhow!("{e}"))?;
+        // Few enough x ticks that long labels (0.0014) do not run into each other.
         chart
             .configure_mesh()
             .x_desc(&panel.x_label)
             .y_desc(&panel.y_label)
+            .x_labels(6)
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
