@@ -6,6 +6,7 @@ use crate::cli::{CellChainArgs, Format};
 use crate::input::{bad, load_scenario, parse_point};
 use crate::output::{name_of, OutDir};
 use crate::plot::{draw_panels, Panel, Series, Style};
+use crate::progress::Progress;
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::cell::model::{CellDrag, CellModel};
 use magbeads_core::dynamics::{DynamicsError, StepLimit};
@@ -78,23 +79,25 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
         .collect();
     let mut frames = Frames::new(out.as_ref(), n_chain, edges);
     let mut shown = 0.0;
-    let show = !a.quiet && a.format != Format::Json;
+    let quiet = a.quiet || a.format == Format::Json;
+    let progress = Progress::new(quiet, 1000, "{msg}", "cell-on-chain: ");
     let result = cell_chain::run(&s, &setup, |smp, pos| {
-        if show && smp.time_s >= shown {
+        if smp.time_s >= shown {
             shown = smp.time_s + 1e-3;
-            eprint!(
-                "\rt = {:.4} s, cell centre y − chain = {:+.2} µm, speed {:.0} µm/s, {} nodes touching   ",
-                smp.time_s,
-                (smp.centre_m.y - pos[0].y) * 1e6,
-                smp.cell_velocity_m_per_s.y * 1e6,
-                smp.contacts
+            progress.set(
+                (1000.0 * smp.time_s / setup.duration_s) as u64,
+                format!(
+                    "t = {:.4} s, cell centre y − chain = {:+.2} µm, speed {:.0} µm/s, {} nodes touching",
+                    smp.time_s,
+                    (smp.centre_m.y - pos[0].y) * 1e6,
+                    smp.cell_velocity_m_per_s.y * 1e6,
+                    smp.contacts
+                ),
             );
         }
         frames.write(smp, pos);
     });
-    if show {
-        eprintln!();
-    }
+    progress.finish();
     let frames = frames.finish()?;
     let r = result.map_err(refuse)?;
     let stats = Stats::of(&r, n_chain);
