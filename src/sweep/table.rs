@@ -183,12 +183,11 @@ impl PhaseEnd {
         let last = ends.len() - 1;
         let start = if last > 0 { ends[last - 1] } else { 0.0 };
         let speeds = column_curve(dir, "mean_speed_m_per_s");
-        let held = array_held(
-            &speeds,
-            (start, ends[last]),
-            s.fluid.mean_velocity_m_per_s,
-            HELD_FRACTION,
-        );
+        // Without a flow nothing pushes the array: "held" has no meaning there.
+        let flow = s.fluid.mean_velocity_m_per_s;
+        let held = (flow > 0.0)
+            .then(|| array_held(&speeds, (start, ends[last]), flow, HELD_FRACTION))
+            .flatten();
         let phases = &s.run.phases;
         let bias_step = last > 0 && phases[last].bias_t != phases[last - 1].bias_t;
         let settle = if bias_step {
