@@ -3,7 +3,8 @@
 //! its circumference holds at the node spacing (alternate rings turned by half a step), and the
 //! strip between two neighbouring rings triangulated by walking both rings in angle. The edges
 //! of the triangles are the springs of the cell (`docs/CELL.md`: a triangulation, not the
-//! paper's orthogonal grid).
+//! paper's orthogonal grid). Also a triangulated sphere (a subdivided icosahedron), for
+//! spherical capsules.
 
 use super::shape::EvansFung;
 use glam::DVec3;
@@ -240,6 +241,59 @@ impl Mesh {
             .sum()
     }
 
+    /// A sphere of `radius` (m) triangulated at node spacing about `spacing` (m): an
+    /// icosahedron whose faces are cut into n² triangles (n the edge length over the spacing,
+    /// rounded up), every node projected onto the sphere. The building block of a spherical
+    /// capsule (a white or a tumour cell).
+    pub fn sphere(radius: f64, spacing: f64) -> Mesh {
+        let (corners, faces) = icosahedron();
+        let edge = (corners[0] - corners[faces[0][1] as usize]).length() * radius;
+        let n = (edge / spacing).ceil().max(1.0) as u32;
+        // A node is a weighted sum of the corners (weights summing to n); the weights, keyed by
+        // corner, name it whichever face it is reached from, so shared nodes are made once.
+        let mut index: std::collections::BTreeMap<Vec<(u32, u32)>, u32> = Default::default();
+        let mut nodes = Vec::new();
+        let mut node = |weights: [(u32, u32); 3]| -> u32 {
+            let mut key: Vec<(u32, u32)> = weights.into_iter().filter(|w| w.1 > 0).collect();
+            key.sort_unstable();
+            *index.entry(key).or_insert_with(|| {
+                let p: DVec3 = weights
+                    .iter()
+                    .map(|&(c, w)| corners[c as usize] * w as f64)
+                    .sum();
+                nodes.push(p.normalize() * radius);
+                nodes.len() as u32 - 1
+            })
+        };
+        let mut triangles = Vec::new();
+        for [a, b, c] in faces {
+            // Grid point (i, j): i steps towards b, j towards c.
+            let mut at = |i: u32, j: u32| node([(a, n - i - j), (b, i), (c, j)]);
+            for i in 0..n {
+                for j in 0..n - i {
+                    let (p, q, r) = (at(i, j), at(i + 1, j), at(i, j + 1));
+                    triangles.push([p, q, r]);
+                    if i + j + 1 < n {
+                        let s = at(i + 1, j + 1);
+                        triangles.push([q, s, r]);
+                    }
+                }
+            }
+        }
+        let mut edges = BTreeSet::new();
+        for t in &triangles {
+            for k in 0..3 {
+                let (u, v) = (t[k], t[(k + 1) % 3]);
+                edges.insert((u.min(v), u.max(v)));
+            }
+        }
+        Mesh {
+            nodes,
+            triangles,
+            edges: edges.into_iter().collect(),
+        }
+    }
+
     /// The nodes turned so that the disc's axis points along the unit vector `normal` and
     /// moved to `centre` (m).
     pub fn placed(&self, centre: DVec3, normal: DVec3) -> Vec<DVec3> {
@@ -248,10 +302,103 @@ impl Mesh {
     }
 }
 
+/// The unit icosahedron: its 12 corners and its 20 faces, wound outward.
+fn icosahedron() -> ([DVec3; 12], [[u32; 3]; 20]) {
+    let g = 0.5 * (1.0 + 5f64.sqrt());
+    let c = [
+        (-1.0, g, 0.0),
+        (1.0, g, 0.0),
+        (-1.0, -g, 0.0),
+        (1.0, -g, 0.0),
+        (0.0, -1.0, g),
+        (0.0, 1.0, g),
+        (0.0, -1.0, -g),
+        (0.0, 1.0, -g),
+        (g, 0.0, -1.0),
+        (g, 0.0, 1.0),
+        (-g, 0.0, -1.0),
+        (-g, 0.0, 1.0),
+    ]
+    .map(|(x, y, z)| DVec3::new(x, y, z).normalize());
+    let faces = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    (c, faces)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::collections::HashMap;
+
+    #[test]
+    fn the_sphere_mesh_is_closed_outward_and_converges_to_the_sphere() {
+        let r = 6e-6;
+        for spacing in [2e-6, 1e-6, 0.5e-6] {
+            let m = Mesh::sphere(r, spacing);
+            // Closed: every edge in exactly two triangles, once in each direction.
+            let mut directed: HashMap<(u32, u32), usize> = HashMap::new();
+            for t in &m.triangles {
+                for k in 0..3 {
+                    *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+                }
+            }
+            assert!(
+                directed.values().all(|&c| c == 1),
+                "an edge repeats its direction"
+            );
+            assert!(directed
+                .keys()
+                .all(|&(u, v)| directed.contains_key(&(v, u))));
+            // Euler: V − E + F = 2; every node on the sphere.
+            let (v, e, f) = (m.nodes.len(), m.edges.len(), m.triangles.len());
+            assert_eq!(v + f, e + 2, "V {v}, E {e}, F {f}");
+            assert!(m.nodes.iter().all(|p| (p.length() - r).abs() < 1e-12 * r));
+            // Outward (positive volume), area and volume approach 4πr² and 4πr³/3 from below
+            // as the spacing falls (the inscribed polyhedron's error goes as spacing²).
+            let (area, volume) = (m.area(), m.volume());
+            let (a0, v0) = (
+                4.0 * std::f64::consts::PI * r * r,
+                4.0 / 3.0 * std::f64::consts::PI * r.powi(3),
+            );
+            let bound = 0.5 * (spacing / r).powi(2);
+            assert!(
+                area < a0 && (a0 - area) / a0 < bound,
+                "{spacing}: area {area:e}"
+            );
+            assert!(volume > 0.0 && volume < v0 && (v0 - volume) / v0 < 1.5 * bound);
+            // Edge lengths near the spacing.
+            let mean: f64 = m
+                .edges
+                .iter()
+                .map(|&(u, w)| (m.nodes[u as usize] - m.nodes[w as usize]).length())
+                .sum::<f64>()
+                / e as f64;
+            assert!(
+                mean < 1.2 * spacing && mean > 0.6 * spacing,
+                "{spacing}: mean edge {mean:e}"
+            );
+        }
+    }
 
     /// ∫₀^{π/2} f(t) dt by composite Simpson on `n` (even) intervals.
     fn simpson(f: impl Fn(f64) -> f64, n: usize) -> f64 {
