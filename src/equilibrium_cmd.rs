@@ -8,16 +8,50 @@ use magbeads_core::scenario::{Scenario, MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 use magbeads_core::study::equilibrium::{holding_bias, solve, EquilibriumResult};
 use rayon::prelude::*;
 use serde_json::json;
+use std::path::Path;
 
 /// Largest bias searched for the smallest holding bias, T.
 const MAX_HOLDING_BIAS_T: f64 = 10.0;
 
-/// Runs the subcommand.
+/// Runs the subcommand: the grid of the options, the equilibria, the output.
 pub fn run(a: &EquilibriumArgs) -> anyhow::Result<()> {
     let s = load_scenario(&a.scenario)?;
     if let Some(dir) = &a.out {
         OutDir::refuse_nonempty(dir)?;
     }
+    let (chis, biases) = grid_of(a, &s)?;
+    let cases: Vec<(f64, f64)> = chis
+        .iter()
+        .flat_map(|&c| biases.iter().map(move |&b| (c, b)))
+        .collect();
+    let results: Vec<EquilibriumResult> = cases
+        .par_iter()
+        .map(|&(c, b)| solve(&s, c, b))
+        .collect::<Result<_, _>>()
+        .map_err(|e| bad(e.to_string()))?;
+    let holding: Vec<Option<f64>> = chis
+        .par_iter()
+        .map(|&c| holding_bias(&s, c, MAX_HOLDING_BIAS_T))
+        .collect::<Result<_, _>>()
+        .map_err(|e| bad(e.to_string()))?;
+    let stdout = match a.format {
+        Format::Json => format!(
+            "{}\n",
+            json!({ "results": results.iter().map(result_json).collect::<Vec<_>>() })
+        ),
+        Format::Csv => results_csv(&results),
+        Format::Table => table(&s, &results, &chis, &holding),
+    };
+    if let Some(dir) = &a.out {
+        write_files(dir, &s, &results, &chis, &holding)?;
+    }
+    print!("{stdout}");
+    Ok(())
+}
+
+/// The susceptibilities and biases (T) of the options (the scenario's where not given),
+/// checked against their ranges and the resource limits.
+fn grid_of(a: &EquilibriumArgs, s: &Scenario) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
     let chis = match &a.chi {
         Some(c) => parse_list(c, "--chi")?,
         None => s.equilibrium.susceptibilities.clone(),
@@ -50,50 +84,35 @@ pub fn run(a: &EquilibriumArgs) -> anyhow::Result<()> {
             };
             bad(format!("{key}: {msg}"))
         })?;
-    let cases: Vec<(f64, f64)> = chis
-        .iter()
-        .flat_map(|&c| biases.iter().map(move |&b| (c, b)))
-        .collect();
-    let results: Vec<EquilibriumResult> = cases
-        .par_iter()
-        .map(|&(c, b)| solve(&s, c, b))
-        .collect::<Result<_, _>>()
-        .map_err(|e| bad(e.to_string()))?;
-    let holding: Vec<Option<f64>> = chis
-        .par_iter()
-        .map(|&c| holding_bias(&s, c, MAX_HOLDING_BIAS_T))
-        .collect::<Result<_, _>>()
-        .map_err(|e| bad(e.to_string()))?;
+    Ok((chis, biases))
+}
 
-    let stdout = match a.format {
-        Format::Json => format!(
-            "{}\n",
-            json!({ "results": results.iter().map(result_json).collect::<Vec<_>>() })
-        ),
-        Format::Csv => results_csv(&results),
-        Format::Table => table(&s, &results, &chis, &holding),
-    };
-    if let Some(dir) = &a.out {
-        let out = OutDir::create(dir)?;
-        out.write("results.csv", results_csv(&results).as_bytes())?;
-        out.write("curves.csv", curves_csv(&results).as_bytes())?;
-        out.write(
-            "summary.json",
-            serde_json::to_string_pretty(&summary(&s, &results, &chis, &holding))?.as_bytes(),
-        )?;
-        out.write_png("force_vs_position.png", |p| {
-            draw_panels(
-                p,
-                &force_panels(&results, &chis),
-                600 * chis.len() as u32,
-                500,
-            )
-        })?;
-        out.write_png("y0_vs_bias.png", |p| {
-            draw_panels(p, &[y0_panel(&results, &chis)], 800, 550)
-        })?;
-    }
-    print!("{stdout}");
+/// `results.csv`, `curves.csv`, `summary.json` and the two plots into `dir`.
+fn write_files(
+    dir: &Path,
+    s: &Scenario,
+    results: &[EquilibriumResult],
+    chis: &[f64],
+    holding: &[Option<f64>],
+) -> anyhow::Result<()> {
+    let out = OutDir::create(dir)?;
+    out.write("results.csv", results_csv(results).as_bytes())?;
+    out.write("curves.csv", curves_csv(results).as_bytes())?;
+    out.write(
+        "summary.json",
+        serde_json::to_string_pretty(&summary(s, results, chis, holding))?.as_bytes(),
+    )?;
+    out.write_png("force_vs_position.png", |p| {
+        draw_panels(
+            p,
+            &force_panels(results, chis),
+            600 * chis.len() as u32,
+            500,
+        )
+    })?;
+    out.write_png("y0_vs_bias.png", |p| {
+        draw_panels(p, &[y0_panel(results, chis)], 800, 550)
+    })?;
     Ok(())
 }
 
