@@ -4,7 +4,7 @@
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Seconds between the lines of progress written to a non-terminal.
 const LINE_INTERVAL_S: f64 = 10.0;
@@ -13,8 +13,8 @@ const LINE_INTERVAL_S: f64 = 10.0;
 #[derive(Clone)]
 pub struct Progress {
     bar: ProgressBar,
-    /// Line mode: the time of the last line (None: bar mode or quiet).
-    lines: Option<Arc<Mutex<Instant>>>,
+    /// Line mode: the time of the last line, if one was written (None: bar mode or quiet).
+    lines: Option<Arc<Mutex<Option<Instant>>>>,
     /// What the line mode prints before each message.
     label: String,
 }
@@ -30,8 +30,7 @@ impl Progress {
             ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr_with_hz(4))
         };
         bar.set_style(ProgressStyle::with_template(template).expect("valid template"));
-        let lines = (!quiet && !terminal)
-            .then(|| Arc::new(Mutex::new(Instant::now() - Duration::from_secs(3600))));
+        let lines = (!quiet && !terminal).then(|| Arc::new(Mutex::new(None)));
         Progress {
             bar,
             lines,
@@ -50,8 +49,8 @@ impl Progress {
     pub fn message(&self, msg: String) {
         if let Some(last) = &self.lines {
             let mut last = last.lock().unwrap_or_else(|p| p.into_inner());
-            if last.elapsed().as_secs_f64() >= LINE_INTERVAL_S {
-                *last = Instant::now();
+            if last.map_or(true, |t| t.elapsed().as_secs_f64() >= LINE_INTERVAL_S) {
+                *last = Some(Instant::now());
                 eprintln!("{}{msg}", self.label);
             }
         } else {

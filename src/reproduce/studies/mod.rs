@@ -187,10 +187,7 @@ fn not_checked(claim: &str, paper: &str, why: &str) -> Claim {
 
 /// Time series of a run folder's observables: (time, value) of column `name` where defined.
 fn series(dir: &Path, name: &str) -> Vec<(f64, f64)> {
-    columns(&dir.join("observables.csv"), &["time_s", name])
-        .into_iter()
-        .filter_map(|c| Some((c[0]?, c[1]?)))
-        .collect()
+    crate::sweep::table::column_curve(dir, name)
 }
 
 /// Phase ends of the run in `dir` (from its summary's scenario).
