@@ -9,7 +9,11 @@ use magbeads_core::scenario::{check_cell, CellSpec, Scenario};
 
 /// The first cell of `scenario` (the default cell without one) with the overrides of `args`.
 pub fn cell_spec(args: &CellModelArgs, scenario: &Scenario) -> anyhow::Result<CellSpec> {
-    let cell = scenario.cells.first().cloned().unwrap_or_default();
+    let cell = scenario
+        .resolved_cells()
+        .first()
+        .cloned()
+        .unwrap_or_default();
     let spec = CellSpec {
         law: args.law.unwrap_or(cell.law),
         ks_scale: args.ks_scale.unwrap_or(cell.ks_scale),

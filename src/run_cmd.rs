@@ -120,10 +120,9 @@ fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
             "run.bead_density: no beads to simulate (bead_density or bead_count gives 0)",
         ));
     }
-    for (k, body) in s.cell_bodies().iter().enumerate() {
-        let r = body.species.radius_m;
+    for (k, clear) in s.cell_keep_clear().iter().enumerate() {
         for (i, p) in pos.iter().enumerate() {
-            if body.nodes.iter().any(|q| (*p - *q).length() < r + radii[i]) {
+            if clear.iter().any(|(q, r)| (*p - *q).length() < r + radii[i]) {
                 return Err(bad(format!(
                     "cells[{k}].center_m: the cell overlaps bead {} of run.positions_csv at {:?} m at the start",
                     i + 1,

@@ -242,10 +242,10 @@ pub fn check_state(s: &Scenario, state: &State) -> Result<(), FieldError> {
         return fail(
             "species_of",
             format!(
-                "entry {i} names species {}, the scenario has {} ({} for its cells, then the beads)",
+                "entry {i} names species {}, the scenario has {} ({} for its cells' nodes and nuclei, then the beads)",
                 state.species_of[i],
                 table.len(),
-                s.cells.len()
+                s.cell_bodies().iter().map(|b| 1 + usize::from(b.nucleus.is_some())).sum::<usize>()
             ),
         );
     }

@@ -6,7 +6,7 @@
 //! paper's orthogonal grid). Also a triangulated sphere (a subdivided icosahedron), for
 //! spherical capsules.
 
-use super::shape::EvansFung;
+use super::shape::{CellShape, EvansFung};
 use glam::DVec3;
 use std::collections::BTreeSet;
 
@@ -98,11 +98,13 @@ fn stitch(a: &[(u32, f64)], b: &[(u32, f64)], flip: bool, out: &mut Vec<[u32; 3]
 }
 
 impl Mesh {
-    /// The Evans–Fung surface as a mesh of `kind` at node spacing about `spacing` (m).
-    pub fn of(kind: MeshKind, shape: &EvansFung, spacing: f64) -> Mesh {
-        match kind {
-            MeshKind::Triangles => Mesh::evans_fung(shape, spacing),
-            MeshKind::Grid => Mesh::evans_fung_grid(shape, spacing),
+    /// The cell's shape as a mesh of `kind` at node spacing about `spacing` (m); a sphere is
+    /// always triangulated (the grid is the paper's mesh of the disc).
+    pub fn of(kind: MeshKind, shape: &CellShape, spacing: f64) -> Mesh {
+        match (shape, kind) {
+            (CellShape::EvansFung(disc), MeshKind::Triangles) => Mesh::evans_fung(disc, spacing),
+            (CellShape::EvansFung(disc), MeshKind::Grid) => Mesh::evans_fung_grid(disc, spacing),
+            (CellShape::Sphere { diameter_m }, _) => Mesh::sphere(0.5 * diameter_m, spacing),
         }
     }
 

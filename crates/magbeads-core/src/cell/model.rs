@@ -4,7 +4,7 @@
 //! it among the particles.
 
 use super::drag::{equivalent_spheroid, oblate_spheroid_friction};
-use super::{EvansFung, Mesh, MeshKind};
+use super::{CellShape, Mesh, MeshKind};
 use crate::dynamics::forces::{Bond, Surface};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -48,7 +48,10 @@ pub const CELL_DENSITY_KG_PER_M3: f64 = 1.1e3;
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellModel {
     /// Resting shape.
-    pub shape: EvansFung,
+    pub shape: CellShape,
+    /// Diameter of the nucleus, m (0: none): one stiff particle at the cell's centre that the
+    /// membrane nodes cannot pass (it touches them through the ordinary contacts).
+    pub nucleus_diameter_m: f64,
     /// Node spacing of the mesh, m (node radius: half of it).
     pub spacing_m: f64,
     /// The mesh: a triangulation or the paper's orthogonal grid.
@@ -78,7 +81,8 @@ impl Default for CellModel {
     /// 0.5 µm triangulation, with the spheroid's drag and 0.05 N/m node contacts.
     fn default() -> Self {
         CellModel {
-            shape: EvansFung::default(),
+            shape: CellShape::default(),
+            nucleus_diameter_m: 0.0,
             spacing_m: 0.5e-6,
             mesh: MeshKind::Triangles,
             ks_n_per_m2: PAPER_KS_N_PER_M2,
@@ -127,15 +131,22 @@ impl CellModel {
         0.5 * self.spacing_m
     }
 
-    /// The bonds of the mesh edges at their rest lengths, with the zone constants.
+    /// The bonds of the mesh edges at their rest lengths, with the zone constants: on the disc
+    /// by the distance of a bond's midpoint from the axis, on a sphere the first zone's
+    /// constant for every bond (a sphere has one zone).
     pub fn bonds(&self, mesh: &Mesh) -> Vec<Bond> {
         let rim = self.shape.radius();
+        let zoned = matches!(self.shape, CellShape::EvansFung(_));
         mesh.edges
             .iter()
             .map(|&(i, j)| {
                 let (p, q) = (mesh.nodes[i as usize], mesh.nodes[j as usize]);
                 let mid = 0.5 * (p + q);
-                let zone = ((mid.truncate().length() / rim * 4.0) as usize).min(3);
+                let zone = if zoned {
+                    ((mid.truncate().length() / rim * 4.0) as usize).min(3)
+                } else {
+                    0
+                };
                 Bond {
                     a: i,
                     b: j,
@@ -171,18 +182,29 @@ impl CellModel {
         })
     }
 
-    /// Friction of one node of `mesh` (N·s/m) in a fluid of viscosity `viscosity` (Pa·s) for a
-    /// cell whose disc normal is `normal`: 6πη·r per node, or the spheroid's share.
-    pub fn node_friction(&self, mesh: &Mesh, viscosity: f64, normal: DVec3) -> f64 {
+    /// Radius of the nucleus, m (0: none).
+    pub fn nucleus_radius_m(&self) -> f64 {
+        0.5 * self.nucleus_diameter_m
+    }
+
+    /// Friction (N·s/m) of one node of `mesh` and of the nucleus (0 without one) in a fluid of
+    /// viscosity `viscosity` (Pa·s) for a cell whose disc normal is `normal`. `per-node`: the
+    /// Stokes friction 6πη·r of each particle. `spheroid`: the Stokes friction of the oblate
+    /// spheroid of the cell's diameter and mesh volume (a sphere's for a spherical cell) shared
+    /// among the nodes and the nucleus in proportion to their radii.
+    pub fn frictions(&self, mesh: &Mesh, viscosity: f64, normal: DVec3) -> (f64, f64) {
+        let (node, nucleus) = (self.node_radius_m(), self.nucleus_radius_m());
         match self.drag {
-            CellDrag::PerNode => 6.0 * std::f64::consts::PI * viscosity * self.node_radius_m(),
-            CellDrag::Spheroid => spheroid_node_friction(
-                viscosity,
-                self.shape.diameter_m,
-                mesh.volume(),
-                normal,
-                mesh.nodes.len(),
-            ),
+            CellDrag::PerNode => {
+                let stokes = 6.0 * std::f64::consts::PI * viscosity;
+                (stokes * node, stokes * nucleus)
+            }
+            CellDrag::Spheroid => {
+                let d = self.shape.diameter_m();
+                let total = spheroid_node_friction(viscosity, d, mesh.volume(), normal, 1);
+                let per_radius = total / (mesh.nodes.len() as f64 * node + nucleus);
+                (per_radius * node, per_radius * nucleus)
+            }
         }
     }
 }

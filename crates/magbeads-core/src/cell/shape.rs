@@ -42,3 +42,68 @@ impl EvansFung {
         (r, self.half_thickness(r))
     }
 }
+
+/// The resting shape of a cell: the red cell's biconcave disc or a sphere (a white or a tumour
+/// cell, [`super::Mesh::sphere`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CellShape {
+    /// The Evans–Fung disc.
+    EvansFung(EvansFung),
+    /// A sphere of diameter `diameter_m` (m).
+    Sphere {
+        /// Diameter, m.
+        diameter_m: f64,
+    },
+}
+
+impl Default for CellShape {
+    /// The red cell's disc of [`EvansFung::default`].
+    fn default() -> Self {
+        CellShape::EvansFung(EvansFung::default())
+    }
+}
+
+impl CellShape {
+    /// Largest diameter, m (the disc's rim diameter, the sphere's diameter).
+    pub fn diameter_m(&self) -> f64 {
+        match self {
+            CellShape::EvansFung(s) => s.diameter_m,
+            CellShape::Sphere { diameter_m } => *diameter_m,
+        }
+    }
+
+    /// Half the largest diameter, m.
+    pub fn radius(&self) -> f64 {
+        0.5 * self.diameter_m()
+    }
+
+    /// Largest extent along the axis, m: the disc's greatest thickness, the sphere's diameter.
+    pub fn thickness_m(&self) -> f64 {
+        match self {
+            CellShape::EvansFung(s) => {
+                let r = s.radius();
+                2.0 * (0..=200)
+                    .map(|k| s.half_thickness(r * k as f64 / 200.0))
+                    .fold(0.0, f64::max)
+            }
+            CellShape::Sphere { diameter_m } => *diameter_m,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_disc_is_thin_and_the_sphere_as_tall_as_it_is_wide() {
+        let disc = CellShape::default();
+        assert_eq!(disc.diameter_m(), 7.82e-6);
+        // Evans–Fung: greatest thickness about 2.6 µm near r = 0.7 R (PHYSICS.md §6.1: 2–2.5 µm
+        // is quoted for the rim; the formula's maximum lies a little above).
+        let t = disc.thickness_m();
+        assert!((2.0e-6..2.8e-6).contains(&t), "{t:e}");
+        let ball = CellShape::Sphere { diameter_m: 12e-6 };
+        assert_eq!((ball.radius(), ball.thickness_m()), (6e-6, 12e-6));
+    }
+}

@@ -7,7 +7,8 @@ use super::forces::{Bond, Bonds, ForceTerm, Surface};
 use super::species::Species;
 use glam::DVec3;
 
-/// A bonded body: particles of one species held together by bonds and membrane terms (a cell).
+/// A bonded body: particles of one species held together by bonds and membrane terms (a cell),
+/// and perhaps one inner particle of its own species (a cell's nucleus).
 pub trait Body {
     /// The species of its particles.
     fn species(&self) -> &Species;
@@ -17,6 +18,10 @@ pub trait Body {
     fn bonds(&self) -> &[Bond];
     /// Its membrane terms over its own particle indices, if any.
     fn surface(&self) -> Option<&Surface>;
+    /// Its inner particle, if any: species and position (m); not bonded, held by contacts.
+    fn inner(&self) -> Option<(&Species, DVec3)> {
+        None
+    }
 }
 
 /// Particles under construction, in the order they will have in the simulation (stable ids
@@ -49,7 +54,8 @@ impl Particles {
     }
 
     /// Adds a body: its species, its particles after those already there, and its bonds and
-    /// membrane terms shifted to their stable ids. Returns the id of its first particle.
+    /// membrane terms shifted to their stable ids, then its inner particle (species and
+    /// particle after the nodes). Returns the id of its first particle.
     pub fn add_body(&mut self, body: &impl Body) -> u32 {
         let first = self.pos.len() as u32;
         let kind = self.add_species(body.species().clone());
@@ -61,6 +67,10 @@ impl Particles {
         }));
         if let Some(s) = body.surface() {
             self.surfaces.push(s.shifted(first));
+        }
+        if let Some((species, at)) = body.inner() {
+            let kind = self.add_species(species.clone());
+            self.add(kind, [at]);
         }
         first
     }

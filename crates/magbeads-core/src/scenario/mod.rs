@@ -6,19 +6,22 @@
 //! [`Scenario::flow`] build. Every key is optional and defaults to the canonical chip
 //! (`scenario.md`); [`DEFAULT_TOML`] is that default as a commented file.
 
+mod cell_checks;
 mod cells;
 mod limits;
 mod load;
+pub mod presets;
 #[cfg(test)]
 mod proptests;
 mod radius;
 mod validate;
 
-pub use cells::{CellSpec, CELL_SPACING_RANGE_M};
+pub use cell_checks::{check_cell, MAX_CELL_DIAMETER_M};
+pub use cells::{CellSpec, ShapeKind, CELL_SPACING_RANGE_M};
 pub use limits::{LimitError, RunEstimate, MAX_BEADS};
 pub use load::{load, ScenarioError};
 pub use radius::{BeadRadius, MAX_RADIUS_CV};
-pub use validate::{check_cell, MAX_FLUX_T, MAX_SUSCEPTIBILITY};
+pub use validate::{MAX_FLUX_T, MAX_SUSCEPTIBILITY};
 
 use crate::cell::body::CellBody;
 use crate::dipole::DipoleSettings;
@@ -62,7 +65,10 @@ pub struct Scenario {
     pub induction: InductionSettings,
     /// Dipolar solver of dynamic runs.
     pub dipoles: DipoleSettings,
-    /// Red blood cells in the channel at the start of a run (`[[cells]]`; none by default).
+    /// Named cell types that cells and inflows refer to (`[[cell_types]]`; by default the
+    /// presets rbc, wbc, ctc of [`presets`], which stay available by name in any case).
+    pub cell_types: Vec<CellSpec>,
+    /// Cells in the channel at the start of a run (`[[cells]]`; none by default).
     pub cells: Vec<CellSpec>,
 }
 
@@ -261,6 +267,7 @@ impl Default for Scenario {
             dynamics: DynamicsSettings::default(),
             induction: InductionSettings::default(),
             dipoles: DipoleSettings::default(),
+            cell_types: presets::presets(),
             cells: Vec::new(),
         }
     }
@@ -441,7 +448,8 @@ impl Scenario {
     pub fn random_positions(&self) -> Result<Vec<DVec3>, placement::PlacementError> {
         let (lo, hi) = self.wrapping_box();
         let radii = self.bead_radii(self.bead_count());
-        placement::random_around(&radii, lo, hi, self.seed, &self.cell_nodes())
+        let clear: Vec<(DVec3, f64)> = self.cell_keep_clear().concat();
+        placement::random_around(&radii, lo, hi, self.seed, &clear)
     }
 
     /// Radii of the first `n` beads, m: `beads.radius_m` itself, or drawn from its distribution
@@ -499,17 +507,60 @@ impl Scenario {
         }
     }
 
+    /// The cell type named `name`: the scenario's `[[cell_types]]` entry of that name, else
+    /// the preset.
+    pub fn cell_type(&self, name: &str) -> Option<CellSpec> {
+        self.cell_types
+            .iter()
+            .find(|c| c.name == name)
+            .cloned()
+            .or_else(|| presets::preset(name))
+    }
+
+    /// The names a cell may give as `cell_type`: the scenario's types, then the presets it
+    /// does not redefine.
+    pub fn cell_type_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self.cell_types.iter().map(|c| c.name.clone()).collect();
+        for p in presets::presets() {
+            if !names.contains(&p.name) {
+                names.push(p.name);
+            }
+        }
+        names
+    }
+
+    /// The cells of `[[cells]]` with the constants they take: their own, or their type's.
+    pub fn resolved_cells(&self) -> Vec<CellSpec> {
+        self.cells
+            .iter()
+            .map(|c| match self.cell_type(&c.cell_type) {
+                Some(kind) if !c.cell_type.is_empty() => c.of_type(&kind),
+                _ => c.clone(),
+            })
+            .collect()
+    }
+
     /// The cells of `[[cells]]` as bodies, in order.
     pub fn cell_bodies(&self) -> Vec<CellBody> {
-        self.cells
+        self.resolved_cells()
             .iter()
             .map(|c| c.body(self.fluid.viscosity_pa_s))
             .collect()
     }
 
+    /// The particles of the cells of `[[cells]]`, cell by cell (nodes, then the nucleus).
+    fn cell_particles(&self) -> Particles {
+        let mut particles = Particles::default();
+        for body in self.cell_bodies() {
+            particles.add_body(&body);
+        }
+        particles
+    }
+
     /// A simulation of beads at `pos` (m) and the cells of `[[cells]]`, with the bias of the
-    /// first phase. The particles are the cells' nodes (cell by cell), then the beads; bead k
-    /// has the radius `bead_radii(n)[k]`. Species: one per cell, then the beads'.
+    /// first phase. The particles are the cells' nodes and nuclei (cell by cell), then the
+    /// beads; bead k has the radius `bead_radii(n)[k]`. Species: one per cell (two with a
+    /// nucleus), then the beads'.
     pub fn simulation(&self, pos: Vec<DVec3>) -> Simulation {
         let beads = pos.len();
         self.assemble(pos, beads)
@@ -518,7 +569,7 @@ impl Scenario {
     /// The simulation of a checkpointed `state` of this scenario (the species table and the
     /// cells' bonds rebuilt as [`Scenario::simulation`] made them).
     pub fn simulation_from(&self, state: crate::dynamics::State) -> Simulation {
-        let cells = self.cells.len();
+        let cells = self.cell_particles().species.len();
         let beads = state
             .species_of
             .iter()
@@ -533,10 +584,7 @@ impl Scenario {
     /// The simulation of the cells and the beads at `pos`, with a species table for `beads`
     /// beads (at least `pos.len()`).
     fn assemble(&self, pos: Vec<DVec3>, beads: usize) -> Simulation {
-        let mut particles = Particles::default();
-        for body in self.cell_bodies() {
-            particles.add_body(&body);
-        }
+        let mut particles = self.cell_particles();
         let cells = particles.species.len() as u32;
         let (bead_species, bead_species_of) = self.bead_species_table(beads);
         particles.species.extend(bead_species);
@@ -553,21 +601,30 @@ impl Scenario {
     /// The cells' bonds as pairs of stable particle ids (as [`Scenario::simulation`] numbers
     /// them), for drawing the meshes.
     pub fn cell_bond_ids(&self) -> Vec<(u32, u32)> {
-        let mut particles = Particles::default();
-        for body in self.cell_bodies() {
-            particles.add_body(&body);
-        }
-        particles.bonds.iter().map(|b| (b.a, b.b)).collect()
+        self.cell_particles()
+            .bonds
+            .iter()
+            .map(|b| (b.a, b.b))
+            .collect()
     }
 
-    /// The nodes of all cells at the start, with their radius (m): what the beads' placement
-    /// keeps clear of.
-    pub fn cell_nodes(&self) -> Vec<(DVec3, f64)> {
-        self.cell_bodies()
-            .into_iter()
-            .flat_map(|b| {
+    /// Per cell, the spheres (centre, radius in m) the beads keep clear of at the start: its
+    /// nodes and nucleus, and for a spherical cell its whole inside (its centre, radius to the
+    /// outside of its nodes).
+    pub fn cell_keep_clear(&self) -> Vec<Vec<(DVec3, f64)>> {
+        let specs = self.resolved_cells();
+        let bodies = self.cell_bodies();
+        specs
+            .iter()
+            .zip(bodies)
+            .map(|(spec, b)| {
                 let r = b.species.radius_m;
-                b.nodes.into_iter().map(move |p| (p, r))
+                let mut out: Vec<(DVec3, f64)> = b.nodes.iter().map(|p| (*p, r)).collect();
+                out.extend(b.nucleus.iter().map(|(s, p)| (*p, s.radius_m)));
+                if let crate::cell::CellShape::Sphere { diameter_m } = spec.cell_shape() {
+                    out.push((DVec3::from_array(spec.center_m), 0.5 * diameter_m + r));
+                }
+                out
             })
             .collect()
     }

@@ -2,9 +2,9 @@
 
 use super::Scenario;
 
-type Check = Result<(), (String, String)>;
+pub(super) type Check = Result<(), (String, String)>;
 
-fn fail(key: impl Into<String>, msg: impl Into<String>) -> Check {
+pub(super) fn fail(key: impl Into<String>, msg: impl Into<String>) -> Check {
     Err((key.into(), msg.into()))
 }
 
@@ -29,7 +29,7 @@ pub fn show(v: f64) -> String {
     }
 }
 
-fn positive(key: &str, v: f64) -> Check {
+pub(super) fn positive(key: &str, v: f64) -> Check {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -37,7 +37,7 @@ fn positive(key: &str, v: f64) -> Check {
     }
 }
 
-fn non_negative(key: &str, v: f64) -> Check {
+pub(super) fn non_negative(key: &str, v: f64) -> Check {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
@@ -48,47 +48,7 @@ fn non_negative(key: &str, v: f64) -> Check {
     }
 }
 
-/// The constants of one `[[cells]]` entry, checked as the scenario checks them; an error names
-/// the entry's key (`law`, `k1_N_per_m`, …) without the `cells[k].` before it. Also what the
-/// options of `stretch` and `cell-on-chain` are checked by, once they are written into a cell.
-pub fn check_cell(c: &super::CellSpec) -> Result<(), (String, String)> {
-    let (lo, hi) = super::CELL_SPACING_RANGE_M;
-    finite3("center_m", &c.center_m)?;
-    finite3("normal", &c.normal)?;
-    let n = glam::DVec3::from_array(c.normal).length();
-    if (n - 1.0).abs() > 1e-6 {
-        return fail(
-            "normal",
-            format!("must be a unit vector, got one of length {}", show(n)),
-        );
-    }
-    positive("ks_scale", c.ks_scale)?;
-    if c.law == crate::cell::model::CellLaw::LinearQuadratic {
-        positive("k1_N_per_m", c.k1_n_per_m)?;
-    }
-    positive("node_stiffness_N_per_m", c.node_stiffness_n_per_m)?;
-    non_negative("area_stiffness_N_per_m", c.area_stiffness_n_per_m)?;
-    non_negative("volume_stiffness_N_per_m2", c.volume_stiffness_n_per_m2)?;
-    non_negative("bending_stiffness_J", c.bending_stiffness_j)?;
-    non_negative(
-        "local_area_stiffness_N_per_m",
-        c.local_area_stiffness_n_per_m,
-    )?;
-    if !(lo..=hi).contains(&c.spacing_m) {
-        return fail(
-            "spacing_m",
-            format!(
-                "must lie in [{}, {}] m, got {}",
-                show(lo),
-                show(hi),
-                show(c.spacing_m)
-            ),
-        );
-    }
-    Ok(())
-}
-
-fn finite3(key: &str, v: &[f64; 3]) -> Check {
+pub(super) fn finite3(key: &str, v: &[f64; 3]) -> Check {
     match v.iter().position(|x| !x.is_finite()) {
         Some(i) => fail(format!("{key}[{i}]"), "must be finite"),
         None => Ok(()),
@@ -192,6 +152,7 @@ impl Scenario {
         self.validate_dynamics()?;
         self.validate_dipoles()?;
         self.validate_induction()?;
+        self.validate_cell_types()?;
         self.validate_cells()
     }
 
@@ -468,46 +429,6 @@ impl Scenario {
                 "induction.relaxation",
                 format!("must lie in (0, 1], got {}", show(ind.relaxation)),
             );
-        }
-        Ok(())
-    }
-
-    /// `[[cells]]`: constants in range, a unit normal, and every node inside the channel and
-    /// clear of the other cells' nodes.
-    fn validate_cells(&self) -> Check {
-        for (k, c) in self.cells.iter().enumerate() {
-            check_cell(c).map_err(|(name, msg)| (format!("cells[{k}].{name}"), msg))?;
-        }
-        let walls = self.walls();
-        let half_len = 0.5 * self.channel.length_m;
-        let bodies = self.cell_bodies();
-        for (k, b) in bodies.iter().enumerate() {
-            let r = b.species.radius_m;
-            if let Some(p) = b
-                .nodes
-                .iter()
-                .find(|p| walls.overlap(r, **p) > 0.0 || p.y.abs() > half_len)
-            {
-                return fail(
-                    format!("cells[{k}].center_m"),
-                    format!(
-                        "the cell does not fit the channel there: its node at {:?} m lies in a wall or beyond an end",
-                        p.to_array()
-                    ),
-                );
-            }
-            for (j, other) in bodies[..k].iter().enumerate() {
-                let reach = r + other.species.radius_m;
-                if b.nodes
-                    .iter()
-                    .any(|p| other.nodes.iter().any(|q| (*p - *q).length() < reach))
-                {
-                    return fail(
-                        format!("cells[{k}].center_m"),
-                        format!("the cell overlaps cells[{j}]"),
-                    );
-                }
-            }
         }
         Ok(())
     }
