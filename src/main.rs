@@ -5,6 +5,7 @@ mod bench_generate;
 mod bench_stretch;
 mod cell_chain_cmd;
 mod cell_model;
+mod cells_out;
 mod cli;
 mod design_cmd;
 mod design_search;

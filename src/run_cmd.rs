@@ -739,7 +739,8 @@ fn write_final(
     out.write("chains.csv", csv.as_bytes())?;
     let st = &sim.state;
     let flow = s.flow();
-    let summary = json!({
+    let cells = crate::cells_out::write_cells(out, sim, s)?;
+    let mut summary = json!({
         "status": "complete",
         "magbeads_version": env!("CARGO_PKG_VERSION"),
         "seed": s.seed,
@@ -771,6 +772,9 @@ fn write_final(
         "final": obs,
         "scenario_toml": s.to_toml(),
     });
+    if let Some(cells) = cells {
+        summary["cells"] = cells;
+    }
     let mut colour = vec![-1i64; st.pos.len()];
     for (c, ch) in stats.chains.iter().enumerate() {
         for &i in &ch.members {

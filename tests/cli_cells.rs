@@ -228,3 +228,79 @@ fn stretch_takes_the_cell_model_of_the_scenario_and_options_override_it() {
     assert_eq!(v["constants"]["spacing_m"].as_f64(), Some(1.5e-6));
     assert_eq!(v["constants"]["ks_N_per_m2"][3].as_f64(), Some(400.0));
 }
+
+const INFLOW: &str = "\
+[run]
+bead_count = 4
+box_y_m = [100e-6, 120e-6]
+inflow_y_m = -40e-6
+outflow_y_m = -8e-6
+output_interval_s = 0.02
+capture_hold_s = 0.02
+[[cell_types]]
+name = \"small\"
+shape = \"sphere\"
+diameter_m = 6e-6
+spacing_m = 1.5e-6
+law = \"linear-quadratic\"
+ks_scale = 0.0
+k1_N_per_m = 1e-3
+[[run.phases]]
+duration_s = 0.1
+bias_T = [0.0, 0.0, 0.0]
+inflow = [{ cell_type = \"small\", rate_per_s = 60 }]
+";
+
+#[test]
+fn cells_arrive_leave_past_the_outflow_plane_without_a_trace_and_resume_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("chip.toml");
+    std::fs::write(&scenario, INFLOW).unwrap();
+    assert_resume_is_exact(&scenario, dir.path(), "40");
+    let out = dir.path().join("whole");
+    assert_eq!(
+        read(&out.join("cells.csv")),
+        read(&dir.path().join("parts/cells.csv"))
+    );
+    let csv = read(&out.join("cells.csv"));
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert!(rows.len() >= 2, "{csv}");
+    // Carried 32 µm at 460 µm/s (70 ms): the early cells passed, each with its departure.
+    let passed: Vec<&Vec<&str>> = rows.iter().filter(|r| r[5] == "passed").collect();
+    assert!(!passed.is_empty(), "{csv}");
+    for r in &passed {
+        let (t0, t1): (f64, f64) = (r[3].parse().unwrap(), r[4].parse().unwrap());
+        assert!(((t1 - t0) / (32e-6 / 460e-6) - 1.0).abs() < 0.15, "{r:?}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    let small = &summary["cells"]["by_type"]["small"];
+    assert_eq!(small["n"].as_u64().unwrap() as usize, rows.len());
+    assert_eq!(small["passed"].as_u64().unwrap() as usize, passed.len());
+    // Nothing of a departed cell is left: the particles are the beads and the nodes of the
+    // cells still there, and the species the beads' and one per cell still there.
+    let cp: serde_json::Value = serde_json::from_str(&read(&out.join("checkpoint.json"))).unwrap();
+    let state = &cp["state"];
+    let present: Vec<&serde_json::Value> = state["bodies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|b| b["left_s"].is_null())
+        .collect();
+    let nodes: u64 = present
+        .iter()
+        .map(|b| b["particles"].as_u64().unwrap())
+        .sum();
+    assert_eq!(state["ids"].as_array().unwrap().len() as u64, 4 + nodes);
+    let species = state["species"].as_array().unwrap();
+    let top = species.iter().map(|k| k.as_u64().unwrap()).max().unwrap();
+    assert_eq!(
+        top as usize,
+        present.len(),
+        "bead species 0, then one per cell present"
+    );
+}

@@ -21,6 +21,7 @@ pub mod response;
 pub mod run;
 pub mod scenario;
 pub mod study;
+pub mod traffic;
 mod union_find;
 
 pub use glam::DVec3;

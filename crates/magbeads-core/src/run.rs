@@ -8,6 +8,7 @@
 use crate::dynamics::neighbors::deepest_overlap;
 use crate::dynamics::{DynamicsError, Simulation, State, StepLimit};
 use crate::scenario::Scenario;
+use crate::traffic::Traffic;
 use glam::DVec3;
 
 /// Steps in a row at (within 10 times) the smallest step after which a run counts as stalled.
@@ -24,6 +25,8 @@ pub struct Protocol {
     next_frame: usize,
     dt_min_s: f64,
     steps_at_floor: u64,
+    /// Cells that arrive and leave, if a phase has an inflow.
+    pub traffic: Option<Traffic>,
 }
 
 impl Protocol {
@@ -44,6 +47,7 @@ impl Protocol {
             next_frame,
             dt_min_s: s.dynamics.dt_min_s,
             steps_at_floor: 0,
+            traffic: Traffic::of(s),
         }
     }
 
@@ -96,13 +100,37 @@ impl Protocol {
         }
     }
 
-    /// How far a step from time `t` (s) may go: the next frame time or the phase's end, s.
-    pub fn step_target(&self, t: f64) -> f64 {
+    /// How far a step of `sim` may go: the next frame time, the phase's end or the next
+    /// arrival, s.
+    pub fn step_target(&self, sim: &Simulation) -> f64 {
+        let t = sim.state.time_s;
+        let arrival = (self.traffic.as_ref())
+            .and_then(|tr| tr.next_arrival(sim))
+            .filter(|&a| a > t + self.eps)
+            .unwrap_or(f64::INFINITY);
+        self.step_target_at(t).min(arrival)
+    }
+
+    /// How far a step from time `t` (s) may go by the schedule alone: the next frame time or
+    /// the phase's end, s.
+    pub fn step_target_at(&self, t: f64) -> f64 {
         self.frame_times
             .get(self.next_frame)
             .copied()
             .unwrap_or(self.total_s())
             .min(self.phase_ends[self.phase_at(t)])
+    }
+
+    /// The arrivals, departures and tracks of the cells at the current time of `sim`; at the
+    /// end of the run a last sample of every track.
+    pub fn update_traffic(&self, sim: &mut Simulation) {
+        if let Some(tr) = &self.traffic {
+            if self.finished(sim.state.time_s) {
+                tr.finish(sim);
+            } else {
+                tr.update(sim, self.eps);
+            }
+        }
     }
 
     /// Counts a step of `sim`; a run that only creeps on at the smallest step (more than
@@ -199,6 +227,7 @@ pub fn drive<O: Observer>(
     loop {
         let time = sim.state.time_s;
         sim.magnet.bias = protocol.bias_at(time);
+        protocol.update_traffic(sim);
         if protocol.finished(time) {
             observer
                 .reached_end(sim, protocol.next_frame())
@@ -212,7 +241,7 @@ pub fn drive<O: Observer>(
         if protocol.finished(time) {
             return Ok(Outcome::Complete);
         }
-        sim.step(protocol.step_target(time))
+        sim.step(protocol.step_target(sim))
             .map_err(DriveError::Dynamics)?;
         protocol.watch_stall(sim).map_err(DriveError::Dynamics)?;
         let control = observer
@@ -388,13 +417,13 @@ mod tests {
         p.frame_written(0.0);
         assert_eq!(p.next_frame(), 1);
         assert!(!p.frame_due(0.3));
-        assert_eq!(p.step_target(0.3), 0.4);
+        assert_eq!(p.step_target_at(0.3), 0.4);
         p.frame_written(0.9);
         assert_eq!(p.next_frame(), 3);
         // The next frame is at the phase's end: the step stops there.
-        assert_eq!(p.step_target(0.9), 1.0);
+        assert_eq!(p.step_target_at(0.9), 1.0);
         p.frame_written(1.4);
-        assert_eq!(p.step_target(1.45), 1.5);
+        assert_eq!(p.step_target_at(1.45), 1.5);
         assert!(!p.finished(1.45) && p.finished(1.5));
     }
 

@@ -28,6 +28,8 @@ pub struct CellBody {
     pub volume_m3: f64,
     /// The nucleus: its species and position (m), if the model has one.
     pub nucleus: Option<(Species, DVec3)>,
+    /// The unit axis it was placed with (the disc's normal).
+    pub axis: DVec3,
 }
 
 impl CellBody {
@@ -59,6 +61,7 @@ impl CellBody {
             bonds: model.bonds(&mesh),
             surface: model.surface(&mesh),
             volume_m3: volume,
+            axis: normal.normalize(),
             nucleus: (r_nucleus > 0.0).then(|| {
                 let nucleus = particle("nucleus", r_nucleus, nucleus_friction, nucleus_mass);
                 (nucleus, centre)

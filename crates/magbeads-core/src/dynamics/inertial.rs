@@ -95,6 +95,7 @@ mod tests {
             duration_s: 1.0,
             bias_t: [0.0, 0.0, bias],
             output_interval_s: None,
+            inflow: Vec::new(),
         }];
         s.dynamics.integrator = Integrator::Inertial;
         s

@@ -13,6 +13,7 @@
 //! controlled by how fast the configuration changes — relative displacements of neighbours, the
 //! motion relative to the median bead, the overlap — never by the common drift of the array.
 
+pub mod bodies;
 pub mod closing;
 pub mod forces;
 pub mod friction;
@@ -170,6 +171,39 @@ pub struct State {
     /// Time of the last moment solve, s.
     #[serde(default)]
     pub moment_time_s: f64,
+    /// Stable id the next particle to join gets (0: above the largest present).
+    #[serde(default)]
+    pub next_id: u32,
+    /// The bodies that joined while the run went on, present or gone ([`bodies`]).
+    #[serde(default)]
+    pub bodies: Vec<bodies::BodyRecord>,
+    /// The inflow and outflow planes of arriving cells, y in m, once fixed (at the first
+    /// arrival).
+    #[serde(default)]
+    pub traffic_planes_y_m: Option<[f64; 2]>,
+}
+
+impl State {
+    /// Keeps the particles whose entry of `keep` is true, in order, with their moments, ids,
+    /// species and velocities; forgets what the last step attempt knew of the others (its
+    /// displacements, the moments' rate of change).
+    pub(crate) fn retain_particles(&mut self, keep: &[bool]) {
+        let mut it = keep.iter();
+        self.pos.retain(|_| *it.next().unwrap());
+        let mut it = keep.iter();
+        self.moment.retain(|_| *it.next().unwrap());
+        let mut it = keep.iter();
+        self.ids.retain(|_| *it.next().unwrap());
+        let mut it = keep.iter();
+        self.species_of.retain(|_| *it.next().unwrap());
+        if self.velocity.len() == keep.len() {
+            let mut it = keep.iter();
+            self.velocity.retain(|_| *it.next().unwrap());
+        }
+        self.last_delta.clear();
+        self.last_delta_dt_s = 0.0;
+        self.moment_rate.clear();
+    }
 }
 
 /// Wall-clock seconds spent in each stage.
@@ -360,6 +394,9 @@ impl Simulation {
             tangential_springs: Vec::new(),
             moment_rate: Vec::new(),
             moment_time_s: 0.0,
+            next_id: n as u32,
+            bodies: Vec::new(),
+            traffic_planes_y_m: None,
         };
         Simulation {
             magnet,
@@ -650,22 +687,13 @@ impl Simulation {
         let lost_beads = (keep.iter().zip(&s.species_of))
             .filter(|(k, kind)| !**k && species[**kind as usize].bead)
             .count();
-        let mut it = keep.iter();
-        s.pos.retain(|_| *it.next().unwrap());
-        let mut it = keep.iter();
-        s.moment.retain(|_| *it.next().unwrap());
-        let mut it = keep.iter();
-        s.ids.retain(|_| *it.next().unwrap());
-        let mut it = keep.iter();
-        s.species_of.retain(|_| *it.next().unwrap());
-        if s.velocity.len() == keep.len() {
-            let mut it = keep.iter();
-            s.velocity.retain(|_| *it.next().unwrap());
-        }
+        s.retain_particles(&keep);
         s.washed_out += lost_beads;
-        s.last_delta.clear();
-        s.last_delta_dt_s = 0.0;
-        s.moment_rate.clear();
+    }
+
+    /// After particles joined or left: the neighbour list is rebuilt at the next evaluation.
+    pub(crate) fn particles_changed(&mut self) {
+        self.verlet = neighbors::VerletList::default();
     }
 
     /// Largest particle–particle or particle–wall overlap of the current state, m.

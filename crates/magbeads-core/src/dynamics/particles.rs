@@ -56,7 +56,7 @@ impl Particles {
     /// Adds a body: its species, its particles after those already there, and its bonds and
     /// membrane terms shifted to their stable ids, then its inner particle (species and
     /// particle after the nodes). Returns the id of its first particle.
-    pub fn add_body(&mut self, body: &impl Body) -> u32 {
+    pub fn add_body(&mut self, body: &dyn Body) -> u32 {
         let first = self.pos.len() as u32;
         let kind = self.add_species(body.species().clone());
         self.add(kind, body.nodes().iter().copied());

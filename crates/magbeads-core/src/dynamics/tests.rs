@@ -12,6 +12,7 @@ fn uniform_field(bias: f64) -> Scenario {
         duration_s: 1.0,
         bias_t: [0.0, 0.0, bias],
         output_interval_s: None,
+        inflow: Vec::new(),
     }];
     s
 }

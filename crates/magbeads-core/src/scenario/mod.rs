@@ -8,6 +8,7 @@
 
 mod cell_checks;
 mod cells;
+mod inflow;
 mod limits;
 mod load;
 pub mod presets;
@@ -18,6 +19,7 @@ mod validate;
 
 pub use cell_checks::{check_cell, MAX_CELL_DIAMETER_M};
 pub use cells::{CellSpec, ShapeKind, CELL_SPACING_RANGE_M};
+pub use inflow::InflowSpec;
 pub use limits::{LimitError, RunEstimate, MAX_BEADS};
 pub use load::{load, ScenarioError};
 pub use radius::{BeadRadius, MAX_RADIUS_CV};
@@ -91,6 +93,17 @@ pub struct RunSpec {
     pub checkpoint_interval_s: f64,
     /// Phases, run in order; each starts with a step of the bias to its value.
     pub phases: Vec<PhaseSpec>,
+    /// Plane where arriving cells (a phase's `inflow`) enter, y in m (`None`: when the first
+    /// arrives, the beads' front less the largest arriving cell's radius and 10 µm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inflow_y_m: Option<f64>,
+    /// Plane past which a cell's centre leaves the run (it passed), y in m (`None`: the beads'
+    /// back plus the largest arriving cell's radius and 10 µm, fixed with the inflow plane).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outflow_y_m: Option<f64>,
+    /// A cell counts as captured when its centre moved slower than 1 % of the mean flow over
+    /// this last stretch of the run, s (its track is sampled at a tenth of it).
+    pub capture_hold_s: f64,
 }
 
 impl RunSpec {
@@ -151,6 +164,9 @@ pub struct PhaseSpec {
     /// Simulated time between frames in this phase, s (`None`: `run.output_interval_s`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub output_interval_s: Option<f64>,
+    /// Cells that arrive at the inflow plane during the phase, one Poisson stream each.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inflow: Vec<InflowSpec>,
 }
 
 /// Channel centred on the origin; walls at x = ±width/2 and z = ±height/2, open ends at y = ±length/2.
@@ -287,13 +303,18 @@ impl Default for RunSpec {
                     duration_s: 20.0,
                     bias_t: [0.0; 3],
                     output_interval_s: None,
+                    inflow: Vec::new(),
                 },
                 PhaseSpec {
                     duration_s: 0.5,
                     bias_t: [0.0, 0.0, 0.5],
                     output_interval_s: None,
+                    inflow: Vec::new(),
                 },
             ],
+            inflow_y_m: None,
+            outflow_y_m: None,
+            capture_hold_s: 0.1,
         }
     }
 }
@@ -570,15 +591,47 @@ impl Scenario {
     /// cells' bonds rebuilt as [`Scenario::simulation`] made them).
     pub fn simulation_from(&self, state: crate::dynamics::State) -> Simulation {
         let cells = self.cell_particles().species.len();
+        // The species of cells that joined the run follow the beads'.
+        let joined = state
+            .bodies
+            .iter()
+            .filter(|b| b.present())
+            .map(|b| b.first_species as usize)
+            .min()
+            .unwrap_or(usize::MAX);
         let beads = state
             .species_of
             .iter()
-            .filter(|&&k| k as usize >= cells)
+            .map(|&k| k as usize)
+            .filter(|&k| k >= cells && k < joined)
             .max()
-            .map_or(1, |&k| k as usize + 1 - cells);
+            .map_or(1, |k| k + 1 - cells);
         let mut sim = self.assemble(Vec::new(), beads);
+        let present: Vec<_> = state
+            .bodies
+            .iter()
+            .filter(|b| b.present())
+            .cloned()
+            .collect();
         sim.state = state;
+        for record in &present {
+            if let Some(body) = self.joined_body(record) {
+                sim.attach(&body, record);
+            }
+        }
         sim
+    }
+
+    /// The cell of a record of a cell that joined the run, as it joined (its type's model and
+    /// its axis; where it is does not matter: its particles are in the state).
+    fn joined_body(&self, record: &crate::dynamics::bodies::BodyRecord) -> Option<CellBody> {
+        let kind = self.cell_type(&record.kind)?;
+        Some(CellBody::new(
+            &kind.model(),
+            DVec3::ZERO,
+            DVec3::from_array(record.axis),
+            self.fluid.viscosity_pa_s,
+        ))
     }
 
     /// The simulation of the cells and the beads at `pos`, with a species table for `beads`

@@ -153,6 +153,7 @@ impl Scenario {
         self.validate_dipoles()?;
         self.validate_induction()?;
         self.validate_cell_types()?;
+        self.validate_inflow()?;
         self.validate_cells()
     }
 

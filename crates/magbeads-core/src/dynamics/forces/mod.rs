@@ -121,6 +121,10 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
     fn reaction(&self) -> Option<&Reaction> {
         None
     }
+    /// The term of the bodies that joined a running simulation, if this is it.
+    fn as_body_terms(&mut self) -> Option<&mut crate::dynamics::bodies::BodyTerms> {
+        None
+    }
 }
 
 /// The terms of a suspension, in this order; a body with bonds appends a [`Bonds`] term.

@@ -40,9 +40,9 @@ pub struct Surface {
     pub bending_stiffness_j: f64,
     /// The hinges (empty without bending).
     pub hinges: Vec<Hinge>,
-    /// The triangles' corners as particle indices, for the particle count they were looked up
-    /// at (`None`: a node has left the channel); refreshed by `add` when the count changes.
-    corners: (usize, Option<Corners>),
+    /// The triangles' corners as particle indices, for the particles they were looked up for
+    /// (`None`: a node has left the channel); refreshed by `add` when the particles change.
+    corners: (IdsKey, Option<Corners>),
     /// Area (m²) and volume (m³) at the last evaluation, and their gradients ∂A/∂r (m) and
     /// ∂V/∂r (m²) per node of `Corners::nodes`.
     last: (f64, f64, Vec<DVec3>, Vec<DVec3>),
@@ -63,6 +63,22 @@ struct Corners {
     hinges: Vec<[usize; 4]>,
     /// Particle index of each node, ascending.
     nodes: Vec<usize>,
+}
+
+/// Which particles a lookup of the corners was made for: their count and the largest stable
+/// id. Particles leave (the count falls) or arrive with ids above every earlier one (the
+/// largest id grows), so any change of the particles changes the key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct IdsKey(usize, u32);
+
+impl IdsKey {
+    /// No lookup yet.
+    const NONE: IdsKey = IdsKey(usize::MAX, u32::MAX);
+
+    /// The key of the sorted stable ids `ids`.
+    fn of(ids: &[u32]) -> IdsKey {
+        IdsKey(ids.len(), ids.last().copied().unwrap_or(0))
+    }
 }
 
 /// Area and volume of the triangles of `corners` (three points each), m² and m³.
@@ -95,7 +111,7 @@ impl Surface {
             rest_triangle_areas_m2: Vec::new(),
             bending_stiffness_j: 0.0,
             hinges: Vec::new(),
-            corners: (usize::MAX, None),
+            corners: (IdsKey::NONE, None),
             last: (0.0, 0.0, Vec::new(), Vec::new()),
             hinge_gradients: Vec::new(),
             triangle_gradients: Vec::new(),
@@ -129,7 +145,7 @@ impl Surface {
         } else {
             Vec::new()
         };
-        self.corners = (usize::MAX, None);
+        self.corners = (IdsKey::NONE, None);
         self
     }
 
@@ -161,9 +177,9 @@ impl Surface {
         }
     }
 
-    /// Looks the corners up again if the particle count changed since the last time.
+    /// Looks the corners up again if the particles changed since the last time.
     fn refresh_corners(&mut self, ids: &[u32]) {
-        if self.corners.0 != ids.len() {
+        if self.corners.0 != IdsKey::of(ids) {
             let found: Vec<[usize; 3]> = self.present(ids).collect();
             let whole = found.len() == self.triangles.len();
             let corners = whole.then(|| {
@@ -178,7 +194,7 @@ impl Surface {
                     nodes,
                 }
             });
-            self.corners = (ids.len(), corners);
+            self.corners = (IdsKey::of(ids), corners);
         }
     }
 
@@ -381,7 +397,7 @@ impl ForceTerm for Surface {
             .corners
             .1
             .as_ref()
-            .filter(|_| self.corners.0 == ids.len())
+            .filter(|_| self.corners.0 == IdsKey::of(ids))
         else {
             return (0.0, StepLimit::MembraneLinearity);
         };

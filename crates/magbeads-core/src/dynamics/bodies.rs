@@ -1,0 +1,296 @@
+//! Bodies that join and leave a running simulation (cells that arrive at an inflow plane and
+//! leave past an outflow plane): their particles get stable ids above every earlier one, their
+//! species are appended to the table, their bonds and membrane terms live in one
+//! [`BodyTerms`] term, and [`BodyRecord`]s in the state say which particles and species each
+//! one holds. A departing body leaves no particle, bond, membrane term or species behind.
+
+use super::forces::{ForceInput, ForceOutput, ForceTerm};
+use super::particles::{Body, Particles};
+use super::{DynamicsSettings, Simulation, StepLimit};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// One body that joined the simulation while it ran.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BodyRecord {
+    /// Its number among the bodies that joined, from 0.
+    pub id: u32,
+    /// What it is (a cell type's name).
+    pub kind: String,
+    /// Stable id of its first particle; its particles have the ids that follow.
+    pub first_id: u32,
+    /// How many particles it has.
+    pub particles: u32,
+    /// Index of its first species in the table while it is there (it has `species` of them).
+    pub first_species: u32,
+    /// How many species it has (its nodes', its inner particle's).
+    pub species: u32,
+    /// The axis it joined with (a cell's disc normal), for rebuilding it on resume.
+    pub axis: [f64; 3],
+    /// When it joined, s.
+    pub joined_s: f64,
+    /// When it left, s (`None` while it is there).
+    pub left_s: Option<f64>,
+    /// Its centre (mean of its particles) over time: (time s, x, y, z m).
+    pub track: Vec<[f64; 4]>,
+}
+
+impl BodyRecord {
+    /// Whether it is in the simulation.
+    pub fn present(&self) -> bool {
+        self.left_s.is_none()
+    }
+}
+
+/// The bonds and membrane terms of the bodies that joined, by body number.
+#[derive(Debug, Default)]
+pub struct BodyTerms {
+    /// The terms of each body present.
+    pub by_body: BTreeMap<u32, Vec<Box<dyn ForceTerm>>>,
+}
+
+impl ForceTerm for BodyTerms {
+    fn name(&self) -> &'static str {
+        "joined bodies"
+    }
+
+    fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
+        for term in self.by_body.values_mut().flatten() {
+            term.add(input, out);
+        }
+    }
+
+    fn step_ratio(
+        &self,
+        pos: &[DVec3],
+        ids: &[u32],
+        delta: &[DVec3],
+        radius: &[f64],
+        settings: &DynamicsSettings,
+    ) -> (f64, StepLimit) {
+        self.by_body
+            .values()
+            .flatten()
+            .map(|t| t.step_ratio(pos, ids, delta, radius, settings))
+            .fold((0.0, StepLimit::None), |a, b| if b.0 > a.0 { b } else { a })
+    }
+
+    fn as_body_terms(&mut self) -> Option<&mut BodyTerms> {
+        Some(self)
+    }
+}
+
+/// The force terms of `body` with its particles from stable id `first` on.
+fn terms_of(body: &dyn Body, first: u32) -> Vec<Box<dyn ForceTerm>> {
+    let mut particles = Particles {
+        pos: vec![DVec3::ZERO; first as usize],
+        ..Particles::default()
+    };
+    particles.add_body(body);
+    particles.body_terms()
+}
+
+impl Simulation {
+    /// The term of the joined bodies, added after the others the first time.
+    fn body_terms(&mut self) -> &mut BodyTerms {
+        let at = self
+            .terms
+            .iter_mut()
+            .position(|t| t.as_body_terms().is_some());
+        let at = at.unwrap_or_else(|| {
+            self.terms.push(Box::new(BodyTerms::default()));
+            self.terms.len() - 1
+        });
+        self.terms[at]
+            .as_body_terms()
+            .expect("the term found is the BodyTerms")
+    }
+
+    /// Adds `body` (of kind `kind`) at the current time: its species at the end of the table,
+    /// its particles with stable ids above every earlier one (moments zero, at rest), its bonds
+    /// and membrane terms. Returns its record (also kept in the state).
+    pub fn join(&mut self, body: &dyn Body, kind: &str) -> BodyRecord {
+        let first_id = self
+            .state
+            .next_id
+            .max(self.state.ids.last().map_or(0, |i| i + 1));
+        let record = self.joined_record(body, kind, first_id);
+        self.state.bodies.push(record.clone());
+        self.attach(body, &record);
+        let n = record.particles;
+        let s = &mut self.state;
+        s.ids.extend(first_id..first_id + n);
+        s.pos.extend_from_slice(body.nodes());
+        s.pos.extend(body.inner().map(|(_, p)| p));
+        s.species_of
+            .extend(std::iter::repeat(record.first_species).take(body.nodes().len()));
+        if body.inner().is_some() {
+            s.species_of.push(record.first_species + 1);
+        }
+        s.moment.resize(s.pos.len(), DVec3::ZERO);
+        if !s.velocity.is_empty() {
+            s.velocity.resize(s.pos.len(), DVec3::ZERO);
+        }
+        s.next_id = first_id + n;
+        self.particles_changed();
+        record
+    }
+
+    /// The record of `body` joining now with its first particle at `first_id`.
+    fn joined_record(&self, body: &dyn Body, kind: &str, first_id: u32) -> BodyRecord {
+        let inner = u32::from(body.inner().is_some());
+        BodyRecord {
+            id: self.state.bodies.len() as u32,
+            kind: kind.into(),
+            first_id,
+            particles: body.nodes().len() as u32 + inner,
+            first_species: self.species.len() as u32,
+            species: 1 + inner,
+            axis: [0.0, 1.0, 0.0],
+            joined_s: self.state.time_s,
+            left_s: None,
+            track: Vec::new(),
+        }
+    }
+
+    /// The species and force terms of `body` as `record` says (what a resumed run rebuilds of
+    /// the bodies present).
+    pub fn attach(&mut self, body: &dyn Body, record: &BodyRecord) {
+        self.species.push(body.species().clone());
+        if let Some((inner, _)) = body.inner() {
+            self.species.push(inner.clone());
+        }
+        let terms = terms_of(body, record.first_id);
+        self.body_terms().by_body.insert(record.id, terms);
+    }
+
+    /// Removes body `id` at the current time: its particles, its terms and its species (the
+    /// species after them move down).
+    pub fn leave(&mut self, id: u32) {
+        let Some(at) = self
+            .state
+            .bodies
+            .iter()
+            .position(|b| b.id == id && b.present())
+        else {
+            return;
+        };
+        let record = self.state.bodies[at].clone();
+        let ids = record.first_id..record.first_id + record.particles;
+        let keep: Vec<bool> = self.state.ids.iter().map(|i| !ids.contains(i)).collect();
+        self.state.retain_particles(&keep);
+        let (lo, n) = (record.first_species, record.species);
+        self.species.drain(lo as usize..(lo + n) as usize);
+        for k in &mut self.state.species_of {
+            if *k >= lo + n {
+                *k -= n;
+            }
+        }
+        for b in self
+            .state
+            .bodies
+            .iter_mut()
+            .filter(|b| b.first_species > lo)
+        {
+            b.first_species -= n;
+        }
+        self.state.bodies[at].left_s = Some(self.state.time_s);
+        self.body_terms().by_body.remove(&id);
+        self.particles_changed();
+    }
+
+    /// Centre of body `record` (mean of its particles present), m; `None` when none is.
+    pub fn centre_of(&self, record: &BodyRecord) -> Option<DVec3> {
+        let ids = &self.state.ids;
+        let start = ids.partition_point(|&i| i < record.first_id);
+        let end = ids.partition_point(|&i| i < record.first_id + record.particles);
+        (end > start).then(|| {
+            self.state.pos[start..end].iter().copied().sum::<DVec3>() / (end - start) as f64
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::forces::{Bond, Surface};
+    use crate::dynamics::species::Species;
+
+    struct Pair {
+        species: Species,
+        nodes: Vec<DVec3>,
+        bonds: Vec<Bond>,
+    }
+
+    impl Body for Pair {
+        fn species(&self) -> &Species {
+            &self.species
+        }
+        fn nodes(&self) -> &[DVec3] {
+            &self.nodes
+        }
+        fn bonds(&self) -> &[Bond] {
+            &self.bonds
+        }
+        fn surface(&self) -> Option<&Surface> {
+            None
+        }
+    }
+
+    #[test]
+    fn a_body_that_joins_and_leaves_leaves_nothing_behind() {
+        let s = crate::scenario::Scenario::default();
+        let bead = s.bead_species();
+        let mut sim = s.simulation_of(
+            vec![bead.clone()],
+            vec![0, 0],
+            vec![DVec3::new(-5e-6, 0.0, 0.0), DVec3::new(5e-6, 0.0, 0.0)],
+        );
+        let node = Species {
+            name: "node".into(),
+            bead: false,
+            touches_own_kind: false,
+            law: crate::moment::MomentLaw::non_magnetic(),
+            ..bead
+        };
+        let pair = |y: f64| Pair {
+            species: node.clone(),
+            nodes: vec![DVec3::new(0.0, y, 0.0), DVec3::new(0.0, y + 2.5e-6, 0.0)],
+            bonds: vec![Bond {
+                a: 0,
+                b: 1,
+                rest_m: 2.8e-6,
+                k1_n_per_m: 1e-3,
+                ks_n_per_m2: 0.0,
+            }],
+        };
+        let before = (sim.species.len(), sim.terms.len());
+        let a = sim.join(&pair(-20e-6), "pair");
+        let b = sim.join(&pair(20e-6), "pair");
+        assert_eq!((a.first_id, b.first_id), (2, 4));
+        assert_eq!(sim.state.ids, vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(sim.state.species_of, vec![0, 0, 1, 1, 2, 2]);
+        assert_eq!(sim.species.len(), before.0 + 2);
+        // The bonds act: a compressed pair pushes apart.
+        sim.evaluate().unwrap();
+        assert!(sim.eval.force[2].y < 0.0 && sim.eval.force[3].y > 0.0);
+        sim.leave(a.id);
+        assert_eq!(sim.state.ids, vec![0, 1, 4, 5]);
+        assert_eq!(sim.state.species_of, vec![0, 0, 1, 1]);
+        assert_eq!(sim.species.len(), before.0 + 1);
+        assert_eq!(sim.state.bodies[1].first_species, 1);
+        assert!(sim.state.bodies[0].left_s.is_some() && sim.state.bodies[1].present());
+        sim.leave(b.id);
+        assert_eq!(sim.state.ids, vec![0, 1]);
+        assert_eq!(sim.species.len(), before.0);
+        assert!(sim.body_terms().by_body.is_empty());
+        // A later body takes new ids, never a departed one's.
+        let c = sim.join(&pair(0.0), "pair");
+        assert_eq!(c.first_id, 6);
+        sim.evaluate().unwrap();
+        assert!(sim.eval.force[2].y < 0.0);
+        let centre = sim.centre_of(&c).unwrap();
+        assert!((centre.y - 1.25e-6).abs() < 1e-18);
+    }
+}
