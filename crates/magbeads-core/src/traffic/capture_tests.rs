@@ -1,0 +1,102 @@
+//! Size capture by a fixed square lattice of posts: each post a column of ten 1 µm beads
+//! spanning the 20 µm channel, posts 10 µm apart (8 µm gaps between their surfaces) in two
+//! rows. A stiff cell larger than every gap stops at the first row and is judged captured; a
+//! smaller one, and a soft one of the large one's size, pass.
+
+use super::fate::{fate_of, Fate};
+use super::Traffic;
+use crate::cell::body::CellBody;
+use crate::dynamics::forces::Obstacles;
+use crate::dynamics::Simulation;
+use crate::scenario::{CellSpec, InflowSpec, Scenario, ShapeKind};
+use glam::DVec3;
+
+/// Centres of the lattice's post beads: columns at x = −20…20 µm every 10 µm, rows at
+/// y = 0 and 10 µm, beads at z = −9…9 µm.
+fn lattice() -> Vec<DVec3> {
+    let mut out = Vec::new();
+    for row in [0.0, 10e-6] {
+        for col in -2..=2 {
+            for k in 0..10 {
+                out.push(DVec3::new(col as f64 * 10e-6, row, -9e-6 + 2e-6 * k as f64));
+            }
+        }
+    }
+    out
+}
+
+/// A scenario with no magnet, the lattice's planes (in at y = −20 µm, out at 30 µm) and a
+/// stream of rate 0 (traffic on, no arrivals of its own).
+fn scenario() -> Scenario {
+    let mut s = Scenario::default();
+    s.magnet.sheets.clear();
+    s.run.phases.truncate(1);
+    s.run.phases[0].inflow = vec![InflowSpec {
+        cell_type: "ctc".into(),
+        rate_per_s: 0.0,
+    }];
+    s.run.inflow_y_m = Some(-20e-6);
+    s.run.outflow_y_m = Some(30e-6);
+    s.run.capture_hold_s = 0.05;
+    s
+}
+
+/// The fate of one cell of `kind` that joins at (5 µm, −20 µm, 0) — the middle of a gap —
+/// carried through the lattice for `duration` (s).
+fn fate_through_lattice(kind: &CellSpec, duration: f64) -> Fate {
+    let s = scenario();
+    let mut sim: Simulation = s.simulation_of(vec![s.bead_species()], Vec::new(), Vec::new());
+    sim.terms.push(Box::new(Obstacles {
+        centres: lattice(),
+        radius_m: 1e-6,
+        stiffness_n_per_m: s.dynamics.contact_stiffness_n_per_m,
+        ..Obstacles::default()
+    }));
+    sim.state.traffic_planes_y_m = Some([-20e-6, 30e-6]);
+    let centre = DVec3::new(5e-6, -20e-6, 0.0);
+    let body = CellBody::new(&kind.model(), centre, DVec3::Y, s.fluid.viscosity_pa_s);
+    sim.join(&body, &kind.name);
+    let traffic = Traffic::of(&s).expect("an inflow stream");
+    while sim.state.time_s < duration && sim.state.bodies[0].present() {
+        traffic.update(&mut sim, 1e-12);
+        sim.step(duration).unwrap();
+    }
+    traffic.finish(&mut sim);
+    let u = s.fluid.mean_velocity_m_per_s;
+    fate_of(
+        &sim.state.bodies[0],
+        u,
+        s.run.capture_hold_s,
+        sim.state.time_s,
+    )
+    .fate
+}
+
+/// A spherical capsule of `diameter` (m) at 1 µm spacing with linear springs `k1` (N/m) and
+/// the volume constraint `k_v` (N/m²).
+fn sphere(name: &str, diameter: f64, k1: f64, k_v: f64) -> CellSpec {
+    CellSpec {
+        name: name.into(),
+        shape: ShapeKind::Sphere,
+        diameter_m: Some(diameter),
+        law: crate::cell::model::CellLaw::LinearQuadratic,
+        ks_scale: 0.0,
+        k1_n_per_m: k1,
+        spacing_m: 1e-6,
+        volume_stiffness_n_per_m2: k_v,
+        ..CellSpec::default()
+    }
+}
+
+#[test]
+fn a_stiff_cell_larger_than_the_gaps_is_caught_and_a_smaller_or_softer_one_passes() {
+    // The ctc preset's membrane (E = 500 Pa) without its nucleus, 12 µm: held at the first
+    // row. Measured: the same cell with k₁ = 1e-3 N/m (E ≈ 190 Pa) squeezes through the 8 µm
+    // gaps with its volume held as well as without; k₁ = 3e-4 N/m without it here.
+    let big = sphere("big", 12e-6, 2.6e-3, 5e3);
+    assert_eq!(fate_through_lattice(&big, 0.4), Fate::Captured);
+    let small = sphere("small", 6e-6, 2.6e-3, 5e3);
+    assert_eq!(fate_through_lattice(&small, 0.4), Fate::Passed);
+    let soft = sphere("soft", 12e-6, 3e-4, 0.0);
+    assert_eq!(fate_through_lattice(&soft, 0.4), Fate::Passed);
+}
