@@ -3,8 +3,10 @@
 //! `summary.json` (per type: counts, capture fraction and its Wilson interval; the planes).
 
 use crate::output::OutDir;
+use crate::plot::{draw_panels, Panel, Series, Style};
 use magbeads_core::dynamics::Simulation;
 use magbeads_core::scenario::Scenario;
+use magbeads_core::traffic::fate::Fate;
 use magbeads_core::traffic::fate::{count_by_type, fate_of, CellFate};
 use serde_json::{json, Value};
 
@@ -43,9 +45,11 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
         ));
     }
     out.write("cells.csv", csv.as_bytes())?;
+    let planes = sim.state.traffic_planes_y_m;
+    let panel = paths_panel(sim, &fates, planes);
+    out.write_png("filter.png", |p| draw_panels(p, &[panel], 1000, 420))?;
     let kinds: Vec<&str> = bodies.iter().map(|b| b.kind.as_str()).collect();
     let by_type = count_by_type(&kinds, &fates.iter().map(|f| f.fate).collect::<Vec<_>>());
-    let planes = sim.state.traffic_planes_y_m;
     Ok(Some(json!({
         "arrived": bodies.len(),
         "inflow_y_m": planes.map(|p| p[0]),
@@ -53,4 +57,54 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
         "capture_hold_s": hold,
         "by_type": by_type,
     })))
+}
+
+/// The top view of every cell's path (y along the flow in mm, x across in µm), coloured by its
+/// fate, with the inflow and outflow planes.
+fn paths_panel(sim: &Simulation, fates: &[CellFate], planes: Option<[f64; 2]>) -> Panel {
+    let colour = |f: Fate| match f {
+        Fate::InArray => 0,
+        Fate::Captured => 1,
+        Fate::Passed => 2,
+    };
+    let mut series = Vec::new();
+    let mut named = Vec::new();
+    for (b, f) in sim.state.bodies.iter().zip(fates) {
+        let label = if named.contains(&f.fate) {
+            String::new()
+        } else {
+            named.push(f.fate);
+            let n = fates.iter().filter(|g| g.fate == f.fate).count();
+            format!("{} ({n})", f.fate.name())
+        };
+        series.push(Series {
+            label,
+            points: b.track.iter().map(|s| (s[2] * 1e3, s[1] * 1e6)).collect(),
+            style: Style::Colour(colour(f.fate)),
+            error_bars: Vec::new(),
+        });
+    }
+    let half = 0.5 * sim.walls.half_width * 2.0 * 1e6;
+    for (name, y) in ["inflow plane", "outflow plane"]
+        .iter()
+        .zip(planes.unwrap_or([f64::NAN; 2]))
+    {
+        if y.is_finite() {
+            series.push(Series {
+                label: name.to_string(),
+                points: vec![(y * 1e3, -half), (y * 1e3, half)],
+                style: Style::Reference,
+                error_bars: Vec::new(),
+            });
+        }
+    }
+    Panel {
+        title: format!(
+            "Cells through the array: {} arrived (paths from above)",
+            fates.len()
+        ),
+        x_label: "y along the flow (mm)".into(),
+        y_label: "x across the channel (µm)".into(),
+        series,
+    }
 }

@@ -27,6 +27,8 @@ pub enum Style {
     Reference,
     /// The edge of a data band: thin, grey, dashed.
     Band,
+    /// Colour `k` of the palette, solid, whatever came before (curves that share a meaning).
+    Colour(usize),
 }
 
 /// Dark colours that read on white, told apart by people with the common colour-vision
@@ -171,6 +173,7 @@ pub fn draw_panels(path: &Path, panels: &[Panel], width: u32, height: u32) -> an
                     (BLACK, 2, dash)
                 }
                 Style::Band => (RGBColor(140, 140, 140), 1, (6, 4)),
+                Style::Colour(k) => (colour(k), 2, (0, 0)),
             };
             let style = c.stroke_width(width);
             let series = if dash.0 == 0 {
