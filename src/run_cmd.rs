@@ -714,14 +714,8 @@ fn chain_words(obs: &Observables) -> String {
 
 /// Chain table, pictures and summary of the final frame (the summary last). `wall` (s): the
 /// run's whole wall time (with the sessions before a resume or a branch point) and this session's.
-fn write_final(
-    out: &OutDir,
-    sim: &Simulation,
-    s: &Scenario,
-    obs: &Observables,
-    stats: &ChainStats,
-    wall: [f64; 2],
-) -> anyhow::Result<()> {
+/// `chains.csv`: a row per chain of the final state.
+fn write_chains(out: &OutDir, stats: &ChainStats) -> anyhow::Result<()> {
     let mut csv =
         String::from("chain,x_m,y_m,length_m,thickness,half_width_m,spans_height,beads\n");
     for (c, ch) in stats.chains.iter().enumerate() {
@@ -737,6 +731,18 @@ fn write_final(
         ));
     }
     out.write("chains.csv", csv.as_bytes())?;
+    Ok(())
+}
+
+fn write_final(
+    out: &OutDir,
+    sim: &Simulation,
+    s: &Scenario,
+    obs: &Observables,
+    stats: &ChainStats,
+    wall: [f64; 2],
+) -> anyhow::Result<()> {
+    write_chains(out, stats)?;
     let st = &sim.state;
     let flow = s.flow();
     let cells = crate::cells_out::write_cells(out, sim, s)?;

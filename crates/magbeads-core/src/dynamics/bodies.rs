@@ -214,29 +214,9 @@ impl Simulation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::forces::{Bond, Surface};
+    use crate::dynamics::forces::Bond;
+    use crate::dynamics::particles::tests::Pair;
     use crate::dynamics::species::Species;
-
-    struct Pair {
-        species: Species,
-        nodes: Vec<DVec3>,
-        bonds: Vec<Bond>,
-    }
-
-    impl Body for Pair {
-        fn species(&self) -> &Species {
-            &self.species
-        }
-        fn nodes(&self) -> &[DVec3] {
-            &self.nodes
-        }
-        fn bonds(&self) -> &[Bond] {
-            &self.bonds
-        }
-        fn surface(&self) -> Option<&Surface> {
-            None
-        }
-    }
 
     #[test]
     fn a_body_that_joins_and_leaves_leaves_nothing_behind() {

@@ -92,13 +92,14 @@ impl Particles {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    struct Pair {
-        species: Species,
-        nodes: Vec<DVec3>,
-        bonds: Vec<Bond>,
+    /// A body of a few particles and their bonds, for tests.
+    pub(crate) struct Pair {
+        pub(crate) species: Species,
+        pub(crate) nodes: Vec<DVec3>,
+        pub(crate) bonds: Vec<Bond>,
     }
 
     impl Body for Pair {
