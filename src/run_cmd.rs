@@ -712,8 +712,6 @@ fn chain_words(obs: &Observables) -> String {
     }
 }
 
-/// Chain table, pictures and summary of the final frame (the summary last). `wall` (s): the
-/// run's whole wall time (with the sessions before a resume or a branch point) and this session's.
 /// `chains.csv`: a row per chain of the final state.
 fn write_chains(out: &OutDir, stats: &ChainStats) -> anyhow::Result<()> {
     let mut csv =
@@ -734,6 +732,9 @@ fn write_chains(out: &OutDir, stats: &ChainStats) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Chain table, cells, pictures and summary of the final frame (the summary last). `wall`
+/// (s): the run's whole wall time (with the sessions before a resume or a branch point) and
+/// this session's.
 fn write_final(
     out: &OutDir,
     sim: &Simulation,
