@@ -655,6 +655,7 @@ fn write_frame(
     let v3 = |v: &[DVec3]| v.iter().map(|x| x.to_array()).collect::<Vec<_>>();
     let magnetic = sim.force_of_terms(|t| t == "gradient" || t == "dipolar");
     let contact = sim.force_of_terms(|t| t == "walls" || t == "contacts" || t == "obstacles");
+    let joined_bonds = sim.joined_bond_ids();
     let sim = &*sim;
     let e = &sim.eval;
     let drag: Vec<DVec3> = (0..n)
@@ -663,8 +664,7 @@ fn write_frame(
     let name = format!("frames/frame_{:06}.vtu", frames.len());
     let ids = &sim.state.ids;
     let index = |id: u32| ids.binary_search(&id).ok().map(|i| i as u32);
-    let lines: Vec<(u32, u32)> = bond_ids
-        .iter()
+    let lines: Vec<(u32, u32)> = (bond_ids.iter().chain(&joined_bonds))
         .filter_map(|&(a, b)| Some((index(a)?, index(b)?)))
         .collect();
     let text = vtu_with_lines(
@@ -675,6 +675,7 @@ fn write_frame(
                 "species",
                 sim.state.species_of.iter().map(|&k| k as i32).collect(),
             ),
+            PointArray::Int("cell_id", sim.joined_body_of()),
             PointArray::Vector("moment_A_m2", v3(&sim.state.moment)),
             PointArray::Vector("force_N", v3(&e.force)),
             PointArray::Vector("magnetic_force_N", v3(&magnetic)),

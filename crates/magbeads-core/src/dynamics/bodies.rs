@@ -48,6 +48,8 @@ impl BodyRecord {
 pub struct BodyTerms {
     /// The terms of each body present.
     pub by_body: BTreeMap<u32, Vec<Box<dyn ForceTerm>>>,
+    /// The bonds of each body present as pairs of stable ids (for drawing).
+    pub bond_ids: BTreeMap<u32, Vec<(u32, u32)>>,
 }
 
 impl ForceTerm for BodyTerms {
@@ -162,7 +164,35 @@ impl Simulation {
             self.species.push(inner.clone());
         }
         let terms = terms_of(body, record.first_id);
-        self.body_terms().by_body.insert(record.id, terms);
+        let first = record.first_id;
+        let bonds = body
+            .bonds()
+            .iter()
+            .map(|b| (b.a + first, b.b + first))
+            .collect();
+        let all = self.body_terms();
+        all.by_body.insert(record.id, terms);
+        all.bond_ids.insert(record.id, bonds);
+    }
+
+    /// The bonds of the bodies present that joined, as pairs of stable ids.
+    pub fn joined_bond_ids(&mut self) -> Vec<(u32, u32)> {
+        (self.terms.iter_mut())
+            .find_map(|t| t.as_body_terms())
+            .map(|t| t.bond_ids.values().flatten().copied().collect())
+            .unwrap_or_default()
+    }
+
+    /// For each particle, the number of the joined body it belongs to (−1: none).
+    pub fn joined_body_of(&self) -> Vec<i32> {
+        let mut out = vec![-1; self.state.ids.len()];
+        for b in self.state.bodies.iter().filter(|b| b.present()) {
+            let ids = &self.state.ids;
+            let start = ids.partition_point(|&i| i < b.first_id);
+            let end = ids.partition_point(|&i| i < b.first_id + b.particles);
+            out[start..end].fill(b.id as i32);
+        }
+        out
     }
 
     /// Removes body `id` at the current time: its particles, its terms and its species (the
@@ -196,7 +226,9 @@ impl Simulation {
             b.first_species -= n;
         }
         self.state.bodies[at].left_s = Some(self.state.time_s);
-        self.body_terms().by_body.remove(&id);
+        let all = self.body_terms();
+        all.by_body.remove(&id);
+        all.bond_ids.remove(&id);
         self.particles_changed();
     }
 
@@ -272,5 +304,7 @@ mod tests {
         assert!(sim.eval.force[2].y < 0.0);
         let centre = sim.centre_of(&c).unwrap();
         assert!((centre.y - 1.25e-6).abs() < 1e-18);
+        assert_eq!(sim.joined_bond_ids(), vec![(6, 7)]);
+        assert_eq!(sim.joined_body_of(), vec![-1, -1, 2, 2]);
     }
 }
