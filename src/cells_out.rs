@@ -1,6 +1,7 @@
 //! What a run with arriving cells writes about them: `cells.csv` (a row per cell: type,
-//! diameter, arrival and departure, fate, stops, last position) and the `cells` block of
-//! `summary.json` (per type: counts, capture fraction and its Wilson interval; the planes).
+//! diameter, arrival and departure, fate, stops, last position), `filter.png` (their paths by
+//! fate) and the `cells` block of `summary.json` (per type: counts, capture fraction and its
+//! Wilson interval; the planes; the array's health since the first arrival).
 
 use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series, Style};
@@ -8,6 +9,7 @@ use magbeads_core::dynamics::Simulation;
 use magbeads_core::scenario::Scenario;
 use magbeads_core::traffic::fate::Fate;
 use magbeads_core::traffic::fate::{count_by_type, fate_of, CellFate};
+use magbeads_core::traffic::health::{health, snapshot};
 use serde_json::{json, Value};
 
 /// Writes `cells.csv` of the cells that joined `sim` and returns the summary's `cells` block;
@@ -50,8 +52,11 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
     out.write_png("filter.png", |p| draw_panels(p, &[panel], 1000, 420))?;
     let kinds: Vec<&str> = bodies.iter().map(|b| b.kind.as_str()).collect();
     let by_type = count_by_type(&kinds, &fates.iter().map(|f| f.fate).collect::<Vec<_>>());
+    let health =
+        (sim.state.array_at_first_arrival.as_ref()).map(|before| health(before, &snapshot(sim)));
     Ok(Some(json!({
         "arrived": bodies.len(),
+        "array_health": health,
         "inflow_y_m": planes.map(|p| p[0]),
         "outflow_y_m": planes.map(|p| p[1]),
         "capture_hold_s": hold,

@@ -43,6 +43,24 @@ impl BodyRecord {
     }
 }
 
+/// The beads' array at a moment (when the first cell arrives), to judge later what the cells
+/// did to it (`traffic::health`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ArraySnapshot {
+    /// When, s.
+    pub time_s: f64,
+    /// Beads washed out by then.
+    pub washed_out: usize,
+    /// Chains then.
+    pub chains: usize,
+    /// Mean surface gap between neighbouring chains then, m (`None` with fewer than two).
+    pub mean_gap_m: Option<f64>,
+    /// The beads' front and back (least and largest y), m.
+    pub front_back_y_m: [f64; 2],
+    /// The beads' stable ids and positions (m) then.
+    pub beads: Vec<(u32, DVec3)>,
+}
+
 /// The bonds and membrane terms of the bodies that joined, by body number.
 #[derive(Debug, Default)]
 pub struct BodyTerms {

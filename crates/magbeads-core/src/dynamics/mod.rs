@@ -181,6 +181,9 @@ pub struct State {
     /// arrival).
     #[serde(default)]
     pub traffic_planes_y_m: Option<[f64; 2]>,
+    /// The beads' array when the first cell arrived.
+    #[serde(default)]
+    pub array_at_first_arrival: Option<bodies::ArraySnapshot>,
 }
 
 impl State {
@@ -397,6 +400,7 @@ impl Simulation {
             next_id: n as u32,
             bodies: Vec::new(),
             traffic_planes_y_m: None,
+            array_at_first_arrival: None,
         };
         Simulation {
             magnet,

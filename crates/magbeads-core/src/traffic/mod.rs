@@ -7,6 +7,7 @@
 #[cfg(test)]
 mod capture_tests;
 pub mod fate;
+pub mod health;
 pub mod schedule;
 
 use crate::cell::body::CellBody;
@@ -58,6 +59,7 @@ impl Traffic {
         let due = self.next_arrival(sim).is_some_and(|a| a <= t + eps);
         if sim.state.traffic_planes_y_m.is_none() && due {
             sim.state.traffic_planes_y_m = Some(self.planes(sim));
+            sim.state.array_at_first_arrival = Some(health::snapshot(sim));
         }
         self.sample_tracks(sim, false);
         if self.depart(sim) {
