@@ -1,5 +1,6 @@
 //! What a run with arriving cells writes about them: `cells.csv` (a row per cell: type,
-//! diameter, arrival and departure, fate, stops, last position), `filter.png` (their paths by
+//! diameter, arrival and departure, fate, stops, last position, contacts with beads, the
+//! largest force on a bead, the largest stretch), `filter.png` (their paths by
 //! fate) and the `cells` block of `summary.json` (per type: counts, capture fraction and its
 //! Wilson interval; the planes; the array's health since the first arrival).
 
@@ -23,7 +24,7 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
     let bodies = &sim.state.bodies;
     let fates: Vec<CellFate> = bodies.iter().map(|b| fate_of(b, u, hold, end)).collect();
     let mut csv = String::from(
-        "cell,type,diameter_m,arrival_s,departure_s,fate,stops,stopped_s,first_stop_y_m,last_x_m,last_y_m,last_z_m\n",
+        "cell,type,diameter_m,arrival_s,departure_s,fate,stops,stopped_s,first_stop_y_m,last_x_m,last_y_m,last_z_m,bead_contacts,bead_contact_s,largest_bead_force_N,largest_stretch\n",
     );
     for (b, f) in bodies.iter().zip(&fates) {
         let diameter = s
@@ -32,7 +33,7 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
         let last = b.track.last().copied().unwrap_or([f64::NAN; 4]);
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:e}"));
         csv.push_str(&format!(
-            "{},{},{diameter:e},{:e},{},{},{},{:e},{},{:e},{:e},{:e}\n",
+            "{},{},{diameter:e},{:e},{},{},{},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e}\n",
             b.id,
             b.kind,
             b.joined_s,
@@ -44,6 +45,10 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
             last[1],
             last[2],
             last[3],
+            b.contact.episodes,
+            b.contact.time_s,
+            b.contact.largest_force_n,
+            b.contact.largest_stretch,
         ));
     }
     out.write("cells.csv", csv.as_bytes())?;

@@ -34,6 +34,29 @@ pub struct BodyRecord {
     pub left_s: Option<f64>,
     /// Its centre (mean of its particles) over time: (time s, x, y, z m).
     pub track: Vec<[f64; 4]>,
+    /// Its contacts with beads and its deformation so far.
+    #[serde(default)]
+    pub contact: ContactLog,
+}
+
+/// A joined body's contacts with beads and its deformation, as seen after each step.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactLog {
+    /// Times it came into contact with a bead (a step after one without).
+    pub episodes: u32,
+    /// Total time in contact with a bead, s (the steps that ended in contact).
+    pub time_s: f64,
+    /// Largest contact force of one of its particles on one bead, N.
+    pub largest_force_n: f64,
+    /// Largest relative stretch: the largest distance of a particle from its centre over
+    /// that distance when it joined, less 1.
+    pub largest_stretch: f64,
+    /// Whether it touched a bead after the last step.
+    pub touching: bool,
+    /// Time of the last look, s.
+    pub seen_s: f64,
+    /// Largest distance of a particle from its centre when it joined, m.
+    pub reach_m: f64,
 }
 
 impl BodyRecord {
@@ -99,6 +122,12 @@ impl ForceTerm for BodyTerms {
     fn as_body_terms(&mut self) -> Option<&mut BodyTerms> {
         Some(self)
     }
+}
+
+/// Largest distance of `nodes` (m) from their mean, m.
+fn reach(nodes: &[DVec3]) -> f64 {
+    let c = nodes.iter().copied().sum::<DVec3>() / nodes.len().max(1) as f64;
+    nodes.iter().map(|p| (*p - c).length()).fold(0.0, f64::max)
 }
 
 /// The force terms of `body` with its particles from stable id `first` on.
@@ -171,6 +200,11 @@ impl Simulation {
             joined_s: self.state.time_s,
             left_s: None,
             track: Vec::new(),
+            contact: ContactLog {
+                seen_s: self.state.time_s,
+                reach_m: reach(body.nodes()),
+                ..ContactLog::default()
+            },
         }
     }
 
@@ -250,14 +284,67 @@ impl Simulation {
         self.particles_changed();
     }
 
-    /// Centre of body `record` (mean of its particles present), m; `None` when none is.
-    pub fn centre_of(&self, record: &BodyRecord) -> Option<DVec3> {
+    /// Updates the contact logs of the joined bodies present from the pairs of the last
+    /// evaluation: contact with a bead, its force, the body's stretch.
+    pub fn log_contacts(&mut self) {
+        let owner = self.joined_body_of();
+        let n = self.state.bodies.len();
+        let (mut touching, mut force) = (vec![false; n], vec![0.0f64; n]);
+        for &(i, j) in &self.pairs {
+            let (i, j) = (i as usize, j as usize);
+            for (cell, bead) in [(i, j), (j, i)] {
+                let bead_species = &self.species[self.state.species_of[bead] as usize];
+                if owner[cell] < 0 || owner[bead] >= 0 || !bead_species.bead {
+                    continue;
+                }
+                let cell_species = &self.species[self.state.species_of[cell] as usize];
+                let gap = (self.state.pos[cell] - self.state.pos[bead]).length()
+                    - cell_species.radius_m
+                    - bead_species.radius_m;
+                if gap < 0.0 {
+                    let k = super::species::pair_stiffness(
+                        cell_species.contact_stiffness_n_per_m,
+                        bead_species.contact_stiffness_n_per_m,
+                    );
+                    let b = owner[cell] as usize;
+                    touching[b] = true;
+                    force[b] = force[b].max(-gap * k);
+                }
+            }
+        }
+        let t = self.state.time_s;
+        for k in 0..n {
+            let b = &self.state.bodies[k];
+            if !b.present() {
+                continue;
+            }
+            let stretch = self
+                .particles_of(b)
+                .map_or(0.0, |p| reach(p) / b.contact.reach_m - 1.0);
+            let log = &mut self.state.bodies[k].contact;
+            log.episodes += u32::from(touching[k] && !log.touching);
+            if touching[k] {
+                log.time_s += t - log.seen_s;
+            }
+            log.touching = touching[k];
+            log.largest_force_n = log.largest_force_n.max(force[k]);
+            log.largest_stretch = log.largest_stretch.max(stretch);
+            log.seen_s = t;
+        }
+    }
+
+    /// The positions of body `record`'s particles present, if any is.
+    fn particles_of(&self, record: &BodyRecord) -> Option<&[DVec3]> {
         let ids = &self.state.ids;
         let start = ids.partition_point(|&i| i < record.first_id);
         let end = ids.partition_point(|&i| i < record.first_id + record.particles);
-        (end > start).then(|| {
-            self.state.pos[start..end].iter().copied().sum::<DVec3>() / (end - start) as f64
-        })
+        (end > start).then(|| &self.state.pos[start..end])
+    }
+
+    /// Centre of body `record` (mean of its particles present), m; `None` when none is.
+    pub fn centre_of(&self, record: &BodyRecord) -> Option<DVec3> {
+        self.particles_of(record)
+            .map(|p| p.iter().copied().sum::<DVec3>() / p.len() as f64)
     }
 }
 
@@ -324,5 +411,21 @@ mod tests {
         assert!((centre.y - 1.25e-6).abs() < 1e-18);
         assert_eq!(sim.joined_bond_ids(), vec![(6, 7)]);
         assert_eq!(sim.joined_body_of(), vec![-1, -1, 2, 2]);
+        // Its contacts with beads: none; then one overlapping bead 0 by 0.5 µm.
+        sim.log_contacts();
+        assert_eq!(sim.state.bodies[2].contact.episodes, 0);
+        let mut touching = pair(0.0);
+        touching.nodes[0] = DVec3::new(-3.5e-6, 0.0, 0.0);
+        let d = sim.join(&touching, "pair");
+        sim.evaluate().unwrap();
+        sim.log_contacts();
+        let log = &sim.state.bodies[d.id as usize].contact;
+        let k = s.dynamics.contact_stiffness_n_per_m;
+        assert_eq!((log.episodes, log.touching), (1, true));
+        assert!(
+            (log.largest_force_n / (k * 0.5e-6) - 1.0).abs() < 1e-9,
+            "{log:?}"
+        );
+        assert_eq!(sim.state.bodies[2].contact.episodes, 0);
     }
 }

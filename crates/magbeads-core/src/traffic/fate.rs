@@ -150,6 +150,7 @@ mod tests {
                     [t, 0.0, y(t), 0.0]
                 })
                 .collect(),
+            contact: Default::default(),
         }
     }
 

@@ -50,7 +50,8 @@ impl Traffic {
         self.arrivals.get(sim.state.bodies.len()).map(|a| a.time_s)
     }
 
-    /// At the current time of `sim`: samples the tracks that are due, removes the cells past
+    /// At the current time of `sim`: samples the tracks that are due, logs the cells' contacts
+    /// with beads, removes the cells past
     /// the outflow plane and, in a pass that removed none, places the arrivals that are due
     /// (an arrival that does not fit waits for the next pass). Times within `eps` (s) count as
     /// reached.
@@ -62,6 +63,7 @@ impl Traffic {
             sim.state.array_at_first_arrival = Some(health::snapshot(sim));
         }
         self.sample_tracks(sim, false);
+        sim.log_contacts();
         if self.depart(sim) {
             return;
         }
