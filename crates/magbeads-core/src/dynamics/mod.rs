@@ -19,6 +19,7 @@ pub mod forces;
 pub mod friction;
 pub mod implicit;
 mod inertial;
+pub mod magnetic;
 pub mod near;
 pub mod neighbors;
 mod overdamped;
@@ -330,6 +331,7 @@ pub struct Simulation {
     near_pairs: Vec<(u32, u32)>,
     moment_before: Vec<DVec3>,
     induction_ws: mutual::InductionWorkspace,
+    magnetic: magnetic::MagneticSubset,
     /// Per-bead scratch: displacement components in the step control.
     scratch: Vec<f64>,
 }
@@ -431,6 +433,7 @@ impl Simulation {
             near_pairs: Vec::new(),
             moment_before: Vec::new(),
             induction_ws: mutual::InductionWorkspace::default(),
+            magnetic: magnetic::MagneticSubset::default(),
             scratch: Vec::new(),
         }
     }
@@ -456,13 +459,16 @@ impl Simulation {
     /// [`AutoSolver::update`]), with the moments of the applied field to tune P3M on.
     fn choose_solver(&mut self) {
         let (magnet, laws, s) = (&self.magnet, &self.laws, &self.state);
+        let sub = &mut self.magnetic;
+        let (pos, species_of) = if sub.active {
+            sub.gather_positions(&s.pos);
+            (&sub.pos, &sub.species_of)
+        } else {
+            (&s.pos, &s.species_of)
+        };
         let applied_moments = || {
-            let materials = Materials {
-                laws,
-                species_of: &s.species_of,
-            };
-            s.pos
-                .iter()
+            let materials = Materials { laws, species_of };
+            pos.iter()
                 .enumerate()
                 .map(|(i, p)| {
                     magnet
@@ -473,13 +479,14 @@ impl Simulation {
                 .collect()
         };
         self.dipoles
-            .update(&s.pos, self.columns.max_radius, applied_moments);
+            .update(pos, self.columns.max_radius, applied_moments);
     }
 
     /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current
     /// state, stage by stage, each under its timer.
     pub fn evaluate(&mut self) -> Result<(), DynamicsError> {
         self.refresh_columns();
+        self.magnetic.refresh(&self.species, &self.state.species_of);
         let tuning = Instant::now();
         self.choose_solver();
         self.times.dipole_tuning_s += tuning.elapsed().as_secs_f64();
@@ -552,21 +559,46 @@ impl Simulation {
                 *m += *r * elapsed;
             }
         }
-        e.induction = mutual::solve(
-            &mut self.dipoles.solver,
-            Materials {
-                laws: &self.laws,
-                species_of: &s.species_of,
-            },
-            &self.induction,
-            &s.pos,
-            &e.b_ext,
-            &self.near_pairs,
-            &mut s.moment,
-            &mut e.b_beads,
-            &mut self.induction_ws,
-            Some(&mut e.dipoles),
-        )?;
+        let sub = &mut self.magnetic;
+        e.induction = if sub.active {
+            sub.gather_state(&e.b_ext, &s.moment, &self.near_pairs);
+            let report = mutual::solve(
+                &mut self.dipoles.solver,
+                Materials {
+                    laws: &self.laws,
+                    species_of: &sub.species_of,
+                },
+                &self.induction,
+                &sub.pos,
+                &sub.b_ext,
+                &sub.near,
+                &mut sub.moment,
+                &mut sub.field,
+                &mut self.induction_ws,
+                Some(&mut sub.dipoles),
+            )?;
+            sub.scatter_moments(n, &mut s.moment, &mut e.b_beads);
+            if report.forces {
+                sub.scatter_dipoles(n, &mut e.dipoles);
+            }
+            report
+        } else {
+            mutual::solve(
+                &mut self.dipoles.solver,
+                Materials {
+                    laws: &self.laws,
+                    species_of: &s.species_of,
+                },
+                &self.induction,
+                &s.pos,
+                &e.b_ext,
+                &self.near_pairs,
+                &mut s.moment,
+                &mut e.b_beads,
+                &mut self.induction_ws,
+                Some(&mut e.dipoles),
+            )?
+        };
         s.induction_iterations += e.induction.iterations as u64;
         if elapsed > 0.0 && self.moment_before.len() == n {
             s.moment_rate.clear();
@@ -590,7 +622,12 @@ impl Simulation {
         let (s, e) = (&self.state, &mut self.eval);
         let n = s.pos.len();
         if !e.induction.forces {
-            if self.species.iter().any(|sp| sp.is_magnetic()) {
+            let sub = &mut self.magnetic;
+            if sub.active && !sub.index.is_empty() {
+                let solver = &mut self.dipoles.solver;
+                solver.compute(&sub.pos, &sub.moment, &mut sub.dipoles);
+                sub.scatter_dipoles(n, &mut e.dipoles);
+            } else if self.species.iter().any(|sp| sp.is_magnetic()) {
                 self.dipoles
                     .solver
                     .compute(&s.pos, &s.moment, &mut e.dipoles);
