@@ -1,15 +1,14 @@
 //! Bodies that join and leave a running simulation (cells that arrive at an inflow plane and
 //! leave past an outflow plane): their particles get stable ids above every earlier one, their
 //! species are appended to the table, their bonds and membrane terms live in one
-//! [`BodyTerms`] term, and [`BodyRecord`]s in the state say which particles and species each
+//! [`BodyTerms`] term (`forces/body_terms.rs`), and [`BodyRecord`]s in the state say which particles and species each
 //! one holds. A departing body leaves no particle, bond, membrane term or species behind.
 
-use super::forces::{ForceInput, ForceOutput, ForceTerm};
+use super::forces::{BodyTerms, ForceTerm};
 use super::particles::{Body, Particles};
-use super::{DynamicsSettings, Simulation, StepLimit};
+use super::Simulation;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 
 /// One body that joined the simulation while it ran.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -82,46 +81,6 @@ pub struct ArraySnapshot {
     pub front_back_y_m: [f64; 2],
     /// The beads' stable ids and positions (m) then.
     pub beads: Vec<(u32, DVec3)>,
-}
-
-/// The bonds and membrane terms of the bodies that joined, by body number.
-#[derive(Debug, Default)]
-pub struct BodyTerms {
-    /// The terms of each body present.
-    pub by_body: BTreeMap<u32, Vec<Box<dyn ForceTerm>>>,
-    /// The bonds of each body present as pairs of stable ids (for drawing).
-    pub bond_ids: BTreeMap<u32, Vec<(u32, u32)>>,
-}
-
-impl ForceTerm for BodyTerms {
-    fn name(&self) -> &'static str {
-        "joined bodies"
-    }
-
-    fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
-        for term in self.by_body.values_mut().flatten() {
-            term.add(input, out);
-        }
-    }
-
-    fn step_ratio(
-        &self,
-        pos: &[DVec3],
-        ids: &[u32],
-        delta: &[DVec3],
-        radius: &[f64],
-        settings: &DynamicsSettings,
-    ) -> (f64, StepLimit) {
-        self.by_body
-            .values()
-            .flatten()
-            .map(|t| t.step_ratio(pos, ids, delta, radius, settings))
-            .fold((0.0, StepLimit::None), |a, b| if b.0 > a.0 { b } else { a })
-    }
-
-    fn as_body_terms(&mut self) -> Option<&mut BodyTerms> {
-        Some(self)
-    }
 }
 
 /// Largest distance of `nodes` (m) from their mean, m.

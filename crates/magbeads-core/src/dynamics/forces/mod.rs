@@ -8,6 +8,7 @@
 //! entry in the list; no other term changes.
 
 mod bending;
+mod body_terms;
 mod bonds;
 mod contacts;
 mod dipolar;
@@ -19,6 +20,7 @@ mod walls;
 mod weight;
 
 pub use bending::Hinge;
+pub use body_terms::BodyTerms;
 pub use bonds::{Bond, Bonds};
 pub use contacts::Contacts;
 pub use dipolar::{Dipolar, DipolarStiffness};
@@ -122,7 +124,7 @@ pub trait ForceTerm: Send + Sync + std::fmt::Debug {
         None
     }
     /// The term of the bodies that joined a running simulation, if this is it.
-    fn as_body_terms(&mut self) -> Option<&mut crate::dynamics::bodies::BodyTerms> {
+    fn as_body_terms(&mut self) -> Option<&mut BodyTerms> {
         None
     }
 }
