@@ -25,9 +25,11 @@ pub enum ShapeKind {
 #[serde(default, deny_unknown_fields)]
 pub struct CellSpec {
     /// `[[cell_types]]` only: the name that cells and inflows refer to.
+    #[serde(skip_serializing_if = "String::is_empty")]
     pub name: String,
     /// `[[cells]]` only: the cell type whose constants this cell takes (a name of
     /// `[[cell_types]]` or a preset: "rbc", "wbc", "ctc"); "" = the constants of this entry.
+    #[serde(skip_serializing_if = "String::is_empty")]
     pub cell_type: String,
     /// Centre of the cell at the start, m.
     pub center_m: [f64; 3],
