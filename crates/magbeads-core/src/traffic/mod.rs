@@ -52,10 +52,9 @@ impl Traffic {
     }
 
     /// At the current time of `sim`: samples the tracks that are due, logs the cells' contacts
-    /// with beads, removes the cells past
-    /// the outflow plane and, in a pass that removed none, places the arrivals that are due
-    /// (an arrival that does not fit waits for the next pass). Times within `eps` (s) count as
-    /// reached.
+    /// with beads, removes the cells past the outflow plane and, in a pass that removed none,
+    /// places the arrivals that are due (an arrival that does not fit waits for the next pass).
+    /// Times within `eps` (s) count as reached.
     pub fn update(&self, sim: &mut Simulation, eps: f64) {
         let t = sim.state.time_s;
         let due = self.next_arrival(sim).is_some_and(|a| a <= t + eps);
