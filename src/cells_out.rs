@@ -118,3 +118,25 @@ fn paths_panel(sim: &Simulation, fates: &[CellFate], planes: Option<[f64; 2]>) -
         series,
     }
 }
+
+/// For each particle of `sim`, the fate of its arriving cell so far, as of the last sample of
+/// its track (0 in the array, 1 captured: held over the `capture_hold_s` before it); −1 for
+/// the others.
+pub fn fate_so_far(sim: &Simulation, s: &Scenario) -> Vec<i32> {
+    let (u, hold) = (s.fluid.mean_velocity_m_per_s, s.run.capture_hold_s);
+    let code: Vec<i32> = (sim.state.bodies.iter())
+        .map(|b| {
+            let seen = b.track.last().map_or(sim.state.time_s, |t| t[0]);
+            fate_of(b, u, hold, seen).fate
+        })
+        .map(|fate| match fate {
+            Fate::InArray => 0,
+            Fate::Captured => 1,
+            Fate::Passed => 2,
+        })
+        .collect();
+    sim.joined_body_of()
+        .into_iter()
+        .map(|b| if b < 0 { -1 } else { code[b as usize] })
+        .collect()
+}

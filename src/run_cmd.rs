@@ -605,6 +605,7 @@ impl Observer for RunWriter<'_> {
         let frame = write_frame(
             &self.out,
             sim,
+            &self.job.scenario,
             &self.bond_ids,
             &mut self.saved.frames,
             &mut self.saved.rows,
@@ -639,6 +640,7 @@ impl Observer for RunWriter<'_> {
 fn write_frame(
     out: &OutDir,
     sim: &mut Simulation,
+    s: &Scenario,
     bond_ids: &[(u32, u32)],
     frames: &mut Vec<(f64, String)>,
     rows: &mut Vec<String>,
@@ -676,6 +678,7 @@ fn write_frame(
                 sim.state.species_of.iter().map(|&k| k as i32).collect(),
             ),
             PointArray::Int("cell_id", sim.joined_body_of()),
+            PointArray::Int("fate", crate::cells_out::fate_so_far(sim, s)),
             PointArray::Vector("moment_A_m2", v3(&sim.state.moment)),
             PointArray::Vector("force_N", v3(&e.force)),
             PointArray::Vector("magnetic_force_N", v3(&magnetic)),
