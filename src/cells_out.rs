@@ -8,7 +8,6 @@ use crate::output::OutDir;
 use crate::plot::{draw_panels, Panel, Series, Style};
 use magbeads_core::dynamics::Simulation;
 use magbeads_core::scenario::Scenario;
-use magbeads_core::traffic::fate::Fate;
 use magbeads_core::traffic::fate::{count_by_type, fate_of, CellFate};
 use magbeads_core::traffic::health::{health, snapshot};
 use serde_json::{json, Value};
@@ -72,11 +71,6 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
 /// The top view of every cell's path (y along the flow in mm, x across in µm), coloured by its
 /// fate, with the inflow and outflow planes.
 fn paths_panel(sim: &Simulation, fates: &[CellFate], planes: Option<[f64; 2]>) -> Panel {
-    let colour = |f: Fate| match f {
-        Fate::InArray => 0,
-        Fate::Captured => 1,
-        Fate::Passed => 2,
-    };
     let mut series = Vec::new();
     let mut named = Vec::new();
     for (b, f) in sim.state.bodies.iter().zip(fates) {
@@ -90,7 +84,7 @@ fn paths_panel(sim: &Simulation, fates: &[CellFate], planes: Option<[f64; 2]>) -
         series.push(Series {
             label,
             points: b.track.iter().map(|s| (s[2] * 1e3, s[1] * 1e6)).collect(),
-            style: Style::Colour(colour(f.fate)),
+            style: Style::Colour(f.fate.index() as usize),
             error_bars: Vec::new(),
         });
     }
@@ -129,11 +123,7 @@ pub fn fate_so_far(sim: &Simulation, s: &Scenario) -> Vec<i32> {
             let seen = b.track.last().map_or(sim.state.time_s, |t| t[0]);
             fate_of(b, u, hold, seen).fate
         })
-        .map(|fate| match fate {
-            Fate::InArray => 0,
-            Fate::Captured => 1,
-            Fate::Passed => 2,
-        })
+        .map(|fate| fate.index())
         .collect();
     sim.joined_body_of()
         .into_iter()

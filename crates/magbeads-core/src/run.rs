@@ -274,7 +274,7 @@ pub fn check_state(s: &Scenario, state: &State) -> Result<(), FieldError> {
                 "entry {i} names species {}, the scenario has {} ({} for its cells' nodes and nuclei, then the beads)",
                 state.species_of[i],
                 table.len(),
-                s.cell_bodies().iter().map(|b| 1 + usize::from(b.nucleus.is_some())).sum::<usize>()
+                s.cell_species()
             ),
         );
     }

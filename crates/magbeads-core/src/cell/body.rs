@@ -70,6 +70,16 @@ impl CellBody {
     }
 }
 
+impl CellBody {
+    /// Moves the whole cell (nodes and nucleus) by `by` (m).
+    pub fn translate(&mut self, by: DVec3) {
+        self.nodes.iter_mut().for_each(|p| *p += by);
+        if let Some((_, p)) = self.nucleus.as_mut() {
+            *p += by;
+        }
+    }
+}
+
 impl Body for CellBody {
     fn species(&self) -> &Species {
         &self.species

@@ -198,10 +198,7 @@ impl Simulation {
     pub fn joined_body_of(&self) -> Vec<i32> {
         let mut out = vec![-1; self.state.ids.len()];
         for b in self.state.bodies.iter().filter(|b| b.present()) {
-            let ids = &self.state.ids;
-            let start = ids.partition_point(|&i| i < b.first_id);
-            let end = ids.partition_point(|&i| i < b.first_id + b.particles);
-            out[start..end].fill(b.id as i32);
+            out[self.indices_of(b)].fill(b.id as i32);
         }
         out
     }
@@ -246,6 +243,9 @@ impl Simulation {
     /// Updates the contact logs of the joined bodies present from the pairs of the last
     /// evaluation: contact with a bead, its force, the body's stretch.
     pub fn log_contacts(&mut self) {
+        if !self.state.bodies.iter().any(|b| b.present()) {
+            return;
+        }
         let owner = self.joined_body_of();
         let n = self.state.bodies.len();
         let (mut touching, mut force) = (vec![false; n], vec![0.0f64; n]);
@@ -258,8 +258,8 @@ impl Simulation {
                 }
                 let cell_species = &self.species[self.state.species_of[cell] as usize];
                 let gap = (self.state.pos[cell] - self.state.pos[bead]).length()
-                    - cell_species.radius_m
-                    - bead_species.radius_m;
+                    - self.radius_of(cell)
+                    - self.radius_of(bead);
                 if gap < 0.0 {
                     let k = super::species::pair_stiffness(
                         cell_species.contact_stiffness_n_per_m,
@@ -292,12 +292,18 @@ impl Simulation {
         }
     }
 
-    /// The positions of body `record`'s particles present, if any is.
-    fn particles_of(&self, record: &BodyRecord) -> Option<&[DVec3]> {
+    /// The indices of body `record`'s particles present (its ids are consecutive and the
+    /// state's ids sorted).
+    fn indices_of(&self, record: &BodyRecord) -> std::ops::Range<usize> {
         let ids = &self.state.ids;
         let start = ids.partition_point(|&i| i < record.first_id);
-        let end = ids.partition_point(|&i| i < record.first_id + record.particles);
-        (end > start).then(|| &self.state.pos[start..end])
+        start..ids.partition_point(|&i| i < record.first_id + record.particles)
+    }
+
+    /// The positions of body `record`'s particles present, if any is.
+    fn particles_of(&self, record: &BodyRecord) -> Option<&[DVec3]> {
+        let range = self.indices_of(record);
+        (!range.is_empty()).then(|| &self.state.pos[range])
     }
 
     /// Centre of body `record` (mean of its particles present), m; `None` when none is.

@@ -569,6 +569,12 @@ impl Scenario {
             .collect()
     }
 
+    /// How many species the cells of `[[cells]]` have (one each, two with a nucleus): the
+    /// beads' species follow them.
+    pub fn cell_species(&self) -> usize {
+        self.cell_particles().species.len()
+    }
+
     /// The particles of the cells of `[[cells]]`, cell by cell (nodes, then the nucleus).
     fn cell_particles(&self) -> Particles {
         let mut particles = Particles::default();
@@ -590,7 +596,7 @@ impl Scenario {
     /// The simulation of a checkpointed `state` of this scenario (the species table and the
     /// cells' bonds rebuilt as [`Scenario::simulation`] made them).
     pub fn simulation_from(&self, state: crate::dynamics::State) -> Simulation {
-        let cells = self.cell_particles().species.len();
+        let cells = self.cell_species();
         // The species of cells that joined the run follow the beads'.
         let joined = state
             .bodies

@@ -22,6 +22,15 @@ pub enum Fate {
 }
 
 impl Fate {
+    /// Its number in outputs (frames, colours): 0 in the array, 1 captured, 2 passed.
+    pub fn index(&self) -> i32 {
+        match self {
+            Fate::InArray => 0,
+            Fate::Captured => 1,
+            Fate::Passed => 2,
+        }
+    }
+
     /// Its name in outputs.
     pub fn name(&self) -> &'static str {
         match self {

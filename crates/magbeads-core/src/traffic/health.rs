@@ -19,18 +19,21 @@ pub fn snapshot(sim: &Simulation) -> ArraySnapshot {
         .filter(|&i| sim.species[s.species_of[i] as usize].bead)
         .map(|i| (s.ids[i], s.pos[i]))
         .collect();
-    let ys = beads.iter().map(|b| b.1.y);
-    let front_back = ys.fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], y| {
-        [lo.min(y), hi.max(y)]
-    });
     ArraySnapshot {
+        front_back_y_m: front_and_back(&beads),
         time_s: s.time_s,
         washed_out: s.washed_out,
         chains: stats.chains.len(),
         mean_gap_m: stats.mean_gap_m.is_finite().then_some(stats.mean_gap_m),
-        front_back_y_m: front_back,
         beads,
     }
+}
+
+/// The least and the largest y of `beads` (id, position in m), m; [∞, −∞] for none.
+pub fn front_and_back(beads: &[(u32, DVec3)]) -> [f64; 2] {
+    (beads.iter()).fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], b| {
+        [lo.min(b.1.y), hi.max(b.1.y)]
+    })
 }
 
 /// What the traffic did to the array.
@@ -95,16 +98,12 @@ mod tests {
     use super::*;
 
     fn array(beads: Vec<(u32, DVec3)>, washed_out: usize) -> ArraySnapshot {
-        let ys = beads.iter().map(|b| b.1.y);
-        let front_back = ys.fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], y| {
-            [lo.min(y), hi.max(y)]
-        });
         ArraySnapshot {
             time_s: 1.0,
             washed_out,
             chains: 2,
             mean_gap_m: Some(15e-6),
-            front_back_y_m: front_back,
+            front_back_y_m: front_and_back(&beads),
             beads,
         }
     }

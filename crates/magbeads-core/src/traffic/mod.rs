@@ -59,8 +59,9 @@ impl Traffic {
         let t = sim.state.time_s;
         let due = self.next_arrival(sim).is_some_and(|a| a <= t + eps);
         if sim.state.traffic_planes_y_m.is_none() && due {
-            sim.state.traffic_planes_y_m = Some(self.planes(sim));
-            sim.state.array_at_first_arrival = Some(health::snapshot(sim));
+            let array = health::snapshot(sim);
+            sim.state.traffic_planes_y_m = Some(self.planes(&array));
+            sim.state.array_at_first_arrival = Some(array);
         }
         self.sample_tracks(sim, false);
         sim.log_contacts();
@@ -80,8 +81,8 @@ impl Traffic {
         self.sample_tracks(sim, true);
     }
 
-    /// The inflow and outflow planes, y in m: the scenario's, or from the beads present.
-    fn planes(&self, sim: &Simulation) -> [f64; 2] {
+    /// The inflow and outflow planes, y in m: the scenario's, or from the beads of `array`.
+    fn planes(&self, array: &crate::dynamics::bodies::ArraySnapshot) -> [f64; 2] {
         let r = &self.scenario.run;
         let largest = self
             .arrivals
@@ -89,17 +90,11 @@ impl Traffic {
             .filter_map(|a| self.scenario.cell_type(&a.cell_type))
             .map(|c| c.cell_shape().radius())
             .fold(0.0, f64::max);
-        let beads: Vec<f64> = (0..sim.state.pos.len())
-            .filter(|&i| sim.species[sim.state.species_of[i] as usize].bead)
-            .map(|i| sim.state.pos[i].y)
-            .collect();
         let margin = largest + PLANE_MARGIN_M;
-        let (front, back) = if beads.is_empty() {
+        let (front, back) = if array.beads.is_empty() {
             (r.box_y_m[0] + margin, r.box_y_m[1] - margin)
         } else {
-            let lo = beads.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = beads.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            (lo, hi)
+            (array.front_back_y_m[0], array.front_back_y_m[1])
         };
         let end = 0.5 * self.scenario.channel.length_m - margin;
         [
@@ -209,7 +204,8 @@ impl Traffic {
             inflow,
             rng.gen_range(room_z.0..=room_z.1),
         );
-        let body = CellBody::new(&model, centre, axis, viscosity);
+        let mut body = trial;
+        body.translate(centre - DVec3::new(0.0, inflow, 0.0));
         self.fits(sim, &body, &shape, centre).then_some(body)
     }
 
