@@ -1,18 +1,40 @@
 //! Time left of a run, from the simulated time per wall second of the recent past: the step of
 //! a run grows by orders of magnitude (µs steps while the chains form, ms ones while the array
 //! drifts), so the average since the start says nothing about the rest. No estimate until the
-//! window spans a few wall seconds, nor while the rate still grows (the newer half of the
-//! window more than twice as fast as the older: any estimate then is too long by the growth
-//! still to come).
+//! window spans a few wall seconds. While the rate still grows (the newer half of the window
+//! more than a tenth faster than the older) any estimate is too long by the growth still to
+//! come, by orders of magnitude while the chains form, so none is given: the rate is shown
+//! instead.
 
 use std::collections::VecDeque;
 
 /// Wall seconds of the past that the rate is taken over.
-const WINDOW_S: f64 = 30.0;
+const WINDOW_S: f64 = 20.0;
 /// Wall seconds of samples needed before an estimate is shown.
 const MIN_SPAN_S: f64 = 3.0;
 /// Largest ratio of the newer half's rate to the older half's at which an estimate is shown.
-const MAX_GROWTH: f64 = 2.0;
+const MAX_GROWTH: f64 = 1.1;
+
+/// What is known of the time left of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Left {
+    /// Wall seconds left at the steady rate of the recent past.
+    About(f64),
+    /// The rate still grows: no estimate; the newest rate in simulated seconds per wall second.
+    Rising(f64),
+}
+
+impl std::fmt::Display for Left {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Left::About(s) => write!(f, "ETA {}", human(s)),
+            Left::Rising(rate) => write!(
+                f,
+                "ETA: not yet known, the rate still grows ({rate:.1e} s simulated per wall s)"
+            ),
+        }
+    }
+}
 
 /// Samples (wall s, simulated s) of the recent past.
 #[derive(Clone, Debug, Default)]
@@ -22,9 +44,10 @@ pub struct Eta {
 
 impl Eta {
     /// Records that the run reached simulated time `sim_s` at wall time `wall_s` (both s), and
-    /// returns the wall seconds left to `total_s` at the recent rate, if it means something
-    /// yet (samples over at least 3 s, and the simulated time moved).
-    pub fn update(&mut self, wall_s: f64, sim_s: f64, total_s: f64) -> Option<f64> {
+    /// returns the wall seconds left to `total_s` at the recent rate, or the rate while it
+    /// still grows, if it means something yet (samples over at least 3 s, and the simulated
+    /// time moved).
+    pub fn update(&mut self, wall_s: f64, sim_s: f64, total_s: f64) -> Option<Left> {
         self.samples.push_back((wall_s, sim_s));
         while self
             .samples
@@ -36,25 +59,25 @@ impl Eta {
         }
         let &(w0, t0) = self.samples.front()?;
         let (span, advanced) = (wall_s - w0, sim_s - t0);
-        if span < MIN_SPAN_S || advanced <= 0.0 || self.accelerating() {
+        if span < MIN_SPAN_S || advanced <= 0.0 {
             return None;
         }
-        Some((total_s - sim_s).max(0.0) * span / advanced)
+        let rest = (total_s - sim_s).max(0.0);
+        match self.halves() {
+            Some((older, newer)) if newer > MAX_GROWTH * older => Some(Left::Rising(newer)),
+            _ => Some(Left::About(rest * span / advanced)),
+        }
     }
 
-    /// Whether the simulated time per wall second of the newer half of the window is more
-    /// than [`MAX_GROWTH`] times that of the older half.
-    fn accelerating(&self) -> bool {
-        let (Some(&(w0, t0)), Some(&(w1, t1))) = (self.samples.front(), self.samples.back()) else {
-            return false;
-        };
+    /// The simulated time per wall second of the older and the newer half of the window,
+    /// when the newer half has advanced.
+    fn halves(&self) -> Option<(f64, f64)> {
+        let (&(w0, t0), &(w1, t1)) = (self.samples.front()?, self.samples.back()?);
         let mid = 0.5 * (w0 + w1);
-        let Some(&(wm, tm)) = self.samples.iter().find(|(w, _)| *w >= mid) else {
-            return false;
-        };
+        let &(wm, tm) = self.samples.iter().find(|(w, _)| *w >= mid)?;
         let older = (tm - t0) / (wm - w0).max(1e-9);
         let newer = (t1 - tm) / (w1 - wm).max(1e-9);
-        newer > MAX_GROWTH * older
+        (newer > 0.0).then_some((older, newer))
     }
 }
 
@@ -83,31 +106,42 @@ mod tests {
             "one wall second is too little"
         );
         assert_eq!(eta.update(4.0, 0.0, 3.5), None, "nothing moved");
-        assert_eq!(
-            eta.update(5.0, 1e-3, 3.5),
-            None,
+        assert!(
+            matches!(eta.update(5.0, 1e-3, 3.5), Some(Left::Rising(_))),
             "the rate jumped from nothing: it still grows"
         );
     }
 
     #[test]
     fn no_estimate_while_the_rate_still_grows() {
-        // The step doubling every wall second (chains forming): a rate-based estimate would be
-        // too long by far, so none is shown; once the rate is steady, one is.
-        let mut eta = Eta::default();
-        let mut sim = 0.0;
-        for k in 0..=20 {
-            sim += 1e-6 * 2f64.powi(k);
-            assert_eq!(eta.update(k as f64, sim, 200.0), None, "at {k} s");
+        // The rate growing by 10 % or by 100 % per wall second (chains forming): an estimate
+        // from the recent rate would be too long by far, so none is shown, only the rate; once
+        // the rate is steady, an estimate is.
+        for growth in [1.1, 2.0] {
+            let mut eta = Eta::default();
+            let (mut sim, mut rate, total) = (0.0, 1e-6, 200.0);
+            for k in 0..=200 {
+                sim += rate;
+                match eta.update(k as f64, sim, total) {
+                    None => assert!(k < 3, "nothing at {k} s"),
+                    Some(Left::Rising(r)) => assert!(r <= rate * (1.0 + 1e-12), "{r} > {rate}"),
+                    Some(other) => panic!("{other:?} at {k} s, growing ×{growth} a second"),
+                }
+                if sim > 0.5 * total {
+                    break;
+                }
+                rate *= growth;
+            }
+            let (mut last, end) = (None, sim + 1000.0 * rate);
+            for k in 201..=240 {
+                sim += rate;
+                last = eta.update(k as f64, sim, end);
+            }
+            let Some(Left::About(left)) = last else {
+                panic!("{last:?}")
+            };
+            assert!((left - (end - sim) / rate).abs() < 1e-6 * left, "{left}");
         }
-        let rate = 1e-6 * 2f64.powi(20);
-        let mut last = None;
-        for k in 21..=60 {
-            sim += rate;
-            last = eta.update(k as f64, sim, 200.0);
-        }
-        let left = last.unwrap();
-        assert!((left - (200.0 - sim) / rate).abs() < 1e-6 * left, "{left}");
     }
 
     #[test]
@@ -123,14 +157,19 @@ mod tests {
         for k in 1..=40 {
             last = eta.update(60.0 + k as f64, 1e-3 + 0.05 * k as f64, 3.5);
         }
-        let left = last.unwrap();
         let expect: f64 = (3.5 - (1e-3 + 2.0)) / 0.05;
-        assert!((left - expect).abs() < 1e-9, "{left} vs {expect}");
+        assert!(
+            matches!(last, Some(Left::About(l)) if (l - expect).abs() < 1e-9),
+            "{last:?} vs {expect}"
+        );
         let mut steady = Eta::default();
         for k in 0..=10 {
             last = steady.update(k as f64, 0.1 * k as f64, 3.5);
         }
-        assert!((last.unwrap() - 25.0).abs() < 1e-9, "{last:?}");
+        assert!(
+            matches!(last, Some(Left::About(l)) if (l - 25.0).abs() < 1e-9),
+            "{last:?}"
+        );
     }
 
     #[test]
@@ -138,5 +177,10 @@ mod tests {
         assert_eq!(human(14.2), "14 s");
         assert_eq!(human(157.0), "3 min");
         assert_eq!(human(9000.0), "2.5 h");
+        assert_eq!(Left::About(14.2).to_string(), "ETA 14 s");
+        assert_eq!(
+            Left::Rising(2e-5).to_string(),
+            "ETA: not yet known, the rate still grows (2.0e-5 s simulated per wall s)"
+        );
     }
 }

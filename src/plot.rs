@@ -105,114 +105,182 @@ fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     (pad(x0, x1), pad(y0, y1))
 }
 
-/// The corner of the plot area with the fewest data points within a third of the axes of
-/// it, where the legend then covers the least.
-fn emptiest_corner(
-    panel: &Panel,
-    ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
-) -> SeriesLabelPosition {
-    let corners = [
-        (SeriesLabelPosition::UpperLeft, 0.0, 1.0),
-        (SeriesLabelPosition::UpperRight, 1.0, 1.0),
-        (SeriesLabelPosition::LowerLeft, 0.0, 0.0),
-        (SeriesLabelPosition::LowerRight, 1.0, 0.0),
-    ];
-    let near = |cx: f64, cy: f64| {
-        panel
-            .series
-            .iter()
-            .flat_map(|s| &s.points)
-            .filter(|(x, y)| {
-                let u = (x - x0) / (x1 - x0).max(1e-300);
-                let v = (y - y0) / (y1 - y0).max(1e-300);
-                (u - cx).abs() < 0.45 && (v - cy).abs() < 0.4
-            })
-            .count()
-    };
-    corners
-        .into_iter()
-        .min_by_key(|(_, cx, cy)| near(*cx, *cy))
-        .map_or(SeriesLabelPosition::UpperLeft, |c| c.0)
+/// How one curve looks: colour, stroke width in pixels, dash length and gap in pixels
+/// (0: solid).
+#[derive(Clone, Copy)]
+struct Look {
+    colour: RGBColor,
+    width: u32,
+    dash: (u32, u32),
 }
 
-/// Draws `panels` side by side into a PNG of `width` × `height` pixels at `path`.
+impl Look {
+    fn style(self) -> ShapeStyle {
+        self.colour.stroke_width(self.width)
+    }
+}
+
+/// The looks of a panel's curves in order: palette colours count up, references cycle
+/// through solid, dashed and dotted black.
+fn looks(panel: &Panel) -> Vec<Look> {
+    let (mut colours, mut references) = (0, 0);
+    let look = |colour, width, dash| Look {
+        colour,
+        width,
+        dash,
+    };
+    panel
+        .series
+        .iter()
+        .map(|s| match s.style {
+            Style::Palette => {
+                colours += 1;
+                look(colour(colours - 1), 2, (0, 0))
+            }
+            Style::Reference => {
+                references += 1;
+                look(BLACK, 2, [(0, 0), (10, 6), (2, 5)][(references - 1) % 3])
+            }
+            Style::Band => look(RGBColor(140, 140, 140), 1, (6, 4)),
+            Style::Colour(k) => look(colour(k), 2, (0, 0)),
+        })
+        .collect()
+}
+
+/// Legend text size in pixels.
+const LEGEND_FONT: u32 = 13;
+/// Height of one legend row in pixels.
+const LEGEND_ROW: u32 = 18;
+/// Width of a legend entry's line sample and the gaps around it, in pixels.
+const LEGEND_SAMPLE: u32 = 44;
+
+/// The legend's entries (label, look) laid out in rows that fit `width` pixels: each row
+/// holds the entries and the x offset of each in pixels.
+fn legend_rows<'a>(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    entries: &[(&'a str, Look)],
+    width: u32,
+) -> Vec<Vec<(&'a str, Look, u32)>> {
+    let font = ("sans-serif", LEGEND_FONT).into_text_style(area);
+    let mut rows: Vec<Vec<(&str, Look, u32)>> = vec![Vec::new()];
+    let mut x = 70;
+    for &(label, look) in entries {
+        let text = area.estimate_text_size(label, &font).map_or(0, |(w, _)| w);
+        let need = LEGEND_SAMPLE + text + 16;
+        if x + need > width && !rows.last().is_some_and(Vec::is_empty) {
+            rows.push(Vec::new());
+            x = 70;
+        }
+        if let Some(row) = rows.last_mut() {
+            row.push((label, look, x));
+        }
+        x += need;
+    }
+    rows.retain(|r| !r.is_empty());
+    rows
+}
+
+/// Draws the legend rows into `area` (a strip below the chart, outside the plotting area).
+fn draw_legend(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    rows: &[Vec<(&str, Look, u32)>],
+) -> anyhow::Result<()> {
+    let font = ("sans-serif", LEGEND_FONT).into_font().color(&BLACK);
+    for (r, row) in rows.iter().enumerate() {
+        let y = (r as u32 * LEGEND_ROW + LEGEND_ROW / 2) as i32;
+        for &(label, look, x) in row {
+            let (x0, x1) = (x as i32 + 4, (x + LEGEND_SAMPLE) as i32 - 12);
+            let (on, off) = match look.dash {
+                (0, _) => (x1 - x0, 0),
+                (on, off) => (on as i32, off as i32),
+            };
+            for a in (x0..x1).step_by((on + off).max(1) as usize) {
+                area.draw(&PathElement::new(
+                    vec![(a, y), ((a + on).min(x1), y)],
+                    look.style(),
+                ))
+                .map_err(|e| anyhow!("{e}"))?;
+            }
+            area.draw_text(label, &font, ((x + LEGEND_SAMPLE) as i32 - 6, y - 7))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+    }
+    Ok(())
+}
+
+/// Draws `panels` side by side into a PNG of `width` × `height` pixels at `path`, each with
+/// its legend in a strip below its axes.
 pub fn draw_panels(path: &Path, panels: &[Panel], width: u32, height: u32) -> anyhow::Result<()> {
     register_font();
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
     let areas = root.split_evenly((1, panels.len().max(1)));
     for (panel, area) in panels.iter().zip(areas.iter()) {
-        let ((x0, x1), (y0, y1)) = bounds(panel);
-        let mut chart = ChartBuilder::on(area)
-            .caption(&panel.title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| anyhow!("{e}"))?;
-        // Few enough x ticks that long labels (0.0014) do not run into each other.
-        chart
-            .configure_mesh()
-            .x_desc(&panel.x_label)
-            .y_desc(&panel.y_label)
-            .x_labels(6)
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
-        let (mut colours, mut references) = (0, 0);
-        for s in &panel.series {
-            // (colour, stroke width, dash length and gap in pixels; 0 = solid)
-            let (c, width, dash) = match s.style {
-                Style::Palette => {
-                    colours += 1;
-                    (colour(colours - 1), 2, (0, 0))
-                }
-                Style::Reference => {
-                    references += 1;
-                    let dash = [(0, 0), (10, 6), (2, 5)][(references - 1) % 3];
-                    (BLACK, 2, dash)
-                }
-                Style::Band => (RGBColor(140, 140, 140), 1, (6, 4)),
-                Style::Colour(k) => (colour(k), 2, (0, 0)),
-            };
-            let style = c.stroke_width(width);
-            let series = if dash.0 == 0 {
-                chart.draw_series(LineSeries::new(s.points.iter().copied(), style))
-            } else {
-                chart.draw_series(DashedLineSeries::new(
-                    s.points.iter().copied(),
-                    dash.0,
-                    dash.1,
-                    style,
-                ))
-            };
-            let drawn = series.map_err(|e| anyhow!("{e}"))?;
-            // A curve without a label (the second edge of a band) has no legend entry.
-            if !s.label.is_empty() {
-                drawn.label(&s.label).legend(move |(x, y)| {
-                    let tick = if dash.0 == 0 { 20 } else { dash.0.max(3) };
-                    PathElement::new(vec![(x, y), (x + tick, y)], style)
-                });
-            }
-            chart
-                .draw_series(
-                    s.points
-                        .iter()
-                        .zip(&s.error_bars)
-                        .map(|(&(x, y), &e)| ErrorBar::new_vertical(x, y - e, y, y + e, style, 8)),
-                )
-                .map_err(|e| anyhow!("{e}"))?;
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .position(emptiest_corner(panel, ((x0, x1), (y0, y1))))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        let looks = looks(panel);
+        let entries: Vec<(&str, Look)> = panel
+            .series
+            .iter()
+            .zip(&looks)
+            .filter(|(s, _)| !s.label.is_empty())
+            .map(|(s, &l)| (s.label.as_str(), l))
+            .collect();
+        let (w, h) = area.dim_in_pixel();
+        let rows = legend_rows(area, &entries, w);
+        let strip = (rows.len() as u32 * LEGEND_ROW + 6).min(h / 2);
+        let (chart_area, legend_area) = area.split_vertically(h - strip);
+        draw_chart(&chart_area, panel, &looks)?;
+        draw_legend(&legend_area, &rows)?;
     }
     root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
+/// Draws one panel's axes and curves (with their error bars) into `area`.
+fn draw_chart(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    panel: &Panel,
+    looks: &[Look],
+) -> anyhow::Result<()> {
+    let ((x0, x1), (y0, y1)) = bounds(panel);
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| anyhow!("{e}"))?;
+    // Few enough x ticks that long labels (0.0014) do not run into each other.
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .x_labels(6)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    for (s, look) in panel.series.iter().zip(looks) {
+        let style = look.style();
+        let points = s.points.iter().copied();
+        if look.dash.0 == 0 {
+            chart.draw_series(LineSeries::new(points, style))
+        } else {
+            chart.draw_series(DashedLineSeries::new(
+                points,
+                look.dash.0,
+                look.dash.1,
+                style,
+            ))
+        }
+        .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .draw_series(
+                s.points
+                    .iter()
+                    .zip(&s.error_bars)
+                    .map(|(&(x, y), &e)| ErrorBar::new_vertical(x, y - e, y, y + e, style, 8)),
+            )
+            .map_err(|e| anyhow!("{e}"))?;
+    }
     Ok(())
 }
 

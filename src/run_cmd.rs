@@ -510,9 +510,7 @@ impl<'a> RunWriter<'a> {
         let left = self
             .eta
             .update(wall, t, total)
-            .map_or("ETA: not yet known".into(), |l| {
-                format!("ETA {}", crate::eta::human(l))
-            });
+            .map_or("ETA: not yet known".into(), |l| l.to_string());
         if let Some(report) = &self.job.report {
             if self.last_report.elapsed() > Duration::from_secs(2) {
                 self.last_report = Instant::now();

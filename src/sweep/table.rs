@@ -391,6 +391,22 @@ fn numeric_axis(axis: &AxisPlan) -> Option<(String, Vec<f64>)> {
 /// `run.phases[1].bias, z (T)`, `beads.radius_m` → `beads.radius (m)`, `beads.susceptibility` →
 /// `beads.susceptibility (no unit)`.
 pub fn axis_label(key: &str) -> String {
+    let (name, unit) = name_and_unit(key);
+    format!("{name} ({unit})")
+}
+
+/// A sweep key and one of its values as a legend label: `run.phases[1].bias_T.2`, 0.5 →
+/// `run.phases[1].bias, z = 0.5 T`.
+fn value_label(key: &str, value: &str) -> String {
+    match name_and_unit(key) {
+        (name, "no unit") => format!("{name} = {value}"),
+        (name, unit) => format!("{name} = {value} {unit}"),
+    }
+}
+
+/// A sweep key's name with its component (`, z`) and the unit its suffix names (`no unit`
+/// without one).
+fn name_and_unit(key: &str) -> (String, &'static str) {
     const UNITS: [(&str, &str); 11] = [
         ("_m_per_s", "m/s"),
         ("_kg_per_m3", "kg/m³"),
@@ -418,7 +434,7 @@ pub fn axis_label(key: &str) -> String {
         2 => ", z".into(),
         k => format!(", component {k}"),
     });
-    format!("{name}{component} ({unit})")
+    (format!("{name}{component}"), unit)
 }
 
 /// Mean and standard deviation over seeds of `y` against axis `k`, one series per combination
@@ -470,7 +486,7 @@ fn axis_panel(
                 .enumerate()
                 .filter(|(j, _)| *j != k)
                 .zip(combo)
-                .map(|((_, a), &c)| format!("{} = {}", a.key, value_text(&a.values[c])))
+                .map(|((_, a), &c)| value_label(&a.key, &value_text(&a.values[c])))
                 .collect::<Vec<_>>()
                 .join(", ");
             Series {
@@ -560,6 +576,14 @@ mod tests {
             "run.phases[1].bias, z (T)"
         );
         assert_eq!(axis_label("beads.radius_m"), "beads.radius (m)");
+        assert_eq!(
+            value_label("run.phases[1].bias_T.2", "0.5"),
+            "run.phases[1].bias, z = 0.5 T"
+        );
+        assert_eq!(
+            value_label("beads.susceptibility", "0.4"),
+            "beads.susceptibility = 0.4"
+        );
         assert_eq!(
             axis_label("beads.susceptibility"),
             "beads.susceptibility (no unit)"
