@@ -23,7 +23,7 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
     let bodies = &sim.state.bodies;
     let fates: Vec<CellFate> = bodies.iter().map(|b| fate_of(b, u, hold, end)).collect();
     let mut csv = String::from(
-        "cell,type,diameter_m,arrival_s,departure_s,fate,stops,stopped_s,first_stop_y_m,last_x_m,last_y_m,last_z_m,bead_contacts,bead_contact_s,largest_bead_force_N,largest_stretch\n",
+        "cell,type,diameter_m,arrival_s,departure_s,fate,stops,stopped_s,first_stop_y_m,last_x_m,last_y_m,last_z_m,bead_contacts,bead_contact_s,largest_bead_force_N,largest_stretch,bonds_at_end,bonds_formed\n",
     );
     for (b, f) in bodies.iter().zip(&fates) {
         let diameter = s
@@ -32,7 +32,7 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
         let last = b.track.last().copied().unwrap_or([f64::NAN; 4]);
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:e}"));
         csv.push_str(&format!(
-            "{},{},{diameter:e},{:e},{},{},{},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e}\n",
+            "{},{},{diameter:e},{:e},{},{},{},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e},{},{}\n",
             b.id,
             b.kind,
             b.joined_s,
@@ -48,6 +48,8 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
             b.contact.time_s,
             b.contact.largest_force_n,
             b.contact.largest_stretch,
+            b.bonds,
+            b.bonds_formed,
         ));
     }
     out.write("cells.csv", csv.as_bytes())?;

@@ -4,7 +4,8 @@
 //! window spans a few wall seconds. While the rate still grows (the newer half of the window
 //! more than a tenth faster than the older) any estimate is too long by the growth still to
 //! come, by orders of magnitude while the chains form, so none is given: the rate is shown
-//! instead.
+//! instead. Nor is one given while it would exceed ten times the wall time run so far: a rate
+//! that held still for a few seconds early in a run says little about the hours it promises.
 
 use std::collections::VecDeque;
 
@@ -12,6 +13,8 @@ use std::collections::VecDeque;
 const WINDOW_S: f64 = 20.0;
 /// Wall seconds of samples needed before an estimate is shown.
 const MIN_SPAN_S: f64 = 3.0;
+/// Largest ratio of an estimate to the wall time since the first sample at which it is shown.
+const MAX_HORIZON: f64 = 10.0;
 /// Largest ratio of the newer half's rate to the older half's at which an estimate is shown.
 const MAX_GROWTH: f64 = 1.1;
 
@@ -22,6 +25,9 @@ pub enum Left {
     About(f64),
     /// The rate still grows: no estimate; the newest rate in simulated seconds per wall second.
     Rising(f64),
+    /// Too early for the estimate the rate gives (more than ten times the time run so far):
+    /// the recent rate in simulated seconds per wall second.
+    Early(f64),
 }
 
 impl std::fmt::Display for Left {
@@ -32,6 +38,9 @@ impl std::fmt::Display for Left {
                 f,
                 "ETA: not yet known, the rate still grows ({rate:.1e} s simulated per wall s)"
             ),
+            Left::Early(rate) => {
+                write!(f, "ETA: not yet known ({rate:.1e} s simulated per wall s)")
+            }
         }
     }
 }
@@ -40,6 +49,8 @@ impl std::fmt::Display for Left {
 #[derive(Clone, Debug, Default)]
 pub struct Eta {
     samples: VecDeque<(f64, f64)>,
+    /// Wall time of the first sample, s.
+    first_wall_s: Option<f64>,
 }
 
 impl Eta {
@@ -49,6 +60,7 @@ impl Eta {
     /// time moved).
     pub fn update(&mut self, wall_s: f64, sim_s: f64, total_s: f64) -> Option<Left> {
         self.samples.push_back((wall_s, sim_s));
+        let since = wall_s - *self.first_wall_s.get_or_insert(wall_s);
         while self
             .samples
             .front()
@@ -63,9 +75,11 @@ impl Eta {
             return None;
         }
         let rest = (total_s - sim_s).max(0.0);
+        let rate = advanced / span;
         match self.halves() {
             Some((older, newer)) if newer > MAX_GROWTH * older => Some(Left::Rising(newer)),
-            _ => Some(Left::About(rest * span / advanced)),
+            _ if rest / rate > MAX_HORIZON * since => Some(Left::Early(rate)),
+            _ => Some(Left::About(rest / rate)),
         }
     }
 
@@ -169,6 +183,25 @@ mod tests {
         assert!(
             matches!(last, Some(Left::About(l)) if (l - 25.0).abs() < 1e-9),
             "{last:?}"
+        );
+    }
+
+    #[test]
+    fn no_estimate_of_hours_from_the_first_seconds() {
+        // A steady 1e-5 s per wall second for 5 s of a 20 s run: 2e6 s to go at that rate,
+        // which the first seconds of a run cannot promise.
+        let mut eta = Eta::default();
+        let mut last = None;
+        for k in 0..=5 {
+            last = eta.update(k as f64, 1e-5 * k as f64, 20.0);
+        }
+        assert!(
+            matches!(last, Some(Left::Early(r)) if (r - 1e-5).abs() < 1e-12),
+            "{last:?}"
+        );
+        assert_eq!(
+            Left::Early(1e-5).to_string(),
+            "ETA: not yet known (1.0e-5 s simulated per wall s)"
         );
     }
 

@@ -26,8 +26,42 @@ mod vtk;
 use clap::Parser;
 use std::process::ExitCode;
 
+/// The command line, or the exit code when there is nothing to run: 0 after `--help` and
+/// `--version`, 2 after a usage error, which is printed as one line (clap's first paragraph)
+/// and a pointer to the help, as the program's other errors are.
+fn parse_args() -> Result<cli::Cli, ExitCode> {
+    let e = match cli::Cli::try_parse() {
+        Ok(cli) => return Ok(cli),
+        Err(e) => e,
+    };
+    if !e.use_stderr() {
+        let _ = e.print();
+        return Err(ExitCode::SUCCESS);
+    }
+    let text = e.render().to_string();
+    let first: Vec<&str> = (text.lines())
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    let command: Vec<String> = std::env::args()
+        .skip(1)
+        .take_while(|a| !a.starts_with('-'))
+        .take(2)
+        .collect();
+    let help = ["magbeads"]
+        .into_iter()
+        .chain(command.iter().map(String::as_str))
+        .collect::<Vec<_>>()
+        .join(" ");
+    eprintln!("{} (see `{help} --help`)", first.join(" "));
+    Err(ExitCode::from(2))
+}
+
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    let cli = match parse_args() {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     let result = match cli.command {
         cli::Command::Run(a) => run_cmd::run(&a),
         cli::Command::Equilibrium(a) => equilibrium_cmd::run(&a),

@@ -40,6 +40,9 @@ struct Case {
     /// Files (written by `files` or the setup) that the command must leave as they were.
     #[serde(default)]
     unchanged: Vec<String>,
+    /// Words that must not appear in stderr.
+    #[serde(default)]
+    lacks: Vec<String>,
 }
 
 /// Replace the value at a JSON pointer of a file written by the setup.
@@ -175,6 +178,14 @@ fn check(case: &Case) -> Result<(), String> {
         if !o.stderr.to_lowercase().contains(&word.to_lowercase()) {
             return Err(format!("stderr lacks `{word}`: {}", o.stderr));
         }
+    }
+    for word in &case.lacks {
+        if o.stderr.contains(word.as_str()) {
+            return Err(format!("stderr holds `{word}`: {}", o.stderr));
+        }
+    }
+    if code == 2 && o.stderr.trim().lines().count() != 1 {
+        return Err(format!("a refusal in more than one line: {}", o.stderr));
     }
     // The command line echoed back in a message is the user's text, not a result.
     let mut echoed = o.stderr.clone();

@@ -27,6 +27,8 @@ pub struct Protocol {
     steps_at_floor: u64,
     /// Cells that arrive and leave, if a phase has an inflow.
     pub traffic: Option<Traffic>,
+    /// The seed of the adhesive bonds' draws, if a cell or cell type has adhesion.
+    adhesion_seed: Option<u64>,
 }
 
 impl Protocol {
@@ -48,6 +50,7 @@ impl Protocol {
             dt_min_s: s.dynamics.dt_min_s,
             steps_at_floor: 0,
             traffic: Traffic::of(s),
+            adhesion_seed: s.has_adhesion().then_some(s.seed),
         }
     }
 
@@ -119,6 +122,14 @@ impl Protocol {
             .copied()
             .unwrap_or(self.total_s())
             .min(self.phase_ends[self.phase_at(t)])
+    }
+
+    /// The adhesive bonds of `sim` after a step: broken and formed over the time since the
+    /// last update (nothing without adhesion).
+    pub fn update_adhesion(&self, sim: &mut Simulation) {
+        if let Some(seed) = self.adhesion_seed {
+            crate::dynamics::adhesion::update_bonds(sim, seed);
+        }
     }
 
     /// The arrivals, departures and tracks of the cells at the current time of `sim`; at the
@@ -227,6 +238,7 @@ pub fn drive<O: Observer>(
     loop {
         let time = sim.state.time_s;
         sim.magnet.bias = protocol.bias_at(time);
+        protocol.update_adhesion(sim);
         protocol.update_traffic(sim);
         if protocol.finished(time) {
             observer

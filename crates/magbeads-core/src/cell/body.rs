@@ -52,12 +52,16 @@ impl CellBody {
             contact_stiffness_n_per_m: model.node_stiffness_n_per_m,
             touches_own_kind: false,
             bead: false,
+            adhesion: None,
         };
         let node_mass = CELL_DENSITY_KG_PER_M3 * (volume - nucleus_volume) / n as f64;
         let nucleus_mass = CELL_DENSITY_KG_PER_M3 * nucleus_volume;
         CellBody {
             nodes: mesh.placed(centre, normal.normalize()),
-            species: particle("cell node", model.node_radius_m(), node_friction, node_mass),
+            species: Species {
+                adhesion: model.adhesion,
+                ..particle("cell node", model.node_radius_m(), node_friction, node_mass)
+            },
             bonds: model.bonds(&mesh),
             surface: model.surface(&mesh),
             volume_m3: volume,

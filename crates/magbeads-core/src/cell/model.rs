@@ -74,6 +74,8 @@ pub struct CellModel {
     pub drag: CellDrag,
     /// Contact stiffness of the nodes against beads, walls and other cells, N/m.
     pub node_stiffness_n_per_m: f64,
+    /// How the membrane nodes bind to the beads (antigen on the cell), if they do.
+    pub adhesion: Option<crate::dynamics::adhesion::AdhesionSpec>,
 }
 
 impl Default for CellModel {
@@ -93,6 +95,7 @@ impl Default for CellModel {
             local_area_stiffness_n_per_m: 0.0,
             drag: CellDrag::Spheroid,
             node_stiffness_n_per_m: 0.05,
+            adhesion: None,
         }
     }
 }

@@ -36,6 +36,12 @@ pub struct BodyRecord {
     /// Its contacts with beads and its deformation so far.
     #[serde(default)]
     pub contact: ContactLog,
+    /// Adhesive bonds of its nodes to beads now.
+    #[serde(default)]
+    pub bonds: u32,
+    /// Adhesive bonds its nodes formed so far.
+    #[serde(default)]
+    pub bonds_formed: u32,
 }
 
 /// A joined body's contacts with beads and its deformation, as seen after each step.
@@ -164,6 +170,8 @@ impl Simulation {
                 reach_m: reach(body.nodes()),
                 ..ContactLog::default()
             },
+            bonds: 0,
+            bonds_formed: 0,
         }
     }
 
@@ -332,6 +340,7 @@ mod tests {
         let node = Species {
             name: "node".into(),
             bead: false,
+            adhesion: None,
             touches_own_kind: false,
             law: crate::moment::MomentLaw::non_magnetic(),
             ..bead

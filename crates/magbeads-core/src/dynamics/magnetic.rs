@@ -129,6 +129,7 @@ mod tests {
             name: "node".into(),
             law: crate::moment::MomentLaw::non_magnetic(),
             bead: false,
+            adhesion: None,
             ..bead.clone()
         };
         // The others first, as a scenario orders a cell's nodes before the beads.

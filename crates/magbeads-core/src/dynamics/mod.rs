@@ -13,6 +13,7 @@
 //! controlled by how fast the configuration changes — relative displacements of neighbours, the
 //! motion relative to the median bead, the overlap — never by the common drift of the array.
 
+pub mod adhesion;
 pub mod bodies;
 pub mod closing;
 pub mod forces;
@@ -185,6 +186,12 @@ pub struct State {
     /// The beads' array when the first cell arrived.
     #[serde(default)]
     pub array_at_first_arrival: Option<bodies::ArraySnapshot>,
+    /// Adhesive bonds between cell nodes and beads, sorted.
+    #[serde(default)]
+    pub adhesion_bonds: Vec<adhesion::AdhesionBond>,
+    /// Time of the last update of the adhesive bonds, s.
+    #[serde(default)]
+    pub adhesion_time_s: f64,
 }
 
 impl State {
@@ -356,6 +363,7 @@ macro_rules! force_input {
             dt: $s.dt_s,
             settings: &$sim.settings,
             springs: &$s.tangential_springs,
+            adhesion_bonds: &$s.adhesion_bonds,
         }
     };
 }
@@ -403,6 +411,8 @@ impl Simulation {
             bodies: Vec::new(),
             traffic_planes_y_m: None,
             array_at_first_arrival: None,
+            adhesion_bonds: Vec::new(),
+            adhesion_time_s: 0.0,
         };
         Simulation {
             magnet,

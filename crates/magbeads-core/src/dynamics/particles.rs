@@ -128,6 +128,7 @@ pub(crate) mod tests {
             contact_stiffness_n_per_m: 1.0,
             touches_own_kind: true,
             bead: false,
+            adhesion: None,
         }
     }
 

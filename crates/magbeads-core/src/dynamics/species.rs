@@ -31,6 +31,8 @@ pub struct Species {
     /// Whether these particles are beads (counted and reported as beads by the observables;
     /// false for the nodes of a cell).
     pub bead: bool,
+    /// How these particles bind to beads (a cell's membrane nodes with antigen), if they do.
+    pub adhesion: Option<super::adhesion::AdhesionSpec>,
 }
 
 impl Species {
@@ -100,6 +102,7 @@ mod tests {
             contact_stiffness_n_per_m: k,
             touches_own_kind: true,
             bead: true,
+            adhesion: None,
         }
     }
 

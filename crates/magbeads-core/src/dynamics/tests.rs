@@ -466,6 +466,7 @@ fn small_species(k: f64) -> super::species::Species {
         contact_stiffness_n_per_m: k,
         touches_own_kind: true,
         bead: false,
+        adhesion: None,
     }
 }
 

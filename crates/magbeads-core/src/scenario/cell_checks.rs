@@ -29,6 +29,11 @@ pub fn check_cell(c: &CellSpec) -> Check {
         positive("k1_N_per_m", c.k1_n_per_m)?;
     } else {
         positive("ks_scale", c.ks_scale)?;
+        // Unused by the paper's law, but written to every summary: a number all the same.
+        non_negative("k1_N_per_m", c.k1_n_per_m)?;
+    }
+    if let Some(a) = &c.adhesion {
+        check_adhesion(a)?;
     }
     positive("node_stiffness_N_per_m", c.node_stiffness_n_per_m)?;
     non_negative("area_stiffness_N_per_m", c.area_stiffness_n_per_m)?;
@@ -50,6 +55,30 @@ pub fn check_cell(c: &CellSpec) -> Check {
         );
     }
     check_shape(c)
+}
+
+/// Largest reach of an adhesive bond, m (receptor–ligand bonds reach tens of nm).
+pub const MAX_ADHESION_REACH_M: f64 = 1e-6;
+
+/// The constants of a cell's adhesion to the beads: rates and stiffness positive (k_off,0 may
+/// be 0: bonds that break only under force), a reach up to [`MAX_ADHESION_REACH_M`].
+fn check_adhesion(a: &crate::dynamics::adhesion::AdhesionSpec) -> Check {
+    positive("adhesion.on_rate_per_s", a.on_rate_per_s)?;
+    positive("adhesion.bond_stiffness_N_per_m", a.bond_stiffness_n_per_m)?;
+    non_negative("adhesion.rest_length_m", a.rest_length_m)?;
+    non_negative("adhesion.off_rate_per_s", a.off_rate_per_s)?;
+    positive("adhesion.bell_force_N", a.bell_force_n)?;
+    if !(a.reach_m > 0.0 && a.reach_m <= MAX_ADHESION_REACH_M) {
+        return fail(
+            "adhesion.reach_m",
+            format!(
+                "must lie in (0, {}] m, got {}",
+                show(MAX_ADHESION_REACH_M),
+                show(a.reach_m)
+            ),
+        );
+    }
+    Ok(())
 }
 
 /// The shape's diameter and the nucleus: a sphere needs a diameter of at least three node

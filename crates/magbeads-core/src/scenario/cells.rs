@@ -5,6 +5,7 @@
 use crate::cell::body::CellBody;
 use crate::cell::model::{CellDrag, CellLaw, CellModel};
 use crate::cell::{CellShape, EvansFung, MeshKind};
+use crate::dynamics::adhesion::AdhesionSpec;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -71,6 +72,11 @@ pub struct CellSpec {
     /// Local area stiffness k_a of each triangle, N/m (0: none): E = k_a·(A_t − A_t0)²/(2·A_t0).
     #[serde(rename = "local_area_stiffness_N_per_m")]
     pub local_area_stiffness_n_per_m: f64,
+    /// Adhesion of the membrane nodes to the (antibody-coated) beads: `{ on_rate_per_s,
+    /// reach_m, bond_stiffness_N_per_m, rest_length_m, off_rate_per_s, bell_force_N }`; none
+    /// by default (red cells carry no antigen).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adhesion: Option<AdhesionSpec>,
 }
 
 impl Default for CellSpec {
@@ -94,6 +100,7 @@ impl Default for CellSpec {
             volume_stiffness_n_per_m2: 0.0,
             bending_stiffness_j: 0.0,
             local_area_stiffness_n_per_m: 0.0,
+            adhesion: None,
         }
     }
 }
@@ -132,6 +139,7 @@ impl CellSpec {
             mesh: self.mesh,
             drag: self.drag,
             node_stiffness_n_per_m: self.node_stiffness_n_per_m,
+            adhesion: self.adhesion,
             ..CellModel::with_law(self.law, self.ks_scale, self.k1_n_per_m, self.spacing_m)
         }
     }

@@ -75,4 +75,12 @@ impl Scenario {
     pub fn has_inflow(&self) -> bool {
         self.run.phases.iter().any(|p| !p.inflow.is_empty())
     }
+
+    /// Whether a cell of the run can bind to beads: a `[[cells]]` entry, or a cell type an
+    /// inflow brings, with `adhesion`.
+    pub fn has_adhesion(&self) -> bool {
+        let arriving = (self.run.phases.iter().flat_map(|p| &p.inflow))
+            .filter_map(|i| self.cell_type(&i.cell_type));
+        (self.resolved_cells().into_iter().chain(arriving)).any(|c| c.adhesion.is_some())
+    }
 }

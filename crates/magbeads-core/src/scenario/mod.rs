@@ -525,6 +525,7 @@ impl Scenario {
             contact_stiffness_n_per_m: self.dynamics.contact_stiffness_n_per_m,
             touches_own_kind: true,
             bead: true,
+            adhesion: None,
         }
     }
 

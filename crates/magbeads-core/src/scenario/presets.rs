@@ -4,6 +4,7 @@
 
 use super::cells::{CellSpec, ShapeKind};
 use crate::cell::model::{CellLaw, MEMBRANE_BENDING_J, MEMBRANE_KS_SCALE};
+use crate::dynamics::adhesion::AdhesionSpec;
 
 /// Thermal energy k_B·T at 310 K, J (the unit of HemoCell's bending constants).
 pub const KT_310_J: f64 = 4.28e-21;
@@ -45,9 +46,29 @@ pub fn presets() -> Vec<CellSpec> {
         // 4 µm), E = 300 Pa (an assumption: softer than tumour cells), κ = 200 kT (HemoCell).
         capsule("wbc", 10e-6, 6e-6, 1.3e-3, 9.9e-19, 3e3),
         // A patient CTC: 12 µm (medians 10–13 µm, Coumans et al. 2013, Mendelaar et al. 2021),
-        // nucleus 0.6 of the cell, E = 500 Pa (HeLa 387 Pa, MCF-7 about 1 kPa), κ = 800 kT.
-        capsule("ctc", 12e-6, 7.5e-6, 2.6e-3, 3.95e-18, 5e3),
+        // nucleus 0.6 of the cell, E = 500 Pa (HeLa 387 Pa, MCF-7 about 1 kPa), κ = 800 kT;
+        // EpCAM on its membrane binds the beads' antibodies ([`ctc_adhesion`]).
+        CellSpec {
+            adhesion: Some(ctc_adhesion()),
+            ..capsule("ctc", 12e-6, 7.5e-6, 2.6e-3, 3.95e-18, 5e3)
+        },
     ]
+}
+
+/// The `ctc` preset's antibody–antigen bonds (docs/CELL.md, "Adhesion"): springs of 5e-3 N/m
+/// (5 dyn/cm) and 20 nm rest length as in Hammer & Apte's adhesive dynamics (1992), a reach of
+/// 50 nm, Bell's force scale k_B·T/x_β = 43 pN for x_β = 0.1 nm (x_β a fraction of a nm for
+/// antibody–antigen bonds), and rates k_on = 10/s, k_off,0 = 0.1/s that are assumptions of the
+/// order those models use, not a measurement of one antibody.
+pub fn ctc_adhesion() -> AdhesionSpec {
+    AdhesionSpec {
+        on_rate_per_s: 10.0,
+        reach_m: 50e-9,
+        bond_stiffness_n_per_m: 5e-3,
+        rest_length_m: 20e-9,
+        off_rate_per_s: 0.1,
+        bell_force_n: 43e-12,
+    }
 }
 
 /// The preset named `name`, if there is one.
@@ -82,5 +103,22 @@ mod tests {
         assert_eq!(preset("ctc").unwrap().cell_shape().diameter_m(), 12e-6);
         assert!(preset("rbc").unwrap().model().shape.thickness_m() < 3e-6);
         assert!(preset("platelet").is_none());
+    }
+
+    #[test]
+    fn only_the_tumour_cell_binds_and_its_force_scale_is_kt_over_a_tenth_of_a_nm() {
+        assert!(
+            preset("rbc").unwrap().adhesion.is_none(),
+            "red cells: no antigen"
+        );
+        assert!(
+            preset("wbc").unwrap().adhesion.is_none(),
+            "white cells: no EpCAM"
+        );
+        let a = preset("ctc").unwrap().adhesion.unwrap();
+        assert!((a.bell_force_n / (KT_310_J / 0.1e-9) - 1.0).abs() < 5e-3);
+        // The preset's bond model reaches the preset's cell node model: its node spacing is
+        // far larger than the reach, so binding needs contact.
+        assert!(a.reach_m < preset("ctc").unwrap().spacing_m);
     }
 }

@@ -1,12 +1,15 @@
 //! Size capture by a fixed square lattice of posts: each post a column of ten 1 µm beads
 //! spanning the 20 µm channel, posts 10 µm apart (8 µm gaps between their surfaces) in two
 //! rows. A stiff cell larger than every gap stops at the first row and is judged captured; a
-//! smaller one, and a soft one of the large one's size, pass.
+//! smaller one, and a soft one of the large one's size, pass. With posts of held beads instead
+//! of obstacles, the small cell that grazes a post passes, and is caught when its membrane
+//! binds to the beads.
 
 use super::fate::{fate_of, Fate};
 use super::Traffic;
 use crate::cell::body::CellBody;
-use crate::dynamics::forces::Obstacles;
+use crate::dynamics::adhesion::{update_bonds, AdhesionSpec};
+use crate::dynamics::forces::{External, Obstacles};
 use crate::dynamics::Simulation;
 use crate::scenario::{CellSpec, InflowSpec, Scenario, ShapeKind};
 use glam::DVec3;
@@ -99,4 +102,61 @@ fn a_stiff_cell_larger_than_the_gaps_is_caught_and_a_smaller_or_softer_one_passe
     assert_eq!(fate_through_lattice(&small, 0.4), Fate::Passed);
     let soft = sphere("soft", 12e-6, 3e-4, 0.0);
     assert_eq!(fate_through_lattice(&soft, 0.4), Fate::Passed);
+}
+
+/// The fate of one cell of `kind` that joins at (`x`, −20 µm, 0) and the bonds it holds at the
+/// end, carried for `duration` (s) through the lattice made of beads held in place (a friction
+/// of 1e3 N·s/m and a force against the flow's drag at their centres).
+fn fate_among_held_beads(kind: &CellSpec, x: f64, duration: f64) -> (Fate, u32) {
+    let s = scenario();
+    let held = crate::dynamics::species::Species {
+        friction_n_s_per_m: 1e3,
+        ..s.bead_species()
+    };
+    let posts = lattice();
+    let mut sim: Simulation = s.simulation_of(vec![held], vec![0; posts.len()], posts.clone());
+    let forces = (posts.iter().enumerate())
+        .map(|(i, p)| (i as u32, -1e3 * sim.flow.velocity(*p)))
+        .collect();
+    sim.terms.push(Box::new(External { forces }));
+    sim.state.traffic_planes_y_m = Some([-20e-6, 30e-6]);
+    let centre = DVec3::new(x, -20e-6, 0.0);
+    let body = CellBody::new(&kind.model(), centre, DVec3::Y, s.fluid.viscosity_pa_s);
+    sim.join(&body, &kind.name);
+    let traffic = Traffic::of(&s).expect("an inflow stream");
+    while sim.state.time_s < duration && sim.state.bodies[0].present() {
+        update_bonds(&mut sim, s.seed);
+        traffic.update(&mut sim, 1e-12);
+        sim.step(duration).unwrap();
+    }
+    update_bonds(&mut sim, s.seed);
+    traffic.finish(&mut sim);
+    let record = &sim.state.bodies[0];
+    let u = s.fluid.mean_velocity_m_per_s;
+    let fate = fate_of(record, u, s.run.capture_hold_s, sim.state.time_s).fate;
+    (fate, record.bonds)
+}
+
+#[test]
+fn a_small_cell_that_grazes_a_post_passes_and_is_caught_when_it_binds_to_the_beads() {
+    // The 6 µm cell 2 µm off a post's axis: it slides round the post and through the 8 µm
+    // gap. With bonds that form at 1000/s within 0.2 µm and hardly break (k_off 1e-3/s,
+    // F_β 100 pN) it stays on the post.
+    let small = sphere("small", 6e-6, 2.6e-3, 5e3);
+    let (fate, bonds) = fate_among_held_beads(&small, 2e-6, 0.4);
+    assert_eq!((fate, bonds), (Fate::Passed, 0));
+    let sticky = CellSpec {
+        adhesion: Some(AdhesionSpec {
+            on_rate_per_s: 1e3,
+            reach_m: 0.2e-6,
+            bond_stiffness_n_per_m: 1e-3,
+            rest_length_m: 20e-9,
+            off_rate_per_s: 1e-3,
+            bell_force_n: 100e-12,
+        }),
+        ..small
+    };
+    let (fate, bonds) = fate_among_held_beads(&sticky, 2e-6, 0.4);
+    assert_eq!(fate, Fate::Captured);
+    assert!(bonds > 0, "held by bonds at the end");
 }

@@ -1,7 +1,8 @@
 //! The fate of each cell when the run ends, from its track: *passed* (its centre went beyond
 //! the outflow plane), *captured* (still in the channel, its centre slower than 1 % of the
-//! mean flow over the last `capture_hold_s`), or *in array* (neither); and the stops on the
-//! way (stretches of at least `capture_hold_s` slower than that).
+//! mean flow over the last `capture_hold_s`, or held by at least one adhesive bond), or *in
+//! array* (neither); and the stops on the way (stretches of at least `capture_hold_s` slower
+//! than that).
 
 use crate::dynamics::bodies::BodyRecord;
 use serde::Serialize;
@@ -15,7 +16,8 @@ pub const STOPPED_FRACTION: f64 = 0.01;
 pub enum Fate {
     /// Its centre went beyond the outflow plane.
     Passed,
-    /// Held: slower than 1 % of the mean flow over the last hold of the run.
+    /// Held: slower than 1 % of the mean flow over the last hold of the run, or bound to a
+    /// bead by at least one adhesive bond when it ended.
     Captured,
     /// Still on its way when the run ended.
     InArray,
@@ -73,7 +75,7 @@ pub fn fate_of(record: &BodyRecord, flow: f64, hold_s: f64, end_s: f64) -> CellF
     let stops = stops(&record.track, slow, hold_s, until);
     let fate = if !record.present() {
         Fate::Passed
-    } else if held_to_the_end(&record.track, slow, hold_s, end_s) {
+    } else if record.bonds > 0 || held_to_the_end(&record.track, slow, hold_s, end_s) {
         Fate::Captured
     } else {
         Fate::InArray
@@ -160,6 +162,8 @@ mod tests {
                 })
                 .collect(),
             contact: Default::default(),
+            bonds: 0,
+            bonds_formed: 0,
         }
     }
 

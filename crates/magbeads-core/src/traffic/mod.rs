@@ -4,7 +4,6 @@
 //! when the run ends. The particles, bonds and species of a cell that joins or leaves are the
 //! particle model's ([`crate::dynamics::bodies`]).
 
-pub mod adhesion;
 #[cfg(test)]
 mod capture_tests;
 pub mod fate;

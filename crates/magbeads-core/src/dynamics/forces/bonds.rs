@@ -198,6 +198,7 @@ mod tests {
                 dt: 1e-6,
                 settings: &settings,
                 springs: &[],
+                adhesion_bonds: &[],
             };
             let mut out = ForceOutput {
                 force: &mut force,

@@ -1,12 +1,14 @@
 //! The force terms of an evaluation, one small type each, run by `Simulation::evaluate` in the
 //! order of the simulation's list: [`standard_terms`] (gradient of the magnet, dipolar, walls
-//! with their Coulomb friction, weight, dipolar stiffness, contacts with their friction), then
+//! with their Coulomb friction, weight, dipolar stiffness, contacts with their friction, the
+//! adhesive bonds of cells to beads), then
 //! what a set-up adds (a body's bonds and membrane terms, prescribed forces, obstacles). Each adds its forces (N) into the per-particle sum
 //! and, if it is stiff, its 3×3 Jacobian blocks ∂F/∂r (N/m) for the implicit step: per-particle
 //! diagonal blocks, and per-pair blocks collected in a [`PairBlocks`] list that is merged into
 //! the Jacobian in pair order after the last term. A new term is one more type and one more
 //! entry in the list; no other term changes.
 
+mod adhesion;
 mod bending;
 mod body_terms;
 mod bonds;
@@ -19,6 +21,7 @@ mod surface;
 mod walls;
 mod weight;
 
+pub use adhesion::Adhesion;
 pub use bending::Hinge;
 pub use body_terms::BodyTerms;
 pub use bonds::{Bond, Bonds};
@@ -72,6 +75,8 @@ pub struct ForceInput<'a> {
     pub settings: &'a DynamicsSettings,
     /// Tangential springs of the frictional contacts after the last step, sorted by key.
     pub springs: &'a [Spring],
+    /// Adhesive bonds between cell nodes and beads, sorted.
+    pub adhesion_bonds: &'a [super::adhesion::AdhesionBond],
 }
 
 /// Where a force term writes.
@@ -138,6 +143,7 @@ pub fn standard_terms() -> Vec<Box<dyn ForceTerm>> {
         Box::new(Weight),
         Box::new(DipolarStiffness::default()),
         Box::new(Contacts),
+        Box::new(Adhesion),
     ]
 }
 
