@@ -29,6 +29,8 @@ pub enum Style {
     Band,
     /// Colour `k` of the palette, solid, whatever came before (curves that share a meaning).
     Colour(usize),
+    /// The edge of a band about the curve of colour `k`: thin, dashed, in that colour.
+    ColourBand(usize),
 }
 
 /// Dark colours that read on white, told apart by people with the common colour-vision
@@ -143,6 +145,7 @@ fn looks(panel: &Panel) -> Vec<Look> {
             }
             Style::Band => look(RGBColor(140, 140, 140), 1, (6, 4)),
             Style::Colour(k) => look(colour(k), 2, (0, 0)),
+            Style::ColourBand(k) => look(colour(k), 1, (6, 4)),
         })
         .collect()
 }

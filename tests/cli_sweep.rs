@@ -234,3 +234,73 @@ fn merged_shards_equal_the_whole_sweep() {
         read(&whole.join("sweep.csv"))
     );
 }
+
+/// A chip with a phase of arriving cells: 30 beads, then 2 ms with small coarse capsules
+/// arriving at 2000/s.
+const CHIP_WITH_CELLS: &str = r#"
+[run]
+bead_count = 30
+box_y_m = [-15e-6, 15e-6]
+output_interval_s = 0.001
+[[cell_types]]
+name = "small"
+shape = "sphere"
+diameter_m = 6e-6
+spacing_m = 2e-6
+law = "linear-quadratic"
+ks_scale = 0.0
+k1_N_per_m = 2.6e-3
+[[run.phases]]
+duration_s = 0.002
+bias_T = [0.0, 0.0, 0.0]
+[[run.phases]]
+duration_s = 0.002
+bias_T = [0.0, 0.0, 0.5]
+inflow = [{ cell_type = "small", rate_per_s = 2000.0 }]
+"#;
+
+#[test]
+fn a_sweep_with_inflow_tabulates_each_runs_cells_by_type() {
+    // The columns of sweep.csv count what each run's cells.csv holds, with the Wilson interval
+    // of the fraction, and the capture plot is drawn.
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("chip.toml"), CHIP_WITH_CELLS).unwrap();
+    let f = sweep_file(
+        d.path(),
+        "scenario = \"chip.toml\"\n[[axes]]\nkey = \"run.phases[1].bias_T.2\"\nvalues = [0.0, 0.5]\n",
+    );
+    let out = d.path().join("out");
+    ok(&sweep(&f, &out, &[]));
+    let table = read(&out.join("sweep.csv"));
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("no {name} in {header:?}"))
+    };
+    let (n, captured, lo, hi) = (
+        col("small_n"),
+        col("small_captured"),
+        col("small_capture_ci95_lo"),
+        col("small_capture_ci95_hi"),
+    );
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let run = out.join("runs").join(cells[0]);
+        let fates: Vec<String> = read(&run.join("cells.csv"))
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(5).unwrap().to_string())
+            .collect();
+        assert!(!fates.is_empty(), "cells arrived in run {}", cells[0]);
+        assert_eq!(cells[n], fates.len().to_string());
+        let caught = fates.iter().filter(|f| *f == "captured").count();
+        assert_eq!(cells[captured], caught.to_string());
+        let (lo, hi): (f64, f64) = (cells[lo].parse().unwrap(), cells[hi].parse().unwrap());
+        let p = caught as f64 / fates.len() as f64;
+        assert!(lo <= p && p <= hi && hi > lo, "{lo} {p} {hi}");
+    }
+    assert!(out.join("sweep_capture_axis0.png").exists());
+}

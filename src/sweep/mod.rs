@@ -3,6 +3,7 @@
 //! their first phases run them once (`shared/`) and branch from its checkpoint; a stopped sweep
 //! resumes; a shard runs a disjoint slice; `--merge` combines shards.
 
+pub mod capture;
 pub mod spec;
 pub mod table;
 

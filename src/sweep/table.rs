@@ -151,6 +151,9 @@ pub struct Row {
     /// array is held.
     #[serde(flatten)]
     pub end: PhaseEnd,
+    /// The arriving cells by type and how many were captured (runs with inflow).
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub capture: std::collections::BTreeMap<String, super::capture::Capture>,
     /// The run's folder.
     pub folder: String,
 }
@@ -256,6 +259,7 @@ pub fn row_of(point: &PointPlan, dir: &Path) -> Row {
         last_csv: String::new(),
         gap_before_step_m: None,
         end: PhaseEnd::default(),
+        capture: Default::default(),
         folder: dir.display().to_string(),
     };
     let Some(summary) = summary_of(dir) else {
@@ -264,6 +268,7 @@ pub fn row_of(point: &PointPlan, dir: &Path) -> Row {
     (row.status, row.reason) = status_of(dir);
     row.last = serde_json::from_value(summary["final"].clone()).ok();
     row.last_csv = row.last.as_ref().map(|o| o.csv_row()).unwrap_or_default();
+    row.capture = super::capture::of_summary(&summary);
     let scenario = summary["scenario_toml"]
         .as_str()
         .and_then(|t| magbeads_core::scenario::load(t, "summary.json", &[]).ok());
@@ -295,7 +300,10 @@ pub fn csv(plan: &Plan, rows: &[Row]) -> String {
     }
     out.push_str(",seed,status,");
     out.push_str(Observables::HEADER);
-    out.push_str(",gap_before_step_m,settle_time_s,settle_resolution_s,settle_note,array_held,array_speed_m_per_s\n");
+    out.push_str(",gap_before_step_m,settle_time_s,settle_resolution_s,settle_note,array_held,array_speed_m_per_s");
+    let types = super::capture::types(rows);
+    out.push_str(&super::capture::csv_header(&types));
+    out.push('\n');
     let empty_obs = ",".repeat(Observables::HEADER.matches(',').count());
     for r in rows {
         out.push_str(&r.point.run);
@@ -310,7 +318,7 @@ pub fn csv(plan: &Plan, rows: &[Row]) -> String {
         };
         let e = &r.end;
         out.push_str(&format!(
-            ",{},{},{obs},{},{},{},{},{},{}\n",
+            ",{},{},{obs},{},{},{},{},{},{}{}\n",
             r.point.seed,
             r.status,
             opt(r.gap_before_step_m),
@@ -318,7 +326,8 @@ pub fn csv(plan: &Plan, rows: &[Row]) -> String {
             opt(e.settle_resolution_s),
             e.settle_note.as_deref().unwrap_or(""),
             e.array_held.map_or(String::new(), |h| h.to_string()),
-            opt(e.array_speed_m_per_s)
+            opt(e.array_speed_m_per_s),
+            super::capture::csv_cells(r, &types)
         ));
     }
     out
@@ -361,6 +370,11 @@ pub fn write_results(out: &OutDir, plan: &Plan, rows: &[Row]) -> anyhow::Result<
         ];
         out.write_png(&name, |p| draw_panels(p, &panels, 1500, 450))?;
         pictures.push(name);
+        if let Some(panels) = super::capture::panels(plan, rows, k, &xs, &label) {
+            let name = format!("sweep_capture_axis{k}.png");
+            out.write_png(&name, |p| draw_panels(p, &panels, 1400, 520))?;
+            pictures.push(name);
+        }
     }
     Ok(pictures)
 }

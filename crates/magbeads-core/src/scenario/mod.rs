@@ -719,7 +719,9 @@ impl Scenario {
 
     /// The resolved scenario as TOML (every key written out).
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("a scenario always serialises")
+        crate::numbers::scientific_floats(
+            &toml::to_string(self).expect("a scenario always serialises"),
+        )
     }
 }
 
