@@ -96,6 +96,41 @@ fn sha256(text: &str) -> String {
         .collect()
 }
 
+/// The wall time of each study over every session of a report (`DIR/wall_times.json`), so that
+/// a resumed report gives the time its finished studies took when they ran.
+struct WallTimes(std::collections::BTreeMap<String, f64>);
+
+impl WallTimes {
+    const FILE: &'static str = "wall_times.json";
+
+    /// The times recorded in `root` (none for a new report or an unreadable file).
+    fn read(root: &Path) -> WallTimes {
+        let text = std::fs::read_to_string(root.join(Self::FILE)).unwrap_or_default();
+        let times: std::collections::BTreeMap<String, f64> =
+            serde_json::from_str(&text).unwrap_or_default();
+        WallTimes(
+            times
+                .into_iter()
+                .filter(|(_, s)| s.is_finite() && *s >= 0.0)
+                .collect(),
+        )
+    }
+
+    /// Adds `seconds` of this session to study `name`; its time over every session, s.
+    fn add(&mut self, name: &str, seconds: f64) -> f64 {
+        let total = self.0.entry(name.to_string()).or_insert(0.0);
+        *total += seconds;
+        *total
+    }
+
+    fn write(&self, out: &OutDir) -> anyhow::Result<()> {
+        out.write(
+            Self::FILE,
+            serde_json::to_string_pretty(&self.0)?.as_bytes(),
+        )
+    }
+}
+
 /// Runs the subcommand.
 pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
     let level = match (a.quick, a.smoke) {
@@ -131,15 +166,16 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
         quiet: a.quiet,
         level,
     };
-    let start = Instant::now();
     let mut sections: Vec<Section> = Vec::new();
+    let mut walls = WallTimes::read(&root);
     let mut timed = |name: &str, f: &dyn Fn() -> anyhow::Result<Section>| -> anyhow::Result<()> {
         if !a.quiet {
             eprintln!("reproduce: {name} …");
         }
         let t = Instant::now();
         let mut s = f()?;
-        s.wall_s = t.elapsed().as_secs_f64();
+        s.wall_s = walls.add(name, t.elapsed().as_secs_f64());
+        walls.write(&out)?;
         if !a.quiet {
             eprintln!("reproduce: {name} done in {:.0} s", s.wall_s);
         }
@@ -158,7 +194,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
         level: format!("{level:?}").to_lowercase(),
         scenario_hash: sha256(&Scenario::default().to_toml()),
         cores,
-        wall_s: start.elapsed().as_secs_f64(),
+        wall_s: sections.iter().map(|s| s.wall_s).sum(),
         resumed: a.resume,
     };
     report::write(&out, &root, &header, &sections)?;

@@ -152,7 +152,7 @@ fn header_rows(h: &Header, sections: &[Section]) -> Vec<(String, String)> {
         ("cores".into(), h.cores.to_string()),
     ];
     let what = if h.resumed {
-        "wall time of this session (resumed: studies finished before it count 0 s)"
+        "wall time over the report's sessions (resumed: each study's time when it ran)"
     } else {
         "wall time"
     };

@@ -96,7 +96,7 @@ pub fn gap_vs_bias(r: &Runner, out: &OutDir, file: &Path) -> anyhow::Result<Sect
 /// Final gap, washout, array position and settle time of each (χ, bias).
 fn result_table(g: &GapSweep) -> Table {
     let mut table = Table {
-        caption: "Final mean gap (mean ± sd over seeds), washed-out fraction, chain array position, whether the array is held at the end (the mean bead speed of every frame in the phase's last tenth below 1 % of the mean flow) or still drifting (the fastest seed's speed), and the settle time of the gap after the bias step (— where it did not settle within the phase)".into(),
+        caption: "Final mean gap (mean ± sd over seeds), washed-out fraction, chain array position, whether the array is held at the end (the mean bead speed of every frame in the phase's last tenth below 1 % of the mean flow) or still drifting (the fastest seed's speed), and the settle time of the gap after the bias step (the mean over the seeds whose gap settled; — with the reason where none did)".into(),
         header: vec!["χ".into(), "bias (T)".into(), "gap".into(), "washed out".into(), "array y (mm)".into(), "array at the end".into(), "settle time (s)".into()],
         rows: Vec::new(),
     };
@@ -107,6 +107,8 @@ fn result_table(g: &GapSweep) -> Table {
                 .filter_map(|r| r.last["mean_chain_y_m"].as_f64())
                 .collect();
             let st: Vec<f64> = g.at(c, b).filter_map(|r| r.settle).collect();
+            let runs = g.at(c, b).count();
+            let note = g.at(c, b).find_map(|r| r.settle_note.clone());
             table.rows.push(vec![
                 format!("{chi}"),
                 format!("{bias}"),
@@ -117,7 +119,13 @@ fn result_table(g: &GapSweep) -> Table {
                     (true, _) => "held".to_string(),
                     (false, v) => format!("drifting ({:.0} µm/s)", v * 1e6),
                 },
-                mean_sd(&st).map_or("—".into(), |m| format!("{:.2}", m.0)),
+                match mean_sd(&st) {
+                    None => format!("— ({})", note.as_deref().unwrap_or("no settle time")),
+                    Some(m) if st.len() < runs => {
+                        format!("{:.2} ({} of {runs} seeds)", m.0, st.len())
+                    }
+                    Some(m) => format!("{:.2}", m.0),
+                },
             ]);
         }
     }

@@ -207,6 +207,8 @@ struct SweepRow {
     repeat: usize,
     last: Value,
     settle: Option<f64>,
+    /// Why there is no settle time ("no bias step", "not settled within the phase", …).
+    settle_note: Option<String>,
     /// Whether the array is held at the end (`None`: unknown), and its largest mean bead
     /// speed over the last tenth of the phase, m/s.
     held: Option<bool>,
@@ -230,6 +232,7 @@ fn sweep_rows(dir: &Path) -> anyhow::Result<(Value, Vec<SweepRow>)> {
             repeat: r["repeat"].as_u64().unwrap_or(0) as usize,
             last: r["final"].clone(),
             settle: r["settle_time_s"].as_f64(),
+            settle_note: r["settle_note"].as_str().map(str::to_string),
             held: r["array_held"].as_bool(),
             speed: r["array_speed_m_per_s"].as_f64(),
             folder: PathBuf::from(r["folder"].as_str().unwrap_or("")),

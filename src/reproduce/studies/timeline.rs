@@ -27,7 +27,9 @@ struct Timeline {
     /// Time the array comes within 5 % of its phase-1 end position, s.
     t_drift: Option<f64>,
     /// Settle time of the gap after the bias step, s.
-    t_gap: Option<f64>,
+    t_gap: Result<f64, String>,
+    /// End of the run, s.
+    t_end: f64,
     y: Vec<(f64, f64)>,
     gap: Vec<(f64, f64)>,
 }
@@ -52,7 +54,9 @@ impl Timeline {
         let t_drift =
             t_peak.and_then(|tp| settle_time(&drift, tp, 0.05).ok().map(|d| d.time_s + tp));
         let gap = series(&dir, "mean_gap_m");
-        let t_gap = settle_time(&gap, t_step, 0.1).ok().map(|d| d.time_s);
+        let t_gap = settle_time(&gap, t_step, 0.1)
+            .map(|d| d.time_s)
+            .map_err(|e| e.to_string());
         Ok(Timeline {
             times: chains.iter().map(|c| c.0).collect(),
             dir,
@@ -61,6 +65,7 @@ impl Timeline {
             t_peak,
             t_drift,
             t_gap,
+            t_end: *ends.last().expect("phases"),
             y,
             gap,
         })
@@ -183,7 +188,7 @@ fn curves(tl: &Timeline) -> [Panel; 3] {
 
 /// The paper's timing claims: chaining, drift, gap response.
 fn timeline_claims(tl: &Timeline) -> Vec<Claim> {
-    let (t_peak, t_drift, t_gap, t_step) = (tl.t_peak, tl.t_drift, tl.t_gap, tl.t_step);
+    let (t_peak, t_drift, t_gap, t_step) = (tl.t_peak, tl.t_drift, &tl.t_gap, tl.t_step);
     vec![
         Claim {
             claim: "The beads self-organise into chains within a few µs".into(),
@@ -202,8 +207,11 @@ fn timeline_claims(tl: &Timeline) -> Vec<Claim> {
         Claim {
             claim: "A bias step changes the gaps in around 0.13 s".into(),
             paper: "0.13 s".into(),
-            magbeads: format!("gap within 10 % of its final change {} after the 0.5 T step", secs(t_gap)),
-            verdict: claims::gap_settle_time(t_gap),
+            magbeads: match t_gap {
+                Ok(t) => format!("gap within 10 % of its final change {} after the 0.5 T step", secs(Some(*t))),
+                Err(why) => format!("no settle time after the 0.5 T step: {why} (the phase lasts {})", secs(Some(tl.t_end - t_step))),
+            },
+            verdict: claims::gap_settle_time(t_gap.as_ref().ok().copied()),
             why: "Tolerance: within a factor 2. The gap follows the moments at once and then the array's slow drift to the new y0 (the bias also moves the equilibrium position), which stretches the settle time; the paper does not define how it measured its 0.13 s.".into(),
         },
     ]
