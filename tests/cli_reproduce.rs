@@ -90,6 +90,19 @@ fn the_smoke_report_has_every_section_and_figure() {
         out.to_str().unwrap(),
     ]);
     assert!(resumed.status.success());
+    // The resumed report gives each study the time it took when it ran, not the instant of
+    // reading its finished runs back.
+    let times: std::collections::BTreeMap<String, f64> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("wall_times.json")).unwrap())
+            .unwrap();
+    let total: f64 = times.values().sum();
+    assert!(times["gap against bias"] > 0.05, "{times:?}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains(&format!("all studies | {total:.0} s |")),
+        "header of the resumed report: {}",
+        &md[..md.find("## ").unwrap_or(0)]
+    );
 }
 
 const TINY: [&str; 10] = [
