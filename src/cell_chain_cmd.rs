@@ -148,8 +148,25 @@ fn setup_of(a: &CellChainArgs) -> anyhow::Result<(Scenario, CellSpec, CellChainS
     positive("--duration-s", a.duration_s)?;
     positive("--sample-interval-s", a.sample_interval_s)?;
     positive("--upstream-m", a.upstream_m)?;
-    if a.duration_s > 10.0 || a.duration_s / a.sample_interval_s > 1e6 {
-        return Err(bad("--duration-s: at most 10 s and 1e6 samples"));
+    if a.upstream_m >= 0.5 * s.channel.length_m {
+        return Err(bad(format!(
+            "--upstream-m: the release point must lie inside the channel: less than its half-length {} m, got {}",
+            0.5 * s.channel.length_m,
+            a.upstream_m
+        )));
+    }
+    if a.duration_s > 10.0 {
+        return Err(bad(format!(
+            "--duration-s: at most 10 s, got {}",
+            a.duration_s
+        )));
+    }
+    if a.duration_s / a.sample_interval_s > 1e6 {
+        return Err(bad(format!(
+            "--sample-interval-s: at most 1e6 samples, so at least --duration-s / 1e6 = {} s, got {}",
+            a.duration_s / 1e6,
+            a.sample_interval_s
+        )));
     }
     if !a.offset_x_m.is_finite() || a.offset_x_m.abs() > 0.5 * s.channel.width_m {
         return Err(bad("--offset-x-m: must lie inside the channel width"));

@@ -254,6 +254,14 @@ fn check_options(a: &DesignArgs) -> anyhow::Result<()> {
     if a.seeds == 0 || a.seeds > 100 {
         return Err(bad(format!("--seeds: must be 1 to 100, got {}", a.seeds)));
     }
+    let max_chi = magbeads_core::scenario::MAX_SUSCEPTIBILITY;
+    if a.chi
+        .is_some_and(|c| !(c.is_finite() && c > 0.0 && c <= max_chi))
+    {
+        return Err(bad(format!(
+            "--chi: must be a finite susceptibility in (0, {max_chi:e}]"
+        )));
+    }
     if a.iterations > 50 {
         return Err(bad(format!(
             "--iterations: at most 50, got {}",
