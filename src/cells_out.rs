@@ -12,6 +12,25 @@ use magbeads_core::traffic::fate::{count_by_type, fate_of, CellFate};
 use magbeads_core::traffic::health::{health, snapshot};
 use serde_json::{json, Value};
 
+/// The chain (at the end of the run) of each bead, by the bead's stable id.
+fn chain_of_bead_id(sim: &Simulation) -> std::collections::HashMap<u32, usize> {
+    let stats = magbeads_core::analysis::chains_of(sim);
+    (stats.chains.iter().enumerate())
+        .flat_map(|(c, ch)| ch.members.iter().map(move |&i| (sim.state.ids[i], c)))
+        .collect()
+}
+
+/// How many chains (as they are at the end) hold beads of `beads` (stable ids).
+fn chains_touched(beads: &[u32], chain_of_id: &std::collections::HashMap<u32, usize>) -> usize {
+    let mut chains: Vec<usize> = beads
+        .iter()
+        .filter_map(|id| chain_of_id.get(id).copied())
+        .collect();
+    chains.sort_unstable();
+    chains.dedup();
+    chains.len()
+}
+
 /// Writes `cells.csv` of the cells that joined `sim` and returns the summary's `cells` block;
 /// `None` (and no file) when the scenario has no inflow.
 pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Result<Option<Value>> {
@@ -22,8 +41,9 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
     let (u, hold) = (s.fluid.mean_velocity_m_per_s, s.run.capture_hold_s);
     let bodies = &sim.state.bodies;
     let fates: Vec<CellFate> = bodies.iter().map(|b| fate_of(b, u, hold, end)).collect();
+    let chain_of_id = chain_of_bead_id(sim);
     let mut csv = String::from(
-        "cell,type,diameter_m,arrival_s,departure_s,fate,stops,stopped_s,first_stop_y_m,last_x_m,last_y_m,last_z_m,bead_contacts,bead_contact_s,largest_bead_force_N,largest_stretch,bonds_at_end,bonds_formed\n",
+        "cell,type,diameter_m,arrival_s,departure_s,fate,stops,stopped_s,first_stop_y_m,last_x_m,last_y_m,last_z_m,bead_contacts,bead_contact_s,largest_bead_force_N,largest_stretch,bonds_at_end,bonds_formed,beads_touched,chains_touched\n",
     );
     for (b, f) in bodies.iter().zip(&fates) {
         let diameter = s
@@ -32,7 +52,7 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
         let last = b.track.last().copied().unwrap_or([f64::NAN; 4]);
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:e}"));
         csv.push_str(&format!(
-            "{},{},{diameter:e},{:e},{},{},{},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e},{},{}\n",
+            "{},{},{diameter:e},{:e},{},{},{},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e},{},{},{},{}\n",
             b.id,
             b.kind,
             b.joined_s,
@@ -50,6 +70,8 @@ pub fn write_cells(out: &OutDir, sim: &Simulation, s: &Scenario) -> anyhow::Resu
             b.contact.largest_stretch,
             b.bonds,
             b.bonds_formed,
+            b.contact.beads_touched.len(),
+            chains_touched(&b.contact.beads_touched, &chain_of_id),
         ));
     }
     out.write("cells.csv", csv.as_bytes())?;

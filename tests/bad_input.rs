@@ -174,30 +174,7 @@ fn check(case: &Case) -> Result<(), String> {
     if o.stderr.contains("panicked") {
         return Err(format!("panicked: {}", o.stderr));
     }
-    for word in &case.contains {
-        if !o.stderr.to_lowercase().contains(&word.to_lowercase()) {
-            return Err(format!("stderr lacks `{word}`: {}", o.stderr));
-        }
-    }
-    for word in &case.lacks {
-        if o.stderr.contains(word.as_str()) {
-            return Err(format!("stderr holds `{word}`: {}", o.stderr));
-        }
-    }
-    if code == 2 && o.stderr.trim().lines().count() != 1 {
-        return Err(format!("a refusal in more than one line: {}", o.stderr));
-    }
-    // The command line echoed back in a message is the user's text, not a result.
-    let mut echoed = o.stderr.clone();
-    for arg in &args {
-        echoed = echoed.replace(arg.as_str(), " ");
-    }
-    if holds_non_finite(&o.stdout) || holds_non_finite(&echoed) {
-        return Err(format!(
-            "printed a non-finite value: {}{}",
-            o.stdout, o.stderr
-        ));
-    }
+    check_messages(case, &o, &args, code)?;
     let not_created = match (&case.not_created, case.exit) {
         (Some(p), _) => Some(sub(p)),
         (None, 2) => Some(format!("{dir}/out")),
@@ -263,4 +240,34 @@ fn the_non_finite_detector_sees_nan_and_inf_but_not_words_holding_them() {
     assert!(!holds_non_finite(
         "column `y`: `inf` is not a finite number"
     ));
+}
+
+/// The messages of outcome `o` (exit `code`) of `case` run with `args`: the words it must and
+/// must not hold, a refusal in one line, no non-finite value beyond what the user typed.
+fn check_messages(case: &Case, o: &Outcome, args: &[String], code: i32) -> Result<(), String> {
+    for word in &case.contains {
+        if !o.stderr.to_lowercase().contains(&word.to_lowercase()) {
+            return Err(format!("stderr lacks `{word}`: {}", o.stderr));
+        }
+    }
+    for word in &case.lacks {
+        if o.stderr.contains(word.as_str()) {
+            return Err(format!("stderr holds `{word}`: {}", o.stderr));
+        }
+    }
+    if code == 2 && o.stderr.trim().lines().count() != 1 {
+        return Err(format!("a refusal in more than one line: {}", o.stderr));
+    }
+    // The command line echoed back in a message is the user's text, not a result.
+    let mut echoed = o.stderr.clone();
+    for arg in args {
+        echoed = echoed.replace(arg.as_str(), " ");
+    }
+    if holds_non_finite(&o.stdout) || holds_non_finite(&echoed) {
+        return Err(format!(
+            "printed a non-finite value: {}{}",
+            o.stdout, o.stderr
+        ));
+    }
+    Ok(())
 }

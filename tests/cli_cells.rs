@@ -269,6 +269,16 @@ fn cells_arrive_leave_past_the_outflow_plane_without_a_trace_and_resume_exactly(
         .map(|l| l.split(',').collect())
         .collect();
     assert!(rows.len() >= 2, "{csv}");
+    // A cell that touched beads names them, and no more chains than beads hold them.
+    for r in &rows {
+        let (contacts, beads, chains): (u32, usize, usize) = (
+            r[12].parse().unwrap(),
+            r[18].parse().unwrap(),
+            r[19].parse().unwrap(),
+        );
+        assert_eq!(contacts > 0, beads > 0, "{r:?}");
+        assert!(chains <= beads, "{r:?}");
+    }
     // Carried 32 µm at 460 µm/s (70 ms): the early cells passed, each with its departure.
     let passed: Vec<&Vec<&str>> = rows.iter().filter(|r| r[5] == "passed").collect();
     assert!(!passed.is_empty(), "{csv}");

@@ -72,7 +72,12 @@ fn the_smoke_report_has_every_section_and_figure() {
     for s in ["timeline", "gap_vs_bias", "density"] {
         assert!(out.join(format!("studies/{s}.toml")).exists());
     }
-    // A second report into the same folder needs --resume, which keeps the finished studies.
+    resume_keeps_the_finished_studies(&out);
+}
+
+/// A second report into the folder `out` of a finished one needs --resume, which keeps the
+/// finished studies and the time each took.
+fn resume_keeps_the_finished_studies(out: &std::path::Path) {
     let again = magbeads(&[
         "reproduce",
         "--smoke",

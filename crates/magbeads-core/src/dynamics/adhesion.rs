@@ -204,22 +204,27 @@ impl BeadGrid {
     }
 }
 
+/// Typical antibody–antigen constants for tests (Hammer & Apte 1992's ranges): k_on 10/s,
+/// reach 50 nm, 1e-3 N/m springs, 20 nm rest length, k_off 0.5/s, F_β 4 pN.
+#[cfg(test)]
+pub(crate) fn test_spec() -> AdhesionSpec {
+    AdhesionSpec {
+        on_rate_per_s: 10.0,
+        reach_m: 50e-9,
+        bond_stiffness_n_per_m: 1e-3,
+        rest_length_m: 20e-9,
+        off_rate_per_s: 0.5,
+        bell_force_n: 4e-12,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::SeedableRng;
 
-    /// Typical antibody–antigen constants (Hammer & Apte 1992's ranges): k_on 10/s, reach
-    /// 50 nm, 1e-3 N/m springs, k_off 0.5/s, F_β 4 pN.
     fn spec() -> AdhesionSpec {
-        AdhesionSpec {
-            on_rate_per_s: 10.0,
-            reach_m: 50e-9,
-            bond_stiffness_n_per_m: 1e-3,
-            rest_length_m: 20e-9,
-            off_rate_per_s: 0.5,
-            bell_force_n: 4e-12,
-        }
+        test_spec()
     }
 
     #[test]

@@ -62,6 +62,9 @@ pub struct ContactLog {
     pub seen_s: f64,
     /// Largest distance of a particle from its centre when it joined, m.
     pub reach_m: f64,
+    /// Stable ids of the beads it touched, sorted.
+    #[serde(default)]
+    pub beads_touched: Vec<u32>,
 }
 
 impl BodyRecord {
@@ -257,6 +260,7 @@ impl Simulation {
         let owner = self.joined_body_of();
         let n = self.state.bodies.len();
         let (mut touching, mut force) = (vec![false; n], vec![0.0f64; n]);
+        let mut touched: Vec<(usize, u32)> = Vec::new();
         for &(i, j) in &self.pairs {
             let (i, j) = (i as usize, j as usize);
             for (cell, bead) in [(i, j), (j, i)] {
@@ -276,6 +280,7 @@ impl Simulation {
                     let b = owner[cell] as usize;
                     touching[b] = true;
                     force[b] = force[b].max(-gap * k);
+                    touched.push((b, self.state.ids[bead]));
                 }
             }
         }
@@ -297,6 +302,10 @@ impl Simulation {
             log.largest_force_n = log.largest_force_n.max(force[k]);
             log.largest_stretch = log.largest_stretch.max(stretch);
             log.seen_s = t;
+            let new = touched.iter().filter(|(b, _)| *b == k).map(|(_, id)| *id);
+            log.beads_touched.extend(new);
+            log.beads_touched.sort_unstable();
+            log.beads_touched.dedup();
         }
     }
 

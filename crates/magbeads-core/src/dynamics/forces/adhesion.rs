@@ -53,14 +53,7 @@ mod tests {
     use glam::DVec3;
 
     fn spec() -> AdhesionSpec {
-        AdhesionSpec {
-            on_rate_per_s: 10.0,
-            reach_m: 50e-9,
-            bond_stiffness_n_per_m: 1e-3,
-            rest_length_m: 20e-9,
-            off_rate_per_s: 0.5,
-            bell_force_n: 4e-12,
-        }
+        crate::dynamics::adhesion::test_spec()
     }
 
     /// Forces and the pair block of one bond between a node (id 0, radius 0.5 µm, adhesive)
