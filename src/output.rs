@@ -62,10 +62,8 @@ impl OutDir {
         let target = self.file(name);
         let tmp = temporary(&target);
         let tmp = tmp.with_extension("tmp.png");
-        draw(&tmp).with_context(|| format!("cannot draw {}", target.display()))?;
-        std::fs::rename(&tmp, &target)
-            .with_context(|| format!("cannot rename to {}", target.display()))?;
-        Ok(())
+        let drawn = draw(&tmp).with_context(|| format!("cannot draw {}", target.display()));
+        rename_or_clean_up(&tmp, &target, drawn)
     }
 }
 
@@ -79,10 +77,22 @@ pub fn is_nonempty_dir(p: &Path) -> bool {
 /// Writes `bytes` to `target` through a hidden temporary file beside it and a rename.
 pub fn write_atomically(target: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let tmp = temporary(target);
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, target)
-        .with_context(|| format!("cannot rename to {}", target.display()))?;
-    Ok(())
+    let written =
+        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()));
+    rename_or_clean_up(&tmp, target, written)
+}
+
+/// Renames the temporary file `tmp` to `target` once `made` (its writing) succeeded; removes
+/// it when the writing or the rename failed, so that nothing half-made is left behind.
+fn rename_or_clean_up(tmp: &Path, target: &Path, made: anyhow::Result<()>) -> anyhow::Result<()> {
+    let renamed = made.and_then(|()| {
+        std::fs::rename(tmp, target)
+            .with_context(|| format!("cannot rename to {}", target.display()))
+    });
+    if renamed.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    renamed
 }
 
 /// A hidden temporary name beside `target`.
@@ -150,5 +160,20 @@ mod tests {
         m.insert("contact".to_string(), 3u64);
         m.insert("approach".to_string(), 1u64);
         assert_eq!(counts(&m), "approach 1, contact 3");
+    }
+
+    #[test]
+    fn a_failed_rename_leaves_no_temporary_file() {
+        // The target is a folder that holds a file: the rename onto it fails.
+        let d = tempfile::tempdir().unwrap();
+        let target = d.path().join("summary.json");
+        std::fs::create_dir(&target).unwrap();
+        std::fs::write(target.join("inside"), "x").unwrap();
+        assert!(write_atomically(&target, b"{}").is_err());
+        let names: Vec<String> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["summary.json"], "only the folder is left");
     }
 }

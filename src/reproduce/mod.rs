@@ -96,6 +96,37 @@ fn sha256(text: &str) -> String {
         .collect()
 }
 
+/// The file of a report folder that names its level (`full`, `quick`, `smoke`).
+const LEVEL_FILE: &str = "report_level.txt";
+
+fn level_name(level: Level) -> String {
+    format!("{level:?}").to_lowercase()
+}
+
+/// Refuses to resume the report in `root` at another level than it was started with: its
+/// finished studies would be taken as done and relabelled.
+fn check_level(root: &Path, level: Level, resume: bool) -> anyhow::Result<()> {
+    let Ok(found) = std::fs::read_to_string(root.join(LEVEL_FILE)) else {
+        return Ok(());
+    };
+    let (found, wanted) = (found.trim().to_string(), level_name(level));
+    if resume && found != wanted {
+        let flag = |l: &str| {
+            if l == "full" {
+                String::new()
+            } else {
+                format!(" --{l}")
+            }
+        };
+        return Err(bad(format!(
+            "--resume: {} holds a {found} report, not a {wanted} one: resume it with `magbeads reproduce{} --resume`, or choose another --out",
+            root.display(),
+            flag(&found)
+        )));
+    }
+    Ok(())
+}
+
 /// The wall time of each study over every session of a report (`DIR/wall_times.json`), so that
 /// a resumed report gives the time its finished studies took when they ran.
 struct WallTimes(std::collections::BTreeMap<String, f64>);
@@ -150,7 +181,9 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
             root.display()
         )));
     }
+    check_level(&root, level, a.resume)?;
     let out = OutDir::create(&root)?;
+    out.write(LEVEL_FILE, level_name(level).as_bytes())?;
     std::fs::create_dir_all(root.join("studies"))
         .map_err(|e| bad(format!("--out: cannot create studies/: {e}")))?;
     let mut files = Vec::new();
@@ -191,7 +224,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
     timed("bead density", &|| studies::density(&runner, &out, file(2)))?;
     timed("blood cell", &|| studies::blood_cell(&runner))?;
     let header = Header {
-        level: format!("{level:?}").to_lowercase(),
+        level: level_name(level),
         scenario_hash: sha256(&Scenario::default().to_toml()),
         cores,
         wall_s: sections.iter().map(|s| s.wall_s).sum(),

@@ -125,7 +125,73 @@ impl Plan {
                 plan.format
             )));
         }
+        plan.check()
+            .map_err(|(field, msg)| bad(format!("{}: {field}: {msg}", file.display())))?;
         Ok(plan)
+    }
+
+    /// Whether a plan read back can be indexed as its own code writes it: a SHA-256 hash, a
+    /// shard K/N with 1 ≤ K ≤ N, and every point inside the sweep (its index below the
+    /// total, a coordinate inside each axis, a repeat below the seeds, its folder named by its
+    /// index). Names the field that is wrong.
+    fn check(&self) -> Result<(), (String, String)> {
+        let fail = |field: String, msg: String| Err((field, msg));
+        let hex = |c: char| c.is_ascii_digit() || ('a'..='f').contains(&c);
+        if self.sweep_hash.len() != 64 || !self.sweep_hash.chars().all(hex) {
+            return fail("sweep_hash".into(), "not a SHA-256 (64 hex digits)".into());
+        }
+        if let Some([k, n]) = self.shard.filter(|[k, n]| !(1..=*n).contains(k)) {
+            return fail(
+                "shard".into(),
+                format!("{k}/{n} is not a shard K/N with 1 <= K <= N"),
+            );
+        }
+        for (i, p) in self.points.iter().enumerate() {
+            let at = |f: &str| format!("points[{i}].{f}");
+            if p.index >= self.total_points {
+                return fail(
+                    at("index"),
+                    format!(
+                        "{} is beyond the sweep's {} points",
+                        p.index, self.total_points
+                    ),
+                );
+            }
+            if p.run != format!("{:05}", p.index) {
+                return fail(
+                    at("run"),
+                    format!("{:?} is not the folder of point {}", p.run, p.index),
+                );
+            }
+            if p.repeat >= self.seeds.max(1) {
+                return fail(
+                    at("repeat"),
+                    format!("{} is beyond the sweep's {} seeds", p.repeat, self.seeds),
+                );
+            }
+            if p.coords.len() != self.axes.len() {
+                return fail(
+                    at("coords"),
+                    format!(
+                        "{} coordinates for {} axes",
+                        p.coords.len(),
+                        self.axes.len()
+                    ),
+                );
+            }
+            for (k, (&c, axis)) in p.coords.iter().zip(&self.axes).enumerate() {
+                if c >= axis.values.len() {
+                    return fail(
+                        at(&format!("coords[{k}]")),
+                        format!(
+                            "{c} is outside axis {k}, which has {} values",
+                            axis.values.len()
+                        ),
+                    );
+                }
+            }
+        }
+        Ok(())
     }
 }
 
