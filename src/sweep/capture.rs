@@ -1,41 +1,11 @@
-//! The filter's answer across a sweep: how many cells of each type arrived and were captured
-//! in each run (`summary.json` `cells.by_type`), the columns of `sweep.csv` that carry them, and
-//! the capture fraction with its Wilson 95 % interval, pooled over seeds, against each axis and
+//! The filter's answer across a sweep: the columns of `sweep.csv` that carry how many cells of
+//! each type arrived and were captured in each run (`table::Capture`), and the capture fraction with its Wilson 95 % interval, pooled over seeds, against each axis and
 //! against the mean gap (`sweep_capture_axisK.png`).
 
 use super::spec::value_text;
 use super::table::{Plan, Row};
 use crate::plot::{Panel, Series, Style};
 use magbeads_core::traffic::fate::wilson_interval;
-use serde::Serialize;
-use std::collections::BTreeMap;
-
-/// The cells of one type in one run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct Capture {
-    /// Cells that arrived.
-    pub n: usize,
-    /// Cells captured when the run ended.
-    pub captured: usize,
-}
-
-/// The counts by cell type of a run's `summary.json` (empty without inflow).
-pub fn of_summary(summary: &serde_json::Value) -> BTreeMap<String, Capture> {
-    let Some(types) = summary["cells"]["by_type"].as_object() else {
-        return BTreeMap::new();
-    };
-    let count = |v: &serde_json::Value, key: &str| v[key].as_u64().unwrap_or(0) as usize;
-    types
-        .iter()
-        .map(|(name, v)| {
-            let c = Capture {
-                n: count(v, "n"),
-                captured: count(v, "captured"),
-            };
-            (name.clone(), c)
-        })
-        .collect()
-}
 
 /// The cell types that arrived in any of `rows`, sorted.
 pub fn types(rows: &[Row]) -> Vec<String> {

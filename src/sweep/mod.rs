@@ -4,6 +4,7 @@
 //! resumes; a shard runs a disjoint slice; `--merge` combines shards.
 
 pub mod capture;
+pub mod results;
 pub mod spec;
 pub mod table;
 
@@ -59,7 +60,7 @@ struct Queue {
 pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
     if !a.merge.is_empty() {
         let out = a.out.as_ref().expect("clap: --merge requires --out");
-        return table::merge(&a.merge, out);
+        return results::merge(&a.merge, out);
     }
     let file = a.file.as_ref().expect("clap: a file unless --merge");
     let sweep = spec::load(file)?;
@@ -185,7 +186,7 @@ fn write_results(out: &OutDir, out_path: &Path, plan: &Plan, quiet: bool) -> any
         .iter()
         .map(|p| table::row_of(p, &out.file("runs").join(&p.run)))
         .collect();
-    table::write_results(out, plan, &rows)?;
+    results::write_results(out, plan, &rows)?;
     let failed = rows.iter().filter(|r| r.status != "complete").count();
     if !quiet {
         eprintln!(
