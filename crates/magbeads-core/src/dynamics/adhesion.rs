@@ -10,7 +10,6 @@
 //! uninterrupted one drew. The bonds' forces are the [`crate::dynamics::forces::Adhesion`] term.
 
 use super::Simulation;
-use glam::DVec3;
 use rand::Rng;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -87,15 +86,13 @@ fn gap(sim: &Simulation, i: usize, j: usize) -> f64 {
 pub fn update_bonds(sim: &mut Simulation, seed: u64) {
     let dt = sim.state.time_s - sim.state.adhesion_time_s;
     sim.state.adhesion_time_s = sim.state.time_s;
-    let adhesive: Vec<usize> = (0..sim.state.pos.len())
-        .filter(|&i| spec_of(sim, i).is_some())
-        .collect();
-    if dt <= 0.0 || (adhesive.is_empty() && sim.state.adhesion_bonds.is_empty()) {
+    let adhesive = (0..sim.state.pos.len()).any(|i| spec_of(sim, i).is_some());
+    if dt <= 0.0 || (!adhesive && sim.state.adhesion_bonds.is_empty()) {
         return;
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ SALT ^ sim.state.steps);
     let kept = surviving_bonds(sim, dt, &mut rng);
-    let formed = new_bonds(sim, &adhesive, &kept, dt, &mut rng);
+    let formed = new_bonds(sim, &kept, dt, &mut rng);
     let mut bonds = kept;
     bonds.extend_from_slice(&formed);
     bonds.sort_unstable();
@@ -120,34 +117,27 @@ fn surviving_bonds(sim: &Simulation, dt: f64, rng: &mut impl Rng) -> Vec<Adhesio
         .collect()
 }
 
-/// The bonds formed in a pass of `dt` (s): each adhesive node of `adhesive` (indices) draws
-/// for every bead within its reach to which `kept` has no bond, beads found through a grid of
-/// cells as wide as the largest reach.
+/// The bonds formed in a pass of `dt` (s): each adhesive node draws for every bead within its
+/// reach to which `kept` has no bond, the beads found in the simulation's neighbour pairs (the
+/// watch cut-off, many radii beyond a bond's reach), in pair order.
 fn new_bonds(
     sim: &Simulation,
-    adhesive: &[usize],
     kept: &[AdhesionBond],
     dt: f64,
     rng: &mut impl Rng,
 ) -> Vec<AdhesionBond> {
-    let beads: Vec<usize> = (0..sim.state.pos.len())
-        .filter(|&i| sim.species[sim.state.species_of[i] as usize].bead)
-        .collect();
-    let largest_bead = beads.iter().map(|&j| sim.radius_of(j)).fold(0.0, f64::max);
-    let reach = adhesive
-        .iter()
-        .map(|&i| sim.radius_of(i) + spec_of(sim, i).map_or(0.0, |a| a.reach_m))
-        .fold(0.0, f64::max)
-        + largest_bead;
-    let grid = BeadGrid::new(&sim.state.pos, &beads, reach);
+    let is_bead = |i: usize| sim.species[sim.state.species_of[i] as usize].bead;
     let mut formed = Vec::new();
-    for &i in adhesive {
-        let spec = spec_of(sim, i).expect("adhesive");
-        let node = sim.state.ids[i];
-        for j in grid.near(sim.state.pos[i]) {
-            let bead = sim.state.ids[j];
+    // Pairs of the last evaluation; none beyond the particles present (i < j in each pair).
+    let n = sim.state.pos.len() as u32;
+    for &(i, j) in sim.pairs.iter().filter(|p| p.1 < n) {
+        for (n, b) in [(i as usize, j as usize), (j as usize, i as usize)] {
+            let Some(spec) = spec_of(sim, n).filter(|_| is_bead(b)) else {
+                continue;
+            };
+            let (node, bead) = (sim.state.ids[n], sim.state.ids[b]);
             let bond = AdhesionBond { node, bead };
-            if kept.binary_search(&bond).is_err() && spec.binds(gap(sim, i, j), dt, rng) {
+            if kept.binary_search(&bond).is_err() && spec.binds(gap(sim, n, b), dt, rng) {
                 formed.push(bond);
             }
         }
@@ -165,42 +155,6 @@ fn count_per_body(sim: &mut Simulation, formed: &[AdhesionBond]) {
         let to = bonds.partition_point(|b| b.node < ids.end);
         body.bonds = (to - from) as u32;
         body.bonds_formed += formed.iter().filter(|b| ids.contains(&b.node)).count() as u32;
-    }
-}
-
-/// Beads in cubic cells of side `cell` (m), for the beads near a point.
-struct BeadGrid {
-    cell: f64,
-    cells: std::collections::HashMap<[i64; 3], Vec<usize>>,
-}
-
-impl BeadGrid {
-    fn key(&self, p: DVec3) -> [i64; 3] {
-        let k = (p / self.cell).floor();
-        [k.x as i64, k.y as i64, k.z as i64]
-    }
-
-    fn new(pos: &[DVec3], beads: &[usize], cell: f64) -> BeadGrid {
-        let mut grid = BeadGrid {
-            cell: cell.max(1e-12),
-            cells: Default::default(),
-        };
-        for &j in beads {
-            let key = grid.key(pos[j]);
-            grid.cells.entry(key).or_default().push(j);
-        }
-        grid
-    }
-
-    /// The beads in the 27 cells around `p` (every bead within a cell's side of it), in a
-    /// fixed order.
-    fn near(&self, p: DVec3) -> impl Iterator<Item = usize> + '_ {
-        let [x, y, z] = self.key(p);
-        let offsets = (0..27).map(|k| [k / 9 - 1, (k / 3) % 3 - 1, k % 3 - 1]);
-        offsets
-            .filter_map(move |[a, b, c]| self.cells.get(&[x + a, y + b, z + c]))
-            .flatten()
-            .copied()
     }
 }
 
