@@ -49,7 +49,7 @@ impl Progress {
     pub fn message(&self, msg: String) {
         if let Some(last) = &self.lines {
             let mut last = last.lock().unwrap_or_else(|p| p.into_inner());
-            if last.map_or(true, |t| t.elapsed().as_secs_f64() >= LINE_INTERVAL_S) {
+            if last.is_none_or(|t| t.elapsed().as_secs_f64() >= LINE_INTERVAL_S) {
                 *last = Some(Instant::now());
                 eprintln!("{}{msg}", self.label);
             }

@@ -306,7 +306,7 @@ fn calibrate(
                 r * 1e6
             );
         }
-        if best.as_ref().map_or(true, |b| r < b.2) {
+        if best.as_ref().is_none_or(|b| r < b.2) {
             *best = Some((s, t, r, points));
         }
         Ok(r)

@@ -74,7 +74,7 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
     let units: Vec<Unit> = spec::units(&sweep.points, branch)
         .into_iter()
         .enumerate()
-        .filter(|(u, _)| shard.map_or(true, |(k, n)| u % n == k - 1))
+        .filter(|(u, _)| shard.is_none_or(|(k, n)| u % n == k - 1))
         .map(|(_, u)| u)
         .collect();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

@@ -140,8 +140,10 @@ impl Simulation {
         s.ids.extend(first_id..first_id + n);
         s.pos.extend_from_slice(body.nodes());
         s.pos.extend(body.inner().map(|(_, p)| p));
-        s.species_of
-            .extend(std::iter::repeat(record.first_species).take(body.nodes().len()));
+        s.species_of.extend(std::iter::repeat_n(
+            record.first_species,
+            body.nodes().len(),
+        ));
         if body.inner().is_some() {
             s.species_of.push(record.first_species + 1);
         }

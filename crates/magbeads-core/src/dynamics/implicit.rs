@@ -7,14 +7,16 @@
 //! one global constraint (its dense low-rank part), so the system splits into independent
 //! blocks, one per connected cluster (chains, cells):
 //! each is solved by a dense Cholesky factorisation (nalgebra), the clusters in parallel;
-//! clusters larger than [`DENSE_LIMIT`] beads by
-//! conjugate gradients preconditioned with the inverse 3×3 diagonal blocks (block Jacobi),
-//! started from the caller's guess.
+//! clusters larger than [`DENSE_LIMIT`] particles by a sparse Cholesky factorisation
+//! ([`sparse_cluster`], faer). Where a large cluster's sparse part is indefinite, the whole
+//! system falls back to conjugate gradients preconditioned with the inverse 3×3 diagonal
+//! blocks (block Jacobi).
 //! The matrix is symmetric; it is positive definite exactly when dt resolves every unstable
 //! mode of the near field (dt·λ/ζ < 1 for all eigenvalues λ > 0 of J). Negative curvature is
 //! reported, and the step controller then shrinks dt.
 
 use super::near::Jacobian;
+use super::sparse_cluster;
 use crate::union_find::{find, union};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -26,7 +28,7 @@ use rayon::prelude::*;
 )]
 pub struct NotPositiveDefinite;
 
-/// Largest cluster (beads) solved densely.
+/// Largest cluster (particles) solved by a dense factorisation.
 pub const DENSE_LIMIT: usize = 150;
 
 /// Scratch vectors of the solver, allocated once.
@@ -46,8 +48,9 @@ pub struct CgWorkspace {
 }
 
 /// Solves (I − C·J) x = rhs, C = diag(`mobility`) (dt/ζ_i, m/N), cluster by cluster: dense
-/// Cholesky for clusters up to [`DENSE_LIMIT`] particles, conjugate gradients (on the whole
-/// system) if any cluster is larger. Returns the CG iterations used (0 for dense solves).
+/// Cholesky for clusters up to [`DENSE_LIMIT`] particles, sparse Cholesky for larger ones,
+/// conjugate gradients (on the whole system, to `tol`, at most `max_iter` iterations) where a
+/// sparse part is indefinite. Returns the CG iterations used (0 for direct solves).
 pub fn solve_blocks(
     jac: &Jacobian,
     c: &[f64],
@@ -79,9 +82,6 @@ pub fn solve_blocks(
         ws.local[i] = ws.members[r].len();
         ws.members[r].push(i as u32);
     }
-    if ws.members.iter().any(|m| m.len() > DENSE_LIMIT) {
-        return solve(jac, c, rhs, x, ws, tol, max_iter);
-    }
     let mut scale = std::mem::take(&mut ws.scale);
     let c_ref = scales(c, &mut scale);
     for b in ws.block_pairs.iter_mut() {
@@ -99,18 +99,25 @@ pub fn solve_blocks(
     let solutions: Result<Vec<Vec<DVec3>>, _> = roots
         .par_iter()
         .map(|&root| {
-            solve_cluster(
-                jac,
-                (c_ref, &scale),
-                rhs,
-                &wsr.members[root],
-                &wsr.block_pairs[root],
-                &wsr.local,
-            )
+            let (members, pairs) = (&wsr.members[root], &wsr.block_pairs[root]);
+            if members.len() > DENSE_LIMIT {
+                sparse_cluster::solve(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
+            } else {
+                solve_cluster(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
+            }
         })
         .collect();
     ws.scale = scale;
-    let solutions = solutions?;
+    let solutions = match solutions {
+        Ok(s) => s,
+        // A large cluster whose sparse part alone is indefinite may still be positive
+        // definite with its low-rank terms: conjugate gradients on the whole system decide.
+        Err(_) if ws.members.iter().any(|m| m.len() > DENSE_LIMIT) => {
+            x.clear();
+            return solve(jac, c, rhs, x, ws, tol, max_iter);
+        }
+        Err(e) => return Err(e),
+    };
     for (root, sol) in roots.iter().zip(solutions) {
         for (&i, v) in ws.members[*root].iter().zip(sol) {
             x[i as usize] = v;
@@ -362,6 +369,53 @@ mod tests {
         );
         assert_eq!(
             solve_blocks(&jac, &c, &rhs, &mut x, &mut ws, 1e-12, 100),
+            Err(NotPositiveDefinite)
+        );
+    }
+
+    #[test]
+    fn a_cluster_above_the_dense_limit_is_solved_exactly_with_its_low_rank_terms() {
+        // A ring of 200 particles (one cluster, above DENSE_LIMIT) joined by springs along
+        // varying directions, with a hinge-like term over 4 particles and a constraint over
+        // all of them: the sparse Cholesky with Woodbury solves it (checked by applying the
+        // matrix) and agrees with conjugate gradients.
+        let n = 2 * DENSE_LIMIT;
+        let mut jac = Jacobian::default();
+        jac.reset(n);
+        for i in 0..n {
+            let t = i as f64 * 0.37;
+            let dir = DVec3::new(t.cos(), t.sin(), 0.3).normalize();
+            let k = -2e3 * crate::dynamics::near::outer(dir, dir) - 50.0 * DMat3::IDENTITY;
+            jac.pairs.push((i as u32, ((i + 1) % n) as u32, k));
+        }
+        let u = |i: usize| DVec3::new((i as f64).sin(), 1.0, (0.5 * i as f64).cos());
+        jac.low_rank
+            .push(300.0, (0..4).map(|i| (i as u32 + 7, u(i))));
+        jac.low_rank.push(20.0, (0..n).map(|i| (i as u32, u(i))));
+        let c: Vec<f64> = (0..n).map(|i| 1e-3 * (1.0 + (i % 3) as f64)).collect();
+        let rhs: Vec<DVec3> = (0..n).map(|i| u(i) * (i % 5) as f64).collect();
+        let mut ws = CgWorkspace::default();
+        let (mut sparse, mut cg) = (Vec::new(), Vec::new());
+        assert_eq!(
+            solve_blocks(&jac, &c, &rhs, &mut sparse, &mut ws, 1e-13, 5000),
+            Ok(0)
+        );
+        let iterations = solve(&jac, &c, &rhs, &mut cg, &mut ws, 1e-13, 5000).unwrap();
+        assert!(iterations > 0);
+        let mut jx = vec![DVec3::ZERO; n];
+        jac.apply(&sparse, &mut jx);
+        let scale = rhs.iter().map(|r| r.length()).fold(0.0, f64::max);
+        for i in 0..n {
+            assert!(
+                (sparse[i] - c[i] * jx[i] - rhs[i]).length() < 1e-10 * scale,
+                "row {i}"
+            );
+            assert!((sparse[i] - cg[i]).length() < 1e-8 * scale, "{i}");
+        }
+        // An attractive pair strong enough to make the step unstable is reported.
+        jac.pairs[3].2 = DMat3::from_diagonal(DVec3::splat(1e5));
+        assert_eq!(
+            solve_blocks(&jac, &c, &rhs, &mut sparse, &mut ws, 1e-13, 5000),
             Err(NotPositiveDefinite)
         );
     }

@@ -26,6 +26,9 @@ pub mod neighbors;
 mod overdamped;
 pub mod particles;
 pub mod placement;
+#[cfg(test)]
+mod sliding_tests;
+mod sparse_cluster;
 pub mod species;
 mod step_limit;
 #[cfg(test)]
@@ -50,6 +53,11 @@ pub struct DynamicsSettings {
     pub max_relative_displacement: f64,
     /// Largest fraction of the surface gap two beads may close in a step without touching.
     pub max_gap_closure: f64,
+    /// Largest tangential slide per step of two neighbours without a dipolar force between
+    /// them (a cell's node past a bead, nodes of two cells), as a fraction of their centre
+    /// distance: the angle (rad) by which their line of centres may turn. Their approach is
+    /// limited as any pair's.
+    pub max_sliding: f64,
     /// Largest displacement per step of any bead relative to the median bead, in bead radii.
     pub max_deviation: f64,
     /// Largest absolute displacement per step, m (set by the mm scale of the magnet's field).
@@ -102,6 +110,7 @@ impl Default for DynamicsSettings {
         DynamicsSettings {
             max_relative_displacement: 0.02,
             max_gap_closure: 0.5,
+            max_sliding: 0.05,
             max_deviation: 4.0,
             max_displacement_m: 20e-6,
             dt_initial_s: 1e-8,

@@ -10,7 +10,7 @@ impl Simulation {
     /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
     /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
     fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
-        let radius = &self.columns.radius;
+        let (radius, magnetic) = (&self.columns.radius, &self.columns.magnetic);
         let s = &self.state;
         let set = &self.settings;
         let mut worst = (0.0f64, StepLimit::None);
@@ -33,10 +33,24 @@ impl Simulation {
                 set.max_gap_closure * (d - contact)
             }
             .max(set.max_relative_displacement * a);
-            take(
-                (delta[iu] - delta[ju]).length() / limit,
-                StepLimit::NeighbourApproach,
-            );
+            let relative = delta[iu] - delta[ju];
+            let ratio = if magnetic[iu] && magnetic[ju] {
+                // The dipolar force of the pair turns with its line of centres.
+                relative.length() / limit
+            } else {
+                // Only the contact acts: its approach, its opening where it is closed, and the
+                // turn of its line of centres count; a gap that opens changes no force.
+                let normal = (s.pos[iu] - s.pos[ju]) / d;
+                let along = relative.dot(normal);
+                let slide = (relative - along * normal).length();
+                let normal_move = if d < contact {
+                    along.abs()
+                } else {
+                    (-along).max(0.0)
+                };
+                (normal_move / limit).max(slide / (set.max_sliding * d.max(contact)))
+            };
+            take(ratio, StepLimit::NeighbourApproach);
             // An overlap may not grow beyond the limit (or beyond what it already was). A gate,
             // not a measure of the step: an overlap held by a steady force is the same at every
             // dt, and as a ratio it would hold the step at its size however small.

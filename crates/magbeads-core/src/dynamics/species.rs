@@ -63,6 +63,8 @@ pub struct Columns {
     pub stiffness: Vec<f64>,
     /// Mass, kg.
     pub mass: Vec<f64>,
+    /// Whether the particle carries an induced moment.
+    pub magnetic: Vec<bool>,
     /// Largest radius, m.
     pub max_radius: f64,
 }
@@ -82,6 +84,9 @@ impl Columns {
             .extend(species_of.iter().map(|k| of(k).contact_stiffness_n_per_m));
         self.mass.clear();
         self.mass.extend(species_of.iter().map(|k| of(k).mass_kg));
+        self.magnetic.clear();
+        self.magnetic
+            .extend(species_of.iter().map(|k| of(k).is_magnetic()));
         self.max_radius = species.iter().map(|s| s.radius_m).fold(0.0, f64::max);
     }
 }

@@ -19,6 +19,8 @@ pub enum StepLimit {
     WallOverlap,
     /// A particle approached or entered a fixed obstacle (a held chain bead).
     ObstacleApproach,
+    /// An adhesive bond's length changed by more than `dynamics.max_relative_displacement`.
+    BondStretch,
     /// A membrane's area or volume left its linear prediction by too much.
     MembraneLinearity,
     /// A particle moved too far relative to the median particle.
@@ -43,6 +45,7 @@ impl StepLimit {
             StepLimit::AbsoluteDisplacement => "absolute displacement",
             StepLimit::WallOverlap => "wall overlap",
             StepLimit::ObstacleApproach => "obstacle approach",
+            StepLimit::BondStretch => "adhesive bond stretch",
             StepLimit::MembraneLinearity => "membrane linearity",
             StepLimit::MedianDeviation => "deviation from the median bead",
             StepLimit::IndefiniteMatrix => "indefinite implicit matrix",

@@ -342,6 +342,9 @@ impl Scenario {
         if !(d.max_gap_closure > 0.0 && d.max_gap_closure < 1.0) {
             return fail("dynamics.max_gap_closure", "must lie in (0, 1)");
         }
+        if !(d.max_sliding > 0.0 && d.max_sliding <= 0.5) {
+            return fail("dynamics.max_sliding", "must lie in (0, 0.5] (rad)");
+        }
         positive("dynamics.max_deviation", d.max_deviation)?;
         positive("dynamics.max_displacement_m", d.max_displacement_m)?;
         positive("dynamics.dt_min_s", d.dt_min_s)?;

@@ -252,9 +252,9 @@ trait CentreTests {
 
 impl CentreTests for Option<DVec3> {
     fn is_none_or_past(&self, y: f64) -> bool {
-        self.map_or(true, |c| c.y > y)
+        self.is_none_or(|c| c.y > y)
     }
     fn is_none_or_far(&self, p: DVec3, d: f64) -> bool {
-        self.map_or(true, |c| (c - p).length() >= d)
+        self.is_none_or(|c| (c - p).length() >= d)
     }
 }

@@ -150,7 +150,7 @@ impl OpenP3m {
             let start = std::time::Instant::now();
             solver.compute(pos, mom, &mut out);
             let t = start.elapsed().as_secs_f64();
-            if best.as_ref().map_or(true, |b| t < b.0) {
+            if best.as_ref().is_none_or(|b| t < b.0) {
                 best = Some((t, solver, c.estimated_error));
             }
         }

@@ -4,11 +4,15 @@
 //! not at all below it; the bonds themselves form and break between steps.
 
 use super::{ForceInput, ForceOutput, ForceTerm};
-use glam::DMat3;
+use crate::dynamics::{DynamicsSettings, StepLimit};
+use glam::{DMat3, DVec3};
 
 /// The force term of the adhesive bonds in the state.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Adhesion;
+#[derive(Clone, Debug, Default)]
+pub struct Adhesion {
+    /// The particle indices (node, bead) of the bonds at the last evaluation.
+    bonded: Vec<(usize, usize)>,
+}
 
 impl ForceTerm for Adhesion {
     fn name(&self) -> &'static str {
@@ -17,6 +21,7 @@ impl ForceTerm for Adhesion {
 
     fn add(&mut self, input: &ForceInput<'_>, out: &mut ForceOutput<'_>) {
         let index = |id: u32| input.ids.binary_search(&id).ok();
+        self.bonded.clear();
         for bond in input.adhesion_bonds {
             let (Some(i), Some(j)) = (index(bond.node), index(bond.bead)) else {
                 continue;
@@ -24,6 +29,7 @@ impl ForceTerm for Adhesion {
             let Some(spec) = input.species[input.species_of[i] as usize].adhesion else {
                 continue;
             };
+            self.bonded.push((i, j));
             let d = input.pos[j] - input.pos[i];
             let r = d.length();
             let tension = spec.tension(r - input.radius[i] - input.radius[j]);
@@ -38,6 +44,26 @@ impl ForceTerm for Adhesion {
             let block = -spec.bond_stiffness_n_per_m * nn - (tension / r) * (DMat3::IDENTITY - nn);
             out.blocks.add(i.min(j) as u32, i.max(j) as u32, block);
         }
+    }
+
+    /// A bond's length may change by at most `max_relative_displacement` of the smaller
+    /// radius per step (its tension, and with it its breaking rate, is taken at the start).
+    fn step_ratio(
+        &self,
+        pos: &[DVec3],
+        _ids: &[u32],
+        delta: &[DVec3],
+        radius: &[f64],
+        settings: &DynamicsSettings,
+    ) -> (f64, StepLimit) {
+        let mut worst = 0.0f64;
+        for &(i, j) in self.bonded.iter().filter(|&&(i, j)| i.max(j) < pos.len()) {
+            let before = (pos[j] - pos[i]).length();
+            let after = (pos[j] + delta[j] - pos[i] - delta[i]).length();
+            let limit = settings.max_relative_displacement * radius[i].min(radius[j]);
+            worst = worst.max((after - before).abs() / limit);
+        }
+        (worst, StepLimit::BondStretch)
     }
 }
 
@@ -107,7 +133,7 @@ mod tests {
             contacts: &mut contacts,
             low_rank: &mut low_rank,
         };
-        Adhesion.add(&input, &mut out);
+        Adhesion::default().add(&input, &mut out);
         let mut jac = crate::dynamics::near::Jacobian::default();
         blocks.assemble(&mut jac, &mut contacts);
         (force, jac.pairs.first().map(|p| p.2))

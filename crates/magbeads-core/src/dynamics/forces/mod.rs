@@ -143,7 +143,7 @@ pub fn standard_terms() -> Vec<Box<dyn ForceTerm>> {
         Box::new(Weight),
         Box::new(DipolarStiffness::default()),
         Box::new(Contacts),
-        Box::new(Adhesion),
+        Box::new(Adhesion::default()),
     ]
 }
 
