@@ -45,6 +45,83 @@ pub struct CgWorkspace {
     local: Vec<usize>,
     block_pairs: Vec<Vec<usize>>,
     scale: Vec<f64>,
+    cache: ClusterCache,
+}
+
+/// A cluster's solution, and the inputs it was solved from where the cache keeps it.
+type Solved = (Vec<DVec3>, Option<Vec<f64>>);
+
+/// Clusters of more particles than this keep their solution for the next solve.
+const CACHED_CLUSTER: usize = 32;
+
+/// The solutions of the last solve's larger clusters with everything they were solved from:
+/// the solves of one step repeat while its set of closing contacts changes, and a cluster whose
+/// inputs are bit for bit the same as the last time gets the same solution without a
+/// factorisation.
+#[derive(Clone, Debug, Default)]
+struct ClusterCache {
+    /// By the cluster's first particle: its inputs and its solution.
+    entries: std::collections::HashMap<u32, (Vec<f64>, Vec<DVec3>)>,
+}
+
+impl ClusterCache {
+    fn clear(&mut self) {
+        self.entries.clear();
+    }
+
+    fn insert(&mut self, first: u32, inputs: Vec<f64>, solution: Vec<DVec3>) {
+        self.entries.insert(first, (inputs, solution));
+    }
+
+    /// The solution of the cluster starting at particle `first` if it was solved from `inputs`
+    /// (the same bits: a resumed run, which starts with an empty cache, solves it the same).
+    fn get(&self, first: u32, inputs: &[f64]) -> Option<&[DVec3]> {
+        let (known, x) = self.entries.get(&first)?;
+        let same = known.len() == inputs.len()
+            && known
+                .iter()
+                .zip(inputs)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        same.then_some(x.as_slice())
+    }
+}
+
+/// Everything the solution of one cluster depends on, flattened: c, per member its index,
+/// scale, right-hand side and diagonal block, per pair its particles and block, per low-rank
+/// term in the cluster its weight and entries.
+fn cluster_inputs(
+    jac: &Jacobian,
+    (c, scale): (f64, &[f64]),
+    rhs: &[DVec3],
+    members: &[u32],
+    pairs: &[usize],
+    local: &[usize],
+) -> Vec<f64> {
+    let mut out = Vec::with_capacity(1 + 14 * members.len() + 11 * pairs.len());
+    out.push(c);
+    for &i in members {
+        let iu = i as usize;
+        out.extend([i as f64, scale[iu]]);
+        out.extend(rhs[iu].to_array());
+        out.extend(jac.diagonal[iu].to_cols_array());
+    }
+    for &p in pairs {
+        let (i, j, k) = jac.pairs[p];
+        out.extend([i as f64, j as f64]);
+        out.extend(k.to_cols_array());
+    }
+    for (w, u) in jac.low_rank.terms() {
+        if u.first()
+            .is_some_and(|&(i, _)| members.get(local[i as usize]) == Some(&i))
+        {
+            out.push(w);
+            for &(i, ui) in u {
+                out.push(i as f64);
+                out.extend(ui.to_array());
+            }
+        }
+    }
+    out
 }
 
 /// Solves (I − C·J) x = rhs, C = diag(`mobility`) (dt/ζ_i, m/N), cluster by cluster: dense
@@ -61,6 +138,72 @@ pub fn solve_blocks(
     max_iter: usize,
 ) -> Result<usize, NotPositiveDefinite> {
     let n = rhs.len();
+    find_clusters(jac, n, ws);
+    let mut scale = std::mem::take(&mut ws.scale);
+    let c_ref = scales(c, &mut scale);
+    for b in ws.block_pairs.iter_mut() {
+        b.clear();
+    }
+    ws.block_pairs.resize(n, Vec::new());
+    for (p, &(i, _, _)) in jac.pairs.iter().enumerate() {
+        let r = find(&mut ws.parent, i as usize);
+        ws.block_pairs[r].push(p);
+    }
+    x.clear();
+    x.resize(n, DVec3::ZERO);
+    let roots: Vec<usize> = (0..n).filter(|&r| !ws.members[r].is_empty()).collect();
+    let wsr = &*ws;
+    let solutions: Result<Vec<Solved>, _> = roots
+        .par_iter()
+        .map(|&root| {
+            let (members, pairs) = (&wsr.members[root], &wsr.block_pairs[root]);
+            let key = (members.len() > CACHED_CLUSTER)
+                .then(|| cluster_inputs(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local));
+            if let Some(hit) = key.as_ref().and_then(|k| wsr.cache.get(members[0], k)) {
+                return Ok((hit.to_vec(), key));
+            }
+            let solved = if members.len() > DENSE_LIMIT {
+                sparse_cluster::solve(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
+            } else {
+                solve_cluster(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
+            };
+            solved.map(|x| (x, key))
+        })
+        .collect();
+    ws.scale = scale;
+    ws.cache.clear();
+    let solutions: Result<Vec<Vec<DVec3>>, _> = solutions.map(|all| {
+        (roots.iter().zip(all))
+            .map(|(&root, (x, key))| {
+                if let Some(key) = key {
+                    ws.cache.insert(ws.members[root][0], key, x.clone());
+                }
+                x
+            })
+            .collect()
+    });
+    let solutions = match solutions {
+        Ok(s) => s,
+        // A large cluster whose sparse part alone is indefinite may still be positive
+        // definite with its low-rank terms: conjugate gradients on the whole system decide.
+        Err(_) if ws.members.iter().any(|m| m.len() > DENSE_LIMIT) => {
+            x.clear();
+            return solve(jac, c, rhs, x, ws, tol, max_iter);
+        }
+        Err(e) => return Err(e),
+    };
+    for (root, sol) in roots.iter().zip(solutions) {
+        for (&i, v) in ws.members[*root].iter().zip(sol) {
+            x[i as usize] = v;
+        }
+    }
+    Ok(0)
+}
+
+/// Fills `ws.members` (per root, the particles of its cluster), `ws.local` (each particle's
+/// position among them) and `ws.parent`: the clusters that the pairs and the low-rank terms of
+/// `jac` join among `n` particles.
+fn find_clusters(jac: &Jacobian, n: usize, ws: &mut CgWorkspace) {
     ws.parent.clear();
     ws.parent.extend(0..n);
     for &(i, j, _) in &jac.pairs {
@@ -82,48 +225,6 @@ pub fn solve_blocks(
         ws.local[i] = ws.members[r].len();
         ws.members[r].push(i as u32);
     }
-    let mut scale = std::mem::take(&mut ws.scale);
-    let c_ref = scales(c, &mut scale);
-    for b in ws.block_pairs.iter_mut() {
-        b.clear();
-    }
-    ws.block_pairs.resize(n, Vec::new());
-    for (p, &(i, _, _)) in jac.pairs.iter().enumerate() {
-        let r = find(&mut ws.parent, i as usize);
-        ws.block_pairs[r].push(p);
-    }
-    x.clear();
-    x.resize(n, DVec3::ZERO);
-    let roots: Vec<usize> = (0..n).filter(|&r| !ws.members[r].is_empty()).collect();
-    let wsr = &*ws;
-    let solutions: Result<Vec<Vec<DVec3>>, _> = roots
-        .par_iter()
-        .map(|&root| {
-            let (members, pairs) = (&wsr.members[root], &wsr.block_pairs[root]);
-            if members.len() > DENSE_LIMIT {
-                sparse_cluster::solve(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
-            } else {
-                solve_cluster(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
-            }
-        })
-        .collect();
-    ws.scale = scale;
-    let solutions = match solutions {
-        Ok(s) => s,
-        // A large cluster whose sparse part alone is indefinite may still be positive
-        // definite with its low-rank terms: conjugate gradients on the whole system decide.
-        Err(_) if ws.members.iter().any(|m| m.len() > DENSE_LIMIT) => {
-            x.clear();
-            return solve(jac, c, rhs, x, ws, tol, max_iter);
-        }
-        Err(e) => return Err(e),
-    };
-    for (root, sol) in roots.iter().zip(solutions) {
-        for (&i, v) in ws.members[*root].iter().zip(sol) {
-            x[i as usize] = v;
-        }
-    }
-    Ok(0)
 }
 
 /// The reference mobility c = max c_i and the row scales D_i = c/c_i of the symmetric form.

@@ -6,6 +6,30 @@ use super::{beyond, friction, implicit, DynamicsError, Simulation, StepLimit};
 use glam::DVec3;
 use std::time::Instant;
 
+/// The step ratio of a pair whose only force is its contact, centres `centres` apart (m),
+/// moving by `relative` (m) against each other, touching at `contact` (m): its approach, and
+/// its opening where it is closed, against `limit` (m); its slide across the line of centres
+/// against `max_sliding` of their distance (the turn of the contact's normal). A gap that opens
+/// changes no force and sets no limit.
+fn contact_ratio(
+    centres: DVec3,
+    relative: DVec3,
+    contact: f64,
+    limit: f64,
+    max_sliding: f64,
+) -> f64 {
+    let d = centres.length();
+    let normal = centres / d;
+    let along = relative.dot(normal);
+    let slide = (relative - along * normal).length();
+    let normal_move = if d < contact {
+        along.abs()
+    } else {
+        (-along).max(0.0)
+    };
+    (normal_move / limit).max(slide / (max_sliding * d.max(contact)))
+}
+
 impl Simulation {
     /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
     /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
@@ -38,17 +62,8 @@ impl Simulation {
                 // The dipolar force of the pair turns with its line of centres.
                 relative.length() / limit
             } else {
-                // Only the contact acts: its approach, its opening where it is closed, and the
-                // turn of its line of centres count; a gap that opens changes no force.
-                let normal = (s.pos[iu] - s.pos[ju]) / d;
-                let along = relative.dot(normal);
-                let slide = (relative - along * normal).length();
-                let normal_move = if d < contact {
-                    along.abs()
-                } else {
-                    (-along).max(0.0)
-                };
-                (normal_move / limit).max(slide / (set.max_sliding * d.max(contact)))
+                let centres = s.pos[iu] - s.pos[ju];
+                contact_ratio(centres, relative, contact, limit, set.max_sliding)
             };
             take(ratio, StepLimit::NeighbourApproach);
             // An overlap may not grow beyond the limit (or beyond what it already was). A gate,
@@ -217,5 +232,27 @@ impl Simulation {
         self.state.last_delta.extend_from_slice(delta);
         self.state.last_delta_dt_s = dt;
         Ok(iterations)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::contact_ratio;
+    use glam::DVec3;
+
+    #[test]
+    fn a_contact_pair_is_limited_by_its_approach_its_closed_opening_and_its_slide() {
+        // Centres 2 µm apart along x, touching at 1.5 µm: a gap of 0.5 µm; limit 10 nm.
+        let (centres, contact, limit, sliding) = (DVec3::new(2e-6, 0.0, 0.0), 1.5e-6, 1e-8, 0.05);
+        let ratio = |relative: DVec3, contact: f64| {
+            contact_ratio(centres, relative, contact, limit, sliding)
+        };
+        // Opening a gap sets no limit; approaching by half the limit is half of it.
+        assert_eq!(ratio(DVec3::new(1e-6, 0.0, 0.0), contact), 0.0);
+        assert!((ratio(DVec3::new(-5e-9, 0.0, 0.0), contact) - 0.5).abs() < 1e-12);
+        // A closed contact (touching at 2.1 µm) is limited when it opens too.
+        assert!((ratio(DVec3::new(1e-8, 0.0, 0.0), 2.1e-6) - 1.0).abs() < 1e-12);
+        // Sliding across the line by 0.05 of the distance (0.1 µm) is the limit.
+        assert!((ratio(DVec3::new(0.0, 1e-7, 0.0), contact) - 1.0).abs() < 1e-12);
     }
 }
