@@ -48,6 +48,25 @@ pub struct CgWorkspace {
     cache: ClusterCache,
 }
 
+/// One cluster of the implicit system as its solvers read it.
+#[derive(Clone, Copy)]
+pub(super) struct Cluster<'a> {
+    /// The whole system's Jacobian, N/m.
+    pub jac: &'a Jacobian,
+    /// The reference mobility c = max dt/ζ_i, m/N.
+    pub c: f64,
+    /// The row scales D_i = c/c_i of the symmetric form, per particle.
+    pub scale: &'a [f64],
+    /// The right-hand side, m, per particle.
+    pub rhs: &'a [DVec3],
+    /// The cluster's particles (indices).
+    pub members: &'a [u32],
+    /// The cluster's pairs (indices into `jac.pairs`).
+    pub pairs: &'a [usize],
+    /// Each particle's position among its cluster's members.
+    pub local: &'a [usize],
+}
+
 /// A cluster's solution, and the inputs it was solved from where the cache keeps it.
 type Solved = (Vec<DVec3>, Option<Vec<f64>>);
 
@@ -89,14 +108,9 @@ impl ClusterCache {
 /// Everything the solution of one cluster depends on, flattened: c, per member its index,
 /// scale, right-hand side and diagonal block, per pair its particles and block, per low-rank
 /// term in the cluster its weight and entries.
-fn cluster_inputs(
-    jac: &Jacobian,
-    (c, scale): (f64, &[f64]),
-    rhs: &[DVec3],
-    members: &[u32],
-    pairs: &[usize],
-    local: &[usize],
-) -> Vec<f64> {
+fn cluster_inputs(cluster: &Cluster<'_>) -> Vec<f64> {
+    let (jac, members, local) = (cluster.jac, cluster.members, cluster.local);
+    let (c, scale, rhs, pairs) = (cluster.c, cluster.scale, cluster.rhs, cluster.pairs);
     let mut out = Vec::with_capacity(1 + 14 * members.len() + 11 * pairs.len());
     out.push(c);
     for &i in members {
@@ -156,16 +170,24 @@ pub fn solve_blocks(
     let solutions: Result<Vec<Solved>, _> = roots
         .par_iter()
         .map(|&root| {
-            let (members, pairs) = (&wsr.members[root], &wsr.block_pairs[root]);
-            let key = (members.len() > CACHED_CLUSTER)
-                .then(|| cluster_inputs(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local));
+            let cluster = Cluster {
+                jac,
+                c: c_ref,
+                scale: &scale,
+                rhs,
+                members: &wsr.members[root],
+                pairs: &wsr.block_pairs[root],
+                local: &wsr.local,
+            };
+            let members = cluster.members;
+            let key = (members.len() > CACHED_CLUSTER).then(|| cluster_inputs(&cluster));
             if let Some(hit) = key.as_ref().and_then(|k| wsr.cache.get(members[0], k)) {
                 return Ok((hit.to_vec(), key));
             }
             let solved = if members.len() > DENSE_LIMIT {
-                sparse_cluster::solve(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
+                sparse_cluster::solve(&cluster)
             } else {
-                solve_cluster(jac, (c_ref, &scale), rhs, members, pairs, &wsr.local)
+                solve_cluster(&cluster)
             };
             solved.map(|x| (x, key))
         })
@@ -252,14 +274,16 @@ fn inverse_spd_block(
 
 /// Dense Cholesky solve of one cluster: `members` (bead indices), `pairs` (indices into
 /// `jac.pairs`), `local[i]` the position of bead i among its cluster's members.
-fn solve_cluster(
-    jac: &Jacobian,
-    (c, scale): (f64, &[f64]),
-    rhs: &[DVec3],
-    members: &[u32],
-    pairs: &[usize],
-    local: &[usize],
-) -> Result<Vec<DVec3>, NotPositiveDefinite> {
+fn solve_cluster(cluster: &Cluster<'_>) -> Result<Vec<DVec3>, NotPositiveDefinite> {
+    let Cluster {
+        jac,
+        c,
+        scale,
+        rhs,
+        members,
+        pairs,
+        local,
+    } = *cluster;
     let k = members.len();
     if k == 1 {
         let i = members[0] as usize;

@@ -5,7 +5,7 @@
 //! and volume constraints, dense over its nodes) by the Woodbury identity
 //! (S + U·W·Uᵀ)⁻¹ b = y − Z·(W⁻¹ + Uᵀ·Z)⁻¹·Uᵀ·y with y = S⁻¹ b, Z = S⁻¹ U.
 
-use super::implicit::NotPositiveDefinite;
+use super::implicit::{Cluster, NotPositiveDefinite};
 use super::near::Jacobian;
 use faer::prelude::Solve;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -105,17 +105,16 @@ fn low_rank_columns(
     (u_mat, terms.iter().map(|(w, _)| c * w).collect())
 }
 
-/// Solves the symmetric form (D − c·J) x = D·rhs of one cluster: `members` (particle
-/// indices), `pairs` (indices into `jac.pairs`), `local[i]` the position of particle i among
-/// its cluster's members, `scale` = D.
-pub fn solve(
-    jac: &Jacobian,
-    (c, scale): (f64, &[f64]),
-    rhs: &[DVec3],
-    members: &[u32],
-    pairs: &[usize],
-    local: &[usize],
-) -> Result<Vec<DVec3>, NotPositiveDefinite> {
+/// Solves the symmetric form (D − c·J) x = D·rhs of one cluster; the solution per member, m.
+pub fn solve(cluster: &Cluster<'_>) -> Result<Vec<DVec3>, NotPositiveDefinite> {
+    let Cluster {
+        jac,
+        c,
+        members,
+        local,
+        ..
+    } = *cluster;
+    let (scale, rhs, pairs) = (cluster.scale, cluster.rhs, cluster.pairs);
     let k = members.len();
     let mut t = Blocks::with_capacity(k + 3 * pairs.len());
     for (li, &i) in members.iter().enumerate() {
