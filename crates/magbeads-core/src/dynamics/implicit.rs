@@ -8,25 +8,20 @@
 //! blocks, one per connected cluster (chains, cells):
 //! each is solved by a dense Cholesky factorisation (nalgebra), the clusters in parallel;
 //! clusters larger than [`DENSE_LIMIT`] particles by a sparse Cholesky factorisation
-//! ([`sparse_cluster`], faer). Where a large cluster's sparse part is indefinite, the whole
+//! (`sparse_cluster.rs`, faer). Where a large cluster's sparse part is indefinite, the whole
 //! system falls back to conjugate gradients preconditioned with the inverse 3×3 diagonal
 //! blocks (block Jacobi).
 //! The matrix is symmetric; it is positive definite exactly when dt resolves every unstable
 //! mode of the near field (dt·λ/ζ < 1 for all eigenvalues λ > 0 of J). Negative curvature is
 //! reported, and the step controller then shrinks dt.
 
+use super::cluster::Cluster;
+pub use super::cluster::NotPositiveDefinite;
 use super::near::Jacobian;
 use super::sparse_cluster;
 use crate::union_find::{find, union};
 use glam::DVec3;
 use rayon::prelude::*;
-
-/// The system matrix is not positive definite at this step size.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error(
-    "implicit step matrix is not positive definite (dt too large for an unstable near-field mode)"
-)]
-pub struct NotPositiveDefinite;
 
 /// Largest cluster (particles) solved by a dense factorisation.
 pub const DENSE_LIMIT: usize = 150;
@@ -46,25 +41,6 @@ pub struct CgWorkspace {
     block_pairs: Vec<Vec<usize>>,
     scale: Vec<f64>,
     cache: ClusterCache,
-}
-
-/// One cluster of the implicit system as its solvers read it.
-#[derive(Clone, Copy)]
-pub(super) struct Cluster<'a> {
-    /// The whole system's Jacobian, N/m.
-    pub jac: &'a Jacobian,
-    /// The reference mobility c = max dt/ζ_i, m/N.
-    pub c: f64,
-    /// The row scales D_i = c/c_i of the symmetric form, per particle.
-    pub scale: &'a [f64],
-    /// The right-hand side, m, per particle.
-    pub rhs: &'a [DVec3],
-    /// The cluster's particles (indices).
-    pub members: &'a [u32],
-    /// The cluster's pairs (indices into `jac.pairs`).
-    pub pairs: &'a [usize],
-    /// Each particle's position among its cluster's members.
-    pub local: &'a [usize],
 }
 
 /// A cluster's solution, and the inputs it was solved from where the cache keeps it.

@@ -16,6 +16,7 @@
 pub mod adhesion;
 pub mod bodies;
 pub mod closing;
+mod cluster;
 pub mod forces;
 pub mod friction;
 pub mod implicit;

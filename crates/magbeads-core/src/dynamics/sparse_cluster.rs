@@ -5,7 +5,7 @@
 //! and volume constraints, dense over its nodes) by the Woodbury identity
 //! (S + U·W·Uᵀ)⁻¹ b = y − Z·(W⁻¹ + Uᵀ·Z)⁻¹·Uᵀ·y with y = S⁻¹ b, Z = S⁻¹ U.
 
-use super::implicit::{Cluster, NotPositiveDefinite};
+use super::cluster::{Cluster, NotPositiveDefinite};
 use super::near::Jacobian;
 use faer::prelude::Solve;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
