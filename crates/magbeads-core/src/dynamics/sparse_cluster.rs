@@ -57,21 +57,21 @@ fn to_csc(blocks: &mut Blocks, n_blocks: usize) -> (SymbolicSparseColMat<usize>,
 /// Low-rank terms over at most this many particles go into the sparse matrix.
 const LOCAL_TERM: usize = 8;
 
-/// The low-rank terms w·u·uᵀ of the cluster (w > 0), as (w, u).
-fn cluster_terms<'a>(
-    jac: &'a Jacobian,
-    members: &'a [u32],
-    local: &'a [usize],
-) -> impl Iterator<Item = (f64, &'a [(u32, DVec3)])> + 'a {
-    let in_cluster = move |i: u32| members.get(local[i as usize]) == Some(&i);
+/// A low-rank term w·u·uᵀ: its weight and its entries (particle index, component of u).
+type Term<'a> = (f64, &'a [(u32, DVec3)]);
+
+/// The low-rank terms of the cluster (w > 0).
+fn cluster_terms<'a>(jac: &'a Jacobian, members: &[u32], local: &[usize]) -> Vec<Term<'a>> {
+    let in_cluster = |i: u32| members.get(local[i as usize]) == Some(&i);
     jac.low_rank
         .terms()
-        .filter(move |(w, u)| *w > 0.0 && u.first().is_some_and(|&(i, _)| in_cluster(i)))
+        .filter(|(w, u)| *w > 0.0 && u.first().is_some_and(|&(i, _)| in_cluster(i)))
+        .collect()
 }
 
-/// Adds c·w·u·uᵀ of the cluster's local low-rank terms to `t` (lower triangle).
-fn push_local_terms(t: &mut Blocks, jac: &Jacobian, c: f64, members: &[u32], local: &[usize]) {
-    for (w, u) in cluster_terms(jac, members, local).filter(|(_, u)| u.len() <= LOCAL_TERM) {
+/// Adds c·w·u·uᵀ of the local low-rank `terms` to `t` (lower triangle).
+fn push_local_terms(t: &mut Blocks, terms: &[Term<'_>], c: f64, local: &[usize]) {
+    for &(w, u) in terms {
         for &(i, ui) in u {
             for &(j, uj) in u {
                 let (li, lj) = (local[i as usize], local[j as usize]);
@@ -83,22 +83,14 @@ fn push_local_terms(t: &mut Blocks, jac: &Jacobian, c: f64, members: &[u32], loc
     }
 }
 
-/// The cluster's low-rank terms over many particles as the columns of U (one per term, in
+/// The low-rank `terms` of a cluster of `k` particles as the columns of U (one per term, in
 /// local coordinates) and their weights c·w_k.
-fn low_rank_columns(
-    jac: &Jacobian,
-    c: f64,
-    members: &[u32],
-    local: &[usize],
-) -> (Mat<f64>, Vec<f64>) {
-    let terms: Vec<_> = cluster_terms(jac, members, local)
-        .filter(|(_, u)| u.len() > LOCAL_TERM)
-        .collect();
-    let mut u_mat = Mat::<f64>::zeros(3 * members.len(), terms.len());
-    for (k, (_, u)) in terms.iter().enumerate() {
+fn low_rank_columns(terms: &[Term<'_>], c: f64, k: usize, local: &[usize]) -> (Mat<f64>, Vec<f64>) {
+    let mut u_mat = Mat::<f64>::zeros(3 * k, terms.len());
+    for (q, (_, u)) in terms.iter().enumerate() {
         for &(i, ui) in *u {
             for row in 0..3 {
-                u_mat[(3 * local[i as usize] + row, k)] += ui[row];
+                u_mat[(3 * local[i as usize] + row, q)] += ui[row];
             }
         }
     }
@@ -129,7 +121,10 @@ pub fn solve(cluster: &Cluster<'_>) -> Result<Vec<DVec3>, NotPositiveDefinite> {
         push_block(&mut t, lj, lj, -c * kb);
         push_block(&mut t, li.max(lj), li.min(lj), c * kb);
     }
-    push_local_terms(&mut t, jac, c, members, local);
+    let (local_terms, global_terms): (Vec<_>, Vec<_>) = cluster_terms(jac, members, local)
+        .into_iter()
+        .partition(|(_, u)| u.len() <= LOCAL_TERM);
+    push_local_terms(&mut t, &local_terms, c, local);
     let (symbolic, values) = to_csc(&mut t, k);
     let s = SparseColMatRef::new(symbolic.as_ref(), &values);
     let llt = s
@@ -140,7 +135,7 @@ pub fn solve(cluster: &Cluster<'_>) -> Result<Vec<DVec3>, NotPositiveDefinite> {
         scale[i] * rhs[i][r % 3]
     });
     let mut x = llt.solve(&b);
-    let (u, weights) = low_rank_columns(jac, c, members, local);
+    let (u, weights) = low_rank_columns(&global_terms, c, k, local);
     if !weights.is_empty() {
         // Woodbury: x = y − Z·(W⁻¹ + Uᵀ Z)⁻¹·Uᵀ y.
         let z = llt.solve(&u);
