@@ -5,14 +5,16 @@
 //! reused by later questions about the same scenario.
 
 use crate::cli::{DesignArgs, Format};
+use crate::design_capture::{self, Condition, Want};
 use crate::design_search::{find_bias, Miss};
 use crate::input::{bad, load_scenario_from, memory_limit_bytes, parse_range_or_list};
 use crate::progress::Reporter;
-use crate::sweep::table::PhaseEnd;
+use crate::sweep::table::{capture_of, Capture, PhaseEnd};
 use crate::sweep::{run_in, Outcome};
 use magbeads_core::scenario::Scenario;
 use serde_json::json;
 use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -26,6 +28,8 @@ struct Evaluation {
     gaps: Vec<f64>,
     /// How the last phase of each seed ended.
     ends: Vec<PhaseEnd>,
+    /// The cells of each seed's run by type (runs with inflow).
+    cells: Vec<BTreeMap<String, Capture>>,
     seeds: usize,
 }
 
@@ -47,6 +51,10 @@ impl Evaluation {
     /// Why there is no settle time (the first seed's reason).
     fn settle_note(&self) -> Option<String> {
         self.ends.iter().find_map(|e| e.settle_note.clone())
+    }
+    /// The cells by type, pooled over the seeds.
+    fn tally(&self) -> BTreeMap<String, Capture> {
+        design_capture::pooled(&self.cells)
     }
     /// Seeds whose array still drifts at the end.
     fn drifting(&self) -> usize {
@@ -105,7 +113,8 @@ impl Design {
 
     /// Runs (or reads) every seed at `bias` (T along z in the last phase).
     fn evaluate(&self, bias: f64, shared: &[PathBuf]) -> anyhow::Result<Evaluation> {
-        let results: Vec<(Option<f64>, PhaseEnd)> = per_seed(self.seeds, |k| {
+        type SeedResult = (Option<f64>, PhaseEnd, BTreeMap<String, Capture>);
+        let results: Vec<SeedResult> = per_seed(self.seeds, |k| {
             let mut s = self.seeded(k);
             let last = s.run.phases.len() - 1;
             s.run.phases[last].bias_t[2] = bias;
@@ -123,12 +132,13 @@ impl Design {
             let summary: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
             let gap = summary["final"]["mean_gap_m"].as_f64();
-            Ok((gap, PhaseEnd::of(&s, &dir)))
+            Ok((gap, PhaseEnd::of(&s, &dir), capture_of(&summary)))
         })?;
         let e = Evaluation {
             bias_t: bias,
             gaps: results.iter().filter_map(|r| r.0).collect(),
-            ends: results.into_iter().map(|r| r.1).collect(),
+            ends: results.iter().map(|r| r.1.clone()).collect(),
+            cells: results.into_iter().map(|r| r.2).collect(),
             seeds: self.seeds,
         };
         if !self.quiet {
@@ -181,6 +191,7 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
             "run.phases: design needs at least two phases (the bias goes into the last one)",
         ));
     }
+    let conditions = conditions_of(a, &base)?;
     base.check_run_limits(None, memory_limit_bytes() / a.seeds as f64)
         .map_err(|(key, msg)| bad(format!("{key}: {msg}")))?;
     let dir = cache_folder(a, &base)?;
@@ -195,15 +206,56 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
     };
     let shared: Vec<PathBuf> =
         per_seed(a.seeds, |k| design.shared(k)).map_err(|e| stop_or(e, &dir))?;
+    match a.target_gap {
+        Some(target) => design_gap(a, target, &grid, &design, &shared),
+        None => design_filter(a, &conditions, &grid, &design, &shared),
+    }
+}
+
+/// The conditions of `--capture` and `--pass`, each naming a cell type of the last phase's
+/// inflow of `base`.
+fn conditions_of(a: &DesignArgs, base: &Scenario) -> anyhow::Result<Vec<Condition>> {
+    let mut out = Vec::new();
+    for (texts, want, flag) in [
+        (&a.capture, Want::Capture, "--capture"),
+        (&a.pass, Want::Pass, "--pass"),
+    ] {
+        for text in texts {
+            out.push(Condition::parse(text, want, flag)?);
+        }
+    }
+    let last = base.run.phases.last().expect("two phases checked");
+    let inflow: Vec<&str> = last.inflow.iter().map(|i| i.cell_type.as_str()).collect();
+    if let Some(c) = out.iter().find(|c| !inflow.contains(&c.kind.as_str())) {
+        return Err(bad(format!(
+            "{} {}: the last phase's inflow (run.phases[{}].inflow) has no cell type `{}`; it has: {}",
+            if c.want == Want::Capture { "--capture" } else { "--pass" },
+            c.kind,
+            base.run.phases.len() - 1,
+            c.kind,
+            if inflow.is_empty() { "none".to_string() } else { inflow.join(", ") }
+        )));
+    }
+    Ok(out)
+}
+
+/// The bias whose mean gap is `target` (m): grid, then regula falsi.
+fn design_gap(
+    a: &DesignArgs,
+    target: f64,
+    grid: &[f64],
+    design: &Design,
+    shared: &[PathBuf],
+) -> anyhow::Result<()> {
     let found = find_bias(
-        &grid,
-        a.target_gap,
+        grid,
+        target,
         a.tolerance_m,
         a.iterations,
-        |b| design.evaluate(b, &shared),
+        |b| design.evaluate(b, shared),
         Evaluation::gap,
     )
-    .map_err(|e| stop_or(e, &dir))?;
+    .map_err(|e| stop_or(e, &design.dir))?;
     let advice = found
         .miss
         .as_ref()
@@ -214,18 +266,59 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
     let runs = evals.len() * a.seeds;
     let answer = closest.as_ref();
     let found = Answer {
-        target: a.target_gap,
+        target,
         evals: &evals,
         answer,
         reachable,
         advice: &advice,
         runs,
-        dir: &dir,
+        dir: &design.dir,
     };
     match a.format {
         Format::Json => println!("{}", answer_json(&found)),
         Format::Csv => print_csv(&evals),
         Format::Table => print_table(&found),
+    }
+    Ok(())
+}
+
+/// The bias that meets every `--capture` and `--pass` condition: grid, then bisection.
+fn design_filter(
+    a: &DesignArgs,
+    conditions: &[Condition],
+    grid: &[f64],
+    design: &Design,
+    shared: &[PathBuf],
+) -> anyhow::Result<()> {
+    let found = design_capture::find_window(
+        grid,
+        conditions,
+        a.iterations,
+        |b| design.evaluate(b, shared),
+        Evaluation::tally,
+    )
+    .map_err(|e| stop_or(e, &design.dir))?;
+    let points: Vec<design_capture::Point> = found
+        .evaluated
+        .iter()
+        .map(|(b, e)| design_capture::Point {
+            bias_t: *b,
+            gap_m: e.gap(),
+            tally: e.tally(),
+        })
+        .collect();
+    let answer = design_capture::Answer {
+        conditions,
+        points: &points,
+        best: found.best,
+        reachable: found.reachable,
+        runs: points.len() * a.seeds,
+        folder: &design.dir,
+    };
+    match a.format {
+        Format::Json => println!("{}", answer.json()),
+        Format::Csv => answer.print_csv(),
+        Format::Table => answer.print_table(),
     }
     Ok(())
 }
@@ -245,10 +338,17 @@ fn stop_or(e: anyhow::Error, dir: &Path) -> anyhow::Error {
 
 /// The numeric options in their ranges.
 fn check_options(a: &DesignArgs) -> anyhow::Result<()> {
-    if !(a.target_gap.is_finite() && a.target_gap > 0.0 && a.target_gap < 1e-3) {
+    if a.target_gap.is_none() && a.capture.is_empty() && a.pass.is_empty() {
+        return Err(bad(
+            "give the question: --target-gap M (a mean gap), or --capture TYPE:FRACTION and/or --pass TYPE:FRACTION (the filter)",
+        ));
+    }
+    if let Some(g) = a
+        .target_gap
+        .filter(|g| !(g.is_finite() && *g > 0.0 && *g < 1e-3))
+    {
         return Err(bad(format!(
-            "--target-gap: must be a gap in metres in (0, 1e-3), got {}",
-            a.target_gap
+            "--target-gap: must be a gap in metres in (0, 1e-3), got {g}"
         )));
     }
     if a.seeds == 0 || a.seeds > 100 {

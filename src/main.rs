@@ -7,6 +7,7 @@ mod cell_chain_cmd;
 mod cell_model;
 mod cells_out;
 mod cli;
+mod design_capture;
 mod design_cmd;
 mod design_search;
 mod equilibrium_cmd;

@@ -185,3 +185,122 @@ fn design_finds_a_bracketed_gap_and_names_an_unreachable_one() {
         .count();
     assert_eq!(shared, 2);
 }
+
+/// Four beads far downstream, then 0.1 s in which small capsules arrive at 60/s, 32 µm
+/// upstream of the outflow plane: the early ones pass.
+const PASSING_CELLS: &str = "\
+[run]
+bead_count = 4
+box_y_m = [100e-6, 120e-6]
+inflow_y_m = -40e-6
+outflow_y_m = -8e-6
+output_interval_s = 0.02
+capture_hold_s = 0.02
+[[cell_types]]
+name = \"small\"
+shape = \"sphere\"
+diameter_m = 6e-6
+spacing_m = 1.5e-6
+law = \"linear-quadratic\"
+ks_scale = 0.0
+k1_N_per_m = 1e-3
+[[run.phases]]
+duration_s = 0.002
+bias_T = [0.0, 0.0, 0.0]
+[[run.phases]]
+duration_s = 0.1
+bias_T = [0.0, 0.0, 0.0]
+inflow = [{ cell_type = \"small\", rate_per_s = 60 }]
+";
+
+#[test]
+fn design_answers_the_filter_question_from_the_fates_of_its_runs_cells() {
+    let d = tempfile::tempdir().unwrap();
+    let scenario = d.path().join("chip.toml");
+    std::fs::write(&scenario, PASSING_CELLS).unwrap();
+    let out = d.path().join("designs");
+    let ask = |extra: &[&str]| {
+        let mut args = vec![
+            "design",
+            "--scenario",
+            scenario.to_str().unwrap(),
+            "--seeds",
+            "2",
+            "--bias",
+            "0,1",
+            "--format",
+            "json",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        magbeads(&args)
+    };
+    let o = ask(&["--pass", "small:0.2", "--capture", "small:0.5"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim()).unwrap();
+    // Nothing is captured where nothing stands in the way: the question cannot be met, and
+    // the advice names the capture that failed everywhere.
+    assert_eq!(v["reachable"], false, "{v}");
+    assert!(
+        v["advice"]
+            .as_str()
+            .unwrap()
+            .contains("small is captured below 0.5"),
+        "{v}"
+    );
+    assert_eq!(v["runs"], 4);
+    let folder = std::path::PathBuf::from(v["folder"].as_str().unwrap());
+    for e in v["evaluations"].as_array().unwrap() {
+        let b = e["bias_T"].as_f64().unwrap();
+        // The counts are those of the seeds' cells.csv, pooled.
+        let (mut n, mut passed, mut captured) = (0, 0, 0);
+        for k in 0..2 {
+            let csv =
+                std::fs::read_to_string(folder.join(format!("runs/bias{b:.6}_seed{k}/cells.csv")))
+                    .unwrap();
+            for line in csv.lines().skip(1) {
+                n += 1;
+                match line.split(',').nth(5).unwrap() {
+                    "passed" => passed += 1,
+                    "captured" => captured += 1,
+                    _ => {}
+                }
+            }
+        }
+        let pass = &e["pass"]["small"];
+        assert_eq!(pass["n"].as_u64(), Some(n), "{e}");
+        assert_eq!(pass["passed"].as_u64(), Some(passed), "{e}");
+        assert_eq!(
+            e["capture"]["small"]["captured"].as_u64(),
+            Some(captured),
+            "{e}"
+        );
+        assert!(passed > 0, "early cells pass: {e}");
+        let f = passed as f64 / n as f64;
+        assert_eq!(pass["met"].as_bool(), Some(f >= 0.2), "{e}");
+        let ci: Vec<f64> = serde_json::from_value(pass["ci95"].clone()).unwrap();
+        assert!(ci[0] <= f && f <= ci[1], "{e}");
+    }
+    // A cell type the inflow does not carry, or a fraction outside (0, 1], exits 2 naming it,
+    // before anything is run or written.
+    let fresh = d.path().join("none");
+    for (flag, text, words) in [
+        ("--capture", "ctc:0.9", "has no cell type `ctc`"),
+        ("--pass", "small:1.5", "--pass small:1.5"),
+    ] {
+        let o = magbeads(&[
+            "design",
+            "--scenario",
+            scenario.to_str().unwrap(),
+            flag,
+            text,
+            "--out",
+            fresh.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(words), "{o:?}");
+        assert!(!fresh.exists());
+    }
+}

@@ -358,10 +358,12 @@ pub struct Capture {
     pub n: usize,
     /// Cells captured when the run ended.
     pub captured: usize,
+    /// Cells whose centre went beyond the outflow plane.
+    pub passed: usize,
 }
 
 /// The counts by cell type of a run's `summary.json` (empty without inflow).
-fn capture_of(summary: &serde_json::Value) -> BTreeMap<String, Capture> {
+pub fn capture_of(summary: &serde_json::Value) -> BTreeMap<String, Capture> {
     let Some(types) = summary["cells"]["by_type"].as_object() else {
         return BTreeMap::new();
     };
@@ -372,6 +374,7 @@ fn capture_of(summary: &serde_json::Value) -> BTreeMap<String, Capture> {
             let c = Capture {
                 n: count(v, "n"),
                 captured: count(v, "captured"),
+                passed: count(v, "passed"),
             };
             (name.clone(), c)
         })
