@@ -32,22 +32,43 @@ fn one() -> usize {
     1
 }
 
-/// One axis as written: `values` or `range = [start, stop, step]`.
+/// One axis as written: a key (or a list of keys set to the same value), and `values` or
+/// `range = [start, stop, step]`.
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct AxisFile {
-    key: String,
+    key: OneOrMore,
     values: Option<Vec<toml::Value>>,
     range: Option<Vec<f64>>,
+}
+
+/// `key = "a.b"` or `key = ["a.b", "c.d"]`.
+#[derive(Deserialize, Debug)]
+#[serde(untagged)]
+enum OneOrMore {
+    One(String),
+    More(Vec<String>),
 }
 
 /// One axis: a scenario key and its values.
 #[derive(Clone, Debug)]
 pub struct Axis {
-    /// Dotted key as `--set` takes it.
+    /// Dotted key as `--set` takes it (the first of a linked list: it names the axis).
     pub key: String,
+    /// Further keys set to the same value at every point (e.g. the bias of two phases).
+    pub linked: Vec<String>,
     /// Its values, in order.
     pub values: Vec<toml::Value>,
+}
+
+impl Axis {
+    /// The `--set` edits of value `v` (one per key).
+    fn edits(&self, v: &toml::Value) -> Vec<String> {
+        std::iter::once(&self.key)
+            .chain(&self.linked)
+            .map(|k| format!("{k}={}", set_text(v)))
+            .collect()
+    }
 }
 
 /// One point of the sweep: a scenario with its axis values and seed.
@@ -226,7 +247,11 @@ fn axis_of(
     file: &SweepFile,
     base: &BaseScenario,
 ) -> anyhow::Result<Axis> {
-    let name = format!("{at}: axes[{i}] (key = \"{}\")", a.key);
+    let keys = match &a.key {
+        OneOrMore::One(k) => vec![k.clone()],
+        OneOrMore::More(k) => k.clone(),
+    };
+    let name = format!("{at}: axes[{i}] (key = \"{}\")", keys.join("\", \""));
     let values = match (&a.values, &a.range) {
         (Some(v), None) => v.clone(),
         (None, Some(r)) => range_values(r).map_err(|e| bad(format!("{name}: {e}")))?,
@@ -235,21 +260,23 @@ fn axis_of(
     if values.is_empty() {
         return Err(bad(format!("{name}: the axis has no values")));
     }
-    if a.key.trim().is_empty() || a.key.trim() == "seed" {
+    if keys.is_empty() || keys.iter().any(|k| k.trim().is_empty() || k.trim() == "seed") {
         return Err(bad(format!(
             "{name}: name a scenario key (the seed is swept by `seeds`)"
         )));
     }
-    for v in &values {
+    let axis = Axis {
+        key: keys[0].clone(),
+        linked: keys[1..].to_vec(),
+        values,
+    };
+    for v in &axis.values {
         let mut edits = file.set.clone();
-        edits.push(format!("{}={}", a.key, set_text(v)));
+        edits.extend(axis.edits(v));
         base.with(&edits)
             .map_err(|e| bad(format!("{name}: value {}: {e}", set_text(v))))?;
     }
-    Ok(Axis {
-        key: a.key.clone(),
-        values,
-    })
+    Ok(axis)
 }
 
 /// Point `index` of the sweep: the seed varies fastest, then the last axis.
@@ -269,7 +296,7 @@ fn point_of(
     }
     let mut edits = file.set.clone();
     for (a, &c) in axes.iter().zip(&coords) {
-        edits.push(format!("{}={}", a.key, set_text(&a.values[c])));
+        edits.extend(a.edits(&a.values[c]));
     }
     edits.push(format!("seed={}", base.scenario.seed + repeat as u64));
     let scenario = base
@@ -403,6 +430,33 @@ mod tests {
             .all(|u| u.points.len() == 3 && u.shared_phases == 1));
         assert_eq!(u[0].points, vec![0, 2, 4]);
         assert_eq!(units(&s.points, false).len(), 12);
+    }
+
+    #[test]
+    fn linked_keys_take_the_same_value_and_share_the_phases_before_them() {
+        let d = tempfile::tempdir().unwrap();
+        let phase = "[[run.phases]]\nduration_s = 0.5\nbias_T = [0.0, 0.0, 0.0]\n";
+        std::fs::write(d.path().join("chip.toml"), phase.repeat(3)).unwrap();
+        let p = write(
+            d.path(),
+            "scenario = \"chip.toml\"\n[[axes]]\nkey = [\"run.phases[1].bias_T.2\", \"run.phases[2].bias_T.2\"]\nvalues = [0.0, 0.5]\n",
+        );
+        let s = load(&p).unwrap();
+        assert_eq!(s.points.len(), 2);
+        for (point, b) in s.points.iter().zip([0.0, 0.5]) {
+            let phases = &point.scenario.run.phases;
+            assert_eq!((phases[1].bias_t[2], phases[2].bias_t[2]), (b, b));
+        }
+        assert_eq!(s.axes[0].key, "run.phases[1].bias_T.2");
+        let u = units(&s.points, true);
+        assert_eq!((u.len(), u[0].shared_phases), (1, 1));
+        // A bad key in the list is named by its axis.
+        let bad = write(
+            d.path(),
+            "scenario = \"chip.toml\"\n[[axes]]\nkey = [\"run.phases[1].bias_T.2\", \"run.phases[7].bias_T.2\"]\nvalues = [0.0]\n",
+        );
+        let e = load(&bad).unwrap_err().to_string();
+        assert!(e.contains("axes[0]") && e.contains("phases[7]"), "{e}");
     }
 
     #[test]

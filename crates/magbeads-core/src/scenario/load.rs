@@ -123,8 +123,13 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, assignment: &str) -> Result<
                 }
                 toml_edit::Item::Value(toml_edit::Value::Array(arr)) => {
                     let len = arr.len();
-                    if *i >= len || !last {
+                    if *i >= len {
                         return Err(format!("index {i} out of range (there are {len})"));
+                    }
+                    if !last {
+                        return Err(format!(
+                            "`{key}` reaches into an element of an inline array: write that array as [[tables]] in the scenario file to set keys inside its elements"
+                        ));
                     }
                     arr.replace(*i, value.clone());
                     return Ok(key.to_string());
