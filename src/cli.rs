@@ -70,7 +70,7 @@ pub enum Command {
     /// Which bias field gives a target mean gap between chains (bisection over branching runs).
     #[command(
         allow_negative_numbers = true,
-        after_help = "Example:\n  magbeads design --target-gap 15.5e-6 --chi 0.4   # reachable: between the gaps at 0 T and 1 T\n  magbeads design --target-gap 20e-6 --chi 0.4     # not reachable: says what to change\n  magbeads design --target-gap 20e-6 --seeds 3 --set run.phases[1].duration_s=2 --format json\n  magbeads design --scenario studies/filter_chip.toml --capture ctc:0.9 --pass rbc:0.99 --seeds 1   # the filter (hours)\n\nThe phases before the last run once per seed (in --out/scenario-<hash>/shared); each candidate\nbias (along z, in the last phase) continues from there, on the --bias grid first, then by\nregula falsi between the two grid points that bracket the target. Runs are kept and reused by\nlater questions about the same scenario. The answer is the evaluated bias whose mean gap is\nclosest to the target; `reachable` is false when no grid interval brackets it.\n\nWith --capture TYPE:FRACTION and --pass TYPE:FRACTION instead of --target-gap (types of the last\nphase's inflow), the answer is the bias at which every condition holds (fractions per cell that\narrived, pooled over seeds; a cell still in the array at the end is neither captured nor\npassed): the grid first, then bisection between two neighbouring grid points that fail on\ndifferent conditions. When none holds them all, the bias closest to doing so and the advice."
+        after_help = "Example:\n  magbeads design --target-gap 15.5e-6 --chi 0.4   # reachable: between the gaps at 0 T and 1 T\n  magbeads design --target-gap 20e-6 --chi 0.4     # not reachable: says what to change\n  magbeads design --target-gap 20e-6 --seeds 3 --set run.phases[1].duration_s=2 --format json\n  magbeads design --scenario studies/filter_chip.toml --capture ctc:0.9 --pass rbc:0.99 --seeds 1   # the filter (hours)\n\nThe phases before the bias phases run once per seed (in --out/scenario-<hash>/shared); each\ncandidate bias (along z, in the bias phases: the last phase and those before it with the same\nbias, the first phase excepted) continues from there, on the --bias grid first, then by\nregula falsi between the two grid points that bracket the target. Runs are kept and reused by\nlater questions about the same scenario. The answer is the evaluated bias whose mean gap is\nclosest to the target; `reachable` is false when no grid interval brackets it.\n\nWith --capture TYPE:FRACTION and --pass TYPE:FRACTION instead of --target-gap (types of the bias\nphases' inflow), the answer is the bias at which every condition holds (fractions per cell that\narrived, pooled over seeds; a cell still in the array at the end is neither captured nor\npassed): the grid first, then bisection between two neighbouring grid points that fail on\ndifferent conditions. When none holds them all, the bias closest to doing so and the advice."
     )]
     Design(DesignArgs),
     /// A red blood cell carried by the flow onto a chain of beads: the force on each bead.
@@ -358,11 +358,11 @@ pub struct DesignArgs {
     /// The mean gap between chains to reach, m (or give --capture / --pass instead).
     #[arg(long, value_name = "M", allow_hyphen_values = true, conflicts_with_all = ["capture", "pass"])]
     pub target_gap: Option<f64>,
-    /// A cell type of the last phase's inflow and the fraction of its arrivals the array must
+    /// A cell type of the bias phases' inflow and the fraction of its arrivals the array must
     /// capture, e.g. `ctc:0.9` (repeatable; with --pass, the bias that meets them all).
     #[arg(long, value_name = "TYPE:FRACTION")]
     pub capture: Vec<String>,
-    /// A cell type of the last phase's inflow and the fraction of its arrivals that must pass
+    /// A cell type of the bias phases' inflow and the fraction of its arrivals that must pass
     /// the array (centre beyond the outflow plane), e.g. `rbc:0.99` (repeatable).
     #[arg(long = "pass", value_name = "TYPE:FRACTION")]
     pub pass: Vec<String>,

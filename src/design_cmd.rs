@@ -1,6 +1,7 @@
-//! `magbeads design`: the bias field (along z, in the last phase) that gives a target mean gap
-//! between chains. The phases before the last run once per seed; each candidate bias branches
-//! from them (so every candidate sees the same chains: common random numbers), on a coarse grid
+//! `magbeads design`: the bias field (along z, in the bias phases: the last phase and those
+//! before it with the same bias, the first phase excepted) that gives a target mean gap between
+//! chains, or that captures and passes given fractions of the cells (`design_capture.rs`). The
+//! phases before the bias phases run once per seed; each candidate bias branches from them (so every candidate sees the same chains: common random numbers), on a coarse grid
 //! first, then by regula falsi inside the bracket. Completed runs are kept in the folder and
 //! reused by later questions about the same scenario.
 
@@ -84,7 +85,7 @@ impl Design {
     /// The shared first phases of seed `k` (run once).
     fn shared(&self, k: usize) -> anyhow::Result<PathBuf> {
         let mut cut = self.seeded(k);
-        cut.run.phases.pop();
+        cut.run.phases.truncate(first_bias_phase(&self.base));
         let dir = self.dir.join("shared").join(format!("seed{k}"));
         let report = self.reporter(format!("shared first phases, seed {k}"));
         match run_in(&cut, &dir, None, true, self.threads, report)? {
@@ -116,8 +117,9 @@ impl Design {
         type SeedResult = (Option<f64>, PhaseEnd, BTreeMap<String, Capture>);
         let results: Vec<SeedResult> = per_seed(self.seeds, |k| {
             let mut s = self.seeded(k);
-            let last = s.run.phases.len() - 1;
-            s.run.phases[last].bias_t[2] = bias;
+            for p in first_bias_phase(&self.base)..s.run.phases.len() {
+                s.run.phases[p].bias_t[2] = bias;
+            }
             let dir = self.dir.join("runs").join(format!("bias{bias:.6}_seed{k}"));
             let report = self.reporter(format!("bias {bias:.4} T, seed {k}"));
             match run_in(&s, &dir, Some(&shared[k]), false, self.threads, report)? {
@@ -188,7 +190,7 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
     let base = load_scenario_from(a.scenario.scenario.as_deref(), &edits)?;
     if base.run.phases.len() < 2 {
         return Err(bad(
-            "run.phases: design needs at least two phases (the bias goes into the last one)",
+            "run.phases: design needs at least two phases (the bias goes into the last ones)",
         ));
     }
     let conditions = conditions_of(a, &base)?;
@@ -224,19 +226,34 @@ fn conditions_of(a: &DesignArgs, base: &Scenario) -> anyhow::Result<Vec<Conditio
             out.push(Condition::parse(text, want, flag)?);
         }
     }
-    let last = base.run.phases.last().expect("two phases checked");
-    let inflow: Vec<&str> = last.inflow.iter().map(|i| i.cell_type.as_str()).collect();
+    let first = first_bias_phase(base);
+    let inflow: Vec<&str> = base.run.phases[first..]
+        .iter()
+        .flat_map(|p| &p.inflow)
+        .map(|i| i.cell_type.as_str())
+        .collect();
     if let Some(c) = out.iter().find(|c| !inflow.contains(&c.kind.as_str())) {
         return Err(bad(format!(
-            "{} {}: the last phase's inflow (run.phases[{}].inflow) has no cell type `{}`; it has: {}",
+            "{} {}: the inflow of the bias phases (run.phases[{first}..]) has no cell type `{}`; it has: {}",
             if c.want == Want::Capture { "--capture" } else { "--pass" },
             c.kind,
-            base.run.phases.len() - 1,
             c.kind,
             if inflow.is_empty() { "none".to_string() } else { inflow.join(", ") }
         )));
     }
     Ok(out)
+}
+
+/// The first of the bias phases of `base`: the last phase and those just before it with the
+/// same bias, never the first phase (at least 1; `base` has two phases or more).
+fn first_bias_phase(base: &Scenario) -> usize {
+    let phases = &base.run.phases;
+    let bias = phases[phases.len() - 1].bias_t;
+    let mut first = phases.len() - 1;
+    while first > 1 && phases[first - 1].bias_t == bias {
+        first -= 1;
+    }
+    first
 }
 
 /// The bias whose mean gap is `target` (m): grid, then regula falsi.
@@ -537,5 +554,34 @@ fn array_words(e: &Evaluation) -> String {
     match e.drifting() {
         0 => "held".into(),
         n => format!("still drifting ({n}/{} seeds)", e.seeds),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_bias_phase;
+    use magbeads_core::scenario::Scenario;
+
+    /// A scenario whose phases have the z biases `biases` (T).
+    fn phases(biases: &[f64]) -> Scenario {
+        let mut s = Scenario::default();
+        let template = s.run.phases[0].clone();
+        s.run.phases = biases
+            .iter()
+            .map(|b| {
+                let mut p = template.clone();
+                p.bias_t[2] = *b;
+                p
+            })
+            .collect();
+        s
+    }
+
+    #[test]
+    fn the_bias_phases_are_the_trailing_ones_of_one_bias_after_the_first() {
+        assert_eq!(first_bias_phase(&phases(&[0.0, 0.5])), 1);
+        assert_eq!(first_bias_phase(&phases(&[0.0, 0.5, 0.5, 0.5])), 1);
+        assert_eq!(first_bias_phase(&phases(&[0.0, 0.2, 0.5, 0.5])), 2);
+        assert_eq!(first_bias_phase(&phases(&[0.0, 0.0, 0.0])), 1);
     }
 }

@@ -31,6 +31,7 @@ fn the_smoke_report_has_every_section_and_figure() {
         "Gap against bias field and susceptibility",
         "Bead density",
         "Blood cell",
+        "Filter (beyond the paper)",
     ] {
         assert!(
             html.contains(&format!("<h2>{section}</h2>")),
@@ -69,7 +70,13 @@ fn the_smoke_report_has_every_section_and_figure() {
     assert!(rows >= 10, "{rows} claims");
     assert!(html.contains("<tr class=\"disagree\""));
     // The study files are beside the report.
-    for s in ["timeline", "gap_vs_bias", "density"] {
+    for s in [
+        "timeline",
+        "gap_vs_bias",
+        "density",
+        "filter",
+        "filter_chip",
+    ] {
         assert!(out.join(format!("studies/{s}.toml")).exists());
     }
     resume_keeps_the_finished_studies(&out);

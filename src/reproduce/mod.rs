@@ -28,7 +28,7 @@ pub enum Level {
 }
 
 /// The shipped sweep files: (name, full, quick).
-const STUDIES: [(&str, &str, &str); 3] = [
+const STUDIES: [(&str, &str, &str); 4] = [
     (
         "timeline",
         include_str!("../../studies/timeline.toml"),
@@ -44,7 +44,20 @@ const STUDIES: [(&str, &str, &str); 3] = [
         include_str!("../../studies/density.toml"),
         include_str!("../../studies/quick/density.toml"),
     ),
+    (
+        "filter",
+        include_str!("../../studies/filter.toml"),
+        include_str!("../../studies/quick/filter.toml"),
+    ),
 ];
+
+/// The scenario files the sweep files name, written beside them: (name, full, quick; the smoke
+/// level takes the quick one).
+const SCENARIOS: [(&str, &str, &str); 1] = [(
+    "filter_chip",
+    include_str!("../../studies/filter_chip.toml"),
+    include_str!("../../studies/quick/filter_chip.toml"),
+)];
 
 /// Edits that cut a quick study to a smoke test: few beads, a short box, milliseconds.
 fn smoke_edits(name: &str) -> Vec<String> {
@@ -64,6 +77,14 @@ fn smoke_edits(name: &str) -> Vec<String> {
     }
     if name == "density" {
         e.push("run.box_y_m=[-8e-6, 8e-6]".into());
+    }
+    if name == "filter" {
+        e.extend([
+            "run.phases[2].duration_s=0.002".into(),
+            "run.phases[2].output_interval_s=0.0005".into(),
+            "run.phases[3].duration_s=0.002".into(),
+            "run.phases[3].output_interval_s=0.0005".into(),
+        ]);
     }
     e
 }
@@ -193,6 +214,10 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
         out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
         files.push(file);
     }
+    for (name, full, quick) in SCENARIOS {
+        let text = if level == Level::Full { full } else { quick };
+        out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
+    }
     let runner = Runner {
         root: root.clone(),
         jobs,
@@ -223,6 +248,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
     })?;
     timed("bead density", &|| studies::density(&runner, &out, file(2)))?;
     timed("blood cell", &|| studies::blood_cell(&runner))?;
+    timed("filter", &|| studies::filter(&runner, file(3)))?;
     let header = Header {
         level: level_name(level),
         scenario_hash: sha256(&Scenario::default().to_toml()),

@@ -260,7 +260,11 @@ fn axis_of(
     if values.is_empty() {
         return Err(bad(format!("{name}: the axis has no values")));
     }
-    if keys.is_empty() || keys.iter().any(|k| k.trim().is_empty() || k.trim() == "seed") {
+    if keys.is_empty()
+        || keys
+            .iter()
+            .any(|k| k.trim().is_empty() || k.trim() == "seed")
+    {
         return Err(bad(format!(
             "{name}: name a scenario key (the seed is swept by `seeds`)"
         )));

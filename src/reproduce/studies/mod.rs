@@ -18,12 +18,14 @@ use std::process::Command;
 mod blood_cell;
 mod density;
 mod equilibrium;
+mod filter;
 mod gap_vs_bias;
 mod timeline;
 
 pub use blood_cell::blood_cell;
 pub use density::density;
 pub use equilibrium::equilibrium;
+pub use filter::filter;
 pub use gap_vs_bias::gap_vs_bias;
 pub use timeline::timeline;
 

@@ -54,16 +54,21 @@ fn inflation_strain(model: &CellModel, p: f64) -> f64 {
     mean(&pos, centre) / mean(&mesh.nodes, DVec3::ZERO) - 1.0
 }
 
-/// A 6 µm capsule at 0.8 µm spacing with linear springs of k₁ (N/m), bending on, and the
+/// A 12 µm capsule at 0.8 µm spacing with linear springs of k₁ (N/m), bending on, and the
 /// constraints given.
 fn capsule(k1: f64, k_area: f64, k_local: f64, k_volume: f64) -> CellModel {
+    capsule_at(0.8e-6, k1, k_area, k_local, k_volume)
+}
+
+/// The same capsule at node spacing `spacing` (m).
+fn capsule_at(spacing: f64, k1: f64, k_area: f64, k_local: f64, k_volume: f64) -> CellModel {
     CellModel {
         shape: CellShape::Sphere { diameter_m: 12e-6 },
         area_stiffness_n_per_m: k_area,
         local_area_stiffness_n_per_m: k_local,
         volume_stiffness_n_per_m2: k_volume,
         bending_stiffness_j: 4e-18,
-        ..CellModel::with_law(CellLaw::LinearQuadratic, 0.0, k1, 0.8e-6)
+        ..CellModel::with_law(CellLaw::LinearQuadratic, 0.0, k1, spacing)
     }
 }
 
@@ -100,5 +105,20 @@ fn holding_the_volume_stiffens_the_capsule_by_the_closed_forms_ratio() {
         (free / held / want - 1.0).abs() < 0.01,
         "{} against {want}",
         free / held
+    );
+}
+
+#[test]
+fn the_coarse_mesh_of_the_quick_filter_study_dilates_as_the_fine_one() {
+    // studies/quick/filter_chip.toml meshes the 12 µm tumour cell at 2 µm: the network's area
+    // modulus, and so the capsule's response to a uniform dilation, does not depend on the
+    // spacing; the closed form holds there too (measured within 1 %).
+    let (k1, r, k_volume) = (2.6e-3, 6e-6, 5e3);
+    let area_modulus = 3f64.sqrt() * k1 / 2.0;
+    let p = 1e-3 * (4.0 * area_modulus / r + 3.0 * k_volume);
+    let got = inflation_strain(&capsule_at(2e-6, k1, 0.0, 0.0, k_volume), p);
+    assert!(
+        (got / 1e-3 - 1.0).abs() < 0.02,
+        "strain {got:e}, closed form 1e-3"
     );
 }
