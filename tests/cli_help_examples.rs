@@ -2,7 +2,8 @@
 //! order in one scratch folder (with a copy of `studies/`), through `sh` as a user would type
 //! them. An example that ends within the wait must end with exit code 0; a longer one (a full
 //! run, a sweep, the report) is stopped by Ctrl-C after the wait and must have started without
-//! an error (and stop with its own code 130, or by the signal, where it has no handler).
+//! an error (and stop with its own code 130, by the signal where it has no handler, or with 0
+//! where it finished as the stop came).
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -138,7 +139,11 @@ fn every_help_example_runs_as_written() {
             let error = stderr.lines().find(|l| l.starts_with("error"));
             let ok = match ended {
                 Ended::Code(code) => code == Some(0),
-                Ended::Stopped(code) => error.is_none() && matches!(code, Some(130) | None),
+                // Stopped: its checkpoint written (130), killed by the signal (no handler), or
+                // done (0: a loaded machine let it finish just as the stop came).
+                Ended::Stopped(code) => {
+                    error.is_none() && matches!(code, Some(130) | Some(0) | None)
+                }
             };
             if !ok {
                 failures.push(format!(
