@@ -1,9 +1,10 @@
 //! `magbeads design`: the bias field (along z, in the bias phases: the last phase and those
 //! before it with the same bias, the first phase excepted) that gives a target mean gap between
 //! chains, or that captures and passes given fractions of the cells (`design_capture.rs`). The
-//! phases before the bias phases run once per seed; each candidate bias branches from them (so every candidate sees the same chains: common random numbers), on a coarse grid
-//! first, then by regula falsi inside the bracket. Completed runs are kept in the folder and
-//! reused by later questions about the same scenario.
+//! phases before the bias phases run once per seed; each candidate bias branches from them (so
+//! every candidate sees the same chains: common random numbers), on a coarse grid first, then
+//! by regula falsi inside the bracket (bisection for the filter question). Completed runs are
+//! kept in the folder and reused by later questions about the same scenario.
 
 use crate::cli::{DesignArgs, Format};
 use crate::design_capture::{self, Condition, Want};
@@ -112,7 +113,7 @@ impl Design {
         }))
     }
 
-    /// Runs (or reads) every seed at `bias` (T along z in the last phase).
+    /// Runs (or reads) every seed at `bias` (T along z in the bias phases).
     fn evaluate(&self, bias: f64, shared: &[PathBuf]) -> anyhow::Result<Evaluation> {
         type SeedResult = (Option<f64>, PhaseEnd, BTreeMap<String, Capture>);
         let results: Vec<SeedResult> = per_seed(self.seeds, |k| {
@@ -214,8 +215,8 @@ pub fn run(a: &DesignArgs) -> anyhow::Result<()> {
     }
 }
 
-/// The conditions of `--capture` and `--pass`, each naming a cell type of the last phase's
-/// inflow of `base`.
+/// The conditions of `--capture` and `--pass`, each naming a cell type of the inflow of the
+/// bias phases of `base`.
 fn conditions_of(a: &DesignArgs, base: &Scenario) -> anyhow::Result<Vec<Condition>> {
     let mut out = Vec::new();
     for (texts, want, flag) in [
