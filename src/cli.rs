@@ -64,7 +64,7 @@ pub enum Command {
     /// Run the paper's studies and write a self-contained HTML report (and Markdown) with the
     /// paper's claims beside magbeads' numbers.
     #[command(
-        after_help = "Example:\n  magbeads reproduce --quick --out report-quick   # under 10 minutes on 2 cores\n  magbeads reproduce --out report                 # the full studies (about 22 minutes on 2 cores)\n  magbeads reproduce --out report --resume        # after a stop: finished studies are kept\n\nWrites DIR/index.html (images embedded; opens from disk), DIR/report.md, the study files\nDIR/studies/*.toml and every run folder (ParaView: runs/*/beads.pvd)."
+        after_help = "Example:\n  magbeads reproduce --quick --out report-quick   # about 30 minutes on 2 cores, 20 of them the filter\n  magbeads reproduce --out report                 # the full studies: hours on 2 cores (the filter; the rest about 22 minutes)\n  magbeads reproduce --out report --resume        # after a stop: finished studies are kept\n\nWrites DIR/index.html (images embedded; opens from disk), DIR/report.md, the study files\nDIR/studies/*.toml and every run folder (ParaView: runs/*/beads.pvd)."
     )]
     Reproduce(ReproduceArgs),
     /// Which bias field gives a target mean gap between chains (bisection over branching runs).

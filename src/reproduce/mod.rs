@@ -218,6 +218,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
         let text = if level == Level::Full { full } else { quick };
         out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
     }
+    crate::run_cmd::catch_interrupt();
     let runner = Runner {
         root: root.clone(),
         jobs,

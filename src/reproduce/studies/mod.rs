@@ -43,26 +43,61 @@ pub struct Runner {
 
 impl Runner {
     /// Runs `magbeads ARGS`; its standard output, or an error naming the command. Exit code 1
-    /// is accepted where `failures_ok` (a sweep with failed runs still has its table).
+    /// is accepted where `failures_ok` (a sweep with failed runs still has its table). A stop
+    /// of the report (Ctrl-C, or SIGINT to it alone) is passed on to the running subcommand,
+    /// which writes its checkpoint; the report then ends with code 130 (`stop`).
     fn magbeads(&self, args: &[String], failures_ok: bool) -> anyhow::Result<String> {
         let exe = std::env::current_exe()?;
-        let out = Command::new(exe)
+        let mut child = Command::new(exe)
             .args(args)
+            .stdout(std::process::Stdio::piped())
             .stderr(if self.quiet {
                 std::process::Stdio::null()
             } else {
                 std::process::Stdio::inherit()
             })
-            .output()?;
-        let code = out.status.code();
-        if out.status.success() || (failures_ok && code == Some(1)) {
-            return Ok(String::from_utf8_lossy(&out.stdout).into_owned());
+            .spawn()?;
+        let mut stdout = child.stdout.take().expect("stdout is piped");
+        let reader = std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = std::io::Read::read_to_string(&mut stdout, &mut text);
+            text
+        });
+        let mut passed_on = false;
+        let status = loop {
+            if let Some(status) = child.try_wait()? {
+                break status;
+            }
+            if !passed_on && crate::run_cmd::interrupted() {
+                passed_on = true;
+                let _ = Command::new("kill")
+                    .args(["-INT", &child.id().to_string()])
+                    .status();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let stdout = reader.join().unwrap_or_default();
+        if crate::run_cmd::interrupted() {
+            self.stop();
+        }
+        let code = status.code();
+        if status.success() || (failures_ok && code == Some(1)) {
+            return Ok(stdout);
         }
         Err(anyhow::anyhow!(
             "`magbeads {}` ended with exit code {:?}",
             args.join(" "),
             code
         ))
+    }
+
+    /// Ends a stopped report with code 130: the finished studies stay in the folder.
+    fn stop(&self) -> ! {
+        eprintln!(
+            "stopped; the finished studies are kept: continue with `magbeads reproduce --out {} --resume` (and the same level)",
+            self.root.display()
+        );
+        std::process::exit(130)
     }
 
     /// Runs the sweep file `file` into `name/` (resuming a stopped one there).
