@@ -101,10 +101,7 @@ pub fn pooled(seeds: &[BTreeMap<String, Capture>]) -> BTreeMap<String, Capture> 
     let mut out: BTreeMap<String, Capture> = BTreeMap::new();
     for run in seeds {
         for (kind, c) in run {
-            let p = out.entry(kind.clone()).or_default();
-            p.n += c.n;
-            p.captured += c.captured;
-            p.passed += c.passed;
+            out.entry(kind.clone()).or_default().add(c);
         }
     }
     out

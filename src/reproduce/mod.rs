@@ -183,6 +183,24 @@ impl WallTimes {
     }
 }
 
+/// Writes the sweep files of `level` and the scenario files they name into `root/studies/`;
+/// the sweep files' paths, in the order of `STUDIES`.
+fn write_study_files(out: &OutDir, root: &Path, level: Level) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(root.join("studies"))
+        .map_err(|e| bad(format!("--out: cannot create studies/: {e}")))?;
+    let mut files = Vec::new();
+    for (name, full, quick) in STUDIES {
+        let text = study_text(name, full, quick, level)?;
+        out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
+        files.push(root.join("studies").join(format!("{name}.toml")));
+    }
+    for (name, full, quick) in SCENARIOS {
+        let text = if level == Level::Full { full } else { quick };
+        out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
+    }
+    Ok(files)
+}
+
 /// Runs the subcommand.
 pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
     let level = match (a.quick, a.smoke) {
@@ -205,19 +223,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
     check_level(&root, level, a.resume)?;
     let out = OutDir::create(&root)?;
     out.write(LEVEL_FILE, level_name(level).as_bytes())?;
-    std::fs::create_dir_all(root.join("studies"))
-        .map_err(|e| bad(format!("--out: cannot create studies/: {e}")))?;
-    let mut files = Vec::new();
-    for (name, full, quick) in STUDIES {
-        let text = study_text(name, full, quick, level)?;
-        let file = root.join("studies").join(format!("{name}.toml"));
-        out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
-        files.push(file);
-    }
-    for (name, full, quick) in SCENARIOS {
-        let text = if level == Level::Full { full } else { quick };
-        out.write(&format!("studies/{name}.toml"), text.as_bytes())?;
-    }
+    let files = write_study_files(&out, &root, level)?;
     crate::run_cmd::catch_interrupt();
     let runner = Runner {
         root: root.clone(),

@@ -362,6 +362,15 @@ pub struct Capture {
     pub passed: usize,
 }
 
+impl Capture {
+    /// Adds the counts of `other` (pooling runs or types).
+    pub fn add(&mut self, other: &Capture) {
+        self.n += other.n;
+        self.captured += other.captured;
+        self.passed += other.passed;
+    }
+}
+
 /// The counts by cell type of a run's `summary.json` (empty without inflow).
 pub fn capture_of(summary: &serde_json::Value) -> BTreeMap<String, Capture> {
     let Some(types) = summary["cells"]["by_type"].as_object() else {

@@ -27,10 +27,7 @@ impl AtBias {
                 continue;
             };
             for (kind, c) in capture_of(&summary) {
-                let p = cells.entry(kind).or_default();
-                p.n += c.n;
-                p.captured += c.captured;
-                p.passed += c.passed;
+                cells.entry(kind).or_default().add(&c);
             }
             health.push(summary["cells"]["array_health"].clone());
         }
@@ -50,9 +47,7 @@ impl AtBias {
     fn pooled(&self, pick: impl Fn(&str) -> bool) -> Capture {
         let mut out = Capture::default();
         for (_, c) in self.cells.iter().filter(|(k, _)| pick(k)) {
-            out.n += c.n;
-            out.captured += c.captured;
-            out.passed += c.passed;
+            out.add(c);
         }
         out
     }
