@@ -42,6 +42,12 @@ pub enum Command {
         after_help = "Example:\n  magbeads field --point 0,0.003,0\n  magbeads field --line 0,-0.006,0:0,0.006,0:121 --format csv > axis.csv"
     )]
     Field(FieldArgs),
+    /// The drag on each bead of a chain held at rest in the flow, by drag model.
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Example:\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman\n  magbeads held-chain --beads 5 --at 1e-5,0 --format csv"
+    )]
+    HeldChain(HeldChainArgs),
     /// Print the default scenario or check a scenario file.
     #[command(
         allow_negative_numbers = true,
@@ -517,6 +523,31 @@ pub struct FieldArgs {
     #[arg(long, value_name = "FILE.csv")]
     pub points: Option<PathBuf>,
     /// Output format (CSV columns x,y,z,bx,by,bz,dbx_dx,…,dbz_dz in SI units).
+    #[arg(long, value_enum, default_value_t)]
+    pub format: Format,
+}
+
+/// Options of `magbeads held-chain`.
+#[derive(Args, Debug)]
+pub struct HeldChainArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Beads in the column, stacked from the floor (10 span the default 20 µm channel).
+    #[arg(long, default_value_t = 10)]
+    pub beads: usize,
+    /// Where the column stands, X,Y in metres.
+    #[arg(
+        long,
+        value_name = "X,Y",
+        default_value = "0,0",
+        allow_hyphen_values = true
+    )]
+    pub at: String,
+    /// Drag models to compare, comma-separated (`free-draining`, `brinkman`); default: the
+    /// scenario's `fluid.hydrodynamics`.
+    #[arg(long, value_name = "LIST")]
+    pub models: Option<String>,
+    /// Output format (CSV columns model,bead,z_m,drag_x_N,drag_y_N,drag_z_N).
     #[arg(long, value_enum, default_value_t)]
     pub format: Format,
 }

@@ -13,6 +13,7 @@ mod design_search;
 mod equilibrium_cmd;
 mod eta;
 mod field_cmd;
+mod held_chain_cmd;
 mod input;
 mod output;
 mod plot;
@@ -67,6 +68,7 @@ fn main() -> ExitCode {
         cli::Command::Run(a) => run_cmd::run(&a),
         cli::Command::Equilibrium(a) => equilibrium_cmd::run(&a),
         cli::Command::Field(a) => field_cmd::run(&a),
+        cli::Command::HeldChain(a) => held_chain_cmd::run(&a),
         cli::Command::Scenario(a) => scenario_cmd::run(&a),
         cli::Command::Stretch(a) => stretch_cmd::run(&a),
         cli::Command::Sweep(a) => sweep::run(&a),

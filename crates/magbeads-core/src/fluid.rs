@@ -72,21 +72,35 @@ impl Flow {
         }
     }
 
-    /// Un-normalised duct series at (x, z); zero outside the channel.
-    fn series(&self, x: f64, z: f64) -> f64 {
+    /// The side walls' terms ratio_n(x) = cosh(nπx/2b)/cosh(nπa/2b) for odd n = 1, 3, …,
+    /// each passed to `term(n, ratio)`, until the ratio has fallen below 1e-16·n³ (the terms
+    /// decay as e^{−nπ(a − |x|)/2b}) or `SERIES_TERMS` are summed.
+    fn side_wall_terms(&self, x: f64, mut term: impl FnMut(f64, f64)) {
         let (a, b) = (self.half_width, self.half_height);
-        if x.abs() >= a || z.abs() >= b {
-            return 0.0;
-        }
-        let mut s = 0.0;
         for k in 0..SERIES_TERMS {
             let n = (2 * k + 1) as f64;
             let c = n * PI / (2.0 * b);
             // cosh(c x)/cosh(c a) without overflow.
             let ratio = (c * (x.abs() - a)).exp() * (1.0 + (-2.0 * c * x.abs()).exp())
                 / (1.0 + (-2.0 * c * a).exp());
-            s += (1.0 - ratio) * (c * (z + b)).sin() / (n * n * n);
+            term(n, ratio);
+            if ratio < 1e-16 {
+                break;
+            }
         }
+    }
+
+    /// Un-normalised duct series Σ_{n odd} n⁻³[1 − ratio_n(x)] sin(nθ), θ = π(z + b)/2b, at
+    /// (x, z); zero outside the channel. The plates' part Σ sin(nθ)/n³ = πθ(π − θ)/8 is summed
+    /// in closed form, so only the side walls' terms are, and they die out away from the walls.
+    fn series(&self, x: f64, z: f64) -> f64 {
+        let (a, b) = (self.half_width, self.half_height);
+        if x.abs() >= a || z.abs() >= b {
+            return 0.0;
+        }
+        let theta = PI * (z + b) / (2.0 * b);
+        let mut s = PI * theta * (PI - theta) / 8.0;
+        self.side_wall_terms(x, |n, ratio| s -= ratio * (n * theta).sin() / (n * n * n));
         s
     }
 
@@ -99,6 +113,24 @@ impl Flow {
             }
         };
         DVec3::new(0.0, u, 0.0)
+    }
+
+    /// Depth-averaged velocity (m/s, along +y) at `x` (m) across the width: the mean of the
+    /// profile over the channel's height (the plug flow's mean velocity for `Uniform`). For the
+    /// duct each term's height average is ∫sin(nπ(z + b)/2b)dz/2b = 2/(nπ).
+    pub fn depth_averaged_velocity(&self, x: f64) -> f64 {
+        match self.profile {
+            FlowProfile::Uniform => self.mean_velocity,
+            FlowProfile::Poiseuille => {
+                if x.abs() >= self.half_width {
+                    return 0.0;
+                }
+                // Σ_{n odd} 2/(πn⁴) = π³/48 less the side walls' terms.
+                let mut s = PI.powi(3) / 48.0;
+                self.side_wall_terms(x, |n, ratio| s -= ratio * 2.0 / (PI * n.powi(4)));
+                self.mean_velocity * s / self.series_mean
+            }
+        }
     }
 
     /// Translational friction coefficient 6πηa of a sphere of radius `radius` (m), N·s/m.
@@ -246,6 +278,41 @@ mod tests {
             assert!(u(x, z).abs() < 1e-9);
         }
         assert!(u(24.999e-6, 0.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_depth_average_is_the_profiles_mean_over_the_height() {
+        // Midpoint quadrature of the 3-D profile over z against the series' own average, and
+        // the width average of the depth average is the mean velocity.
+        let f = duct(25e-6, 10e-6);
+        for x in [0.0, 1.2e-5, -2.2e-5] {
+            let n = 400;
+            let quad: f64 = (0..n)
+                .map(|k| {
+                    let z = -10e-6 + (k as f64 + 0.5) * 20e-6 / n as f64;
+                    f.velocity(DVec3::new(x, 0.0, z)).y
+                })
+                .sum::<f64>()
+                / n as f64;
+            let series = f.depth_averaged_velocity(x);
+            assert!(
+                (quad - series).abs() < 1e-5 * series,
+                "{x}: {quad} {series}"
+            );
+        }
+        let n = 2000;
+        let width_mean: f64 = (0..n)
+            .map(|i| f.depth_averaged_velocity(-25e-6 + (i as f64 + 0.5) * 50e-6 / n as f64))
+            .sum::<f64>()
+            / n as f64;
+        assert!((width_mean - 1.0).abs() < 1e-5, "{width_mean}");
+        // physics.md §11: the centre's depth average is 1.285× the mean in 50 × 20 µm and
+        // 1.013× in 1 mm × 20 µm; plug flow is its mean everywhere.
+        assert!((f.depth_averaged_velocity(0.0) - 1.285).abs() < 1e-3);
+        let wide = duct(0.5e-3, 10e-6).depth_averaged_velocity(0.0);
+        assert!((wide - 1.013).abs() < 1e-3, "{wide}");
+        let plug = Flow::new(0.015, 1055.0, 2.0, FlowProfile::Uniform, 25e-6, 10e-6);
+        assert_eq!(plug.depth_averaged_velocity(3e-6), 2.0);
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod dipole;
 pub mod dynamics;
 pub mod field;
 pub mod fluid;
+pub mod hydro;
 pub mod moment;
 pub mod mutual;
 pub mod numbers;

@@ -59,7 +59,7 @@ impl Simulation {
                     }
                 }
             }
-            let u = self.flow.velocity(s.pos[i]);
+            let u = self.eval.fluid[i];
             let v = (s.velocity[i] * (1.0 - damp) + dt / m * (f + zeta * u)) / (1.0 + damp);
             s.velocity[i] = v;
             s.pos[i] += dt * v;

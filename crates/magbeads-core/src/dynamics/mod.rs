@@ -234,6 +234,8 @@ pub struct StageTimes {
     pub dipole_tuning_s: f64,
     /// Cell list.
     pub neighbors_s: f64,
+    /// The drag model (fluid velocity and friction at each particle).
+    pub drag_s: f64,
     /// Magnet field at the beads.
     pub fields_s: f64,
     /// Mutual induction (with the dipolar forces of its last full evaluation).
@@ -298,6 +300,8 @@ pub struct Evaluation {
     pub dipoles: DipoleOutput,
     /// Total force except drag, N.
     pub force: Vec<DVec3>,
+    /// Fluid velocity each particle sees (the drag model's), m/s.
+    pub fluid: Vec<DVec3>,
     /// Velocity u + F/ζ, m/s.
     pub velocity: Vec<DVec3>,
     /// Last mutual-induction report.
@@ -310,6 +314,8 @@ pub struct Simulation {
     pub magnet: Magnet,
     /// Flow.
     pub flow: Flow,
+    /// The drag model: the fluid velocity each particle sees and its friction.
+    pub drag: Box<dyn crate::hydro::DragModel>,
     /// Channel walls.
     pub walls: Walls,
     /// Half length of the channel (open ends at y = ±half_length), m.
@@ -427,6 +433,7 @@ impl Simulation {
         Simulation {
             magnet,
             flow,
+            drag: Box::new(crate::hydro::FreeDraining),
             walls,
             half_length,
             species,
@@ -512,6 +519,9 @@ impl Simulation {
         self.times.dipole_tuning_s += tuning.elapsed().as_secs_f64();
         let t0 = Instant::now();
         self.find_pairs();
+        let t_drag = Instant::now();
+        self.apply_drag();
+        self.times.drag_s += t_drag.elapsed().as_secs_f64();
         let t1 = Instant::now();
         self.sample_fields()?;
         let t2 = Instant::now();
@@ -520,7 +530,7 @@ impl Simulation {
         self.sum_forces();
         self.velocities()?;
         let t4 = Instant::now();
-        self.times.neighbors_s += (t1 - t0).as_secs_f64();
+        self.times.neighbors_s += (t_drag - t0).as_secs_f64();
         self.times.fields_s += (t2 - t1).as_secs_f64();
         self.times.moments_s += (t3 - t2).as_secs_f64();
         self.times.forces_s += (t4 - t3).as_secs_f64();
@@ -541,6 +551,23 @@ impl Simulation {
                 ki != kj || species[ki as usize].touches_own_kind
             });
         }
+    }
+
+    /// The drag model's fluid velocity at every particle, and its friction where it sets one.
+    fn apply_drag(&mut self) {
+        let s = &self.state;
+        let input = crate::hydro::DragInput {
+            pos: &s.pos,
+            species_of: &s.species_of,
+            species: &self.species,
+            radius: &self.columns.radius,
+            pairs: &self.pairs,
+            last_delta: &s.last_delta,
+            last_dt_s: s.last_delta_dt_s,
+            flow: &self.flow,
+        };
+        self.drag
+            .apply(&input, &mut self.eval.fluid, &mut self.columns.friction);
     }
 
     /// The magnet's field and gradient at every particle.
@@ -711,7 +738,7 @@ impl Simulation {
         } else {
             for i in 0..n {
                 e.velocity
-                    .push(self.flow.velocity(s.pos[i]) + e.force[i] / self.columns.friction[i]);
+                    .push(e.fluid[i] + e.force[i] / self.columns.friction[i]);
             }
         }
         for (what, values) in [("force", &e.force), ("velocity", &e.velocity)] {

@@ -252,6 +252,8 @@ pub struct FluidSpec {
     pub mean_velocity_m_per_s: f64,
     /// Profile across the channel.
     pub profile: FlowProfile,
+    /// Hydrodynamic model of the drag (docs/HYDRODYNAMICS.md).
+    pub hydrodynamics: crate::hydro::Hydrodynamics,
 }
 
 /// Settings of the single-bead equilibrium study.
@@ -364,6 +366,7 @@ impl Default for FluidSpec {
             density_kg_per_m3: 1055.0,
             mean_velocity_m_per_s: 460e-6,
             profile: FlowProfile::Uniform,
+            hydrodynamics: crate::hydro::Hydrodynamics::FreeDraining,
         }
     }
 }
@@ -703,7 +706,7 @@ impl Scenario {
             .first()
             .map(|p| DVec3::from_array(p.bias_t))
             .unwrap_or(DVec3::from_array(self.magnet.bias_t));
-        Simulation::new(
+        let mut sim = Simulation::new(
             self.magnet().with_bias(bias),
             self.flow(),
             self.walls(),
@@ -714,6 +717,17 @@ impl Scenario {
             self.induction,
             self.dynamics.clone(),
             pos,
+        );
+        sim.drag = self.drag_model();
+        sim
+    }
+
+    /// The drag model of `fluid.hydrodynamics` in this channel.
+    pub fn drag_model(&self) -> Box<dyn crate::hydro::DragModel> {
+        crate::hydro::model(
+            self.fluid.hydrodynamics,
+            self.fluid.viscosity_pa_s,
+            self.channel.height_m,
         )
     }
 

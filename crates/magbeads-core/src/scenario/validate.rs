@@ -244,13 +244,26 @@ impl Scenario {
         Ok(())
     }
 
-    /// `[fluid]`: viscosity, density, a finite mean velocity.
+    /// `[fluid]`: viscosity, density, a finite mean velocity, and a hydrodynamic model with the
+    /// duct's profile (a plug flow beside no-slip walls has no meaning in a model of the walls).
     fn validate_fluid(&self) -> Check {
         let f = &self.fluid;
         positive("fluid.viscosity_Pa_s", f.viscosity_pa_s)?;
         positive("fluid.density_kg_per_m3", f.density_kg_per_m3)?;
         if !f.mean_velocity_m_per_s.is_finite() {
             return fail("fluid.mean_velocity_m_per_s", "must be finite");
+        }
+        if f.hydrodynamics != crate::hydro::Hydrodynamics::FreeDraining
+            && f.profile != crate::fluid::FlowProfile::Poiseuille
+        {
+            return fail(
+                "fluid.hydrodynamics",
+                format!(
+                    "\"{}\" models the no-slip walls and needs fluid.profile = \"poiseuille\" (a plug \
+                     flow slips along them); set the profile, or use \"free-draining\"",
+                    f.hydrodynamics.name()
+                ),
+            );
         }
         Ok(())
     }
@@ -475,6 +488,10 @@ mod tests {
         assert_eq!(
             key_of(|s| s.fluid.viscosity_pa_s = 0.0),
             "fluid.viscosity_Pa_s"
+        );
+        assert_eq!(
+            key_of(|s| s.fluid.hydrodynamics = crate::hydro::Hydrodynamics::Brinkman),
+            "fluid.hydrodynamics"
         );
         assert_eq!(
             key_of(|s| s.equilibrium.drift_fraction = 1.0),

@@ -2,4 +2,5 @@
 
 pub mod cell_chain;
 pub mod equilibrium;
+pub mod held_chain;
 pub mod stretch;
