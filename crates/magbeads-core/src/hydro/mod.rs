@@ -13,6 +13,7 @@ pub mod brinkman;
 pub mod posts;
 #[cfg(test)]
 mod reference_tests;
+pub mod stokes_reference;
 
 use crate::dynamics::species::Species;
 use crate::fluid::Flow;
