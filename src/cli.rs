@@ -45,7 +45,7 @@ pub enum Command {
     /// The drag on each bead of a chain held at rest in the flow, by drag model.
     #[command(
         allow_negative_numbers = true,
-        after_help = "Example:\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman\n  magbeads held-chain --beads 5 --at 1e-5,0 --format csv"
+        after_help = "Example:\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman\n  magbeads held-chain --beads 5 --at 1e-5,0 --format csv\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman --equilibrium --bias 0,0.5,1"
     )]
     HeldChain(HeldChainArgs),
     /// Print the default scenario or check a scenario file.
@@ -547,7 +547,21 @@ pub struct HeldChainArgs {
     /// scenario's `fluid.hydrodynamics`.
     #[arg(long, value_name = "LIST")]
     pub models: Option<String>,
-    /// Output format (CSV columns model,bead,z_m,drag_x_N,drag_y_N,drag_z_N).
+    /// Instead of the drags at --at, the chain's equilibrium y0 (m) at x of --at: where the
+    /// magnet's pull on the held column balances its drag, per model and bias.
+    #[arg(long)]
+    pub equilibrium: bool,
+    /// Bias flux densities along +z for --equilibrium, comma-separated, T (default: the first
+    /// phase's bias).
+    #[arg(
+        long,
+        value_name = "LIST",
+        requires = "equilibrium",
+        allow_hyphen_values = true
+    )]
+    pub bias: Option<String>,
+    /// Output format (CSV columns model,bead,z_m,drag_x_N,drag_y_N,drag_z_N; with
+    /// --equilibrium model,bias_T,y0_m).
     #[arg(long, value_enum, default_value_t)]
     pub format: Format,
 }

@@ -3,10 +3,12 @@
 
 use crate::cli::{Format, HeldChainArgs};
 use crate::input::{bad, load_scenario_from};
-use magbeads_core::study::held_chain::{held_chain, HeldChain};
+use magbeads_core::scenario::Scenario;
+use magbeads_core::study::held_chain::{equilibrium_y, held_chain, HeldChain};
+use magbeads_core::DVec3;
 
-/// The chains of each model named by `a.models` (the scenario's own model when none is).
-fn chains(a: &HeldChainArgs) -> anyhow::Result<Vec<HeldChain>> {
+/// The point of `--at`, m.
+fn at(a: &HeldChainArgs) -> anyhow::Result<(f64, f64)> {
     let at: Vec<f64> = crate::input::parse_list(&a.at, "--at")?;
     let [x, y] = at[..] else {
         return Err(bad(format!("--at: expected X,Y in metres, got `{}`", a.at)));
@@ -17,6 +19,12 @@ fn chains(a: &HeldChainArgs) -> anyhow::Result<Vec<HeldChain>> {
             a.beads
         )));
     }
+    Ok((x, y))
+}
+
+/// The scenario of each model named by `a.models` (the scenario's own when none is), checked
+/// for a column of `a.beads` at x.
+fn scenarios(a: &HeldChainArgs, x: f64) -> anyhow::Result<Vec<Scenario>> {
     let path = a.scenario.scenario.as_deref();
     let models: Vec<Option<&str>> = match &a.models {
         None => vec![None],
@@ -38,13 +46,78 @@ fn chains(a: &HeldChainArgs) -> anyhow::Result<Vec<HeldChain>> {
                     a.beads
                 )));
             }
-            Ok(held_chain(&s, a.beads, x, y))
+            Ok(s)
         })
         .collect()
 }
 
+/// The held chains of each model.
+fn chains(a: &HeldChainArgs) -> anyhow::Result<Vec<HeldChain>> {
+    let (x, y) = at(a)?;
+    Ok(scenarios(a, x)?
+        .iter()
+        .map(|s| held_chain(s, a.beads, x, y))
+        .collect())
+}
+
+/// One equilibrium: the model, the bias (T) and y0 (m; `None`: washed out).
+type Equilibrium = (&'static str, f64, Option<f64>);
+
+/// The chain's y0 for each model and bias.
+fn equilibria(a: &HeldChainArgs) -> anyhow::Result<Vec<Equilibrium>> {
+    let (x, _) = at(a)?;
+    let mut out = Vec::new();
+    for s in scenarios(a, x)? {
+        let first = s
+            .run
+            .phases
+            .first()
+            .map_or(s.magnet.bias_t[2], |p| p.bias_t[2]);
+        let biases = match &a.bias {
+            Some(list) => crate::input::parse_list(list, "--bias")?,
+            None => vec![first],
+        };
+        for b in biases {
+            let y0 = equilibrium_y(&s, a.beads, x, DVec3::new(0.0, 0.0, b))
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            out.push((s.drag_model().name(), b, y0));
+        }
+    }
+    Ok(out)
+}
+
+/// Prints the equilibria in `format`.
+fn print_equilibria(rows: &[Equilibrium], format: Format) {
+    match format {
+        Format::Csv => {
+            println!("model,bias_T,y0_m");
+            for (m, b, y) in rows {
+                println!("{m},{b},{}", y.map_or(String::new(), |v| format!("{v:e}")));
+            }
+        }
+        Format::Json => {
+            let list: Vec<serde_json::Value> = rows
+                .iter()
+                .map(|(m, b, y)| serde_json::json!({"model": m, "bias_T": b, "y0_m": y}))
+                .collect();
+            println!("{}", serde_json::json!({ "equilibria": list }));
+        }
+        Format::Table => {
+            println!("{:>16} {:>8} {:>14}", "model", "bias (T)", "y0 (mm)");
+            for (m, b, y) in rows {
+                let shown = y.map_or("washed out".to_string(), |v| format!("{:.4}", v * 1e3));
+                println!("{m:>16} {b:>8} {shown:>14}");
+            }
+        }
+    }
+}
+
 /// Runs the subcommand.
 pub fn run(a: &HeldChainArgs) -> anyhow::Result<()> {
+    if a.equilibrium {
+        print_equilibria(&equilibria(a)?, a.format);
+        return Ok(());
+    }
     let chains = chains(a)?;
     let mut out = String::new();
     match a.format {

@@ -375,3 +375,64 @@ fn stretch_calibration_reports_its_scale_and_beats_the_paper_constants() {
             <= at_scale["residual_m"].as_f64().unwrap() * (1.0 + 1e-9)
     );
 }
+
+#[test]
+fn held_chain_compares_the_drag_models_and_refuses_brinkman_in_plug_flow() {
+    let out = magbeads(&[
+        "held-chain",
+        "--set",
+        "fluid.profile=poiseuille",
+        "--models",
+        "free-draining,brinkman",
+        "--format",
+        "json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+    let models = v["models"].as_array().unwrap();
+    let total = |k: usize| models[k]["total_drag_N"][1].as_f64().unwrap();
+    let beads = |k: usize| models[k]["beads"].as_array().unwrap().len();
+    assert_eq!(
+        (models[0]["model"].as_str(), models[1]["model"].as_str()),
+        (Some("free-draining"), Some("brinkman"))
+    );
+    assert_eq!((beads(0), beads(1)), (10, 10));
+    // The spanning post feels about 70 % of the free-draining beads' drag (HYDRODYNAMICS.md).
+    assert!(
+        total(1) < 0.8 * total(0) && total(1) > 0.5 * total(0),
+        "{} {}",
+        total(0),
+        total(1)
+    );
+    let sum: f64 = models[1]["beads"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["drag_N"][1].as_f64().unwrap())
+        .sum();
+    assert!((sum - total(1)).abs() < 1e-9 * total(1));
+    // The post's equilibrium lies upstream of the free-draining chain's.
+    let eq = magbeads(&[
+        "held-chain",
+        "--set",
+        "fluid.profile=poiseuille",
+        "--models",
+        "free-draining,brinkman",
+        "--equilibrium",
+        "--format",
+        "csv",
+    ]);
+    assert!(eq.status.success(), "{}", stderr(&eq));
+    let y0: Vec<f64> = stdout(&eq)
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert!(y0.len() == 2 && y0[1] < y0[0] && y0[1] > 1e-3, "{y0:?}");
+    // A model of the walls in a plug flow is refused, naming the key.
+    let bad = magbeads(&["held-chain", "--models", "brinkman"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("fluid.hydrodynamics") && stdout(&bad).is_empty());
+    let bad = magbeads(&["held-chain", "--beads", "11"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
+}

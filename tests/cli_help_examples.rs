@@ -23,6 +23,7 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["stretch"],
     &["cell-on-chain"],
     &["field"],
+    &["held-chain"],
     &["scenario"],
     &["bench", "generate"],
     &["bench", "dipoles"],
