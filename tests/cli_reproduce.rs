@@ -32,6 +32,7 @@ fn the_smoke_report_has_every_section_and_figure() {
         "Bead density",
         "Blood cell",
         "Filter (beyond the paper)",
+        "Hydrodynamics (beyond the paper)",
     ] {
         assert!(
             html.contains(&format!("<h2>{section}</h2>")),
@@ -39,6 +40,8 @@ fn the_smoke_report_has_every_section_and_figure() {
         );
         assert!(md.contains(&format!("## {section}")), "md: {section}");
     }
+    // The drag models side by side: a table of the held chain and of its y0 by case.
+    assert!(md.contains("duct, brinkman") && md.contains("Equilibrium y0 of that chain"));
     for head in [
         "magbeads version",
         "scenario (built-in default) SHA-256",

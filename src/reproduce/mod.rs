@@ -256,6 +256,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<()> {
     timed("bead density", &|| studies::density(&runner, &out, file(2)))?;
     timed("blood cell", &|| studies::blood_cell(&runner))?;
     timed("filter", &|| studies::filter(&runner, file(3)))?;
+    timed("hydrodynamics", &|| studies::hydrodynamics(&runner))?;
     let header = Header {
         level: level_name(level),
         scenario_hash: sha256(&Scenario::default().to_toml()),

@@ -20,6 +20,7 @@ mod density;
 mod equilibrium;
 mod filter;
 mod gap_vs_bias;
+mod hydrodynamics;
 mod timeline;
 
 pub use blood_cell::blood_cell;
@@ -27,6 +28,7 @@ pub use density::density;
 pub use equilibrium::equilibrium;
 pub use filter::filter;
 pub use gap_vs_bias::gap_vs_bias;
+pub use hydrodynamics::hydrodynamics;
 pub use timeline::timeline;
 
 /// Runs the magbeads binary for the studies.

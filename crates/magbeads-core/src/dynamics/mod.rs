@@ -558,8 +558,7 @@ impl Simulation {
         let s = &self.state;
         let input = crate::hydro::DragInput {
             pos: &s.pos,
-            species_of: &s.species_of,
-            species: &self.species,
+            bead: &self.columns.bead,
             radius: &self.columns.radius,
             pairs: &self.pairs,
             last_delta: &s.last_delta,

@@ -65,6 +65,8 @@ pub struct Columns {
     pub mass: Vec<f64>,
     /// Whether the particle carries an induced moment.
     pub magnetic: Vec<bool>,
+    /// Whether the particle is a bead (not a cell's node).
+    pub bead: Vec<bool>,
     /// Largest radius, m.
     pub max_radius: f64,
 }
@@ -87,6 +89,8 @@ impl Columns {
         self.magnetic.clear();
         self.magnetic
             .extend(species_of.iter().map(|k| of(k).is_magnetic()));
+        self.bead.clear();
+        self.bead.extend(species_of.iter().map(|k| of(k).bead));
         self.max_radius = species.iter().map(|s| s.radius_m).fold(0.0, f64::max);
     }
 }

@@ -15,7 +15,6 @@ pub mod posts;
 mod reference_tests;
 pub mod stokes_reference;
 
-use crate::dynamics::species::Species;
 use crate::fluid::Flow;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -45,10 +44,8 @@ impl Hydrodynamics {
 pub struct DragInput<'a> {
     /// Particle centres, m.
     pub pos: &'a [DVec3],
-    /// Species of each particle (index into `species`).
-    pub species_of: &'a [u32],
-    /// The species table.
-    pub species: &'a [Species],
+    /// Whether each particle is a bead (a cell's node is not).
+    pub bead: &'a [bool],
     /// Radius of each particle, m.
     pub radius: &'a [f64],
     /// Pairs of particles within the watch cut-off (indices).

@@ -97,7 +97,7 @@ impl PostDrag {
     /// Groups the beads into chains (union–find over the close pairs), sorted by chain.
     fn chains(&mut self, input: &DragInput<'_>) {
         let n = input.pos.len();
-        let is_bead = |i: usize| input.species[input.species_of[i] as usize].bead;
+        let is_bead = |i: usize| input.bead[i];
         self.parent.clear();
         self.parent.extend(0..n);
         for &(i, j) in input.pairs {
@@ -320,9 +320,7 @@ impl DragModel for PostDrag {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::species::Species;
     use crate::fluid::{Flow, FlowProfile};
-    use crate::moment::{MomentLaw, Saturation};
 
     /// The default chip's duct flow.
     fn duct() -> Flow {
@@ -333,18 +331,6 @@ mod tests {
     /// velocity and friction of each, and the model.
     fn drag_at(pos: &[DVec3], delta: &[DVec3], dt: f64) -> (Vec<DVec3>, Vec<f64>, PostDrag) {
         let flow = duct();
-        let species = vec![Species {
-            name: "bead".into(),
-            radius_m: 1e-6,
-            law: MomentLaw::sphere(1e-6, 0.4, 1.0, Saturation::Clip, false),
-            friction_n_s_per_m: flow.friction(1e-6),
-            mass_kg: 7.5e-15,
-            weight_n: DVec3::ZERO,
-            contact_stiffness_n_per_m: 100.0,
-            touches_own_kind: true,
-            bead: true,
-            adhesion: None,
-        }];
         let n = pos.len();
         let pairs: Vec<(u32, u32)> = (0..n as u32)
             .flat_map(|i| (i + 1..n as u32).map(move |j| (i, j)))
@@ -352,8 +338,7 @@ mod tests {
             .collect();
         let input = DragInput {
             pos,
-            species_of: &vec![0; n],
-            species: &species,
+            bead: &vec![true; n],
             radius: &vec![1e-6; n],
             pairs: &pairs,
             last_delta: delta,

@@ -32,15 +32,14 @@ impl HeldChain {
 /// The drag on each of `count` touching beads of the mean radius stacked from the floor at
 /// (`x`, `y`) (m), held at rest in the flow of `s`.
 pub fn held_chain(s: &Scenario, count: usize, x: f64, y: f64) -> HeldChain {
-    let species = vec![s.bead_species()];
-    let centres = column(s, species[0].radius_m, count, x, y);
+    let species = s.bead_species();
+    let centres = column(s, species.radius_m, count, x, y);
     let pairs: Vec<(u32, u32)> = (1..count as u32).map(|k| (k - 1, k)).collect();
-    let (species_of, radius) = (vec![0; count], vec![species[0].radius_m; count]);
+    let (bead, radius) = (vec![true; count], vec![species.radius_m; count]);
     let flow = s.flow();
     let input = DragInput {
         pos: &centres,
-        species_of: &species_of,
-        species: &species,
+        bead: &bead,
         radius: &radius,
         pairs: &pairs,
         last_delta: &[],
@@ -49,7 +48,7 @@ pub fn held_chain(s: &Scenario, count: usize, x: f64, y: f64) -> HeldChain {
     };
     let mut model = s.drag_model();
     let mut fluid = Vec::new();
-    let mut friction = vec![species[0].friction_n_s_per_m; count];
+    let mut friction = vec![species.friction_n_s_per_m; count];
     model.apply(&input, &mut fluid, &mut friction);
     HeldChain {
         model: model.name(),
