@@ -8,7 +8,7 @@
 //! Faxén series, Happel & Brenner §7-4), at each patch radius (default 40, 80, 120 µm).
 
 use magbeads_core::hydro::brinkman::Brinkman;
-use magbeads_core::hydro::stokes_reference::{drags, Plates, Resolution, Sphere};
+use magbeads_core::hydro::stokes_reference::{drags, held_column, Plates, Resolution, Sphere};
 use magbeads_core::DVec3;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -90,13 +90,7 @@ fn main() {
         sources_per_sphere: 120,
         ..Resolution::default()
     };
-    let chain: Vec<Sphere> = (0..10)
-        .map(|k| Sphere {
-            centre: DVec3::new(0.0, 0.0, -B + A + 2.0 * A * k as f64),
-            radius: A,
-            velocity: DVec3::ZERO,
-        })
-        .collect();
+    let chain = held_column(10, A, B);
     let free: Vec<f64> = chain
         .iter()
         .map(|s| 6.0 * PI * ETA * A * poiseuille(s.centre).y)

@@ -67,6 +67,18 @@ impl Default for Resolution {
     }
 }
 
+/// A held column of `count` touching spheres of radius `radius` (m) on the z axis from the
+/// plate at z = −`half_height` (m) upward.
+pub fn held_column(count: usize, radius: f64, half_height: f64) -> Vec<Sphere> {
+    (0..count)
+        .map(|k| Sphere {
+            centre: DVec3::new(0.0, 0.0, -half_height + radius + 2.0 * radius * k as f64),
+            radius,
+            velocity: DVec3::ZERO,
+        })
+        .collect()
+}
+
 /// `n` nearly uniform points on the unit sphere (a Fibonacci spiral).
 fn fibonacci(n: usize) -> impl Iterator<Item = DVec3> {
     let golden = PI * (3.0 - 5f64.sqrt());
@@ -212,13 +224,7 @@ mod tests {
         // 1307 pN, the "brinkman" post 910 pN (HYDRODYNAMICS.md).
         let (a, b, eta, mean) = (1e-6, 10e-6, 0.015, 460e-6);
         let flow = move |x: DVec3| DVec3::new(0.0, 1.5 * mean * (1.0 - (x.z / b).powi(2)), 0.0);
-        let chain: Vec<Sphere> = (0..10)
-            .map(|k| Sphere {
-                centre: DVec3::new(0.0, 0.0, -b + a + 2.0 * a * k as f64),
-                radius: a,
-                velocity: DVec3::ZERO,
-            })
-            .collect();
+        let chain = held_column(10, a, b);
         let plates = Plates {
             half_height: b,
             patch_radius: 40e-6,
