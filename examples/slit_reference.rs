@@ -8,6 +8,7 @@
 //! Faxén series, Happel & Brenner §7-4), at each patch radius (default 40, 80, 120 µm).
 
 use magbeads_core::hydro::brinkman::Brinkman;
+use magbeads_core::hydro::rpy::held_drags;
 use magbeads_core::hydro::stokes_reference::{drags, held_column, Plates, Resolution, Sphere};
 use magbeads_core::DVec3;
 use std::f64::consts::PI;
@@ -96,11 +97,22 @@ fn main() {
         .map(|s| 6.0 * PI * ETA * A * poiseuille(s.centre).y)
         .collect();
     let post = 2.0 * B * 4.0 * PI * ETA * Brinkman::new(ETA, 2.0 * B).post_coefficient(A) * MEAN;
+    let centres: Vec<DVec3> = chain.iter().map(|s| s.centre).collect();
+    let rpy_free = held_drags(&centres, A, None, ETA, &poiseuille);
+    let rpy_slit = held_drags(&centres, A, Some(B), ETA, &poiseuille);
+    let total = |d: &[DVec3]| d.iter().map(|v| v.y).sum::<f64>();
     println!("held chain of 10 beads (a = 1 µm) spanning a 20 µm slit, mean flow 460 µm/s");
     println!(
-        "  free-draining total {:.2} pN, brinkman total {:.2} pN",
+        "  free-draining total {:.2} pN, brinkman total {:.2} pN, RPY unbounded {:.2} pN, RPY with \
+         the plates' self corrections {:.2} pN (middle bead {:.2} / {:.2} pN, at a plate {:.2} / {:.2} pN)",
         free.iter().sum::<f64>() * 1e12,
-        post * 1e12
+        post * 1e12,
+        total(&rpy_free) * 1e12,
+        total(&rpy_slit) * 1e12,
+        rpy_free[4].y * 1e12,
+        rpy_slit[4].y * 1e12,
+        rpy_free[0].y * 1e12,
+        rpy_slit[0].y * 1e12,
     );
     for spec in &patches {
         let p = plates(spec);

@@ -13,6 +13,7 @@ pub mod brinkman;
 pub mod posts;
 #[cfg(test)]
 mod reference_tests;
+pub mod rpy;
 pub mod stokes_reference;
 
 use crate::fluid::Flow;
