@@ -658,9 +658,7 @@ fn write_frame(
     let joined_bonds = sim.joined_bond_ids();
     let sim = &*sim;
     let e = &sim.eval;
-    let drag: Vec<DVec3> = (0..n)
-        .map(|i| (sim.flow.velocity(sim.state.pos[i]) - e.velocity[i]) * sim.friction_of(i))
-        .collect();
+    let drag: Vec<DVec3> = (0..n).map(|i| sim.drag_on(i)).collect();
     let name = format!("frames/frame_{:06}.vtu", frames.len());
     let ids = &sim.state.ids;
     let index = |id: u32| ids.binary_search(&id).ok().map(|i| i as u32);

@@ -102,7 +102,7 @@ fn a_small_run_writes_every_output() {
     let wall = summary["session_wall_time_s"].as_f64().unwrap();
     assert_eq!(summary["wall_time_s"].as_f64(), Some(wall));
     let stages = summary["stage_times_s"].as_object().unwrap();
-    assert_eq!(stages.len(), 6, "{stages:?}");
+    assert_eq!(stages.len(), 7, "{stages:?}");
     let total: f64 = stages.values().map(|v| v.as_f64().unwrap()).sum();
     assert!(
         stages.values().all(|v| v.as_f64().unwrap() > 0.0),

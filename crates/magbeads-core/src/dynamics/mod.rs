@@ -470,9 +470,10 @@ impl Simulation {
         self.species[self.state.species_of[i] as usize].radius_m
     }
 
-    /// Friction coefficient ζ of particle `i`, N·s/m.
-    pub fn friction_of(&self, i: usize) -> f64 {
-        self.species[self.state.species_of[i] as usize].friction_n_s_per_m
+    /// Drag on particle `i` at the last evaluation, N: ζ_i·(u_i − v_i) with the drag model's
+    /// fluid velocity and friction.
+    pub fn drag_on(&self, i: usize) -> DVec3 {
+        (self.eval.fluid[i] - self.eval.velocity[i]) * self.columns.friction[i]
     }
 
     /// Refreshes the per-particle columns and the moment laws from the species table.
