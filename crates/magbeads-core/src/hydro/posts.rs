@@ -68,7 +68,8 @@ pub struct PostDrag {
     members: Vec<usize>,
     post_of: Vec<u32>,
     parent: Vec<usize>,
-    profile: Vec<f64>,
+    /// The duct's velocity (m/s) and profile factor at each particle.
+    duct: Vec<(f64, f64)>,
 }
 
 impl PostDrag {
@@ -80,7 +81,7 @@ impl PostDrag {
             members: Vec::new(),
             post_of: Vec::new(),
             parent: Vec::new(),
-            profile: Vec::new(),
+            duct: Vec::new(),
         }
     }
 
@@ -255,13 +256,57 @@ impl PostDrag {
     }
 }
 
-/// The flow profile across the height at `p`: u(x, z)/Ū∞(x) (0 where the duct has no flow).
-fn profile_factor(flow: &crate::fluid::Flow, p: DVec3) -> f64 {
+/// The duct's velocity u(x, z) at `p` (m/s) and, if `profile`, its profile across the height
+/// u/Ū∞(x) (0 where the duct has no flow, or not asked for).
+fn duct_and_profile(flow: &crate::fluid::Flow, p: DVec3, profile: bool) -> (f64, f64) {
+    let u = flow.velocity(p).y;
+    if !profile {
+        return (u, 0.0);
+    }
     let mean = flow.depth_averaged_velocity(p.x);
-    if mean > 0.0 {
-        flow.velocity(p).y / mean
-    } else {
-        0.0
+    (u, if mean > 0.0 { u / mean } else { 0.0 })
+}
+
+impl PostDrag {
+    /// The duct's velocity and (where there are posts) profile at every particle, in parallel
+    /// for many.
+    fn sample_duct(&mut self, input: &DragInput<'_>) {
+        let (flow, profile) = (input.flow, !self.posts.is_empty());
+        if input.pos.len() > PARALLEL_ABOVE {
+            input
+                .pos
+                .par_iter()
+                .map(|p| duct_and_profile(flow, *p, profile))
+                .collect_into_vec(&mut self.duct);
+        } else {
+            self.duct.clear();
+            self.duct.extend(
+                input
+                    .pos
+                    .iter()
+                    .map(|p| duct_and_profile(flow, *p, profile)),
+            );
+        }
+        for post in &mut self.posts {
+            let beads = &self.members[post.first..post.first + post.count];
+            post.profile_sum = beads.iter().map(|&i| self.duct[i].1).sum();
+        }
+    }
+
+    /// The fluid velocity particle `i` at `p` sees (step 3 or 4).
+    fn velocity_of(&self, i: usize, p: DVec3) -> DVec3 {
+        let (u, phi) = self.duct[i];
+        match self.post_of[i] {
+            NO_POST if self.posts.is_empty() => DVec3::new(0.0, u, 0.0),
+            NO_POST => {
+                let d = self.disturbance(DVec2::new(p.x, p.y), NO_POST);
+                DVec3::new(0.0, u, 0.0) + phi * DVec3::new(d.x, d.y, 0.0)
+            }
+            j => {
+                let w = self.posts[j as usize].incident;
+                phi * DVec3::new(w.x, w.y, 0.0)
+            }
+        }
     }
 }
 
@@ -273,42 +318,27 @@ impl DragModel for PostDrag {
     fn apply(&mut self, input: &DragInput<'_>, fluid: &mut Vec<DVec3>, friction: &mut [f64]) {
         self.find_posts(input);
         self.solve_drags(input);
-        let flow = input.flow;
-        self.profile.clear();
-        self.profile
-            .extend(input.pos.iter().map(|p| profile_factor(flow, *p)));
-        for post in &mut self.posts {
-            let beads = &self.members[post.first..post.first + post.count];
-            post.profile_sum = beads.iter().map(|&i| self.profile[i]).sum();
-        }
-        let height = self.slit.height;
-        let eta = self.slit.viscosity;
-        let this = &*self;
-        let velocity_of = |i: usize, p: &DVec3| -> DVec3 {
-            let phi = this.profile[i];
-            match this.post_of[i] {
-                NO_POST => {
-                    let d = this.disturbance(DVec2::new(p.x, p.y), NO_POST);
-                    flow.velocity(*p) + phi * DVec3::new(d.x, d.y, 0.0)
-                }
-                j => {
-                    let u = this.posts[j as usize].incident;
-                    phi * DVec3::new(u.x, u.y, 0.0)
-                }
-            }
-        };
+        self.sample_duct(input);
         fluid.clear();
+        let this = &*self;
         if input.pos.len() > PARALLEL_ABOVE && !self.posts.is_empty() {
             input
                 .pos
                 .par_iter()
                 .enumerate()
-                .map(|(i, p)| velocity_of(i, p))
+                .map(|(i, p)| this.velocity_of(i, *p))
                 .collect_into_vec(fluid);
         } else {
-            fluid.extend(input.pos.iter().enumerate().map(|(i, p)| velocity_of(i, p)));
+            fluid.extend(
+                input
+                    .pos
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| this.velocity_of(i, *p)),
+            );
         }
-        for post in &self.posts {
+        let (eta, height) = (self.slit.viscosity, self.slit.height);
+        for post in self.posts.iter().filter(|p| p.profile_sum > 0.0) {
             let zeta = 4.0 * PI * eta * post.coefficient * height / post.profile_sum;
             for &i in &self.members[post.first..post.first + post.count] {
                 friction[i] = zeta;
