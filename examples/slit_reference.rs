@@ -36,6 +36,7 @@ fn plates(spec: &str) -> Plates {
         .collect();
     Plates {
         half_height: B,
+        lower_only: false,
         patch_radius: v[0] * 1e-6,
         spacing_near: 0.5e-6,
         growth: v.get(1).copied().unwrap_or(0.15),
@@ -55,7 +56,30 @@ fn faxen(quarter: bool) -> f64 {
     }
 }
 
+/// A sphere approaching the lower plate alone, its centre `h` radii from it, against Brenner's
+/// exact series (physics.md §5.2: 3.036 at h/a = 1.5431, 1.413 at 3.7622).
+fn calibrate_one_wall(p: &Plates, res: &Resolution) {
+    for (h, brenner) in [(1.5431, 3.036), (3.7622, 1.413)] {
+        let one = Plates {
+            lower_only: true,
+            ..*p
+        };
+        let s = [Sphere {
+            centre: DVec3::new(0.0, 0.0, -B + h * A),
+            radius: A,
+            velocity: DVec3::new(0.0, 0.0, -MEAN),
+        }];
+        let d = drags(&s, Some(&one), &still, ETA, res)[0];
+        let k = d.z / (6.0 * PI * ETA * A * MEAN);
+        println!(
+            "  sphere approaching one plate, h/a = {h}: K = {k:.4}, Brenner {brenner}, error {:+.2} %",
+            100.0 * (k / brenner - 1.0)
+        );
+    }
+}
+
 fn calibrate(p: &Plates, res: &Resolution) {
+    calibrate_one_wall(p, res);
     for quarter in [false, true] {
         let z = if quarter { -0.5 * B } else { 0.0 };
         let s = [Sphere {

@@ -4,7 +4,7 @@
 //!
 //! The disturbance of the background is a sum of free-space Stokeslets
 //! G(r) = (I/r + r rᵀ/r³)/(8πη): on a sphere inside it (at `source_depth` of the radius) and,
-//! for the slit, behind each plate (a disc of `patch_radius` in rings whose spacing grows from
+//! for the slit (or the lower plate alone), behind each plate (a disc of `patch_radius` in rings whose spacing grows from
 //! `spacing_near` by `growth` per metre of distance from the axis up to `max_spacing`, each
 //! source one spacing behind its plate). The strengths are the least-squares fit (Householder QR) of the no-slip
 //! condition: on each sphere the disturbance is the sphere's velocity less the background's (at
@@ -31,11 +31,14 @@ pub struct Sphere {
     pub velocity: DVec3,
 }
 
-/// Two no-slip plates at z = ±`half_height`, resolved on a finite patch.
+/// Two no-slip plates at z = ±`half_height` (or only the lower one), resolved on a finite
+/// patch.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plates {
     /// Half the gap, m.
     pub half_height: f64,
+    /// Only the plate at z = −`half_height` (a sphere near one wall).
+    pub lower_only: bool,
     /// Radius of the resolved patch around the z axis, m.
     pub patch_radius: f64,
     /// Spacing of the points at the axis, m.
@@ -131,7 +134,8 @@ fn layout(
         }
     }
     if let Some(p) = plates {
-        for side in [1.0, -1.0] {
+        let sides: &[f64] = if p.lower_only { &[-1.0] } else { &[1.0, -1.0] };
+        for &side in sides {
             for (x, y, h) in patch(p) {
                 let at = DVec3::new(x, y, side * p.half_height);
                 points.push((at, -background(at)));
@@ -227,6 +231,7 @@ mod tests {
         let chain = held_column(10, a, b);
         let plates = Plates {
             half_height: b,
+            lower_only: false,
             patch_radius: 40e-6,
             spacing_near: 0.5e-6,
             growth: 0.15,
