@@ -690,3 +690,68 @@ fn the_forces_of_the_terms_add_up_to_the_total_and_the_magnetic_part_is_the_dipo
         "the contact pushes apart: {rest:?}"
     );
 }
+
+/// A chain of 10 beads spanning the duct at its centre, held together by a 0.5 T field along
+/// z, pulled upstream by `pull` (N) on each bead, in the duct flow with drag model `model`:
+/// its mean velocity along y over 2 ms (m/s), and the beads' final positions.
+fn pulled_chain(model: crate::hydro::Hydrodynamics, pull: f64) -> (f64, Vec<DVec3>) {
+    let mut s = uniform_field(0.5);
+    s.fluid.mean_velocity_m_per_s = 460e-6;
+    s.fluid.profile = crate::fluid::FlowProfile::Poiseuille;
+    s.fluid.hydrodynamics = model;
+    let start: Vec<DVec3> = (0..10)
+        .map(|k| DVec3::new(0.0, 0.0, -9e-6 + 2e-6 * k as f64))
+        .collect();
+    let mut sim = s.simulation(start.clone());
+    sim.terms.push(Box::new(super::forces::External {
+        forces: (0..10).map(|k| (k, DVec3::new(0.0, -pull, 0.0))).collect(),
+    }));
+    run_until(&mut sim, 2e-3);
+    let dy: f64 = sim
+        .state
+        .pos
+        .iter()
+        .zip(&start)
+        .map(|(p, q)| p.y - q.y)
+        .sum();
+    (dy / (10.0 * sim.state.time_s), sim.state.pos.clone())
+}
+
+#[test]
+fn a_pulled_spanning_chain_moves_at_the_speed_its_drag_model_gives() {
+    // Steady, Σ_i ζ_i(u_i − V) = 10·pull. Free-draining: ζ = 6πηa, u_i the duct's velocity at
+    // each bead. Brinkman, a lone post: u_i = φ_i·Ū∞(0), ζ = 4πηc·H/Σφ, so
+    // V = Ū∞(0)·Σφ/10 − pull·Σφ/(4πηc·H). Measured: 417.2 µm/s (free-draining, 5e-6 off) and
+    // 341.6 µm/s (brinkman, 0.4 % off its 340.1: the chain bows, its beads at the plates lag).
+    let pull = 50e-12;
+    let flow = crate::fluid::Flow::new(
+        0.015,
+        1055.0,
+        460e-6,
+        crate::fluid::FlowProfile::Poiseuille,
+        25e-6,
+        10e-6,
+    );
+    let (free, pos) = pulled_chain(crate::hydro::Hydrodynamics::FreeDraining, pull);
+    let mean_u = pos.iter().map(|p| flow.velocity(*p).y).sum::<f64>() / 10.0;
+    let expected_free = mean_u - pull / flow.friction(1e-6);
+    assert!(
+        (free / expected_free - 1.0).abs() < 0.01,
+        "{free} vs {expected_free}"
+    );
+    let (post, pos) = pulled_chain(crate::hydro::Hydrodynamics::Brinkman, pull);
+    let mean = flow.depth_averaged_velocity(0.0);
+    let phi: f64 = pos
+        .iter()
+        .map(|p| flow.velocity(*p).y / flow.depth_averaged_velocity(p.x))
+        .sum();
+    let c = crate::hydro::brinkman::Brinkman::new(0.015, 20e-6).post_coefficient(1e-6);
+    let expected_post =
+        mean * phi / 10.0 - pull * phi / (4.0 * std::f64::consts::PI * 0.015 * c * 20e-6);
+    assert!(
+        (post / expected_post - 1.0).abs() < 0.01,
+        "{post} vs {expected_post}"
+    );
+    // The two differ by far more than the tolerance: the post drifts slower under the pull.
+    assert!(post < 0.9 * free, "{post} vs {free}");
+}
