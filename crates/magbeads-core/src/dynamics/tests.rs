@@ -722,7 +722,7 @@ fn a_pulled_spanning_chain_moves_at_the_speed_its_drag_model_gives() {
     // Steady, Σ_i ζ_i(u_i − V) = 10·pull. Free-draining: ζ = 6πηa, u_i the duct's velocity at
     // each bead. Brinkman, a lone post: u_i = φ_i·Ū∞(0), ζ = 4πηc·H/Σφ, so
     // V = Ū∞(0)·Σφ/10 − pull·Σφ/(4πηc·H). Measured: 417.2 µm/s (free-draining, 5e-6 off) and
-    // 341.6 µm/s (brinkman, 0.4 % off its 340.1: the chain bows, its beads at the plates lag).
+    // 341.6 µm/s (brinkman, 0.4 % off its 340.1).
     let pull = 50e-12;
     let flow = crate::fluid::Flow::new(
         0.015,
