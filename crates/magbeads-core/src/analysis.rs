@@ -112,6 +112,22 @@ fn linked_groups(
     groups
 }
 
+/// Whether the particles `members` at `pos` of radii `radius` (m) reach both walls at
+/// ±`half_height` (m), each within a tenth of its radius: a chain that spans the height.
+pub fn spans_height(members: &[usize], pos: &[DVec3], radius: &[f64], half_height: f64) -> bool {
+    let touches = |wall: f64| {
+        members.iter().any(|&i| {
+            let a = radius[i];
+            if wall < 0.0 {
+                pos[i].z - a <= wall + 0.1 * a
+            } else {
+                pos[i].z + a >= wall - 0.1 * a
+            }
+        })
+    };
+    touches(-half_height) && touches(half_height)
+}
+
 /// The chain of the particles `g` (two or more): centre, extent in z, thickness, half-width,
 /// and whether it touches both walls at ±`half_height` (within a tenth of a radius).
 fn chain_of(g: Vec<usize>, pos: &[DVec3], radius: &[f64], half_height: f64) -> Chain {
@@ -133,19 +149,9 @@ fn chain_of(g: Vec<usize>, pos: &[DVec3], radius: &[f64], half_height: f64) -> C
         .iter()
         .map(|&i| ((pos[i].x - x).powi(2) + (pos[i].y - y).powi(2)).sqrt() + radius[i])
         .fold(0.0, f64::max);
-    let touches = |wall: f64| {
-        g.iter().any(|&i| {
-            let a = radius[i];
-            if wall < 0.0 {
-                pos[i].z - a <= wall + 0.1 * a
-            } else {
-                pos[i].z + a >= wall - 0.1 * a
-            }
-        })
-    };
     Chain {
         thickness: g.iter().map(|&i| 2.0 * radius[i]).sum::<f64>() / length,
-        spans_height: touches(-half_height) && touches(half_height),
+        spans_height: spans_height(&g, pos, radius, half_height),
         members: g,
         x_m: x,
         y_m: y,

@@ -73,7 +73,7 @@ impl Flow {
     }
 
     /// The side walls' terms ratio_n(x) = cosh(nπx/2b)/cosh(nπa/2b) for odd n = 1, 3, …,
-    /// each passed to `term(n, ratio)`, until the ratio has fallen below 1e-16·n³ (the terms
+    /// each passed to `term(n, ratio)`, until the ratio has fallen below 1e-16 (the terms
     /// decay as e^{−nπ(a − |x|)/2b}) or `SERIES_TERMS` are summed.
     fn side_wall_terms(&self, x: f64, mut term: impl FnMut(f64, f64)) {
         let (a, b) = (self.half_width, self.half_height);

@@ -2,9 +2,9 @@
 //! depth-averaged flow of the slit ([`Brinkman`]).
 //!
 //! Each evaluation:
-//! 1. Chains are the clusters of beads whose surfaces are within 5 % of a radius (the analysis'
-//!    2.1 radii between centres); a chain whose beads reach within half a radius of both walls is
-//!    a post. Its axis is the beads' mean (x, y), its radius the bead radius plus the beads' rms
+//! 1. Chains are the clusters of beads linked as the analysis links them (centres within
+//!    1.05·(a_i + a_j), [`CHAIN_LINK_RADII`]); a chain that spans the height as the analysis
+//!    counts it ([`spans_height`]: within a tenth of a radius of both walls) is a post. Its axis is the beads' mean (x, y), its radius the bead radius plus the beads' rms
 //!    distance from the axis, its velocity the beads' mean in-plane displacement over the last
 //!    step attempt.
 //! 2. The posts' drags per unit height D_j solve D_j = 4πηc_j·(U_j − V_j), where the stream a
@@ -19,6 +19,7 @@
 
 use super::brinkman::Brinkman;
 use super::{DragInput, DragModel, Hydrodynamics};
+use crate::analysis::{spans_height, CHAIN_LINK_RADII};
 use crate::union_find;
 use glam::{DVec2, DVec3};
 use nalgebra::{DMatrix, DVector};
@@ -27,12 +28,6 @@ use std::f64::consts::PI;
 
 /// Marks a particle that belongs to no post.
 const NO_POST: u32 = u32::MAX;
-
-/// Surfaces closer than this fraction of the sum of two radii belong to one chain.
-const CHAIN_LINK: f64 = 1.05;
-
-/// A chain that reaches this many of its radii from a wall touches it.
-const WALL_REACH: f64 = 0.5;
 
 /// Particles above this count share the disturbance sum among threads.
 const PARALLEL_ABOVE: usize = 256;
@@ -103,7 +98,7 @@ impl PostDrag {
         self.parent.extend(0..n);
         for &(i, j) in input.pairs {
             let (i, j) = (i as usize, j as usize);
-            let link = CHAIN_LINK * (input.radius[i] + input.radius[j]);
+            let link = 0.5 * CHAIN_LINK_RADII * (input.radius[i] + input.radius[j]);
             if is_bead(i) && is_bead(j) && input.pos[i].distance_squared(input.pos[j]) < link * link
             {
                 union_find::union(&mut self.parent, i, j);
@@ -137,13 +132,7 @@ impl PostDrag {
                     .take_while(|&&i| self.parent[i] == root)
                     .count();
             let beads = &self.members[start..end];
-            let reach = |i: usize, side: f64| side * input.pos[i].z + input.radius[i];
-            let touches = |side: f64| {
-                beads
-                    .iter()
-                    .any(|&i| reach(i, side) >= half - WALL_REACH * input.radius[i])
-            };
-            if touches(1.0) && touches(-1.0) {
+            if spans_height(beads, input.pos, input.radius, half) {
                 let post = self.post_of_beads(input, beads, kept, moved);
                 for &i in beads {
                     self.post_of[i] = self.posts.len() as u32;
@@ -233,10 +222,8 @@ impl PostDrag {
                 }
             }
         }
-        let solution = matrix
-            .lu()
-            .solve(&rhs)
-            .unwrap_or_else(|| DVector::zeros(2 * p));
+        // A singular system (posts on top of each other) falls back to each post alone.
+        let solution = matrix.lu().solve(&rhs).unwrap_or(rhs);
         for (j, post) in self.posts.iter_mut().enumerate() {
             post.drag_per_length = DVec2::new(solution[2 * j], solution[2 * j + 1]);
             let c = 4.0 * PI * eta * post.coefficient;
@@ -244,15 +231,11 @@ impl PostDrag {
         }
     }
 
-    /// The posts' disturbance of the depth-averaged flow at `p`, leaving out post `skip`.
-    fn disturbance(&self, p: DVec2, skip: u32) -> DVec2 {
-        let mut u = DVec2::ZERO;
-        for (k, post) in self.posts.iter().enumerate() {
-            if k as u32 != skip {
-                u -= self.slit.green(Self::offset(post, p)) * post.drag_per_length;
-            }
-        }
-        u
+    /// The posts' disturbance of the depth-averaged flow at `p`.
+    fn disturbance(&self, p: DVec2) -> DVec2 {
+        self.posts.iter().fold(DVec2::ZERO, |u, post| {
+            u - self.slit.green(Self::offset(post, p)) * post.drag_per_length
+        })
     }
 }
 
@@ -299,7 +282,7 @@ impl PostDrag {
         match self.post_of[i] {
             NO_POST if self.posts.is_empty() => DVec3::new(0.0, u, 0.0),
             NO_POST => {
-                let d = self.disturbance(DVec2::new(p.x, p.y), NO_POST);
+                let d = self.disturbance(DVec2::new(p.x, p.y));
                 DVec3::new(0.0, u, 0.0) + phi * DVec3::new(d.x, d.y, 0.0)
             }
             j => {
