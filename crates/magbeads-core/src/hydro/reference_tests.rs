@@ -5,11 +5,14 @@
 //!
 //! - One post: the total force of the fitted sources equals Tsay & Weinbaum's closed-form drag
 //!   (an exact solution derived in another way than the fundamental solution the fit uses).
-//! - Two and four posts at the array's spacings: the model's point-force interaction against
-//!   the resolved posts.
+//! - Two and four posts at the array's spacings: the model (`PostDrag` on columns of beads)
+//!   against the resolved posts.
 
 use super::brinkman::Brinkman;
-use glam::DVec2;
+use super::posts::PostDrag;
+use super::{DragInput, DragModel};
+use crate::fluid::{Flow, FlowProfile};
+use glam::{DVec2, DVec3};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
@@ -64,23 +67,33 @@ fn resolved_drags(
         .collect()
 }
 
-/// The model's point-force drags of the same held posts (step 2 of `posts.rs`, written out).
-fn point_force_drags(slit: &Brinkman, centres: &[DVec2], radius: f64, stream: DVec2) -> Vec<DVec2> {
-    let p = centres.len();
-    let c = 4.0 * PI * slit.viscosity * slit.post_coefficient(radius);
-    let mut m = DMatrix::<f64>::identity(2 * p, 2 * p);
-    for j in 0..p {
-        for k in (0..p).filter(|&k| k != j) {
-            let g = slit.green(centres[j] - centres[k]) * c;
-            m[(2 * j, 2 * k)] = g.col(0).x;
-            m[(2 * j + 1, 2 * k)] = g.col(0).y;
-            m[(2 * j, 2 * k + 1)] = g.col(1).x;
-            m[(2 * j + 1, 2 * k + 1)] = g.col(1).y;
-        }
-    }
-    let b = DVector::from_iterator(2 * p, (0..p).flat_map(|_| [c * stream.x, c * stream.y]));
-    let d = m.lu().solve(&b).expect("regular");
-    (0..p).map(|j| DVec2::new(d[2 * j], d[2 * j + 1])).collect()
+/// The model's drags per unit height of the same held posts: `PostDrag` on a column of ten
+/// 1 µm beads across the 20 µm slit at each centre, in a plug stream `stream_y` (m/s) along y.
+fn model_drags(centres: &[DVec2], stream_y: f64) -> Vec<DVec2> {
+    let flow = Flow::new(0.015, 1055.0, stream_y, FlowProfile::Uniform, 1.0, 10e-6);
+    let pos: Vec<DVec3> = centres
+        .iter()
+        .flat_map(|c| (0..10).map(move |k| DVec3::new(c.x, c.y, -9e-6 + 2e-6 * k as f64)))
+        .collect();
+    let n = pos.len();
+    let pairs: Vec<(u32, u32)> = (1..n as u32)
+        .filter(|k| k % 10 != 0)
+        .map(|k| (k - 1, k))
+        .collect();
+    let input = DragInput {
+        pos: &pos,
+        bead: &vec![true; n],
+        radius: &vec![1e-6; n],
+        pairs: &pairs,
+        last_delta: &[],
+        last_dt_s: 0.0,
+        flow: &flow,
+    };
+    let mut model = PostDrag::new(Brinkman::new(0.015, 20e-6));
+    let (mut fluid, mut friction) = (Vec::new(), vec![flow.friction(1e-6); n]);
+    model.apply(&input, &mut fluid, &mut friction);
+    assert_eq!(model.posts().len(), centres.len());
+    model.posts().iter().map(|p| p.drag_per_length).collect()
 }
 
 #[test]
@@ -117,7 +130,7 @@ fn the_point_force_interaction_of_posts_matches_resolved_posts() {
     ];
     for centres in layouts {
         let resolved = resolved_drags(&slit, centres, 1e-6, stream, 16);
-        let model = point_force_drags(&slit, centres, 1e-6, stream);
+        let model = model_drags(centres, stream.y);
         let change = (resolved[0].y / single - 1.0).abs();
         assert!(change > 0.02, "{centres:?}: interaction {change}");
         for (r, m) in resolved.iter().zip(&model) {
