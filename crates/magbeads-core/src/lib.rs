@@ -25,4 +25,4 @@ pub mod study;
 pub mod traffic;
 mod union_find;
 
-pub use glam::DVec3;
+pub use glam::{DMat3, DVec3};

@@ -384,6 +384,21 @@ macro_rules! force_input {
     };
 }
 
+/// The drag model's input at the simulation's state.
+macro_rules! drag_input {
+    ($sim:expr) => {
+        crate::hydro::DragInput {
+            pos: &$sim.state.pos,
+            bead: &$sim.columns.bead,
+            radius: &$sim.columns.radius,
+            pairs: &$sim.pairs,
+            last_delta: &$sim.state.last_delta,
+            last_dt_s: $sim.state.last_delta_dt_s,
+            flow: &$sim.flow,
+        }
+    };
+}
+
 impl Simulation {
     /// A simulation of particles at `pos` (m) of species `species_of` (indices into `species`) at
     /// time 0.
@@ -529,12 +544,16 @@ impl Simulation {
         self.solve_moments()?;
         let t3 = Instant::now();
         self.sum_forces();
+        let t_couple = Instant::now();
+        self.couple_drag();
+        let coupling = t_couple.elapsed().as_secs_f64();
+        self.times.drag_s += coupling;
         self.velocities()?;
         let t4 = Instant::now();
         self.times.neighbors_s += (t_drag - t0).as_secs_f64();
         self.times.fields_s += (t2 - t1).as_secs_f64();
         self.times.moments_s += (t3 - t2).as_secs_f64();
-        self.times.forces_s += (t4 - t3).as_secs_f64();
+        self.times.forces_s += (t4 - t3).as_secs_f64() - coupling;
         Ok(())
     }
 
@@ -556,18 +575,17 @@ impl Simulation {
 
     /// The drag model's fluid velocity at every particle, and its friction where it sets one.
     fn apply_drag(&mut self) {
-        let s = &self.state;
-        let input = crate::hydro::DragInput {
-            pos: &s.pos,
-            bead: &self.columns.bead,
-            radius: &self.columns.radius,
-            pairs: &self.pairs,
-            last_delta: &s.last_delta,
-            last_dt_s: s.last_delta_dt_s,
-            flow: &self.flow,
-        };
+        let input = drag_input!(self);
         self.drag
             .apply(&input, &mut self.eval.fluid, &mut self.columns.friction);
+    }
+
+    /// The flow the particles' forces drive at each other, by the drag model.
+    fn couple_drag(&mut self) {
+        let input = drag_input!(self);
+        let e = &mut self.eval;
+        self.drag
+            .couple(&input, &e.force, &self.columns.friction, &mut e.fluid);
     }
 
     /// The magnet's field and gradient at every particle.

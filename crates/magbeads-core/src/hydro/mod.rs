@@ -8,12 +8,16 @@
 //!   that span its height, each such chain a post with the drag of Tsay & Weinbaum (1991)
 //!   ([`brinkman`]); beads of a post share its drag by the flow profile at their height, every
 //!   other particle feels the disturbed flow at its centre.
+//! - [`rpy_slit::RpySlit`] (`"rpy-slit"`): every bead's friction raised by both plates, and
+//!   the flow that the other beads' forces drive at its centre by their pair mobility between
+//!   the plates (Rotne–Prager–Yamakawa with the nearer plate's image system): v = u + M·F.
 
 pub mod brinkman;
 pub mod posts;
 #[cfg(test)]
 mod reference_tests;
 pub mod rpy;
+pub mod rpy_slit;
 pub mod stokes_reference;
 
 use crate::fluid::Flow;
@@ -29,6 +33,8 @@ pub enum Hydrodynamics {
     FreeDraining,
     /// Depth-averaged Brinkman flow around the chains that span the channel's height.
     Brinkman,
+    /// Beads coupled by their mobility between the two plates (RPY with the plates' images).
+    RpySlit,
 }
 
 impl Hydrodynamics {
@@ -37,6 +43,7 @@ impl Hydrodynamics {
         match self {
             Hydrodynamics::FreeDraining => "free-draining",
             Hydrodynamics::Brinkman => "brinkman",
+            Hydrodynamics::RpySlit => "rpy-slit",
         }
     }
 }
@@ -66,6 +73,32 @@ pub trait DragModel: Send + Sync + std::fmt::Debug {
     /// Fills `fluid` (m/s) with the velocity each particle of `input` sees, and changes
     /// `friction` (N·s/m, the species' values on entry) where the model sets another.
     fn apply(&mut self, input: &DragInput<'_>, fluid: &mut Vec<DVec3>, friction: &mut [f64]);
+
+    /// Adds to `fluid` (m/s, as [`DragModel::apply`] left it) the flow that the particles'
+    /// forces drive at each other, `force` (N) being each one's force besides the drag at this
+    /// state (what it exerts on the fluid), `friction` (N·s/m) the model's. Called once the
+    /// forces of an evaluation are summed, before the velocities; models of independent
+    /// particles add nothing.
+    fn couple(
+        &mut self,
+        _input: &DragInput<'_>,
+        _force: &[DVec3],
+        _friction: &[f64],
+        _fluid: &mut [DVec3],
+    ) {
+    }
+
+    /// The drag (N) on each particle of `input` held at rest, `friction` (N·s/m) the species'
+    /// values on entry: ζ_i·u_i of [`DragModel::apply`], unless the model couples the particles.
+    fn held_drag(&mut self, input: &DragInput<'_>, friction: &mut [f64]) -> Vec<DVec3> {
+        let mut fluid = Vec::new();
+        self.apply(input, &mut fluid, friction);
+        fluid
+            .iter()
+            .zip(friction.iter())
+            .map(|(u, z)| *u * *z)
+            .collect()
+    }
 }
 
 /// The paper's model: the undisturbed flow at each centre, the species' friction.
@@ -91,5 +124,6 @@ pub fn model(which: Hydrodynamics, viscosity: f64, height_m: f64) -> Box<dyn Dra
         Hydrodynamics::Brinkman => Box::new(posts::PostDrag::new(brinkman::Brinkman::new(
             viscosity, height_m,
         ))),
+        Hydrodynamics::RpySlit => Box::new(rpy_slit::RpySlit::new(viscosity, height_m)),
     }
 }

@@ -1,8 +1,9 @@
-//! Mobility tensors for the coming `rpy-slit` model (not yet a drag model of the run): the
-//! Rotne–Prager–Yamakawa pair mobility of equal spheres and the self-mobility of a sphere near
-//! a no-slip plate (Rotne–Prager–Blake, Swan & Brady 2007; physics.md §11), with both plates of
-//! a slit superposed. `held_drags` uses them for a held group of beads in a flow, for the
-//! comparison with the reference solver in `examples/slit_reference.rs`.
+//! Mobility tensors of the `rpy-slit` model ([`crate::hydro::rpy_slit`]): the
+//! Rotne–Prager–Yamakawa pair mobility of equal spheres, its correction by the image system of
+//! one no-slip plate (Rotne–Prager–Blake, Swan & Brady 2007; physics.md §11), and the
+//! self-mobility of a sphere between two plates. `held_drags` uses the free-space pairs with
+//! superposed self-mobilities for a held group of beads, for the comparison in
+//! `examples/slit_reference.rs`.
 
 use glam::{DMat3, DVec3};
 use nalgebra::{DMatrix, DVector};
@@ -36,7 +37,8 @@ pub fn wall_factors(h: f64) -> (f64, f64) {
 }
 
 /// Self-mobility (m/(N·s)) of a sphere of radius `a` (m) at height `z` (m) in a slit of half
-/// height `b` (m): the two plates' corrections superposed on 1/6πηa.
+/// height `b` (m): the two plates' corrections of the mobility superposed on 1/6πηa (singular
+/// where they add up to 1; [`slit_drag_factors`] is the model's).
 pub fn slit_self_mobility(z: f64, a: f64, b: f64, viscosity: f64) -> DMat3 {
     let (p1, n1) = wall_factors((b - z) / a);
     let (p2, n2) = wall_factors((b + z) / a);
@@ -44,9 +46,122 @@ pub fn slit_self_mobility(z: f64, a: f64, b: f64, viscosity: f64) -> DMat3 {
     DMat3::from_diagonal(DVec3::new(p, p, n)) / (6.0 * PI * viscosity * a)
 }
 
+/// Drag factors (parallel, normal) K = ζ/6πηa of a sphere whose centre is `low` and `high`
+/// radii from the two plates of a slit: the plates' drag increases superposed,
+/// K = K_low + K_high − 1, each by [`wall_factors`] with its distance clamped to contact (1
+/// radius) — finite and at least 1 everywhere, also for a sphere that touches both plates.
+pub fn slit_drag_factors(low: f64, high: f64) -> (f64, f64) {
+    let (pl, nl) = wall_factors(low.max(1.0));
+    let (ph, nh) = wall_factors(high.max(1.0));
+    (1.0 / pl + 1.0 / ph - 1.0, 1.0 / nl + 1.0 / nh - 1.0)
+}
+
+/// The change (m/(N·s)) of the pair mobility of sphere i (centre `ri`, m) from a force on
+/// sphere j (`rj`), both of radius `a` (m), that one no-slip plate at z = 0 makes (fluid at
+/// z > 0): the Rotne–Prager–Blake image terms of Swan & Brady (2007), with R the offset of i
+/// from j's mirror image in units of a, ĥ = z_j/(a·R_z), e = R/|R|.
+pub fn wall_pair_correction(ri: DVec3, rj: DVec3, a: f64, viscosity: f64) -> DMat3 {
+    let big_r = DVec3::new(ri.x - rj.x, ri.y - rj.y, ri.z + rj.z) / a;
+    let h = rj.z / (a * big_r.z);
+    let inv = 1.0 / big_r.length();
+    let (inv3, inv5) = (inv.powi(3), inv.powi(5));
+    let e = big_r * inv;
+    let ez2 = e.z * e.z;
+    let f1 = -(3.0 * (1.0 + 2.0 * h * (1.0 - h) * ez2) * inv + 2.0 * (1.0 - 3.0 * ez2) * inv3
+        - 2.0 * (1.0 - 5.0 * ez2) * inv5)
+        / 3.0;
+    let f2 = -(3.0 * (1.0 - 6.0 * h * (1.0 - h) * ez2) * inv - 6.0 * (1.0 - 5.0 * ez2) * inv3
+        + 10.0 * (1.0 - 7.0 * ez2) * inv5)
+        / 3.0;
+    let f3 = e.z
+        * (3.0 * h * (1.0 - 6.0 * (1.0 - h) * ez2) * inv - 6.0 * (1.0 - 5.0 * ez2) * inv3
+            + 10.0 * (2.0 - 7.0 * ez2) * inv5)
+        * 2.0
+        / 3.0;
+    let f4 = e.z * (3.0 * h * inv - 10.0 * inv5) * 2.0 / 3.0;
+    let f5 = -(3.0 * h * h * ez2 * inv + 3.0 * ez2 * inv3 + (2.0 - 15.0 * ez2) * inv5) * 4.0 / 3.0;
+    // Columns: the force on j; rows: the velocity of i. f3 is the column of a normal force,
+    // f4 the row of the normal velocity, f5 their corner.
+    let mut m =
+        f1 * DMat3::IDENTITY + DMat3::from_cols(e * (f2 * e.x), e * (f2 * e.y), e * (f2 * e.z));
+    m.z_axis += e * f3;
+    m.x_axis.z += f4 * e.x;
+    m.y_axis.z += f4 * e.y;
+    m.z_axis.z += f4 * e.z + f5;
+    m / (8.0 * PI * viscosity * a)
+}
+
+/// The change of the pair mobility `wall_pair_correction` makes for the plate at z = −b
+/// (`upper` false) or z = +b (`upper` true) of a slit centred on z = 0, m/(N·s).
+/// Heights closer to the plate than a radius are clamped to contact.
+fn plate_correction(ri: DVec3, rj: DVec3, a: f64, b: f64, viscosity: f64, upper: bool) -> DMat3 {
+    let clamp = |p: DVec3| DVec3::new(p.x, p.y, p.z.max(a));
+    if upper {
+        let flip = |p: DVec3| clamp(DVec3::new(p.x, p.y, b - p.z));
+        let mirror = DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0));
+        mirror * wall_pair_correction(flip(ri), flip(rj), a, viscosity) * mirror
+    } else {
+        let shift = DVec3::new(0.0, 0.0, b);
+        wall_pair_correction(clamp(ri + shift), clamp(rj + shift), a, viscosity)
+    }
+}
+
+/// Pair mobility (m/(N·s)) of sphere i (centre `ri`, m) from a force on sphere j (`rj`), both
+/// of radius `a` (m), in a slit of half height `b` (m) centred on z = 0: RPY with the image
+/// correction of the plate nearer to the pair's mean height; within a radius of the mid-plane
+/// the two plates' corrections are blended linearly, so that the mobility is continuous. (Both
+/// plates' images superposed would fall off as −1/8πηr far along the slit, the wrong sign and
+/// range; one plate's fall off as 1/r³.)
+pub fn slit_pair_mobility(ri: DVec3, rj: DVec3, a: f64, b: f64, viscosity: f64) -> DMat3 {
+    let upper = (0.25 * (ri.z + rj.z) / a + 0.5).clamp(0.0, 1.0);
+    let mut m = pair_mobility(ri - rj, a, viscosity);
+    if upper < 1.0 {
+        m += (1.0 - upper) * plate_correction(ri, rj, a, b, viscosity, false);
+    }
+    if upper > 0.0 {
+        m += upper * plate_correction(ri, rj, a, b, viscosity, true);
+    }
+    m
+}
+
+/// Self-mobility (m/(N·s)) of a sphere of radius `a` (m) at height `z` (m) in a slit of half
+/// height `b` (m) by [`slit_drag_factors`]: diag(1/K∥, 1/K∥, 1/K⊥)/6πηa.
+pub fn slit_self_mobility_by_drag(z: f64, a: f64, b: f64, viscosity: f64) -> DMat3 {
+    let (p, n) = slit_drag_factors((z + b) / a, (b - z) / a);
+    DMat3::from_diagonal(DVec3::new(1.0 / p, 1.0 / p, 1.0 / n)) / (6.0 * PI * viscosity * a)
+}
+
+/// The forces F (N) that hold `n` particles at rest in the flow `u` (m/s at each) when block
+/// (i, j) of the grand mobility is `block(i, j)` (m/(N·s)): F = M⁻¹·u, the drag on each.
+pub fn held_by_mobility(
+    n: usize,
+    block: impl Fn(usize, usize) -> DMat3,
+    u: &[DVec3],
+) -> Vec<DVec3> {
+    let mut m = DMatrix::<f64>::zeros(3 * n, 3 * n);
+    for i in 0..n {
+        for j in 0..n {
+            let b = block(i, j);
+            for (c, col) in [b.x_axis, b.y_axis, b.z_axis].iter().enumerate() {
+                for (k, v) in col.to_array().iter().enumerate() {
+                    m[(3 * i + k, 3 * j + c)] = *v;
+                }
+            }
+        }
+    }
+    let rhs = DVector::from_iterator(3 * n, u.iter().flat_map(|v| v.to_array()));
+    let f = m
+        .lu()
+        .solve(&rhs)
+        .expect("the grand mobility of separate spheres is not singular");
+    (0..n)
+        .map(|i| DVec3::new(f[3 * i], f[3 * i + 1], f[3 * i + 2]))
+        .collect()
+}
+
 /// Drags (N) on spheres of radius `a` (m) held at `centres` (m) in the flow `flow` (m/s),
-/// from the grand mobility M (pairs by RPY, selves with the slit of half height `b` m, or
-/// unbounded when `b` is `None`): F = M⁻¹·u.
+/// from the grand mobility M (pairs by free-space RPY, selves with the slit of half height `b`
+/// m superposed, or unbounded when `b` is `None`): F = M⁻¹·u.
 pub fn held_drags(
     centres: &[DVec3],
     a: f64,
@@ -54,35 +169,17 @@ pub fn held_drags(
     viscosity: f64,
     flow: &dyn Fn(DVec3) -> DVec3,
 ) -> Vec<DVec3> {
-    let n = centres.len();
-    let mut m = DMatrix::<f64>::zeros(3 * n, 3 * n);
-    for i in 0..n {
-        for j in 0..n {
-            let block = if i == j {
-                b.map_or(DMat3::IDENTITY / (6.0 * PI * viscosity * a), |b| {
-                    slit_self_mobility(centres[i].z, a, b, viscosity)
-                })
-            } else {
-                pair_mobility(centres[i] - centres[j], a, viscosity)
-            };
-            for (c, col) in [block.x_axis, block.y_axis, block.z_axis]
-                .iter()
-                .enumerate()
-            {
-                for (k, v) in col.to_array().iter().enumerate() {
-                    m[(3 * i + k, 3 * j + c)] = *v;
-                }
-            }
+    let u: Vec<DVec3> = centres.iter().map(|p| flow(*p)).collect();
+    let block = |i: usize, j: usize| {
+        if i == j {
+            b.map_or(DMat3::IDENTITY / (6.0 * PI * viscosity * a), |b| {
+                slit_self_mobility(centres[i].z, a, b, viscosity)
+            })
+        } else {
+            pair_mobility(centres[i] - centres[j], a, viscosity)
         }
-    }
-    let u = DVector::from_iterator(3 * n, centres.iter().flat_map(|p| flow(*p).to_array()));
-    let f = m
-        .lu()
-        .solve(&u)
-        .expect("the RPY mobility is positive definite");
-    (0..n)
-        .map(|i| DVec3::new(f[3 * i], f[3 * i + 1], f[3 * i + 2]))
-        .collect()
+    };
+    held_by_mobility(centres.len(), block, &u)
 }
 
 #[cfg(test)]
@@ -133,5 +230,151 @@ mod tests {
             );
         }
         assert!(1.0 / wall_factors(1.5431).1 < 0.9 * 3.036);
+    }
+
+    /// Blake's (1971) mobility (m/(N·s)) at `x` of a point force at `y` above a no-slip plate
+    /// at z = 0, written out independently of the Rotne–Prager–Blake code: the Stokeslet, its
+    /// image, and 2h(δ_jα δ_αk − δ_j3 δ_3k) ∂/∂R_k [h R_i/R³ − (δ_i3/R + R_i R_3/R³)], the
+    /// derivative by central differences.
+    fn blake(x: DVec3, y: DVec3, eta: f64) -> DMat3 {
+        let stokeslet = |r: DVec3| {
+            let d = r.length();
+            (DMat3::IDENTITY / d + DMat3::from_cols(r * r.x, r * r.y, r * r.z) / d.powi(3))
+                .to_cols_array_2d()
+        };
+        let h = y.z;
+        let image = DVec3::new(y.x, y.y, -h);
+        let bracket = |r: DVec3, i: usize| {
+            let d = r.length();
+            let ri = r.to_array()[i];
+            h * ri / d.powi(3) - (if i == 2 { 1.0 / d } else { 0.0 } + ri * r.z / d.powi(3))
+        };
+        let (g, gi) = (stokeslet(x - y), stokeslet(x - image));
+        let big_r = x - image;
+        let step = 1e-6 * big_r.length();
+        let mut m = [[0.0; 3]; 3];
+        for (j, column) in m.iter_mut().enumerate() {
+            for (i, entry) in column.iter_mut().enumerate() {
+                // g[j][i]: column j (force), row i (velocity); symmetric Stokeslets.
+                let mut value = g[j][i] - gi[j][i];
+                let sign = if j == 2 { -1.0 } else { 1.0 };
+                let mut dr = DVec3::ZERO;
+                dr[j] = step;
+                let derivative = (bracket(big_r + dr, i) - bracket(big_r - dr, i)) / (2.0 * step);
+                value += 2.0 * h * sign * derivative;
+                *entry = value;
+            }
+        }
+        DMat3::from_cols_array_2d(&m) / (8.0 * PI * eta)
+    }
+
+    #[test]
+    fn blakes_tensor_as_written_here_vanishes_on_the_plate() {
+        let (y, eta) = (DVec3::new(0.3, -0.2, 1.7), 0.015);
+        for x in [DVec3::new(2.0, 1.0, 0.0), DVec3::new(-0.5, 0.4, 0.0)] {
+            let m = blake(x, y, eta);
+            let scale = 1.0 / (8.0 * PI * eta * (x - y).length());
+            assert!(
+                m.to_cols_array().iter().all(|v| v.abs() < 1e-8 * scale),
+                "{m}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_plate_correction_tends_to_blakes_point_force_image_far_from_the_spheres() {
+        // Spheres of 1 µm, 30–100 radii from each other and from the plate: RPY plus the
+        // Rotne–Prager–Blake correction is Blake's point-force tensor to O(a²/r²).
+        let (a, eta) = (1e-6, 0.015);
+        for (x, y) in [
+            (DVec3::new(30e-6, 10e-6, 40e-6), DVec3::new(0.0, 0.0, 30e-6)),
+            (
+                DVec3::new(-60e-6, 80e-6, 30e-6),
+                DVec3::new(5e-6, 0.0, 50e-6),
+            ),
+        ] {
+            let m = pair_mobility(x - y, a, eta) + wall_pair_correction(x, y, a, eta);
+            let exact = blake(x, y, eta);
+            let scale = exact
+                .abs()
+                .to_cols_array()
+                .iter()
+                .fold(0.0f64, |s, v| s.max(*v));
+            let error = (m - exact)
+                .abs()
+                .to_cols_array()
+                .iter()
+                .fold(0.0f64, |s, v| s.max(*v));
+            assert!(error < 2e-3 * scale, "{m} vs {exact}");
+            // Reciprocity: the mobility of j from a force on i is the transpose.
+            let back = pair_mobility(y - x, a, eta) + wall_pair_correction(y, x, a, eta);
+            assert!((back.transpose() - m)
+                .abs()
+                .to_cols_array()
+                .iter()
+                .all(|v| *v < 1e-9 * scale));
+        }
+    }
+
+    #[test]
+    fn the_slit_pair_mobility_is_reciprocal_and_continuous_across_the_mid_plane() {
+        let (a, b, eta) = (1e-6, 10e-6, 0.015);
+        let scale = 1.0 / (6.0 * PI * eta * a);
+        let near = |ri: DVec3, rj: DVec3| slit_pair_mobility(ri, rj, a, b, eta);
+        let (ri, rj) = (DVec3::new(0.0, 0.0, -6e-6), DVec3::new(3e-6, 2e-6, 4e-6));
+        let diff = (near(ri, rj) - near(rj, ri).transpose()).abs();
+        assert!(diff.to_cols_array().iter().all(|v| *v < 1e-12 * scale));
+        // The pair's mean height crosses the blend's edges (±a) and the mid-plane.
+        for edge in [-1e-6, 0.0, 1e-6] {
+            let shift = |d: f64| DVec3::new(0.0, 0.0, 2.0 * (edge + d) + 2e-6);
+            let (lo, hi) = (near(ri + shift(-1e-12), rj), near(ri + shift(1e-12), rj));
+            assert!((lo - hi)
+                .abs()
+                .to_cols_array()
+                .iter()
+                .all(|v| *v < 1e-6 * scale));
+        }
+        // Near the plates the pair interaction is screened: a pair side by side along the
+        // flow at a plate moves each other less than in free space.
+        let (p, q) = (DVec3::new(0.0, 0.0, -9e-6), DVec3::new(0.0, 4e-6, -9e-6));
+        assert!(near(p, q).y_axis.y < 0.5 * pair_mobility(p - q, a, eta).y_axis.y);
+    }
+
+    #[test]
+    fn the_slit_self_drag_follows_faxen_between_two_plates_and_near_one() {
+        // Faxén (Happel & Brenner §7-4, physics.md §5.2 and §11), 20 radii apart: midway
+        // 1.1111, a quarter across 1.1489. The superposed drag increases are within 1.4 % (the
+        // superposed mobilities would be 1.4 % and 2.3 % high).
+        let faxen_mid = 1.0 / (1.0 - 1.004 * 0.1 + 0.418e-3 + 0.21e-4 - 0.169e-5);
+        let l: f64 = 0.2;
+        let faxen_quarter =
+            1.0 / (1.0 - 0.6526 * l + 0.1475 * l.powi(3) - 0.131 * l.powi(4) - 0.0644 * l.powi(5));
+        let mid = slit_drag_factors(10.0, 10.0).0;
+        let quarter = slit_drag_factors(5.0, 15.0).0;
+        assert!(
+            mid / faxen_mid - 1.0 > 0.0 && mid / faxen_mid - 1.0 < 0.008,
+            "{mid}"
+        );
+        assert!(
+            quarter / faxen_quarter - 1.0 > 0.0 && quarter / faxen_quarter - 1.0 < 0.014,
+            "{quarter}"
+        );
+        // One plate far away: Faxén's one-wall series (physics.md §5.2), 1.5 % low at h/a = 2
+        // (1.365 against 1.386), within 0.3 % from h/a = 3. Near contact, no lubrication: at a gap of 0.05a Goldman, Cox & Brenner's
+        // −(8/15)ln(δ/a) + 0.9588 = 2.557, the model 1.91 (25 % low).
+        for (h, faxen) in [(2.0, 1.386), (3.0, 1.227), (5.0, 1.126), (10.0, 1.060)] {
+            let k = slit_drag_factors(h, 1e9).0;
+            let tolerance = if h < 3.0 { 0.016 } else { 0.003 };
+            assert!(
+                (k / faxen - 1.0).abs() < tolerance,
+                "h = {h}: {k} vs {faxen}"
+            );
+        }
+        let gcb = -(8.0 / 15.0) * 0.05f64.ln() + 0.9588;
+        let k = slit_drag_factors(1.05, 1e9).0;
+        assert!(k / gcb > 0.7 && k / gcb < 0.8, "{k} vs {gcb}");
+        // Touching both plates (a slit of one diameter): finite, and the largest.
+        let (p, n) = slit_drag_factors(1.0, 1.0);
+        assert!(p == 3.0 && n == 7.0, "{p} {n}");
     }
 }

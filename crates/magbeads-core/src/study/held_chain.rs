@@ -47,12 +47,10 @@ pub fn held_chain(s: &Scenario, count: usize, x: f64, y: f64) -> HeldChain {
         flow: &flow,
     };
     let mut model = s.drag_model();
-    let mut fluid = Vec::new();
     let mut friction = vec![species.friction_n_s_per_m; count];
-    model.apply(&input, &mut fluid, &mut friction);
     HeldChain {
         model: model.name(),
-        drag: fluid.iter().zip(&friction).map(|(u, z)| *u * *z).collect(),
+        drag: model.held_drag(&input, &mut friction),
         centres,
     }
 }
