@@ -1,6 +1,7 @@
 //! The drag of a held chain of 10 touching beads spanning the 20 µm slit in its Poiseuille
 //! flow, by the reference Stokes solver (`magbeads_core::hydro::stokes_reference`, no code
-//! shared with the drag models), beside the free-draining and the `"brinkman"` models.
+//! shared with the drag models), beside the free-draining, `"brinkman"` and `"rpy-slit"`
+//! models.
 //!
 //!     cargo run --release --example slit_reference [--calibrate] [PATCH_UM[:GROWTH[:MAX_SPACING_UM]] ...]
 //!
@@ -8,7 +9,9 @@
 //! Faxén series, Happel & Brenner §7-4), at each patch radius (default 40, 80, 120 µm).
 
 use magbeads_core::hydro::brinkman::Brinkman;
-use magbeads_core::hydro::rpy::held_drags;
+use magbeads_core::hydro::rpy::{
+    held_by_mobility, held_drags, slit_pair_mobility, slit_self_mobility_by_drag,
+};
 use magbeads_core::hydro::stokes_reference::{drags, held_column, Plates, Resolution, Sphere};
 use magbeads_core::DVec3;
 use std::f64::consts::PI;
@@ -124,11 +127,24 @@ fn main() {
     let centres: Vec<DVec3> = chain.iter().map(|s| s.centre).collect();
     let rpy_free = held_drags(&centres, A, None, ETA, &poiseuille);
     let rpy_slit = held_drags(&centres, A, Some(B), ETA, &poiseuille);
+    let u: Vec<DVec3> = centres.iter().map(|p| poiseuille(*p)).collect();
+    let model = held_by_mobility(
+        centres.len(),
+        |i, j| {
+            if i == j {
+                slit_self_mobility_by_drag(centres[i].z, A, B, ETA)
+            } else {
+                slit_pair_mobility(centres[i], centres[j], A, B, ETA)
+            }
+        },
+        &u,
+    );
     let total = |d: &[DVec3]| d.iter().map(|v| v.y).sum::<f64>();
     println!("held chain of 10 beads (a = 1 µm) spanning a 20 µm slit, mean flow 460 µm/s");
     println!(
         "  free-draining total {:.2} pN, brinkman total {:.2} pN, RPY unbounded {:.2} pN, RPY with \
-         the plates' self corrections {:.2} pN (middle bead {:.2} / {:.2} pN, at a plate {:.2} / {:.2} pN)",
+         the plates' self corrections {:.2} pN (middle bead {:.2} / {:.2} pN, at a plate {:.2} / {:.2} pN), \
+         rpy-slit {:.2} pN (middle {:.2} pN, at a plate {:.2} pN)",
         free.iter().sum::<f64>() * 1e12,
         post * 1e12,
         total(&rpy_free) * 1e12,
@@ -137,7 +153,11 @@ fn main() {
         rpy_slit[4].y * 1e12,
         rpy_free[0].y * 1e12,
         rpy_slit[0].y * 1e12,
+        total(&model) * 1e12,
+        model[4].y * 1e12,
+        model[0].y * 1e12,
     );
+    let model_total = total(&model);
     for spec in &patches {
         let p = plates(spec);
         println!(
@@ -154,11 +174,12 @@ fn main() {
         let d = drags(&chain, Some(&p), &poiseuille, ETA, &res);
         let total: f64 = d.iter().map(|v| v.y).sum();
         println!(
-            "  chain ({:.1} s): total {:.2} pN = {:.3} × free-draining, {:.3} × brinkman",
+            "  chain ({:.1} s): total {:.2} pN = {:.3} × free-draining, {:.3} × brinkman, {:.3} × rpy-slit",
             t.elapsed().as_secs_f64(),
             total * 1e12,
             total / free.iter().sum::<f64>(),
-            total / post
+            total / post,
+            total / model_total
         );
         for (k, (v, f)) in d.iter().zip(&free).enumerate() {
             println!(

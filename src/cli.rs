@@ -45,7 +45,7 @@ pub enum Command {
     /// The drag on each bead of a chain held at rest in the flow, by drag model.
     #[command(
         allow_negative_numbers = true,
-        after_help = "Example:\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman\n  magbeads held-chain --beads 5 --at 1e-5,0 --format csv\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman --equilibrium --bias 0,0.5,1"
+        after_help = "Example:\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman,rpy-slit\n  magbeads held-chain --beads 5 --at 1e-5,0 --format csv\n  magbeads held-chain --set fluid.profile=poiseuille --models free-draining,brinkman --equilibrium --bias 0,0.5,1"
     )]
     HeldChain(HeldChainArgs),
     /// Print the default scenario or check a scenario file.
@@ -543,7 +543,7 @@ pub struct HeldChainArgs {
         allow_hyphen_values = true
     )]
     pub at: String,
-    /// Drag models to compare, comma-separated (`free-draining`, `brinkman`); default: the
+    /// Drag models to compare, comma-separated (`free-draining`, `brinkman`, `rpy-slit`); default: the
     /// scenario's `fluid.hydrodynamics`.
     #[arg(long, value_name = "LIST")]
     pub models: Option<String>,

@@ -383,7 +383,7 @@ fn held_chain_compares_the_drag_models_and_refuses_brinkman_in_plug_flow() {
         "--set",
         "fluid.profile=poiseuille",
         "--models",
-        "free-draining,brinkman",
+        "free-draining,brinkman,rpy-slit",
         "--format",
         "json",
     ]);
@@ -392,17 +392,25 @@ fn held_chain_compares_the_drag_models_and_refuses_brinkman_in_plug_flow() {
     let models = v["models"].as_array().unwrap();
     let total = |k: usize| models[k]["total_drag_N"][1].as_f64().unwrap();
     let beads = |k: usize| models[k]["beads"].as_array().unwrap().len();
+    let names: Vec<_> = models.iter().map(|m| m["model"].as_str()).collect();
     assert_eq!(
-        (models[0]["model"].as_str(), models[1]["model"].as_str()),
-        (Some("free-draining"), Some("brinkman"))
+        names,
+        [Some("free-draining"), Some("brinkman"), Some("rpy-slit")]
     );
-    assert_eq!((beads(0), beads(1)), (10, 10));
+    assert_eq!((beads(0), beads(1), beads(2)), (10, 10, 10));
     // The spanning post feels about 70 % of the free-draining beads' drag (HYDRODYNAMICS.md).
     assert!(
         total(1) < 0.8 * total(0) && total(1) > 0.5 * total(0),
         "{} {}",
         total(0),
         total(1)
+    );
+    // The coupled beads feel less again: 0.57 of the free-draining drag.
+    assert!(
+        total(2) < 0.9 * total(1) && total(2) > 0.4 * total(0),
+        "{} {}",
+        total(1),
+        total(2)
     );
     let sum: f64 = models[1]["beads"]
         .as_array()
@@ -411,13 +419,14 @@ fn held_chain_compares_the_drag_models_and_refuses_brinkman_in_plug_flow() {
         .map(|b| b["drag_N"][1].as_f64().unwrap())
         .sum();
     assert!((sum - total(1)).abs() < 1e-9 * total(1));
-    // The post's equilibrium lies upstream of the free-draining chain's.
+    // The post's equilibrium lies upstream of the free-draining chain's, the coupled beads'
+    // further upstream.
     let eq = magbeads(&[
         "held-chain",
         "--set",
         "fluid.profile=poiseuille",
         "--models",
-        "free-draining,brinkman",
+        "free-draining,brinkman,rpy-slit",
         "--equilibrium",
         "--format",
         "csv",
@@ -428,11 +437,16 @@ fn held_chain_compares_the_drag_models_and_refuses_brinkman_in_plug_flow() {
         .skip(1)
         .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
         .collect();
-    assert!(y0.len() == 2 && y0[1] < y0[0] && y0[1] > 1e-3, "{y0:?}");
+    assert!(
+        y0.len() == 3 && y0[2] < y0[1] && y0[1] < y0[0] && y0[2] > 1e-3,
+        "{y0:?}"
+    );
     // A model of the walls in a plug flow is refused, naming the key.
-    let bad = magbeads(&["held-chain", "--models", "brinkman"]);
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(stderr(&bad).contains("fluid.hydrodynamics") && stdout(&bad).is_empty());
+    for model in ["brinkman", "rpy-slit"] {
+        let bad = magbeads(&["held-chain", "--models", model]);
+        assert_eq!(bad.status.code(), Some(2));
+        assert!(stderr(&bad).contains("fluid.hydrodynamics") && stdout(&bad).is_empty());
+    }
     let bad = magbeads(&["held-chain", "--beads", "11"]);
     assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
 }

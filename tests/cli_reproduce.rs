@@ -41,7 +41,8 @@ fn the_smoke_report_has_every_section_and_figure() {
         assert!(md.contains(&format!("## {section}")), "md: {section}");
     }
     // The drag models side by side: a table of the held chain and of its y0 by case.
-    assert!(md.contains("duct, brinkman") && md.contains("Equilibrium y0 of that chain"));
+    assert!(md.contains("duct, brinkman") && md.contains("duct, rpy-slit"));
+    assert!(md.contains("Equilibrium y0 of that chain"));
     for head in [
         "magbeads version",
         "scenario (built-in default) SHA-256",

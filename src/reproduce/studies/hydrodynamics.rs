@@ -4,9 +4,9 @@
 
 use super::*;
 
-/// The three drag cases: the paper's (plug flow, free-draining), the duct flow free-draining,
-/// and the duct flow with the brinkman posts; each as `held-chain` options.
-const CASES: [(&str, &[&str]); 3] = [
+/// The four drag cases: the paper's (plug flow, free-draining), the duct flow free-draining,
+/// with the brinkman posts and with the rpy-slit mobility; each as `held-chain` options.
+const CASES: [(&str, &[&str]); 4] = [
     ("plug, free-draining (the paper)", &[]),
     (
         "duct, free-draining",
@@ -19,6 +19,15 @@ const CASES: [(&str, &[&str]); 3] = [
             "fluid.profile=poiseuille",
             "--set",
             "fluid.hydrodynamics=brinkman",
+        ],
+    ),
+    (
+        "duct, rpy-slit",
+        &[
+            "--set",
+            "fluid.profile=poiseuille",
+            "--set",
+            "fluid.hydrodynamics=rpy-slit",
         ],
     ),
 ];
@@ -81,7 +90,7 @@ pub fn hydrodynamics(r: &Runner) -> anyhow::Result<Section> {
     drags.rows.push(totals);
     Ok(Section {
         title: "Hydrodynamics (beyond the paper)".into(),
-        text: "`magbeads held-chain`: ten touching beads from floor to ceiling at the channel's centre, held at rest, the drag on each by the paper's model (each bead 6πηa in the plug flow), by the same free-draining beads in the duct's Poiseuille flow, and by the `brinkman` model (the chain a post in the slit's depth-averaged flow); `--equilibrium`: where the magnet's pull balances that drag. The same chain in the same flow between unbounded plates, resolved by an independent Stokes solver (method of fundamental solutions, `cargo run --release --example slit_reference -- 80`, not re-run here), feels 840.5 pN in total (40.1 pN at each plate, 112.2 pN in the middle): the free-draining beads in the duct flow feel 1.56× that, the brinkman post 1.08× (docs/HYDRODYNAMICS.md). The post model's smaller drag moves the chain's equilibrium upstream by 0.5–0.7 mm against the free-draining beads in the same flow.".into(),
+        text: "`magbeads held-chain`: ten touching beads from floor to ceiling at the channel's centre, held at rest, the drag on each by the paper's model (each bead 6πηa in the plug flow), by the same free-draining beads in the duct's Poiseuille flow, by the `brinkman` model (the chain a post in the slit's depth-averaged flow), and by the `rpy-slit` model (the beads coupled by their mobility between the plates, Rotne–Prager–Yamakawa with the nearer plate's images); `--equilibrium`: where the magnet's pull balances that drag. The same chain in the same flow between unbounded plates, resolved by an independent Stokes solver (method of fundamental solutions, `cargo run --release --example slit_reference -- 80`, not re-run here), feels 840.5 pN in total (40.1 pN at each plate, 112.2 pN in the middle): the free-draining beads in the duct flow feel 1.56× that, the brinkman post 1.08×, the rpy-slit beads 0.89× (37.9 pN at a plate, 99.9 pN in the middle; RPY lacks the lubrication between touching beads and the slit's own pair terms) (docs/HYDRODYNAMICS.md). The reference lies between the two hydrodynamic models, and so does the chain's equilibrium: both move it upstream of the free-draining beads in the same flow, brinkman by 0.5–0.7 mm, rpy-slit by 0.7–1.0 mm.".into(),
         figures: Vec::new(),
         tables: vec![drags, y0],
         claims: Vec::new(),

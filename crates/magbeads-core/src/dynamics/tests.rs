@@ -693,7 +693,8 @@ fn the_forces_of_the_terms_add_up_to_the_total_and_the_magnetic_part_is_the_dipo
 
 /// A chain of 10 beads spanning the duct at its centre, held together by a 0.5 T field along
 /// z, pulled upstream by `pull` (N) on each bead, in the duct flow with drag model `model`:
-/// its mean velocity along y over 2 ms (m/s), and the beads' final positions.
+/// its mean velocity along y between 5 and 6 ms (m/s, once its shape has settled), and the
+/// beads' final positions.
 fn pulled_chain(model: crate::hydro::Hydrodynamics, pull: f64) -> (f64, Vec<DVec3>) {
     let mut s = uniform_field(0.5);
     s.fluid.mean_velocity_m_per_s = 460e-6;
@@ -702,27 +703,29 @@ fn pulled_chain(model: crate::hydro::Hydrodynamics, pull: f64) -> (f64, Vec<DVec
     let start: Vec<DVec3> = (0..10)
         .map(|k| DVec3::new(0.0, 0.0, -9e-6 + 2e-6 * k as f64))
         .collect();
-    let mut sim = s.simulation(start.clone());
+    let mut sim = s.simulation(start);
     sim.terms.push(Box::new(super::forces::External {
         forces: (0..10).map(|k| (k, DVec3::new(0.0, -pull, 0.0))).collect(),
     }));
-    run_until(&mut sim, 2e-3);
+    run_until(&mut sim, 5e-3);
+    let (settled, t1) = (sim.state.pos.clone(), sim.state.time_s);
+    run_until(&mut sim, 6e-3);
     let dy: f64 = sim
         .state
         .pos
         .iter()
-        .zip(&start)
+        .zip(&settled)
         .map(|(p, q)| p.y - q.y)
         .sum();
-    (dy / (10.0 * sim.state.time_s), sim.state.pos.clone())
+    (dy / (10.0 * (sim.state.time_s - t1)), sim.state.pos.clone())
 }
 
 #[test]
 fn a_pulled_spanning_chain_moves_at_the_speed_its_drag_model_gives() {
     // Steady, Σ_i ζ_i(u_i − V) = 10·pull. Free-draining: ζ = 6πηa, u_i the duct's velocity at
     // each bead. Brinkman, a lone post: u_i = φ_i·Ū∞(0), ζ = 4πηc·H/Σφ, so
-    // V = Ū∞(0)·Σφ/10 − pull·Σφ/(4πηc·H). Measured: 417.2 µm/s (free-draining, 5e-6 off) and
-    // 341.6 µm/s (brinkman, 0.4 % off its 340.1).
+    // V = Ū∞(0)·Σφ/10 − pull·Σφ/(4πηc·H). Measured: 417.2 µm/s (free-draining, 5e-7 off) and
+    // 341.8 µm/s (brinkman, 0.5 % off its 340.1).
     let pull = 50e-12;
     let flow = crate::fluid::Flow::new(
         0.015,
@@ -754,4 +757,41 @@ fn a_pulled_spanning_chain_moves_at_the_speed_its_drag_model_gives() {
     );
     // The two differ by far more than the tolerance: the post drifts slower under the pull.
     assert!(post < 0.9 * free, "{post} vs {free}");
+    // rpy-slit: the beads held in the flow feel D(u) = M⁻¹u, held in a unit plug D(ŷ), so the
+    // chain moving rigidly at V feels D(u) − V·D(ŷ) = 10·pull. Measured 218.5 µm/s against
+    // 217.7 (0.35 %; 0.9 % between 1 and 2 ms, while the chain still bends): the explicit
+    // coupling in the run gives the mobility matrix's steady motion.
+    let (coupled, pos) = pulled_chain(crate::hydro::Hydrodynamics::RpySlit, pull);
+    let held = |flow: &crate::fluid::Flow| -> f64 {
+        let (bead, radius) = (vec![true; 10], vec![1e-6; 10]);
+        let input = crate::hydro::DragInput {
+            pos: &pos,
+            bead: &bead,
+            radius: &radius,
+            pairs: &[],
+            last_delta: &[],
+            last_dt_s: 0.0,
+            flow,
+        };
+        let mut friction = vec![flow.friction(1e-6); 10];
+        use crate::hydro::DragModel;
+        crate::hydro::rpy_slit::RpySlit::new(0.015, 20e-6)
+            .held_drag(&input, &mut friction)
+            .iter()
+            .map(|d| d.y)
+            .sum()
+    };
+    let unit = crate::fluid::Flow::new(
+        0.015,
+        1055.0,
+        1.0,
+        crate::fluid::FlowProfile::Uniform,
+        25e-6,
+        10e-6,
+    );
+    let expected_coupled = (held(&flow) - 10.0 * pull) / held(&unit);
+    assert!(
+        (coupled / expected_coupled - 1.0).abs() < 0.01,
+        "{coupled} vs {expected_coupled}"
+    );
 }

@@ -36,8 +36,6 @@ pub struct RpySlit {
     normal_excess: Vec<f64>,
     /// The beads ordered along the channel (scratch).
     order: Vec<usize>,
-    /// The flow each bead's neighbours drive, m/s (scratch).
-    driven: Vec<DVec3>,
 }
 
 impl RpySlit {
@@ -50,7 +48,6 @@ impl RpySlit {
             cutoff_m: 2.0 * height_m,
             normal_excess: Vec::new(),
             order: Vec::new(),
-            driven: Vec::new(),
         }
     }
 
@@ -106,30 +103,36 @@ impl DragModel for RpySlit {
         fluid: &mut [DVec3],
     ) {
         self.order_beads(input);
-        let mut driven = std::mem::take(&mut self.driven);
-        let this = &*self;
-        let (order, cutoff, pos) = (&this.order, this.cutoff_m, input.pos);
-        driven.clear();
-        driven.resize(order.len(), DVec3::ZERO);
-        driven.par_iter_mut().enumerate().for_each(|(k, out)| {
-            let i = order[k];
-            let y = pos[i].y;
-            let lower = order[..k].partition_point(|&j| pos[j].y < y - cutoff);
-            let mut sum = DVec3::new(0.0, 0.0, this.normal_excess[i] * force[i].z);
-            for &j in order[lower..]
-                .iter()
-                .take_while(|&&j| pos[j].y <= y + cutoff)
-            {
-                if j != i && (pos[i] - pos[j]).length_squared() < cutoff * cutoff {
-                    sum += this.pair(input, i, j) * force[j];
-                }
+        let (order, cutoff, pos, n) = (&self.order, self.cutoff_m, input.pos, input.pos.len());
+        // Each pair once (M_ji = M_ijᵀ), ordered along y; one accumulator per rayon job.
+        let jobs = 4 * rayon::current_num_threads();
+        let driven = (0..order.len())
+            .into_par_iter()
+            .with_min_len(order.len().div_ceil(jobs).max(1))
+            .fold(
+                || vec![DVec3::ZERO; n],
+                |mut acc, k| {
+                    let i = order[k];
+                    let reach = pos[i].y + cutoff;
+                    for &j in order[k + 1..].iter().take_while(|&&j| pos[j].y <= reach) {
+                        if (pos[i] - pos[j]).length_squared() < cutoff * cutoff {
+                            let m = self.pair(input, i, j);
+                            acc[i] += m * force[j];
+                            acc[j] += m.transpose() * force[i];
+                        }
+                    }
+                    acc
+                },
+            )
+            .reduce_with(|mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(x, y)| *x += *y);
+                a
+            });
+        if let Some(driven) = driven {
+            for &i in order {
+                fluid[i] += driven[i] + DVec3::Z * (self.normal_excess[i] * force[i].z);
             }
-            *out = sum;
-        });
-        for (k, &i) in self.order.iter().enumerate() {
-            fluid[i] += driven[k];
         }
-        self.driven = driven;
     }
 
     fn held_drag(&mut self, input: &DragInput<'_>, friction: &mut [f64]) -> Vec<DVec3> {

@@ -262,5 +262,68 @@ mod tests {
             d[4].y
         );
         assert!((d[0].y - d[9].y).abs() < 1e-3 * d[0].y);
+        // The rpy-slit model's mobility (the same functions as its run) for the same chain:
+        // measured 750.7 pN in total, 0.90 of this reference (37.9 pN at a plate, 99.9 in the
+        // middle).
+        let centres: Vec<DVec3> = chain.iter().map(|s| s.centre).collect();
+        let u: Vec<DVec3> = centres.iter().map(|p| flow(*p)).collect();
+        let block = |i: usize, j: usize| {
+            if i == j {
+                crate::hydro::rpy::slit_self_mobility_by_drag(centres[i].z, a, b, eta)
+            } else {
+                crate::hydro::rpy::slit_pair_mobility(centres[i], centres[j], a, b, eta)
+            }
+        };
+        let model = crate::hydro::rpy::held_by_mobility(10, block, &u);
+        let model_total: f64 = model.iter().map(|v| v.y).sum();
+        assert!(
+            model_total / total > 0.85 && model_total / total < 0.95,
+            "rpy-slit {model_total:e} vs {total:e}"
+        );
+        assert!(
+            (model[0].y / d[0].y - 1.0).abs() < 0.1,
+            "{} {}",
+            model[0].y,
+            d[0].y
+        );
+    }
+
+    #[test]
+    fn rpy_chains_broadside_and_endwise_against_the_resolved_chains() {
+        // Chains of 2 and 4 touching spheres translating along and across their axis in
+        // unbounded fluid: RPY's total drag against the resolved one. Measured (per sphere, in
+        // 6πηaU): endwise 0.6154 / 0.6451 and 0.4274 / 0.4428, broadside 0.6957 / 0.7247 and
+        // 0.5324 / 0.5499 — RPY is 3–5 % low (no lubrication between the touching spheres).
+        let (a, eta, speed) = (1e-6, 0.015, 1e-3);
+        let res = Resolution {
+            sources_per_sphere: 150,
+            ..Resolution::default()
+        };
+        for n in [2, 4] {
+            for direction in [DVec3::Z, DVec3::X] {
+                let spheres: Vec<Sphere> = (0..n)
+                    .map(|k| Sphere {
+                        centre: DVec3::new(0.0, 0.0, 2.0 * a * k as f64),
+                        radius: a,
+                        velocity: direction * speed,
+                    })
+                    .collect();
+                let exact: f64 = drags(&spheres, None, &still, eta, &res)
+                    .iter()
+                    .map(|d| -d.dot(direction))
+                    .sum();
+                let centres: Vec<DVec3> = spheres.iter().map(|s| s.centre).collect();
+                let rpy: f64 =
+                    crate::hydro::rpy::held_drags(&centres, a, None, eta, &|_| direction * speed)
+                        .iter()
+                        .map(|d| d.dot(direction))
+                        .sum();
+                let low = 1.0 - rpy / exact;
+                assert!(
+                    low > 0.02 && low < 0.05,
+                    "{n} along {direction}: {rpy} vs {exact}"
+                );
+            }
+        }
     }
 }
