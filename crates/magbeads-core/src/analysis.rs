@@ -7,8 +7,7 @@ use crate::union_find::{find, union};
 use glam::DVec3;
 use serde::Serialize;
 
-/// Centre distance (in radii of two equal beads) below which two beads belong to one chain.
-pub const CHAIN_LINK_RADII: f64 = 2.1;
+pub use crate::chain_links::{spans_height, CHAIN_LINK_RADII};
 
 /// One chain (a cluster of at least two beads).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -110,22 +109,6 @@ fn linked_groups(
     }
     groups.retain(|g| !g.is_empty());
     groups
-}
-
-/// Whether the particles `members` at `pos` of radii `radius` (m) reach both walls at
-/// ±`half_height` (m), each within a tenth of its radius: a chain that spans the height.
-pub fn spans_height(members: &[usize], pos: &[DVec3], radius: &[f64], half_height: f64) -> bool {
-    let touches = |wall: f64| {
-        members.iter().any(|&i| {
-            let a = radius[i];
-            if wall < 0.0 {
-                pos[i].z - a <= wall + 0.1 * a
-            } else {
-                pos[i].z + a >= wall - 0.1 * a
-            }
-        })
-    };
-    touches(-half_height) && touches(half_height)
 }
 
 /// The chain of the particles `g` (two or more): centre, extent in z, thickness, half-width,

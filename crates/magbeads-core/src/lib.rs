@@ -9,6 +9,7 @@
 
 pub mod analysis;
 pub mod cell;
+pub mod chain_links;
 pub mod constants;
 pub mod dipole;
 pub mod dynamics;

@@ -19,7 +19,7 @@
 
 use super::brinkman::Brinkman;
 use super::{DragInput, DragModel, Hydrodynamics};
-use crate::analysis::{spans_height, CHAIN_LINK_RADII};
+use crate::chain_links::{spans_height, CHAIN_LINK_RADII};
 use crate::union_find;
 use glam::{DVec2, DVec3};
 use nalgebra::{DMatrix, DVector};
