@@ -2,10 +2,10 @@
 //! v = u + M·F (docs/HYDRODYNAMICS.md).
 //!
 //! - Self: the friction of bead i is 6πηa·K∥ with K = K_low + K_high − 1 from the one-plate
-//!   factors of Swan & Brady (2007) ([`rpy::slit_drag_factors`]); the normal direction's
+//!   factors of Swan & Brady (2007) ([`super::rpy::slit_drag_factors`]); the normal direction's
 //!   smaller mobility 1/K⊥ enters as a correction of the flow, explicit in the force.
 //! - Pairs: the free-space Rotne–Prager–Yamakawa mobility with the image system of the plate
-//!   nearer to the pair ([`rpy::slit_pair_mobility`]), for beads closer than the cut-off
+//!   nearer to the pair ([`super::rpy::slit_pair_mobility`]), for beads closer than the cut-off
 //!   ([`RpySlit::cutoff_m`], two channel heights: beyond a few heights the one-plate images
 //!   fall off as 1/r³, the slit's own far field as 1/r²). Unequal radii take the pair's mean.
 //! - Explicit in the other beads' forces of the same state (the Ermak–McCammon form of
