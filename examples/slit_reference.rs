@@ -10,7 +10,7 @@
 
 use magbeads_core::hydro::brinkman::Brinkman;
 use magbeads_core::hydro::rpy::{
-    held_by_mobility, held_drags, slit_pair_mobility, slit_self_mobility_by_drag,
+    held_by_mobility, held_drags, slit_pair_mobility, slit_self_mobility_by_drag, slit_weights,
 };
 use magbeads_core::hydro::stokes_reference::{drags, held_column, Plates, Resolution, Sphere};
 use magbeads_core::DVec3;
@@ -134,7 +134,9 @@ fn main() {
             if i == j {
                 slit_self_mobility_by_drag(centres[i].z, A, B, ETA)
             } else {
-                slit_pair_mobility(centres[i], centres[j], A, B, ETA)
+                let (ri, rj) = (centres[i], centres[j]);
+                let (wi, wj) = (slit_weights(ri.z, A, B), slit_weights(rj.z, A, B));
+                slit_pair_mobility(ri, wi, rj, wj, A, B, ETA)
             }
         },
         &u,

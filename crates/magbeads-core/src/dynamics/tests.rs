@@ -758,8 +758,8 @@ fn a_pulled_spanning_chain_moves_at_the_speed_its_drag_model_gives() {
     // The two differ by far more than the tolerance: the post drifts slower under the pull.
     assert!(post < 0.9 * free, "{post} vs {free}");
     // rpy-slit: the beads held in the flow feel D(u) = M⁻¹u, held in a unit plug D(ŷ), so the
-    // chain moving rigidly at V feels D(u) − V·D(ŷ) = 10·pull. Measured 218.5 µm/s against
-    // 217.7 (0.35 %; 0.9 % between 1 and 2 ms, while the chain still bends): the explicit
+    // chain moving rigidly at V feels D(u) − V·D(ŷ) = 10·pull. Measured 216.6 µm/s against
+    // 215.8 (0.4 %; 0.9 % between 1 and 2 ms, while the chain still bends): the explicit
     // coupling in the run gives the mobility matrix's steady motion.
     let (coupled, pos) = pulled_chain(crate::hydro::Hydrodynamics::RpySlit, pull);
     let held = |flow: &crate::fluid::Flow| -> f64 {

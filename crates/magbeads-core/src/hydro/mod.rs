@@ -10,7 +10,8 @@
 //!   other particle feels the disturbed flow at its centre.
 //! - [`rpy_slit::RpySlit`] (`"rpy-slit"`): every bead's friction raised by both plates, and
 //!   the flow that the other beads' forces drive at its centre by their pair mobility between
-//!   the plates (Rotne–Prager–Yamakawa with the nearer plate's image system): v = u + M·F.
+//!   the plates (the two plates' Rotne–Prager–Blake grand mobilities weighted by height):
+//!   v = u + M·F.
 
 pub mod brinkman;
 pub mod posts;

@@ -106,22 +106,74 @@ fn plate_correction(ri: DVec3, rj: DVec3, a: f64, b: f64, viscosity: f64, upper:
     }
 }
 
-/// Pair mobility (m/(N·s)) of sphere i (centre `ri`, m) from a force on sphere j (`rj`), both
-/// of radius `a` (m), in a slit of half height `b` (m) centred on z = 0: RPY with the image
-/// correction of the plate nearer to the pair's mean height; within a radius of the mid-plane
-/// the two plates' corrections are blended linearly, so that the mobility is continuous. (Both
-/// plates' images superposed would fall off as −1/8πηr far along the slit, the wrong sign and
-/// range; one plate's fall off as 1/r³.)
-pub fn slit_pair_mobility(ri: DVec3, rj: DVec3, a: f64, b: f64, viscosity: f64) -> DMat3 {
-    let upper = (0.25 * (ri.z + rj.z) / a + 0.5).clamp(0.0, 1.0);
-    let mut m = pair_mobility(ri - rj, a, viscosity);
-    if upper < 1.0 {
-        m += (1.0 - upper) * plate_correction(ri, rj, a, b, viscosity, false);
+/// A particle's factors in the slit's grand mobility ([`slit_pair_mobility`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlitWeights {
+    /// Weight w of the lower plate's one-plate mobility, (b − z)/2b clamped to [0, 1]; the
+    /// upper plate's is 1 − w.
+    pub lower: f64,
+    /// The diagonal scale S (parallel, parallel, normal) that makes the self-mobility the
+    /// slit's, 1/(6πηa·K) of [`slit_drag_factors`].
+    pub scale: DVec3,
+}
+
+/// The one-plate self-mobility factors (parallel, normal) `h` radii from that plate, clamped
+/// to contact.
+fn one_plate_self(h: f64) -> (f64, f64) {
+    wall_factors(h.max(1.0))
+}
+
+/// The weights of a particle of radius `a` (m) at height `z` (m) in a slit of half height `b`.
+pub fn slit_weights(z: f64, a: f64, b: f64) -> SlitWeights {
+    let lower = ((b - z) / (2.0 * b)).clamp(0.0, 1.0);
+    let (pl, nl) = one_plate_self((z + b) / a);
+    let (pu, nu) = one_plate_self((b - z) / a);
+    let (weighted_p, weighted_n) = (
+        lower * pl + (1.0 - lower) * pu,
+        lower * nl + (1.0 - lower) * nu,
+    );
+    let (kp, kn) = slit_drag_factors((z + b) / a, (b - z) / a);
+    let (sp, sn) = (
+        (1.0 / (kp * weighted_p)).sqrt(),
+        (1.0 / (kn * weighted_n)).sqrt(),
+    );
+    SlitWeights {
+        lower,
+        scale: DVec3::new(sp, sp, sn),
     }
-    if upper > 0.0 {
-        m += upper * plate_correction(ri, rj, a, b, viscosity, true);
+}
+
+/// Pair mobility (m/(N·s)) of sphere i (centre `ri`, weights `wi`) from a force on sphere j
+/// (`rj`, `wj`), both of radius `a` (m), in a slit of half height `b` (m) centred on z = 0:
+/// M = S·(W_low·M_low·W_low + W_up·M_up·W_up)·S, M_plate the one-plate Rotne–Prager–Blake
+/// grand mobility (RPY plus the plate's images, positive definite), W = diag(√w) the
+/// particles' weights of each plate (they add up to 1), S the diagonal scale that makes each
+/// self-mobility the slit's. A sum of congruences of positive definite matrices, the grand
+/// mobility stays positive definite; it is reciprocal, smooth in the heights, falls off as
+/// 1/r³ along the slit as one plate's images do, and near a plate it is that plate's.
+/// (Blending the plates' corrections by the pair's mean height loses positive definiteness
+/// for dense packings; superposing both plates' corrections falls off as −1/8πηr, the wrong
+/// sign and range.)
+pub fn slit_pair_mobility(
+    ri: DVec3,
+    wi: SlitWeights,
+    rj: DVec3,
+    wj: SlitWeights,
+    a: f64,
+    b: f64,
+    viscosity: f64,
+) -> DMat3 {
+    let free = pair_mobility(ri - rj, a, viscosity);
+    let low = (wi.lower * wj.lower).sqrt();
+    let up = ((1.0 - wi.lower) * (1.0 - wj.lower)).sqrt();
+    let mut m = (low + up) * free;
+    if low > 0.0 {
+        m += low * plate_correction(ri, rj, a, b, viscosity, false);
     }
-    m
+    if up > 0.0 {
+        m += up * plate_correction(ri, rj, a, b, viscosity, true);
+    }
+    DMat3::from_diagonal(wi.scale) * m * DMat3::from_diagonal(wj.scale)
 }
 
 /// Self-mobility (m/(N·s)) of a sphere of radius `a` (m) at height `z` (m) in a slit of half
@@ -320,7 +372,8 @@ mod tests {
     fn the_slit_pair_mobility_is_reciprocal_and_continuous_across_the_mid_plane() {
         let (a, b, eta) = (1e-6, 10e-6, 0.015);
         let scale = 1.0 / (6.0 * PI * eta * a);
-        let near = |ri: DVec3, rj: DVec3| slit_pair_mobility(ri, rj, a, b, eta);
+        let w = |p: DVec3| slit_weights(p.z, a, b);
+        let near = |ri: DVec3, rj: DVec3| slit_pair_mobility(ri, w(ri), rj, w(rj), a, b, eta);
         let (ri, rj) = (DVec3::new(0.0, 0.0, -6e-6), DVec3::new(3e-6, 2e-6, 4e-6));
         let diff = (near(ri, rj) - near(rj, ri).transpose()).abs();
         assert!(diff.to_cols_array().iter().all(|v| *v < 1e-12 * scale));
@@ -338,6 +391,58 @@ mod tests {
         // flow at a plate moves each other less than in free space.
         let (p, q) = (DVec3::new(0.0, 0.0, -9e-6), DVec3::new(0.0, 4e-6, -9e-6));
         assert!(near(p, q).y_axis.y < 0.5 * pair_mobility(p - q, a, eta).y_axis.y);
+    }
+
+    #[test]
+    fn the_slit_grand_mobility_of_a_dense_packing_is_positive_definite() {
+        // 160 touching beads, 4 × 4 columns from plate to plate: the smallest eigenvalue of
+        // the grand mobility is 0.109/6πηa (the plates' corrections blended by each pair's
+        // mean height instead gave −0.0097: motion that would raise the energy).
+        let (a, b, eta) = (1e-6, 10e-6, 0.015);
+        let mut centres = Vec::new();
+        for x in 0..4 {
+            for y in 0..4 {
+                for z in 0..10 {
+                    centres.push(DVec3::new(
+                        2.0 * a * x as f64,
+                        2.0 * a * y as f64,
+                        -9e-6 + 2.0 * a * z as f64,
+                    ));
+                }
+            }
+        }
+        let n = centres.len();
+        let w: Vec<SlitWeights> = centres.iter().map(|p| slit_weights(p.z, a, b)).collect();
+        let mut m = DMatrix::<f64>::zeros(3 * n, 3 * n);
+        for i in 0..n {
+            for j in 0..n {
+                let block = if i == j {
+                    slit_self_mobility_by_drag(centres[i].z, a, b, eta)
+                } else {
+                    slit_pair_mobility(centres[i], w[i], centres[j], w[j], a, b, eta)
+                };
+                let c = block.to_cols_array_2d();
+                for (col, column) in c.iter().enumerate() {
+                    for (row, v) in column.iter().enumerate() {
+                        m[(3 * i + row, 3 * j + col)] = *v;
+                    }
+                }
+            }
+        }
+        let mu0 = 1.0 / (6.0 * PI * eta * a);
+        assert!((&m - m.transpose()).abs().max() < 1e-12 * mu0);
+        let smallest = nalgebra::SymmetricEigen::new(m).eigenvalues.min() / mu0;
+        assert!(smallest > 0.05, "{smallest}");
+        // The construction's self block S²·(w·M_low + (1 − w)·M_up) is the slit's 1/K.
+        let z = -7e-6;
+        let wz = slit_weights(z, a, b);
+        let (pl, nl) = wall_factors(3.0);
+        let (pu, nu) = wall_factors(17.0);
+        let (kp, kn) = slit_drag_factors(3.0, 17.0);
+        let implied_p = wz.scale.x.powi(2) * (wz.lower * pl + (1.0 - wz.lower) * pu);
+        let implied_n = wz.scale.z.powi(2) * (wz.lower * nl + (1.0 - wz.lower) * nu);
+        assert!((implied_p * kp - 1.0).abs() < 1e-12 && (implied_n * kn - 1.0).abs() < 1e-12);
+        assert!((wz.lower - 0.85).abs() < 1e-12 && wz.scale.x < 1.0);
     }
 
     #[test]

@@ -4,8 +4,9 @@
 //! - Self: the friction of bead i is 6πηa·K∥ with K = K_low + K_high − 1 from the one-plate
 //!   factors of Swan & Brady (2007) ([`super::rpy::slit_drag_factors`]); the normal direction's
 //!   smaller mobility 1/K⊥ enters as a correction of the flow, explicit in the force.
-//! - Pairs: the free-space Rotne–Prager–Yamakawa mobility with the image system of the plate
-//!   nearer to the pair ([`super::rpy::slit_pair_mobility`]), for beads closer than the cut-off
+//! - Pairs: the one-plate Rotne–Prager–Blake grand mobilities of the two plates, weighted by
+//!   the particles' heights and scaled to the slit's self-mobility, a positive definite whole
+//!   ([`super::rpy::slit_pair_mobility`]), for beads closer than the cut-off
 //!   ([`RpySlit::cutoff_m`], two channel heights: beyond a few heights the one-plate images
 //!   fall off as 1/r³, the slit's own far field as 1/r²). Unequal radii take the pair's mean.
 //! - Explicit in the other beads' forces of the same state (the Ermak–McCammon form of
@@ -17,7 +18,9 @@
 //! - No lubrication: a bead touching a plate has K∥ ≈ 2 and K⊥ ≈ 4 (finite; distances are
 //!   clamped to contact), a sphere touching both plates stays finite.
 
-use super::rpy::{held_by_mobility, slit_drag_factors, slit_pair_mobility};
+use super::rpy::{
+    held_by_mobility, slit_drag_factors, slit_pair_mobility, slit_weights, SlitWeights,
+};
 use super::{DragInput, DragModel, Hydrodynamics};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
@@ -36,6 +39,8 @@ pub struct RpySlit {
     normal_excess: Vec<f64>,
     /// The beads ordered along the channel (scratch).
     order: Vec<usize>,
+    /// Each particle's factors in the grand mobility (scratch of the last `apply`).
+    weights: Vec<SlitWeights>,
 }
 
 impl RpySlit {
@@ -48,6 +53,7 @@ impl RpySlit {
             cutoff_m: 2.0 * height_m,
             normal_excess: Vec::new(),
             order: Vec::new(),
+            weights: Vec::new(),
         }
     }
 
@@ -61,7 +67,9 @@ impl RpySlit {
         let a = 0.5 * (input.radius[i] + input.radius[j]);
         slit_pair_mobility(
             input.pos[i],
+            self.weights[i],
             input.pos[j],
+            self.weights[j],
             a,
             self.half_height,
             self.viscosity,
@@ -88,6 +96,15 @@ impl DragModel for RpySlit {
         fluid.extend(input.pos.iter().map(|p| input.flow.velocity(*p)));
         self.normal_excess.clear();
         self.normal_excess.resize(input.pos.len(), 0.0);
+        self.weights.clear();
+        let b = self.half_height;
+        self.weights.extend(
+            input
+                .pos
+                .iter()
+                .zip(input.radius)
+                .map(|(p, &a)| slit_weights(p.z, a, b)),
+        );
         for i in (0..input.pos.len()).filter(|&i| input.bead[i]) {
             let (parallel, normal) = self.factors(input.pos[i].z, input.radius[i]);
             self.normal_excess[i] = (1.0 / normal - 1.0 / parallel) / friction[i];
@@ -214,7 +231,9 @@ mod tests {
         model.couple(&input, &force, &friction, &mut fluid);
         let (p, n) = slit_drag_factors(6.0, 14.0);
         assert!((friction[0] / zeta0 - p).abs() < 1e-12 && p > 1.0);
-        let expected = slit_pair_mobility(pos[0], pos[1], 1e-6, 10e-6, 0.015) * force[1]
+        let w = |p: DVec3| slit_weights(p.z, 1e-6, 10e-6);
+        let expected = slit_pair_mobility(pos[0], w(pos[0]), pos[1], w(pos[1]), 1e-6, 10e-6, 0.015)
+            * force[1]
             + DVec3::Z * force[0].z * (1.0 / n - 1.0 / p) / zeta0;
         assert!((fluid[0] - expected).length() < 1e-12 * expected.length());
         assert_eq!(fluid[2], DVec3::ZERO);
