@@ -9,9 +9,7 @@
 //! Faxén series, Happel & Brenner §7-4), at each patch radius (default 40, 80, 120 µm).
 
 use magbeads_core::hydro::brinkman::Brinkman;
-use magbeads_core::hydro::rpy::{
-    held_by_mobility, held_drags, slit_pair_mobility, slit_self_mobility_by_drag, slit_weights,
-};
+use magbeads_core::hydro::rpy::{held_by_mobility, held_drags, slit_block};
 use magbeads_core::hydro::stokes_reference::{drags, held_column, Plates, Resolution, Sphere};
 use magbeads_core::DVec3;
 use std::f64::consts::PI;
@@ -130,15 +128,7 @@ fn main() {
     let u: Vec<DVec3> = centres.iter().map(|p| poiseuille(*p)).collect();
     let model = held_by_mobility(
         centres.len(),
-        |i, j| {
-            if i == j {
-                slit_self_mobility_by_drag(centres[i].z, A, B, ETA)
-            } else {
-                let (ri, rj) = (centres[i], centres[j]);
-                let (wi, wj) = (slit_weights(ri.z, A, B), slit_weights(rj.z, A, B));
-                slit_pair_mobility(ri, wi, rj, wj, A, B, ETA)
-            }
-        },
+        |i, j| slit_block(&centres, i, j, A, B, ETA),
         &u,
     );
     let total = |d: &[DVec3]| d.iter().map(|v| v.y).sum::<f64>();

@@ -183,6 +183,19 @@ pub fn slit_self_mobility_by_drag(z: f64, a: f64, b: f64, viscosity: f64) -> DMa
     DMat3::from_diagonal(DVec3::new(1.0 / p, 1.0 / p, 1.0 / n)) / (6.0 * PI * viscosity * a)
 }
 
+/// Block (i, j) of the slit's grand mobility (m/(N·s)) of spheres of radius `a` (m) at
+/// `centres` (m) between plates at z = ±`b` (m): the self block 1/(6πηa·K) on the diagonal,
+/// [`slit_pair_mobility`] off it — the matrix of the `rpy-slit` model.
+pub fn slit_block(centres: &[DVec3], i: usize, j: usize, a: f64, b: f64, viscosity: f64) -> DMat3 {
+    let (ri, rj) = (centres[i], centres[j]);
+    if i == j {
+        slit_self_mobility_by_drag(ri.z, a, b, viscosity)
+    } else {
+        let (wi, wj) = (slit_weights(ri.z, a, b), slit_weights(rj.z, a, b));
+        slit_pair_mobility(ri, wi, rj, wj, a, b, viscosity)
+    }
+}
+
 /// The forces F (N) that hold `n` particles at rest in the flow `u` (m/s at each) when block
 /// (i, j) of the grand mobility is `block(i, j)` (m/(N·s)): F = M⁻¹·u, the drag on each.
 pub fn held_by_mobility(
@@ -412,16 +425,10 @@ mod tests {
             }
         }
         let n = centres.len();
-        let w: Vec<SlitWeights> = centres.iter().map(|p| slit_weights(p.z, a, b)).collect();
         let mut m = DMatrix::<f64>::zeros(3 * n, 3 * n);
         for i in 0..n {
             for j in 0..n {
-                let block = if i == j {
-                    slit_self_mobility_by_drag(centres[i].z, a, b, eta)
-                } else {
-                    slit_pair_mobility(centres[i], w[i], centres[j], w[j], a, b, eta)
-                };
-                let c = block.to_cols_array_2d();
+                let c = slit_block(&centres, i, j, a, b, eta).to_cols_array_2d();
                 for (col, column) in c.iter().enumerate() {
                     for (row, v) in column.iter().enumerate() {
                         m[(3 * i + row, 3 * j + col)] = *v;

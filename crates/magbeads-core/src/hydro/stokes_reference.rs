@@ -267,15 +267,7 @@ mod tests {
         // reference's there (examples/slit_reference.rs prints the numbers).
         let centres: Vec<DVec3> = chain.iter().map(|s| s.centre).collect();
         let u: Vec<DVec3> = centres.iter().map(|p| flow(*p)).collect();
-        let block = |i: usize, j: usize| {
-            if i == j {
-                crate::hydro::rpy::slit_self_mobility_by_drag(centres[i].z, a, b, eta)
-            } else {
-                let w = |p: DVec3| crate::hydro::rpy::slit_weights(p.z, a, b);
-                let (ri, rj) = (centres[i], centres[j]);
-                crate::hydro::rpy::slit_pair_mobility(ri, w(ri), rj, w(rj), a, b, eta)
-            }
-        };
+        let block = |i: usize, j: usize| crate::hydro::rpy::slit_block(&centres, i, j, a, b, eta);
         let model = crate::hydro::rpy::held_by_mobility(10, block, &u);
         let model_total: f64 = model.iter().map(|v| v.y).sum();
         assert!(
