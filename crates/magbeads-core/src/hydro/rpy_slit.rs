@@ -182,7 +182,7 @@ mod tests {
     use super::*;
     use crate::fluid::{Flow, FlowProfile};
 
-    /// `n` beads of radius 1 µm at `pos` in still fluid of 0.015 Pa·s.
+    /// Still fluid of 0.015 Pa·s in the 50 × 20 µm duct.
     fn still() -> Flow {
         Flow::new(0.015, 1055.0, 0.0, FlowProfile::Uniform, 25e-6, 10e-6)
     }
@@ -243,9 +243,8 @@ mod tests {
 
     #[test]
     fn held_beads_feel_the_drag_that_moving_them_would_need() {
-        // Reciprocity of the model's two uses: beads held in a flow feel F = M⁻¹u (held_drag);
-        // in still fluid those forces F applied (couple) move them at −u... i.e. the velocity
-        // u_self + M_pairs·F with F = −drag reproduces −u.
+        // The model's two uses are one matrix: beads held in a flow u feel F = M⁻¹u
+        // (held_drag); in still fluid the forces −F applied to them (couple) move them at −u.
         let flow = Flow::new(0.015, 1055.0, 460e-6, FlowProfile::Poiseuille, 25e-6, 10e-6);
         let pos: Vec<DVec3> = (0..4)
             .map(|k| DVec3::new(0.3e-6 * k as f64, 0.0, -9e-6 + 2.1e-6 * k as f64))
