@@ -9,10 +9,11 @@
 use crate::cli::{DesignArgs, Format};
 use crate::design_capture::{self, Condition, Want};
 use crate::design_search::{find_bias, Miss};
-use crate::input::{bad, load_scenario_from, memory_limit_bytes, parse_range_or_list};
+use crate::input::{bad, load_scenario_from, parse_range_or_list};
 use crate::progress::Reporter;
 use crate::sweep::table::{capture_of, Capture, PhaseEnd};
 use crate::sweep::{run_in, Outcome};
+use magbeads_core::scenario::limits::memory_limit_bytes;
 use magbeads_core::scenario::Scenario;
 use serde_json::json;
 use sha2::{Digest, Sha256};

@@ -5,13 +5,12 @@ use crate::input::{bad, load_scenario, parse_list, parse_range_or_list};
 use crate::output::{csv_opt, OutDir};
 use crate::plot::{draw_panels, Panel, Series, Style};
 use magbeads_core::scenario::{Scenario, MAX_FLUX_T, MAX_SUSCEPTIBILITY};
-use magbeads_core::study::equilibrium::{holding_bias, solve, EquilibriumResult};
+use magbeads_core::study::equilibrium::{
+    holding_bias, solve, EquilibriumResult, MAX_HOLDING_BIAS_T,
+};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::Path;
-
-/// Largest bias searched for the smallest holding bias, T.
-const MAX_HOLDING_BIAS_T: f64 = 10.0;
 
 /// Runs the subcommand: the grid of the options, the equilibria, the output.
 pub fn run(a: &EquilibriumArgs) -> anyhow::Result<()> {

@@ -188,18 +188,6 @@ pub fn refuse_close_pairs(
     }
 }
 
-/// Memory this program may plan to use, bytes: 80 % of what the system reports available
-/// (`MemAvailable` of /proc/meminfo), or 8 GB where that cannot be read.
-pub fn memory_limit_bytes() -> f64 {
-    let available = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
-        t.lines()
-            .find(|l| l.starts_with("MemAvailable:"))
-            .and_then(|l| l.split_whitespace().nth(1))
-            .and_then(|kb| kb.parse::<f64>().ok())
-    });
-    0.8 * available.map(|kb| kb * 1024.0).unwrap_or(8e9)
-}
-
 /// Points (m) of CSV rows whose first three columns are x, y, z.
 pub fn points_of(csv: &CsvRows) -> Vec<DVec3> {
     csv.rows

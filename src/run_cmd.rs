@@ -2,20 +2,19 @@
 //! chain table, summary, pictures, progress, checkpoints and resume.
 
 use crate::cli::RunArgs;
-use crate::input::{
-    bad, load_scenario, memory_limit_bytes, points_of, read_csv, refuse_close_pairs,
-};
+use crate::input::{bad, load_scenario, points_of, read_csv, refuse_close_pairs};
 use crate::output::{counts, is_nonempty_dir, OutDir};
 use crate::plot::{bead_views, draw_scatter};
 use crate::progress::{Progress, Reporter};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::analysis::{chains_of, ChainStats, Observables};
+use magbeads_core::checkpoint::{Checkpoint, CHECKPOINT_FILE, CHECKPOINT_FORMAT};
 use magbeads_core::dynamics::neighbors::deepest_overlap;
-use magbeads_core::dynamics::{DynamicsError, Simulation, State};
-use magbeads_core::run::{check_state, drive, Control, DriveError, Observer, Outcome, Protocol};
-use magbeads_core::scenario::{self, Scenario};
+use magbeads_core::dynamics::{DynamicsError, Simulation};
+use magbeads_core::run::{drive, Control, DriveError, Observer, Outcome, Protocol};
+use magbeads_core::scenario::limits::memory_limit_bytes;
+use magbeads_core::scenario::Scenario;
 use magbeads_core::DVec3;
-use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -23,29 +22,6 @@ use std::time::{Duration, Instant};
 
 /// Set by Ctrl-C: stop after the current step and write a checkpoint.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-/// Everything needed to continue a run exactly where it stopped.
-#[derive(Serialize, Deserialize)]
-pub struct Checkpoint {
-    /// Layout of this file ([`CHECKPOINT_FORMAT`]; 0 in files from before it was recorded).
-    #[serde(default)]
-    format: u32,
-    magbeads_version: String,
-    scenario_toml: String,
-    state: State,
-    /// Frames written so far: (time, file relative to the run folder).
-    frames: Vec<(f64, String)>,
-    /// Observables rows written so far (CSV lines).
-    rows: Vec<String>,
-    /// Index of the next frame.
-    next_frame: usize,
-    /// Wall-clock seconds spent before this checkpoint.
-    wall_s: f64,
-}
-
-const CHECKPOINT: &str = "checkpoint.json";
-/// Layout version of `checkpoint.json`.
-const CHECKPOINT_FORMAT: u32 = 1;
 
 fn default_out() -> PathBuf {
     let secs = std::time::SystemTime::now()
@@ -136,11 +112,11 @@ fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
 
 /// Reads and checks the checkpoint of the run in `dir`.
 pub fn read_checkpoint(dir: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
-    let file = dir.join(CHECKPOINT);
+    let file = dir.join(CHECKPOINT_FILE);
     if !file.exists() {
         return Err(bad(if dir.is_dir() {
             format!(
-                "{}: no {CHECKPOINT} there: the run stopped before its first checkpoint (or the folder holds no magbeads run); start over in a new --out, or remove the folder first",
+                "{}: no {CHECKPOINT_FILE} there: the run stopped before its first checkpoint (or the folder holds no magbeads run); start over in a new --out, or remove the folder first",
                 dir.display()
             )
         } else {
@@ -158,64 +134,7 @@ fn read_checkpoint_file(file: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
             file.display()
         ))
     })?;
-    let cp: Checkpoint = serde_json::from_str(&text).map_err(|e| {
-        bad(format!(
-            "{}: not a magbeads checkpoint: {e}",
-            file.display()
-        ))
-    })?;
-    let s = scenario::load(
-        &cp.scenario_toml,
-        &format!("{}: scenario_toml", file.display()),
-        &[],
-    )
-    .map_err(|e| bad(e.to_string()))?;
-    cp.check(&s)
-        .map_err(|(field, msg)| bad(format!("{}: {field}: {msg}", file.display())))?;
-    Ok((s, cp))
-}
-
-impl Checkpoint {
-    /// Consistency of a checkpoint with itself and with its scenario: format and version, as
-    /// many observables rows as frames, a state the scenario can continue
-    /// ([`magbeads_core::run::check_state`]) and a frame counter that fits its time. Names the
-    /// field that is wrong.
-    fn check(&self, s: &Scenario) -> Result<(), (String, String)> {
-        let fail = |field: &str, msg: String| Err((field.to_string(), msg));
-        if self.format != CHECKPOINT_FORMAT {
-            return fail(
-                "format",
-                format!(
-                    "checkpoint format {} (this magbeads reads {CHECKPOINT_FORMAT}); start the run over",
-                    self.format
-                ),
-            );
-        }
-        if self.magbeads_version != env!("CARGO_PKG_VERSION") {
-            return fail(
-                "magbeads_version",
-                format!(
-                    "written by magbeads {}, this is {}: resume with that version (a bit-for-bit continuation needs the same code), or start over",
-                    self.magbeads_version,
-                    env!("CARGO_PKG_VERSION")
-                ),
-            );
-        }
-        if self.rows.len() != self.frames.len() {
-            return fail(
-                "rows",
-                format!(
-                    "{} observables rows for {} frames",
-                    self.rows.len(),
-                    self.frames.len()
-                ),
-            );
-        }
-        check_state(s, &self.state).map_err(|(field, msg)| (format!("state.{field}"), msg))?;
-        Protocol::new(s, self.next_frame)
-            .check_next_frame(self.state.time_s, self.next_frame)
-            .map_err(|msg| ("next_frame".to_string(), msg))
-    }
+    Checkpoint::parse(&text, &file.display().to_string()).map_err(bad)
 }
 
 /// Writes `summary.json` of a run that failed, with the reason, and returns the error.
@@ -499,7 +418,7 @@ impl<'a> RunWriter<'a> {
             next_frame,
             wall_s: self.saved.wall_s + self.start.elapsed().as_secs_f64(),
         };
-        self.out.write(file, serde_json::to_string(&cp)?.as_bytes())
+        self.out.write(file, cp.to_json().as_bytes())
     }
 
     /// The progress bar's message after a step, and the short line to `job.report` every
@@ -531,7 +450,7 @@ impl<'a> RunWriter<'a> {
 
     /// Saves the checkpoint of a stopped run and says where it stopped.
     fn stop(&self, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
-        self.save_as(CHECKPOINT, sim, next_frame)?;
+        self.save_as(CHECKPOINT_FILE, sim, next_frame)?;
         self.bar.abandon();
         if !self.job.quiet {
             eprintln!(
@@ -571,7 +490,7 @@ impl<'a> RunWriter<'a> {
             &stats,
             [self.saved.wall_s + session, session],
         )?;
-        self.save_as(CHECKPOINT, sim, next_frame)?;
+        self.save_as(CHECKPOINT_FILE, sim, next_frame)?;
         if !self.job.quiet {
             eprintln!(
                 "done: t = {:.3} s in {} steps; {} chains ({}), {} beads, {} washed out; results in {}",
@@ -625,7 +544,7 @@ impl Observer for RunWriter<'_> {
         }
         let interval = Duration::from_secs_f64(self.job.scenario.run.checkpoint_interval_s);
         if self.last_checkpoint.elapsed() > interval {
-            self.save_as(CHECKPOINT, sim, next_frame)?;
+            self.save_as(CHECKPOINT_FILE, sim, next_frame)?;
             self.last_checkpoint = Instant::now();
         }
         Ok(Control::Continue)

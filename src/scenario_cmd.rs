@@ -2,7 +2,8 @@
 //! its `--set` edits, including the resource limits of a run and of the equilibrium study.
 
 use crate::cli::ScenarioCmdArgs;
-use crate::input::{bad, load_scenario_from, memory_limit_bytes};
+use crate::input::{bad, load_scenario_from};
+use magbeads_core::scenario::limits::memory_limit_bytes;
 use magbeads_core::scenario::DEFAULT_TOML;
 
 /// Runs the subcommand.

@@ -9,10 +9,11 @@ pub mod spec;
 pub mod table;
 
 use crate::cli::SweepArgs;
-use crate::input::{bad, memory_limit_bytes, InputError};
+use crate::input::{bad, InputError};
 use crate::output::OutDir;
 use crate::progress::{Progress, Reporter};
 use crate::run_cmd::{self, RunEnd, RunJob, Start};
+use magbeads_core::scenario::limits::memory_limit_bytes;
 use magbeads_core::scenario::Scenario;
 use serde_json::json;
 use spec::{Point, Sweep, Unit};

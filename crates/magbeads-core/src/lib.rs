@@ -10,6 +10,7 @@
 pub mod analysis;
 pub mod cell;
 pub mod chain_links;
+pub mod checkpoint;
 pub mod constants;
 pub mod dipole;
 pub mod dynamics;

@@ -16,6 +16,18 @@ pub const MAX_CURVE_SAMPLES: f64 = 1e6;
 /// Most samples of all curves of the equilibrium study together.
 pub const MAX_STUDY_SAMPLES: f64 = 1e7;
 
+/// Memory this program may plan to use, bytes: 80 % of what the system reports available
+/// (`MemAvailable` of /proc/meminfo), or 8 GB where that cannot be read.
+pub fn memory_limit_bytes() -> f64 {
+    let available = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|kb| kb.parse::<f64>().ok())
+    });
+    0.8 * available.map(|kb| kb * 1024.0).unwrap_or(8e9)
+}
+
 /// What a dynamic run will need, estimated from the resolved scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunEstimate {

@@ -9,7 +9,7 @@
 mod cell_checks;
 mod cells;
 mod inflow;
-mod limits;
+pub mod limits;
 mod load;
 pub mod presets;
 #[cfg(test)]

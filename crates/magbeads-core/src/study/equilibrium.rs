@@ -13,6 +13,9 @@ use glam::DVec3;
 /// Tolerance of the refined y0, m.
 pub const Y0_TOLERANCE_M: f64 = 1e-10;
 
+/// Largest bias searched for the smallest holding bias (`magbeads equilibrium`), T.
+pub const MAX_HOLDING_BIAS_T: f64 = 10.0;
+
 /// A bead on the channel axis in a given magnet, bias and flow.
 #[derive(Clone, Debug)]
 pub struct AxialBead {

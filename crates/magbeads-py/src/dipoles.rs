@@ -1,0 +1,280 @@
+//! `magbeads.dipoles`: field, force, torque and energy of point dipoles, open or periodic, by
+//! the direct sum or P3M tuned to an accuracy and checked.
+
+use crate::arrays::{vectors, vectors_out};
+use crate::interrupt::interruptible;
+use magbeads_core::constants::MU0_OVER_4PI;
+use magbeads_core::dipole::auto::P3M_MIN_BEADS;
+use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, OpenP3m, P3m};
+use magbeads_core::DVec3;
+use numpy::PyArray2;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::time::Instant;
+
+/// What one dipolar evaluation gave: the arrays asked for (the others are `None`), the solver
+/// used, its parameters and its accuracy: the a priori estimate and the relative rms errors
+/// measured against a reference when it was tuned (0 for the exact direct sum).
+#[pyclass(module = "magbeads", frozen)]
+pub struct DipoleResult {
+    /// The dipoles' field at each dipole (the others' field), T, shape (N, 3).
+    #[pyo3(get)]
+    field: Option<Py<PyArray2<f64>>>,
+    /// Force on each dipole, N, shape (N, 3).
+    #[pyo3(get)]
+    force: Option<Py<PyArray2<f64>>>,
+    /// Torque m × B on each dipole, N·m, shape (N, 3).
+    #[pyo3(get)]
+    torque: Option<Py<PyArray2<f64>>>,
+    /// Interaction energy of all pairs, J.
+    #[pyo3(get)]
+    energy: Option<f64>,
+    /// The solver used: "direct", "p3m-open" or "p3m" (periodic).
+    #[pyo3(get)]
+    solver: String,
+    /// Its parameters (mesh, cut-off, splitting, order) as a dict.
+    #[pyo3(get)]
+    parameters: Py<PyDict>,
+    /// A priori relative rms force error of the tuning (0 for the direct sum).
+    #[pyo3(get)]
+    estimated_force_error: f64,
+    /// Relative rms force error measured when tuning: open P3M against the direct sum,
+    /// periodic P3M against a P3M 30× tighter (0 for the direct sum).
+    #[pyo3(get)]
+    measured_force_error: f64,
+    /// Relative rms field error measured likewise (open P3M only; `None` where not measured).
+    #[pyo3(get)]
+    measured_field_error: Option<f64>,
+    /// Wall seconds spent tuning and checking the solver.
+    #[pyo3(get)]
+    tuning_s: f64,
+    /// Wall seconds of the evaluation itself.
+    #[pyo3(get)]
+    evaluation_s: f64,
+}
+
+#[pymethods]
+impl DipoleResult {
+    fn __repr__(&self) -> String {
+        format!(
+            "DipoleResult(solver={:?}, measured_force_error={:e}, tuning_s={:.3}, evaluation_s={:.3})",
+            self.solver, self.measured_force_error, self.tuning_s, self.evaluation_s
+        )
+    }
+}
+
+/// Which solver a call asked for.
+#[derive(Clone, Copy, PartialEq)]
+enum Choice {
+    Auto,
+    Direct,
+    P3m,
+}
+
+/// The quantities a call returns.
+#[derive(Clone, Copy, Default)]
+struct Want {
+    field: bool,
+    force: bool,
+    torque: bool,
+    energy: bool,
+}
+
+impl Want {
+    /// The `want` argument: names among field, force, torque, energy.
+    fn parse(names: Vec<String>) -> PyResult<Want> {
+        let mut w = Want::default();
+        for n in &names {
+            match n.as_str() {
+                "field" => w.field = true,
+                "force" => w.force = true,
+                "torque" => w.torque = true,
+                "energy" => w.energy = true,
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "want: `{other}` is not one of field, force, torque, energy"
+                    )))
+                }
+            }
+        }
+        if names.is_empty() {
+            return Err(PyValueError::new_err(
+                "want: ask for at least one of field, force, torque, energy",
+            ));
+        }
+        Ok(w)
+    }
+
+    /// Whether only the field is wanted (the cheaper field-only sum then serves).
+    fn only_field(self) -> bool {
+        self.field && !self.force && !self.torque && !self.energy
+    }
+}
+
+/// A tuned solver with its estimate, its measured errors and the time the tuning took.
+struct Tuned {
+    solver: DipoleSolver,
+    estimated: f64,
+    force_error: f64,
+    field_error: Option<f64>,
+    seconds: f64,
+}
+
+/// The solver of `choice` for `pos` and `mom`, tuned to `accuracy` where it has parameters.
+fn tune(
+    choice: Choice,
+    lengths: Option<DVec3>,
+    pos: &[DVec3],
+    mom: &[DVec3],
+    accuracy: f64,
+) -> Tuned {
+    let start = Instant::now();
+    let p3m = match choice {
+        Choice::Direct => false,
+        Choice::P3m => pos.len() >= 2,
+        Choice::Auto => lengths.is_some() || pos.len() >= P3M_MIN_BEADS,
+    };
+    let (solver, estimated, force_error, field_error) = match (p3m, lengths) {
+        (true, Some(l)) => {
+            let (p, estimate, measured) = P3m::tuned_checked(MU0_OVER_4PI, l, pos, mom, accuracy);
+            (DipoleSolver::P3m(Box::new(p)), estimate, measured, None)
+        }
+        (true, None) => {
+            let (p, estimate, check) = OpenP3m::tuned_checked(MU0_OVER_4PI, pos, mom, accuracy);
+            (
+                DipoleSolver::OpenP3m(Box::new(p)),
+                estimate,
+                check.force,
+                Some(check.field),
+            )
+        }
+        (false, _) => (
+            DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI)),
+            0.0,
+            0.0,
+            Some(0.0),
+        ),
+    };
+    Tuned {
+        solver,
+        estimated,
+        force_error,
+        field_error,
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+/// The periodic box of the `box` argument, checked.
+fn box_lengths(b: Option<(f64, f64, f64)>) -> PyResult<Option<DVec3>> {
+    match b {
+        None => Ok(None),
+        Some((x, y, z)) if [x, y, z].iter().all(|v| v.is_finite() && *v > 0.0) => {
+            Ok(Some(DVec3::new(x, y, z)))
+        }
+        Some(b) => Err(PyValueError::new_err(format!(
+            "box: wanted three positive finite lengths (m), got {b:?}"
+        ))),
+    }
+}
+
+/// Field, force, torque and energy of point dipoles at `positions` (m, shape (N, 3)) with
+/// `moments` (A·m², shape (N, 3)), in SI units (µ0/4π included).
+///
+/// Boundaries: open by default; `box=(Lx, Ly, Lz)` (m) makes them periodic with conducting
+/// (tin-foil) surroundings, positions wrapped into [0, L).
+/// Solvers: `"direct"` (exact O(N²) sum, open only), `"p3m"` (P3M tuned to `accuracy`: the
+/// target rms force error relative to the rms force, then measured against a reference: the
+/// direct sum for open boundaries, all particles up to 20 000, else a sample of 400), or
+/// `"auto"` (direct below 20 000 dipoles, P3M above, P3M whenever periodic).
+/// `want` picks what is returned; asking for the field alone uses a cheaper sum.
+///
+/// Example:
+///     >>> import numpy as np
+///     >>> pos = np.array([[0, 0, 0], [0, 0, 3e-6]])
+///     >>> mom = np.array([[0, 0, 1e-12], [0, 0, 1e-12]])
+///     >>> r = magbeads.dipoles(pos, mom)
+///     >>> r.force[1, 2] < 0   # aligned along their axis: they attract
+///     True
+#[pyfunction]
+#[pyo3(signature = (positions, moments, *, r#box = None, solver = "auto", accuracy = 1e-4,
+    want = vec!["field".to_string(), "force".to_string(), "torque".to_string(), "energy".to_string()]))]
+pub fn dipoles(
+    py: Python<'_>,
+    positions: &Bound<'_, PyAny>,
+    moments: &Bound<'_, PyAny>,
+    r#box: Option<(f64, f64, f64)>,
+    solver: &str,
+    accuracy: f64,
+    want: Vec<String>,
+) -> PyResult<DipoleResult> {
+    let mut pos = vectors(positions, "positions", false)?;
+    let mom = vectors(moments, "moments", false)?;
+    if mom.len() != pos.len() {
+        return Err(PyValueError::new_err(format!(
+            "moments: wanted shape ({}, 3) like positions, got ({}, 3)",
+            pos.len(),
+            mom.len()
+        )));
+    }
+    let lengths = box_lengths(r#box)?;
+    let choice = match solver {
+        "auto" => Choice::Auto,
+        "direct" if lengths.is_some() => {
+            return Err(PyValueError::new_err(
+                "solver: \"direct\" is open-boundary only; drop box= or use \"p3m\"",
+            ))
+        }
+        "direct" => Choice::Direct,
+        "p3m" => Choice::P3m,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "solver: `{other}` is not one of \"auto\", \"direct\", \"p3m\""
+            )))
+        }
+    };
+    if !(accuracy > 0.0 && accuracy < 1.0) {
+        return Err(PyValueError::new_err(format!(
+            "accuracy: wanted a relative error in (0, 1), got {accuracy}"
+        )));
+    }
+    let want = Want::parse(want)?;
+    if let Some(l) = lengths {
+        for p in &mut pos {
+            *p = DVec3::new(
+                p.x.rem_euclid(l.x),
+                p.y.rem_euclid(l.y),
+                p.z.rem_euclid(l.z),
+            );
+        }
+    }
+    let (tuned, out, evaluation_s) = interruptible(py, move || {
+        let mut tuned = tune(choice, lengths, &pos, &mom, accuracy);
+        let mut out = DipoleOutput::default();
+        let start = Instant::now();
+        if want.only_field() {
+            tuned.solver.field(&pos, &mom, &mut out.field);
+        } else {
+            tuned.solver.compute(&pos, &mom, &mut out);
+        }
+        (tuned, out, start.elapsed().as_secs_f64())
+    })?;
+    let parameters = PyDict::new(py);
+    for (k, v) in tuned.solver.parameters() {
+        parameters.set_item(k, v)?;
+    }
+    let array = |on: bool, v: &[DVec3]| on.then(|| vectors_out(py, v).unbind());
+    Ok(DipoleResult {
+        field: array(want.field, &out.field),
+        force: array(want.force, &out.force),
+        torque: array(want.torque, &out.torque),
+        energy: want.energy.then_some(out.energy),
+        solver: tuned.solver.name().to_string(),
+        parameters: parameters.unbind(),
+        estimated_force_error: tuned.estimated,
+        measured_force_error: tuned.force_error,
+        measured_field_error: tuned.field_error,
+        tuning_s: tuned.seconds,
+        evaluation_s,
+    })
+}

@@ -1,0 +1,106 @@
+"""Simulation: stepping, the callback, checkpoints shared with the command line, Ctrl-C."""
+
+import os
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import magbeads
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def small():
+    s = magbeads.Scenario.default()
+    s.set("run.bead_count", 40)
+    s.set("run.phases[0].duration_s", 4e-3)
+    s.set("run.phases[1].duration_s", 1e-3)
+    return s
+
+
+def test_a_run_reaches_its_time_calls_back_at_each_interval_and_can_be_stopped():
+    sim = magbeads.Simulation(small())
+    times = []
+    sim.run(until_s=1e-3, every_s=2.5e-4, callback=lambda s: times.append(s.time_s), progress=False)
+    assert sim.time_s == pytest.approx(1e-3)
+    np.testing.assert_allclose(times, [2.5e-4, 5e-4, 7.5e-4, 1e-3], rtol=1e-12)
+    obs = sim.observables()
+    assert obs["time_s"] == sim.time_s and obs["beads"] == 40
+    assert sim.positions.shape == sim.forces.shape == sim.velocities.shape == (40, 3)
+    stopped = []
+    sim.run(every_s=1e-4, callback=lambda s: stopped.append(s.time_s) or len(stopped) < 2, progress=False)
+    assert len(stopped) == 2 and sim.time_s == pytest.approx(stopped[-1])
+    with pytest.raises(ValueError, match="until_s"):
+        sim.run(until_s=1.0)
+
+
+def test_a_resumed_checkpoint_continues_bit_for_bit(tmp_path):
+    a = magbeads.Simulation(small())
+    a.run(until_s=1e-3, progress=False)
+    a.save_checkpoint(tmp_path / "cp")
+    b = magbeads.Simulation.resume(tmp_path / "cp")
+    assert b.time_s == a.time_s and np.array_equal(b.positions, a.positions)
+    a.run(until_s=2e-3, progress=False)
+    b.run(until_s=2e-3, progress=False)
+    assert np.array_equal(a.positions, b.positions)
+    assert a.steps == b.steps
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "results.csv").write_text("x")
+    with pytest.raises(ValueError, match="does not overwrite"):
+        a.save_checkpoint(tmp_path / "other")
+    with pytest.raises(magbeads.ScenarioError, match="cannot read the checkpoint"):
+        magbeads.Simulation.resume(tmp_path / "nothing")
+
+
+def command_line():
+    """The `magbeads` binary of this checkout (built by cargo), or None."""
+    for name in ("release", "debug"):
+        exe = REPO / "target" / name / "magbeads"
+        if exe.exists():
+            return exe
+    return shutil.which("magbeads")
+
+
+def test_the_command_line_resumes_a_checkpoint_written_in_python(tmp_path):
+    exe = command_line()
+    if exe is None:
+        pytest.skip("no magbeads binary here (cargo build --release builds it)")
+    sim = magbeads.Simulation(small())
+    sim.run(until_s=4.5e-3, progress=False)
+    out = tmp_path / "run"
+    sim.save_checkpoint(out)
+    done = subprocess.run([str(exe), "run", "--quiet", "--out", str(out), "--resume"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert (out / "summary.json").exists()
+    sim.run(progress=False)
+    last = (out / "observables.csv").read_text().splitlines()[-1].split(",")
+    assert float(last[0]) == pytest.approx(sim.time_s)
+
+
+def test_ctrl_c_interrupts_a_long_call_within_a_second():
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 1e-3, (60000, 3))
+    mom = rng.normal(0, 1e-12, (60000, 3))
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        magbeads.dipoles(pos, mom, solver="direct")
+    assert time.monotonic() - start < 1.5
+
+
+def test_positions_are_checked():
+    s = small()
+    with pytest.raises(ValueError, match="not inside the channel"):
+        magbeads.Simulation(s, positions=[[0.0, 0.0, 1.0]])
+    with pytest.raises(ValueError, match="beads 0 and 1"):
+        magbeads.Simulation(s, positions=[[0.0, 0.0, 0.0], [0.0, 0.0, 1e-6]])
+    sim = magbeads.Simulation(s, positions=[[0.0, 0.0, 0.0], [0.0, 0.0, 3e-6]])
+    sim.step()
+    assert sim.steps == 1
