@@ -14,7 +14,7 @@ use magbeads_core::DVec3;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -253,10 +253,8 @@ impl Simulation {
                 k += 1.0;
                 next_call = k * every;
                 if let Some(cb) = &callback {
-                    if cb
-                        .call1((slf,))?
-                        .is(&pyo3::types::PyBool::new(py, false).to_owned())
-                    {
+                    let answer = cb.call1((slf,))?;
+                    if answer.is_instance_of::<PyBool>() && !answer.extract::<bool>()? {
                         return Ok(());
                     }
                 }

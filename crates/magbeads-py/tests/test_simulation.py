@@ -59,7 +59,9 @@ def test_a_resumed_checkpoint_continues_bit_for_bit(tmp_path):
 
 
 def command_line():
-    """The `magbeads` binary of this checkout (built by cargo), or None."""
+    """The `magbeads` binary: $MAGBEADS_BIN, this checkout's cargo build, or one on PATH."""
+    if os.environ.get("MAGBEADS_BIN"):
+        return Path(os.environ["MAGBEADS_BIN"])
     for name in ("release", "debug"):
         exe = REPO / "target" / name / "magbeads"
         if exe.exists():
