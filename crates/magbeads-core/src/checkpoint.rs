@@ -35,8 +35,9 @@ pub struct Checkpoint {
 }
 
 impl Checkpoint {
-    /// A checkpoint of `state` under scenario `s`, of this version and format, with no frames
-    /// written (the next frame is the first one due after the state's time).
+    /// A checkpoint of `state` (after at least one step) under scenario `s`, of this version
+    /// and format, with no frames written (the next frame is the first one due after the
+    /// state's time).
     pub fn of_state(s: &Scenario, state: State, wall_s: f64) -> Checkpoint {
         let t = state.time_s;
         let next_frame = s.run.frame_times().iter().filter(|&&f| f < t).count();
@@ -118,16 +119,17 @@ mod tests {
     #[test]
     fn a_checkpoint_of_a_state_reads_back_and_a_wrong_format_is_named() {
         let s = scenario::load(DEFAULT_TOML, "default", &["run.bead_count=3".into()]).unwrap();
-        let sim = s.simulation(vec![
+        let mut sim = s.simulation(vec![
             glam::DVec3::new(0.0, -1e-5, 0.0),
             glam::DVec3::new(0.0, 0.0, 0.0),
             glam::DVec3::new(0.0, 1e-5, 0.0),
         ]);
+        sim.step(1e-3).unwrap();
         let cp = Checkpoint::of_state(&s, sim.state.clone(), 0.0);
         let (back_s, back) = Checkpoint::parse(&cp.to_json(), "cp.json").unwrap();
         assert_eq!(back_s.to_toml(), s.to_toml());
         assert_eq!(back.state.pos, sim.state.pos);
-        assert_eq!(back.next_frame, 0);
+        assert_eq!(back.next_frame, 1, "the frame at t = 0 lies behind");
         let mut wrong = cp.clone();
         wrong.format = 7;
         let e = Checkpoint::parse(&wrong.to_json(), "cp.json").unwrap_err();

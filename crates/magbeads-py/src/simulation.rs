@@ -371,9 +371,15 @@ impl Simulation {
     }
 
     /// Saves the state as a checkpoint in the run folder `path` (created if missing; a folder
-    /// holding anything but a checkpoint is refused): `magbeads run --out PATH --resume`
+    /// holding anything but a checkpoint is refused; at least one step must have been taken):
+    /// `magbeads run --out PATH --resume`
     /// continues it, as does `Simulation.resume(PATH)`.
     fn save_checkpoint(&self, path: PathBuf) -> PyResult<()> {
+        if self.sim.state.steps == 0 {
+            return Err(PyValueError::new_err(
+                "nothing to save yet: take a step first (the state at time 0 is the scenario itself)",
+            ));
+        }
         if path.is_dir() {
             let other = std::fs::read_dir(&path)
                 .map_err(|e| PyValueError::new_err(format!("path: {}: {e}", path.display())))?

@@ -42,6 +42,8 @@ def test_a_run_reaches_its_time_calls_back_at_each_interval_and_can_be_stopped()
 
 def test_a_resumed_checkpoint_continues_bit_for_bit(tmp_path):
     a = magbeads.Simulation(small())
+    with pytest.raises(ValueError, match="take a step first"):
+        a.save_checkpoint(tmp_path / "early")
     a.run(until_s=1e-3, progress=False)
     a.save_checkpoint(tmp_path / "cp")
     b = magbeads.Simulation.resume(tmp_path / "cp")
