@@ -130,47 +130,7 @@ fn setup_of(a: &CellChainArgs) -> anyhow::Result<(Scenario, CellSpec, CellChainS
         Some(text) => DVec3::from_array(parse_point(text, "--normal")?),
         None => DVec3::from_array(spec.normal),
     };
-    if (normal.length() - 1.0).abs() > 1e-6 {
-        return Err(bad(format!(
-            "--normal: must be a unit vector, got length {}",
-            normal.length()
-        )));
-    }
-    let positive = |name: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(bad(format!("{name}: must be a finite number > 0, got {v}")))
-        }
-    };
     let node_stiffness = a.node_stiffness.unwrap_or(spec.node_stiffness_n_per_m);
-    positive("--node-stiffness", node_stiffness)?;
-    positive("--duration-s", a.duration_s)?;
-    positive("--sample-interval-s", a.sample_interval_s)?;
-    positive("--upstream-m", a.upstream_m)?;
-    if a.upstream_m >= 0.5 * s.channel.length_m {
-        return Err(bad(format!(
-            "--upstream-m: the release point must lie inside the channel: less than its half-length {} m, got {}",
-            0.5 * s.channel.length_m,
-            a.upstream_m
-        )));
-    }
-    if a.duration_s > 10.0 {
-        return Err(bad(format!(
-            "--duration-s: at most 10 s, got {}",
-            a.duration_s
-        )));
-    }
-    if a.duration_s / a.sample_interval_s > 1e6 {
-        return Err(bad(format!(
-            "--sample-interval-s: at most 1e6 samples, so at least --duration-s / 1e6 = {} s, got {}",
-            a.duration_s / 1e6,
-            a.sample_interval_s
-        )));
-    }
-    if !a.offset_x_m.is_finite() || a.offset_x_m.abs() > 0.5 * s.channel.width_m {
-        return Err(bad("--offset-x-m: must lie inside the channel width"));
-    }
     let cell = CellModel {
         drag: a.drag.unwrap_or(spec.drag),
         node_stiffness_n_per_m: node_stiffness,
@@ -186,6 +146,9 @@ fn setup_of(a: &CellChainArgs) -> anyhow::Result<(Scenario, CellSpec, CellChainS
         sample_interval_s: a.sample_interval_s,
         ..CellChainSetup::default()
     };
+    setup
+        .check_options(&s)
+        .map_err(|(field, msg)| bad(format!("--{}: {msg}", field.replace('_', "-"))))?;
     Ok((s, spec, setup))
 }
 

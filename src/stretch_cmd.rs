@@ -6,12 +6,12 @@ use crate::cli::{Format, StretchArgs};
 use crate::input::{bad, load_scenario, parse_range_or_list};
 use crate::output::{name_of, number, OutDir};
 use crate::plot::{draw_panels, Panel, Series, Style};
-use magbeads_core::cell::mills::{interpolate, mills2004, MeasuredPoint};
-use magbeads_core::study::stretch::{shear_modulus, stretch, StretchPoint, StretchTest};
+use magbeads_core::cell::mills::{mills2004, MeasuredPoint};
+use magbeads_core::study::stretch::{
+    residual, shear_modulus, stretch, StretchPoint, StretchTest, LINEAR_REGIME_N,
+};
 use serde_json::json;
 
-/// Largest force of the small-strain fit D_T = D0 − F/(2πµ), N (Hénon's linear regime).
-const LINEAR_REGIME_N: f64 = 40e-12;
 /// Most forces of one curve.
 const MAX_FORCES: usize = 1000;
 
@@ -27,27 +27,6 @@ fn model_of(a: &StretchArgs) -> anyhow::Result<(StretchTest, &'static str)> {
         ..StretchTest::of(spec.model())
     };
     Ok((model, law_name(spec.law)))
-}
-
-/// Root-mean-square distance (m) of the model's diameters from the measured ones, over the
-/// measured forces inside the model's force range (both diameters), and the points used.
-fn residual(points: &[StretchPoint], data: &[MeasuredPoint]) -> (Option<f64>, usize) {
-    let axial: Vec<(f64, f64)> = points.iter().map(|p| (p.force_n, p.axial_m)).collect();
-    let transverse: Vec<(f64, f64)> = points.iter().map(|p| (p.force_n, p.transverse_m)).collect();
-    let (mut sum, mut count) = (0.0, 0);
-    for d in data {
-        if let (Some(a), Some(t)) = (
-            interpolate(&axial, d.force_n),
-            interpolate(&transverse, d.force_n),
-        ) {
-            sum += (a - d.axial_m.0).powi(2) + (t - d.transverse_m.0).powi(2);
-            count += 1;
-        }
-    }
-    (
-        (count > 0).then(|| (sum / (2 * count) as f64).sqrt()),
-        count,
-    )
 }
 
 /// A computed stretch curve and what is read from it.
@@ -393,54 +372,5 @@ fn plot(points: &[StretchPoint], data: &[MeasuredPoint], model_name: &str) -> Pa
                 error_bars: Vec::new(),
             },
         ],
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Model points with the diameters of `data` shifted by `shift` (m), at the data's forces.
-    fn points_of(data: &[MeasuredPoint], shift: f64) -> Vec<StretchPoint> {
-        data.iter()
-            .map(|d| StretchPoint {
-                force_n: d.force_n,
-                axial_m: d.axial_m.0 + shift,
-                transverse_m: d.transverse_m.0 - shift,
-                midpoint_m: [0.0; 2],
-                steps: 0,
-                speed_m_per_s: 0.0,
-            })
-            .collect()
-    }
-
-    #[test]
-    fn the_residual_is_the_rms_distance_over_both_diameters() {
-        let data = mills2004();
-        let (same, n) = residual(&points_of(&data, 0.0), &data);
-        assert_eq!((same, n), (Some(0.0), data.len()));
-        let (shifted, _) = residual(&points_of(&data, 1e-6), &data);
-        assert!((shifted.unwrap() - 1e-6).abs() < 1e-15, "{shifted:?}");
-        // One diameter off by 2 µm at every point: rms over both is √2 µm.
-        let mut one: Vec<StretchPoint> = points_of(&data, 0.0);
-        for p in &mut one {
-            p.axial_m += 2e-6;
-        }
-        let (r, _) = residual(&one, &data);
-        assert!((r.unwrap() - 2f64.sqrt() * 1e-6).abs() < 1e-15, "{r:?}");
-        // A curve beyond the data's forces overlaps none of them.
-        let far: Vec<StretchPoint> = points_of(&data, 0.0)
-            .into_iter()
-            .map(|p| StretchPoint {
-                force_n: p.force_n + 1e-9,
-                ..p
-            })
-            .collect();
-        assert_eq!(residual(&far, &data), (None, 0));
-        // Only the data inside the curve's force range count.
-        let half = &points_of(&data, 1e-6)[..data.len() / 2];
-        let (r, n) = residual(half, &data);
-        assert_eq!(n, data.len() / 2);
-        assert!((r.unwrap() - 1e-6).abs() < 1e-15);
     }
 }

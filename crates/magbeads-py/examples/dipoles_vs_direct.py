@@ -16,14 +16,17 @@ pos = rng.uniform(0, side, (n, 3))
 mom = np.tile([0.0, 0.0, 1.3e-12], (n, 1)) + rng.normal(0, 1e-14, (n, 3))
 
 start = time.perf_counter()
-p3m = magbeads.dipoles(pos, mom, solver="p3m", accuracy=1e-4)
-p3m_s = time.perf_counter() - start
-start = time.perf_counter()
 exact = magbeads.dipoles(pos, mom, solver="direct")
-direct_s = time.perf_counter() - start
-error = np.linalg.norm(p3m.force - exact.force) / np.linalg.norm(exact.force)
-print(f"N = {n}: P3M {p3m_s:.2f} s ({p3m.tuning_s:.2f} s tuning, {p3m.evaluation_s:.3f} s evaluation), "
-      f"direct {direct_s:.2f} s, force error {error:.2e} (the tuner measured {p3m.measured_force_error:.2e})")
+print(f"N = {n}: direct sum {time.perf_counter() - start:.2f} s")
+# Forces alone: P3M tuned on the force; everything: on the force and the field (finer).
+for want in (["force"], ["field", "force", "torque", "energy"]):
+    start = time.perf_counter()
+    p3m = magbeads.dipoles(pos, mom, solver="p3m", accuracy=1e-4, want=want)
+    total = time.perf_counter() - start
+    error = np.linalg.norm(p3m.force - exact.force) / np.linalg.norm(exact.force)
+    print(f"P3M, want={want}: {total:.2f} s ({p3m.tuning_s:.2f} s tuning, {p3m.evaluation_s:.3f} s "
+          f"evaluation), force error {error:.2e} (the tuner measured {p3m.measured_force_error:.2e}, "
+          f"field {p3m.measured_field_error:.2e})")
 try:
     import fmm3dpy
 except ImportError:

@@ -121,13 +121,16 @@ struct Tuned {
     seconds: f64,
 }
 
-/// The solver of `choice` for `pos` and `mom`, tuned to `accuracy` where it has parameters.
+/// The solver of `choice` for `pos` and `mom`, tuned to `accuracy` where it has parameters;
+/// open P3M judged on the field too where `judge_field` (the field, the torque m × B or the
+/// energy −½Σ m·B is wanted), else on the force alone.
 fn tune(
     choice: Choice,
     lengths: Option<DVec3>,
     pos: &[DVec3],
     mom: &[DVec3],
     accuracy: f64,
+    judge_field: bool,
 ) -> Tuned {
     let start = Instant::now();
     let p3m = match choice {
@@ -141,7 +144,8 @@ fn tune(
             (DipoleSolver::P3m(Box::new(p)), estimate, measured, None)
         }
         (true, None) => {
-            let (p, estimate, check) = OpenP3m::tuned_checked(MU0_OVER_4PI, pos, mom, accuracy);
+            let (p, estimate, check) =
+                OpenP3m::tuned_checked_judging(MU0_OVER_4PI, pos, mom, accuracy, judge_field);
             (
                 DipoleSolver::OpenP3m(Box::new(p)),
                 estimate,
@@ -187,7 +191,10 @@ fn box_lengths(b: Option<(f64, f64, f64)>) -> PyResult<Option<DVec3>> {
 /// target rms force error relative to the rms force, then measured against a reference: the
 /// direct sum for open boundaries, all particles up to 20 000, else a sample of 400), or
 /// `"auto"` (direct below 20 000 dipoles, P3M above, P3M whenever periodic).
-/// `want` picks what is returned; asking for the field alone uses a cheaper sum.
+/// Open P3M must meet `accuracy` in the force and, where the field, the torque or the energy
+/// is wanted, in the field too (relative to its rms), which usually costs a finer plan:
+/// `want=["force"]` tunes faster. `want` picks what is returned; asking for the field alone
+/// uses a cheaper sum.
 ///
 /// Example:
 ///     >>> import numpy as np
@@ -249,7 +256,8 @@ pub fn dipoles(
         }
     }
     let (tuned, out, evaluation_s) = interruptible(py, move || {
-        let mut tuned = tune(choice, lengths, &pos, &mom, accuracy);
+        let judge_field = want.field || want.torque || want.energy;
+        let mut tuned = tune(choice, lengths, &pos, &mom, accuracy, judge_field);
         let mut out = DipoleOutput::default();
         let start = Instant::now();
         if want.only_field() {

@@ -11,6 +11,7 @@ mod field;
 mod interrupt;
 mod scenario;
 mod simulation;
+mod studies;
 
 use pyo3::prelude::*;
 
@@ -29,5 +30,7 @@ fn _magbeads(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(field::field, m)?)?;
     m.add_function(wrap_pyfunction!(dipoles::dipoles, m)?)?;
     m.add_function(wrap_pyfunction!(equilibrium::equilibrium, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::stretch, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::cell_on_chain, m)?)?;
     Ok(())
 }

@@ -88,6 +88,19 @@ def test_open_p3m_is_within_its_measured_error_of_the_direct_sum():
     assert 0 < p3m.measured_field_error < 1e-3
 
 
+def test_forces_alone_are_tuned_on_the_force_and_still_meet_the_accuracy():
+    rng = np.random.default_rng(12)
+    n = 3000
+    pos = rng.uniform(0, 200e-6, (n, 3))
+    mom = np.tile([0.0, 0.0, 1.3e-12], (n, 1)) + rng.normal(0, 1e-14, (n, 3))
+    exact = magbeads.dipoles(pos, mom, solver="direct")
+    forces = magbeads.dipoles(pos, mom, solver="p3m", accuracy=1e-4, want=["force"])
+    assert forces.field is None and forces.torque is None and forces.energy is None
+    error = np.linalg.norm(forces.force - exact.force) / np.linalg.norm(exact.force)
+    assert error < 1e-4
+    assert error == pytest.approx(forces.measured_force_error, rel=1e-6)
+
+
 def test_shapes_dtypes_and_values_are_checked_naming_the_argument():
     pos = [[0, 0, 0], [0, 0, 3e-6]]  # integers and lists are converted
     mom = np.asfortranarray(np.array([[0, 0, 1e-12], [0, 0, 1e-12]], dtype=np.float32))

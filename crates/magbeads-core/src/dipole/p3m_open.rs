@@ -165,6 +165,33 @@ mod tests {
         );
     }
 
+    /// Judged on the force alone, the plan still meets the target against the direct sum, and
+    /// the field's error it reports is the one it has (measured, not judged).
+    #[test]
+    fn a_plan_judged_on_the_force_alone_meets_it_and_reports_its_field_error() {
+        let (pos, mom) = config("random60.csv");
+        let mut exact = DipoleOutput::default();
+        DirectSum::new(1.0).compute(&pos, &mom, &mut exact);
+        for acc in [1e-3, 1e-4] {
+            let (mut s, _, check) = OpenP3m::tuned_checked_judging(1.0, &pos, &mom, acc, false);
+            let mut out = DipoleOutput::default();
+            s.compute(&pos, &mom, &mut out);
+            let force = rel_rms(&out.force, &exact.force);
+            let field = rel_rms(&out.field, &exact.field);
+            assert!(force <= acc, "{acc}: force {force:e}");
+            assert!(
+                (force - check.force).abs() <= 1e-9 * acc,
+                "{force:e} vs {:e}",
+                check.force
+            );
+            assert!(
+                (field - check.field).abs() <= 1e-9 * acc,
+                "{field:e} vs {:e}",
+                check.field
+            );
+        }
+    }
+
     #[test]
     fn a_plan_follows_particles_that_leave_its_region() {
         // Tuned on one configuration, then evaluated after every particle moved and the set

@@ -265,6 +265,56 @@ fn simulation_of(
     (sim, first_node, obstacles)
 }
 
+impl CellChainSetup {
+    /// Checks the set-up's own numbers against scenario `s`: a unit normal, positive times,
+    /// stiffness and distances, a release point inside the channel, at most 10 s and 1e6
+    /// samples, an offset inside the width. The error names the field (`upstream_m`, …) and
+    /// says what is wrong.
+    pub fn check_options(&self, s: &Scenario) -> Result<(), (String, String)> {
+        let fail = |field: &str, msg: String| Err((field.to_string(), msg));
+        if (self.normal.length() - 1.0).abs() > 1e-6 {
+            return fail(
+                "normal",
+                format!("must be a unit vector, got length {}", self.normal.length()),
+            );
+        }
+        for (field, v) in [
+            ("node_stiffness", self.cell.node_stiffness_n_per_m),
+            ("duration_s", self.duration_s),
+            ("sample_interval_s", self.sample_interval_s),
+            ("upstream_m", self.upstream_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return fail(field, format!("must be a finite number > 0, got {v}"));
+            }
+        }
+        let half_length = 0.5 * s.channel.length_m;
+        if self.upstream_m >= half_length {
+            return fail("upstream_m", format!("the release point must lie inside the channel: less than its half-length {half_length} m, got {}", self.upstream_m));
+        }
+        if self.duration_s > 10.0 {
+            return fail(
+                "duration_s",
+                format!("at most 10 s, got {}", self.duration_s),
+            );
+        }
+        if self.duration_s / self.sample_interval_s > 1e6 {
+            return fail(
+                "sample_interval_s",
+                format!(
+                    "at most 1e6 samples, so at least duration_s / 1e6 = {} s, got {}",
+                    self.duration_s / 1e6,
+                    self.sample_interval_s
+                ),
+            );
+        }
+        if !self.offset_x_m.is_finite() || self.offset_x_m.abs() > 0.5 * s.channel.width_m {
+            return fail("offset_x_m", "must lie inside the channel width".into());
+        }
+        Ok(())
+    }
+}
+
 /// Checks that the set-up can start (a chain position, the cell clear of walls and chain)
 /// without running it.
 pub fn check(s: &Scenario, setup: &CellChainSetup) -> Result<(), CellChainError> {

@@ -7,6 +7,7 @@
 //! along the force, the transverse one across it in the disc plane.
 
 use crate::cell::body::CellBody;
+use crate::cell::mills::{interpolate, MeasuredPoint};
 use crate::cell::model::{CellDrag, CellModel};
 use crate::cell::Mesh;
 use crate::dipole::{DipoleSettings, SolverChoice};
@@ -199,6 +200,9 @@ fn span(pos: &[DVec3], axis: usize) -> (f64, f64) {
         })
 }
 
+/// Largest force of the small-strain fit D_T = D0 − F/(2πµ), N (Hénon's linear regime).
+pub const LINEAR_REGIME_N: f64 = 40e-12;
+
 /// Relaxes the cell at each force of `forces` (N per patch, in the order given, each from the
 /// last one's rest state); `progress` is called after each force.
 pub fn stretch(
@@ -278,10 +282,32 @@ pub fn shear_modulus(points: &[StretchPoint], max_force_n: f64) -> Option<f64> {
     Some(sff / (2.0 * std::f64::consts::PI * sfd))
 }
 
+/// Root-mean-square distance (m) of the model's diameters from the measured ones, over the
+/// measured forces inside the model's force range (both diameters), and the points used.
+pub fn residual(points: &[StretchPoint], data: &[MeasuredPoint]) -> (Option<f64>, usize) {
+    let axial: Vec<(f64, f64)> = points.iter().map(|p| (p.force_n, p.axial_m)).collect();
+    let transverse: Vec<(f64, f64)> = points.iter().map(|p| (p.force_n, p.transverse_m)).collect();
+    let (mut sum, mut count) = (0.0, 0);
+    for d in data {
+        if let (Some(a), Some(t)) = (
+            interpolate(&axial, d.force_n),
+            interpolate(&transverse, d.force_n),
+        ) {
+            sum += (a - d.axial_m.0).powi(2) + (t - d.transverse_m.0).powi(2);
+            count += 1;
+        }
+    }
+    (
+        (count > 0).then(|| (sum / (2 * count) as f64).sqrt()),
+        count,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    use crate::cell::mills::mills2004;
     use crate::cell::MeshKind;
 
     /// The test of the paper's cell with `edit` applied to it.
@@ -424,5 +450,49 @@ mod tests {
             .collect();
         let fitted = shear_modulus(&points, 40e-12).unwrap();
         assert!((fitted / mu - 1.0).abs() < 1e-9, "{fitted:e}");
+    }
+
+    /// Model points with the diameters of `data` shifted by `shift` (m), at the data's forces.
+    fn points_of(data: &[MeasuredPoint], shift: f64) -> Vec<StretchPoint> {
+        data.iter()
+            .map(|d| StretchPoint {
+                force_n: d.force_n,
+                axial_m: d.axial_m.0 + shift,
+                transverse_m: d.transverse_m.0 - shift,
+                midpoint_m: [0.0; 2],
+                steps: 0,
+                speed_m_per_s: 0.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_residual_is_the_rms_distance_over_both_diameters() {
+        let data = mills2004();
+        let (same, n) = residual(&points_of(&data, 0.0), &data);
+        assert_eq!((same, n), (Some(0.0), data.len()));
+        let (shifted, _) = residual(&points_of(&data, 1e-6), &data);
+        assert!((shifted.unwrap() - 1e-6).abs() < 1e-15, "{shifted:?}");
+        // One diameter off by 2 µm at every point: rms over both is √2 µm.
+        let mut one: Vec<StretchPoint> = points_of(&data, 0.0);
+        for p in &mut one {
+            p.axial_m += 2e-6;
+        }
+        let (r, _) = residual(&one, &data);
+        assert!((r.unwrap() - 2f64.sqrt() * 1e-6).abs() < 1e-15, "{r:?}");
+        // A curve beyond the data's forces overlaps none of them.
+        let far: Vec<StretchPoint> = points_of(&data, 0.0)
+            .into_iter()
+            .map(|p| StretchPoint {
+                force_n: p.force_n + 1e-9,
+                ..p
+            })
+            .collect();
+        assert_eq!(residual(&far, &data), (None, 0));
+        // Only the data inside the curve's force range count.
+        let half = &points_of(&data, 1e-6)[..data.len() / 2];
+        let (r, n) = residual(half, &data);
+        assert_eq!(n, data.len() / 2);
+        assert!((r.unwrap() - 1e-6).abs() < 1e-15);
     }
 }

@@ -19,9 +19,11 @@ from ._magbeads import (
     ScenarioError,
     Simulation,
     __version__,
+    cell_on_chain,
     dipoles,
     equilibrium,
     field,
+    stretch,
 )
 
 __all__ = [
@@ -31,7 +33,9 @@ __all__ = [
     "ScenarioError",
     "Simulation",
     "__version__",
+    "cell_on_chain",
     "dipoles",
     "equilibrium",
     "field",
+    "stretch",
 ]

@@ -58,6 +58,21 @@ def equilibrium(
     bias_T: Optional[Sequence[float]] = None,
 ) -> List[Dict[str, Any]]: ...
 
+def stretch(
+    scenario: Scenario,
+    forces_N: Optional[Sequence[float]] = None,
+    tolerance_m_per_s: float = 1e-7,
+) -> Dict[str, Any]: ...
+def cell_on_chain(
+    scenario: Scenario,
+    hold: str = "fixed",
+    chain_beads: int = 10,
+    upstream_m: float = 20e-6,
+    offset_x_m: float = 1e-6,
+    duration_s: float = 0.3,
+    sample_interval_s: float = 1e-4,
+) -> Dict[str, Any]: ...
+
 class Simulation:
     def __init__(self, scenario: Scenario, positions: Optional[ArrayLike] = None) -> None: ...
     def step(self) -> float: ...

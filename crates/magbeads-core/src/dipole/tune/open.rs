@@ -29,12 +29,27 @@ impl OpenP3m {
     /// and above 2 000 particles the cheapest of each of the 4 best cut-offs is timed. While
     /// the measured error exceeds the target, the target is tightened by the excess and the
     /// solver re-tuned (at most 4 rounds). Returns the solver, its a priori estimate and the
-    /// measured error (both relative).
+    /// measured error (both relative). Both the force and the field (on which mutual
+    /// induction iterates) must meet the target ([`OpenP3m::tuned_checked_judging`]).
     pub fn tuned_checked(
         prefactor: f64,
         pos: &[DVec3],
         mom: &[DVec3],
         accuracy: f64,
+    ) -> (OpenP3m, f64, SelfCheck) {
+        Self::tuned_checked_judging(prefactor, pos, mom, accuracy, true)
+    }
+
+    /// [`OpenP3m::tuned_checked`], with the field judged against the target only where
+    /// `judge_field` is set (the force always is). A caller that needs the forces alone gets
+    /// a cheaper plan: the field's relative error is usually the larger one and then decides.
+    /// Both errors are measured and returned either way.
+    pub fn tuned_checked_judging(
+        prefactor: f64,
+        pos: &[DVec3],
+        mom: &[DVec3],
+        accuracy: f64,
+        judge_field: bool,
     ) -> (OpenP3m, f64, SelfCheck) {
         let n = pos.len();
         let (lo, hi) = bounds(pos);
@@ -77,8 +92,11 @@ impl OpenP3m {
                 field: relative(&out.field, &b_ref),
             };
             last = Some((solver.params, request, estimate / f_rms, check));
-            // Both the force and the field (on which mutual induction iterates) must meet it.
-            let worst = check.force.max(check.field);
+            let worst = if judge_field {
+                check.force.max(check.field)
+            } else {
+                check.force
+            };
             if worst <= accuracy {
                 break;
             }
