@@ -49,7 +49,7 @@ pub struct DipoleResult {
     /// Wall seconds spent tuning and checking the solver.
     #[pyo3(get)]
     tuning_s: f64,
-    /// Wall seconds of the evaluation itself.
+    /// Wall seconds of the evaluation itself (the median of `repeat` evaluations).
     #[pyo3(get)]
     evaluation_s: f64,
 }
@@ -194,18 +194,21 @@ fn box_lengths(b: Option<(f64, f64, f64)>) -> PyResult<Option<DVec3>> {
 /// Open P3M must meet `accuracy` in the force and, where the field, the torque or the energy
 /// is wanted, in the field too (relative to its rms), which usually costs a finer plan:
 /// `want=["force"]` tunes faster. `want` picks what is returned; asking for the field alone
-/// uses a cheaper sum.
+/// uses a cheaper sum. `repeat` evaluates that many times and reports the median time (for
+/// benchmarks; the results are those of the last).
 ///
 /// Example:
 ///     >>> import numpy as np
 ///     >>> pos = np.array([[0, 0, 0], [0, 0, 3e-6]])
 ///     >>> mom = np.array([[0, 0, 1e-12], [0, 0, 1e-12]])
 ///     >>> r = magbeads.dipoles(pos, mom)
-///     >>> r.force[1, 2] < 0   # aligned along their axis: they attract
+///     >>> bool(r.force[1, 2] < 0)   # aligned along their axis: they attract
 ///     True
 #[pyfunction]
 #[pyo3(signature = (positions, moments, *, r#box = None, solver = "auto", accuracy = 1e-4,
-    want = vec!["field".to_string(), "force".to_string(), "torque".to_string(), "energy".to_string()]))]
+    want = vec!["field".to_string(), "force".to_string(), "torque".to_string(), "energy".to_string()],
+    repeat = 1))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of a Python function
 pub fn dipoles(
     py: Python<'_>,
     positions: &Bound<'_, PyAny>,
@@ -214,7 +217,13 @@ pub fn dipoles(
     solver: &str,
     accuracy: f64,
     want: Vec<String>,
+    repeat: usize,
 ) -> PyResult<DipoleResult> {
+    if !(1..=100).contains(&repeat) {
+        return Err(PyValueError::new_err(format!(
+            "repeat: 1 to 100 evaluations, got {repeat}"
+        )));
+    }
     let mut pos = vectors(positions, "positions", false)?;
     let mom = vectors(moments, "moments", false)?;
     if mom.len() != pos.len() {
@@ -259,13 +268,18 @@ pub fn dipoles(
         let judge_field = want.field || want.torque || want.energy;
         let mut tuned = tune(choice, lengths, &pos, &mom, accuracy, judge_field);
         let mut out = DipoleOutput::default();
-        let start = Instant::now();
-        if want.only_field() {
-            tuned.solver.field(&pos, &mom, &mut out.field);
-        } else {
-            tuned.solver.compute(&pos, &mom, &mut out);
+        let mut seconds = Vec::with_capacity(repeat);
+        for _ in 0..repeat {
+            let start = Instant::now();
+            if want.only_field() {
+                tuned.solver.field(&pos, &mom, &mut out.field);
+            } else {
+                tuned.solver.compute(&pos, &mom, &mut out);
+            }
+            seconds.push(start.elapsed().as_secs_f64());
         }
-        (tuned, out, start.elapsed().as_secs_f64())
+        seconds.sort_by(f64::total_cmp);
+        (tuned, out, seconds[repeat / 2])
     })?;
     let parameters = PyDict::new(py);
     for (k, v) in tuned.solver.parameters() {

@@ -46,7 +46,8 @@ fn row<'py>(
 ///
 /// Example:
 ///     >>> rows = magbeads.equilibrium(magbeads.Scenario.default(), chi=[0.4], bias_T=[0.0, 0.5])
-///     >>> [round(r["y0_m"] * 1e3, 2) for r in rows]
+///     >>> [round(r["y0_m"] * 1e3, 2) for r in rows]   # y0 in mm: the bias holds the bead upstream
+///     [3.03, 2.31]
 #[pyfunction]
 #[pyo3(signature = (scenario, chi = None, bias_T = None))]
 #[allow(non_snake_case)]

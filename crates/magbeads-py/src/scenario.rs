@@ -123,7 +123,7 @@ impl Scenario {
     /// the line and the key.
     ///
     /// Example:
-    ///     >>> s = magbeads.Scenario.load("studies/quick/filter_chip.toml")
+    ///     >>> s = magbeads.Scenario.load("studies/quick/filter_chip.toml")  # doctest: +SKIP
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Scenario> {
         let origin = path.display().to_string();
@@ -149,8 +149,11 @@ impl Scenario {
     /// command line reads it (a TOML value if it parses as one, else a string).
     ///
     /// Example:
+    ///     >>> s = magbeads.Scenario.default()
     ///     >>> s.set("fluid.profile", "poiseuille")
     ///     >>> s.set("run.box_y_m", [-250e-6, 250e-6])
+    ///     >>> s["run.box_y_m"]
+    ///     [-0.00025, 0.00025]
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let set = format!("{key}={}", toml_literal(value)?);
         let text = self.inner.to_toml();

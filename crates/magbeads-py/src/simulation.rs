@@ -194,9 +194,14 @@ impl Simulation {
     /// consistent: `save_checkpoint` can keep it.
     ///
     /// Example:
+    ///     >>> s = magbeads.Scenario.default()
+    ///     >>> s.set("run.bead_count", 50)
+    ///     >>> sim = magbeads.Simulation(s)
     ///     >>> gaps = []
-    ///     >>> sim.run(until_s=0.01, every_s=1e-3,
+    ///     >>> sim.run(until_s=2e-3, every_s=1e-3, progress=False,
     ///     ...         callback=lambda s: gaps.append(s.observables()["mean_gap_m"]))
+    ///     >>> len(gaps)
+    ///     2
     #[pyo3(signature = (until_s = None, every_s = None, callback = None, progress = true))]
     fn run(
         slf: &Bound<'_, Self>,

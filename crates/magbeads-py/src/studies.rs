@@ -41,7 +41,7 @@ fn default_forces() -> Vec<f64> {
 ///
 /// Example:
 ///     >>> r = magbeads.stretch(magbeads.Scenario.default(), forces_N=[0.0, 20e-12, 40e-12])
-///     >>> r["axial_m"][-1] > r["axial_m"][0]
+///     >>> bool(r["axial_m"][-1] > r["axial_m"][0])
 ///     True
 #[pyfunction]
 #[pyo3(signature = (scenario, forces_N = None, tolerance_m_per_s = 1e-7))]

@@ -121,3 +121,7 @@ def test_shapes_dtypes_and_values_are_checked_naming_the_argument():
         magbeads.dipoles(pos, mom, box=(1e-5, -1.0, 1e-5))
     with pytest.raises(ValueError, match="want"):
         magbeads.dipoles(pos, mom, want=["potential"])
+    with pytest.raises(ValueError, match="repeat: 1 to 100"):
+        magbeads.dipoles(pos, mom, repeat=0)
+    again = magbeads.dipoles(pos, mom, repeat=3)
+    np.testing.assert_array_equal(again.force, magbeads.dipoles(pos, mom).force)

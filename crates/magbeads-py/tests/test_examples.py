@@ -23,3 +23,20 @@ def test_example_runs(tmp_path, script, args, says, plots):
     assert says in done.stdout
     if plots:
         assert "matplotlib is not installed" in done.stdout or list(tmp_path.glob("*.png"))
+
+
+def test_the_benchmark_runs_and_compares_like_with_like():
+    import os
+
+    from test_simulation import command_line
+
+    exe = command_line()
+    if exe is None:
+        pytest.skip("no magbeads binary here for the benchmark")
+    done = subprocess.run([sys.executable, "-m", "magbeads.bench", "--count", "3000", "--json", "--magbeads", str(exe)], capture_output=True, text=True, timeout=600, env={**os.environ})
+    assert done.returncode == 0, done.stderr
+    import json
+
+    row = json.loads(done.stdout)
+    assert row["count"] == 3000 and row["command_line_s_per_eval"] > 0 and row["python_s_per_eval"] > 0
+    assert set(row["python_plan"]) == set(row["command_line_plan"])

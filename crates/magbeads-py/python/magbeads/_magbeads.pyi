@@ -51,6 +51,7 @@ def dipoles(
     solver: str = "auto",
     accuracy: float = 1e-4,
     want: Sequence[str] = ("field", "force", "torque", "energy"),
+    repeat: int = 1,
 ) -> DipoleResult: ...
 def equilibrium(
     scenario: Scenario,
