@@ -689,6 +689,7 @@ fn write_final(
             "measured_rms_field_error": sim.dipoles.report.measured_rms_field_error,
             "spot_check": if sim.dipoles.report.name == "direct" { "exact direct sum: no approximation error" } else { "measured against the exact direct sum at each tuning" },
             "tunings": sim.dipoles.report.tunings,
+            "tuning_history": &sim.state.dipole_tunings,
         },
         "flow": {
             "particle_reynolds": flow.particle_reynolds(s.beads.radius_m.mean_m()),

@@ -92,6 +92,12 @@ fn a_small_run_writes_every_output() {
     let summary: serde_json::Value =
         serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
     assert!(summary["steps"].as_u64().unwrap() > 10);
+    assert_eq!(summary["dipole_solver"]["name"], "direct");
+    assert_eq!(
+        summary["dipole_solver"]["tuning_history"],
+        serde_json::json!([]),
+        "the direct sum is not tuned"
+    );
     assert_eq!(summary["final"]["beads"], 30);
     assert_eq!(summary["final"]["time_s"].as_f64(), Some(3e-3));
     assert!(summary["scenario_toml"]
@@ -117,6 +123,30 @@ fn a_small_run_writes_every_output() {
     let again = run(&out, &[]);
     assert_eq!(again.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+}
+
+/// With P3M every tuning of the run is in `summary.json`, each with its measured errors.
+#[test]
+fn a_p3m_run_reports_every_tuning_with_its_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p3m");
+    let o = run(&out, &["--set", "dipoles.solver=\"p3m\""]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    let solver = &summary["dipole_solver"];
+    let history = solver["tuning_history"].as_array().unwrap();
+    assert_eq!(history.len() as u64, solver["tunings"].as_u64().unwrap());
+    assert!(!history.is_empty());
+    assert_eq!(history[0]["time_s"].as_f64(), Some(0.0));
+    for r in history {
+        assert_eq!(r["beads"], 30);
+        for key in ["measured_rms_force_error", "measured_rms_field_error"] {
+            let e = r[key].as_f64().unwrap();
+            assert!(e > 0.0 && e <= 1e-4, "{key} {e}");
+        }
+        assert!(r["parameters"]["r_cut"].as_f64().unwrap() > 0.0);
+    }
 }
 
 /// Stopped on two threads and resumed on one, a run equals the uninterrupted two-thread run bit

@@ -367,6 +367,14 @@ impl Simulation {
         Ok(out.into_any())
     }
 
+    /// Every tuning of P3M in this run so far (none while the direct sum runs): dicts with
+    /// `time_s`, `beads`, `parameters`, `estimated_rms_force_error`,
+    /// `measured_rms_force_error`, `measured_rms_field_error` and `wall_s`.
+    #[getter]
+    fn dipole_tunings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        as_python(py, &self.sim.state.dipole_tunings)
+    }
+
     /// The observables at the current state: the columns of `observables.csv`, units in the
     /// keys (`time_s`, `mean_gap_m`, `bias_z_T`, …; `None` where undefined).
     fn observables<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -99,6 +99,18 @@ def test_ctrl_c_interrupts_a_long_call_within_a_second():
     assert time.monotonic() - start < 1.5
 
 
+def test_every_p3m_tuning_of_a_run_is_reported_with_its_errors():
+    s = small()
+    s.set("dipoles.solver", "p3m")
+    sim = magbeads.Simulation(s)
+    sim.step()
+    history = sim.dipole_tunings
+    assert len(history) >= 1 and history[0]["time_s"] == 0.0
+    assert 0 < history[0]["measured_rms_force_error"] <= 1e-4
+    assert 0 < history[0]["measured_rms_field_error"] <= 1e-4
+    assert magbeads.Simulation(small()).dipole_tunings == []
+
+
 def test_positions_are_checked():
     s = small()
     with pytest.raises(ValueError, match="not inside the channel"):

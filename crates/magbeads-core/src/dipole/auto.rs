@@ -42,6 +42,41 @@ pub struct SolverReport {
     tuned_for: (usize, DVec3),
 }
 
+/// One tuning of P3M during a run: when, on how many beads, the plan and its errors.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct TuningRecord {
+    /// Simulated time of the tuning, s.
+    pub time_s: f64,
+    /// Magnetic particles tuned on.
+    pub beads: usize,
+    /// The plan (mesh, order, cut-off, splitting) by name.
+    pub parameters: std::collections::BTreeMap<String, f64>,
+    /// A priori relative rms force error.
+    pub estimated_rms_force_error: f64,
+    /// Relative rms force error measured against the exact direct sum.
+    pub measured_rms_force_error: f64,
+    /// Relative rms field error measured likewise.
+    pub measured_rms_field_error: f64,
+    /// Wall seconds the tuning and its check took.
+    pub wall_s: f64,
+}
+
+impl SolverReport {
+    /// The record of the tuning this report describes, at simulated time `time_s` (s) for
+    /// `beads` particles, after `wall_s` of wall time.
+    pub fn record(&self, time_s: f64, beads: usize, wall_s: f64) -> TuningRecord {
+        TuningRecord {
+            time_s,
+            beads,
+            parameters: self.parameters.iter().cloned().collect(),
+            estimated_rms_force_error: self.estimated_rms_force_error,
+            measured_rms_force_error: self.measured_rms_force_error,
+            measured_rms_field_error: self.measured_rms_field_error,
+            wall_s,
+        }
+    }
+}
+
 /// The solver of a run with its settings and its report.
 #[derive(Clone, Debug)]
 pub struct AutoSolver {

@@ -202,6 +202,9 @@ pub struct State {
     /// Time of the last update of the adhesive bonds, s.
     #[serde(default)]
     pub adhesion_time_s: f64,
+    /// Every tuning of P3M so far, with its measured errors (none while the direct sum runs).
+    #[serde(default)]
+    pub dipole_tunings: Vec<crate::dipole::auto::TuningRecord>,
 }
 
 impl State {
@@ -444,6 +447,7 @@ impl Simulation {
             array_at_first_arrival: None,
             adhesion_bonds: Vec::new(),
             adhesion_time_s: 0.0,
+            dipole_tunings: Vec::new(),
         };
         Simulation {
             magnet,
@@ -531,8 +535,21 @@ impl Simulation {
         self.refresh_columns();
         self.magnetic.refresh(&self.species, &self.state.species_of);
         let tuning = Instant::now();
+        let tunings_before = self.dipoles.report.tunings;
         self.choose_solver();
-        self.times.dipole_tuning_s += tuning.elapsed().as_secs_f64();
+        let tuning_s = tuning.elapsed().as_secs_f64();
+        self.times.dipole_tuning_s += tuning_s;
+        let r = &self.dipoles.report;
+        if r.tunings != tunings_before && r.name != "direct" {
+            let sub = &self.magnetic;
+            let beads = if sub.active {
+                sub.index.len()
+            } else {
+                self.state.pos.len()
+            };
+            let record = r.record(self.state.time_s, beads, tuning_s);
+            self.state.dipole_tunings.push(record);
+        }
         let t0 = Instant::now();
         self.find_pairs();
         let t_drag = Instant::now();

@@ -795,3 +795,42 @@ fn a_pulled_spanning_chain_moves_at_the_speed_its_drag_model_gives() {
         "{coupled} vs {expected_coupled}"
     );
 }
+
+/// Every tuning of P3M is recorded in the state with its measured errors: the first
+/// evaluation tunes, an unchanged cloud does not, a cloud stretched by half along the channel
+/// tunes again; the direct sum records nothing.
+#[test]
+fn every_p3m_tuning_is_recorded_with_its_measured_errors() {
+    let text = crate::scenario::DEFAULT_TOML;
+    let sets = [
+        "dipoles.solver=\"p3m\"".to_string(),
+        "run.bead_count=60".into(),
+    ];
+    let s = crate::scenario::load(text, "default", &sets).unwrap();
+    let mut sim = s.simulation(s.random_positions().unwrap());
+    sim.evaluate().unwrap();
+    sim.evaluate().unwrap();
+    assert_eq!(sim.state.dipole_tunings.len(), 1);
+    for p in sim.state.pos.iter_mut() {
+        p.y *= 1.5;
+    }
+    sim.evaluate().unwrap();
+    let history = &sim.state.dipole_tunings;
+    assert_eq!(history.len(), 2);
+    for r in history {
+        assert_eq!(r.beads, 60);
+        assert!(
+            r.measured_rms_force_error > 0.0 && r.measured_rms_force_error <= 1e-4,
+            "{r:?}"
+        );
+        assert!(
+            r.measured_rms_field_error > 0.0 && r.measured_rms_field_error <= 1e-4,
+            "{r:?}"
+        );
+        assert!(r.parameters.contains_key("r_cut") && r.wall_s > 0.0);
+    }
+    let direct = crate::scenario::load(text, "default", &sets[1..]).unwrap();
+    let mut sim = direct.simulation(direct.random_positions().unwrap());
+    sim.evaluate().unwrap();
+    assert!(sim.state.dipole_tunings.is_empty());
+}
