@@ -51,8 +51,12 @@ pub fn slit_self_mobility(z: f64, a: f64, b: f64, viscosity: f64) -> DMat3 {
 /// K = K_low + K_high − 1, each by [`wall_factors`] with its distance clamped to contact (1
 /// radius) — finite and at least 1 everywhere, also for a sphere that touches both plates.
 pub fn slit_drag_factors(low: f64, high: f64) -> (f64, f64) {
-    let (pl, nl) = wall_factors(low.max(1.0));
-    let (ph, nh) = wall_factors(high.max(1.0));
+    superposed(one_plate_self(low), one_plate_self(high))
+}
+
+/// The slit's drag factors (parallel, normal) from the one-plate mobility factors of its
+/// lower and upper plate: the drag increases 1/f − 1 added.
+fn superposed((pl, nl): (f64, f64), (ph, nh): (f64, f64)) -> (f64, f64) {
     (1.0 / pl + 1.0 / ph - 1.0, 1.0 / nl + 1.0 / nh - 1.0)
 }
 
@@ -115,6 +119,8 @@ pub struct SlitWeights {
     /// The diagonal scale S (parallel, parallel, normal) that makes the self-mobility the
     /// slit's, 1/(6πηa·K) of [`slit_drag_factors`].
     pub scale: DVec3,
+    /// The slit's drag factors K (parallel, normal) of [`slit_drag_factors`] at this height.
+    pub drag: (f64, f64),
 }
 
 /// The one-plate self-mobility factors (parallel, normal) `h` radii from that plate, clamped
@@ -126,13 +132,12 @@ fn one_plate_self(h: f64) -> (f64, f64) {
 /// The weights of a particle of radius `a` (m) at height `z` (m) in a slit of half height `b`.
 pub fn slit_weights(z: f64, a: f64, b: f64) -> SlitWeights {
     let lower = ((b - z) / (2.0 * b)).clamp(0.0, 1.0);
-    let (pl, nl) = one_plate_self((z + b) / a);
-    let (pu, nu) = one_plate_self((b - z) / a);
+    let (low, up) = (one_plate_self((z + b) / a), one_plate_self((b - z) / a));
     let (weighted_p, weighted_n) = (
-        lower * pl + (1.0 - lower) * pu,
-        lower * nl + (1.0 - lower) * nu,
+        lower * low.0 + (1.0 - lower) * up.0,
+        lower * low.1 + (1.0 - lower) * up.1,
     );
-    let (kp, kn) = slit_drag_factors((z + b) / a, (b - z) / a);
+    let (kp, kn) = superposed(low, up);
     let (sp, sn) = (
         (1.0 / (kp * weighted_p)).sqrt(),
         (1.0 / (kn * weighted_n)).sqrt(),
@@ -140,6 +145,7 @@ pub fn slit_weights(z: f64, a: f64, b: f64) -> SlitWeights {
     SlitWeights {
         lower,
         scale: DVec3::new(sp, sp, sn),
+        drag: (kp, kn),
     }
 }
 

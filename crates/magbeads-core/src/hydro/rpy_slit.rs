@@ -18,9 +18,7 @@
 //! - No lubrication: a bead touching a plate has K∥ ≈ 2 and K⊥ ≈ 4 (finite; distances are
 //!   clamped to contact), a sphere touching both plates stays finite.
 
-use super::rpy::{
-    held_by_mobility, slit_drag_factors, slit_pair_mobility, slit_weights, SlitWeights,
-};
+use super::rpy::{held_by_mobility, slit_pair_mobility, slit_weights, SlitWeights};
 use super::{DragInput, DragModel, Hydrodynamics};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
@@ -55,11 +53,6 @@ impl RpySlit {
             order: Vec::new(),
             weights: Vec::new(),
         }
-    }
-
-    /// The drag factors (parallel, normal) of a particle of radius `a` (m) at height `z` (m).
-    fn factors(&self, z: f64, a: f64) -> (f64, f64) {
-        slit_drag_factors((z + self.half_height) / a, (self.half_height - z) / a)
     }
 
     /// The pair mobility of particles `i` and `j` of `input`, m/(N·s).
@@ -106,7 +99,7 @@ impl DragModel for RpySlit {
                 .map(|(p, &a)| slit_weights(p.z, a, b)),
         );
         for i in (0..input.pos.len()).filter(|&i| input.bead[i]) {
-            let (parallel, normal) = self.factors(input.pos[i].z, input.radius[i]);
+            let (parallel, normal) = self.weights[i].drag;
             self.normal_excess[i] = (1.0 / normal - 1.0 / parallel) / friction[i];
             friction[i] *= parallel;
         }
@@ -181,6 +174,7 @@ impl DragModel for RpySlit {
 mod tests {
     use super::*;
     use crate::fluid::{Flow, FlowProfile};
+    use crate::hydro::rpy::slit_drag_factors;
 
     /// Still fluid of 0.015 Pa·s in the 50 × 20 µm duct.
     fn still() -> Flow {
