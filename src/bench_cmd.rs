@@ -353,6 +353,7 @@ impl Report<'_> {
             "solver": solver.name(),
             "boundary": self.boundary(),
             "parameters": named(solver.parameters()),
+            "plan": solver.plan(),
             "stage_seconds": named(solver.stage_times()),
             "seconds_per_eval": self.median,
             "tuning_seconds": self.tuning,

@@ -5,7 +5,9 @@ use crate::arrays::{vectors, vectors_out};
 use crate::interrupt::interruptible;
 use magbeads_core::constants::MU0_OVER_4PI;
 use magbeads_core::dipole::auto::P3M_MIN_BEADS;
-use magbeads_core::dipole::{DipoleOutput, DipoleSolver, DirectSum, OpenP3m, P3m};
+use magbeads_core::dipole::{
+    DipoleOutput, DipoleSolver, DirectSum, OpenP3m, P3m, P3mPlan, PlanBoundary,
+};
 use magbeads_core::DVec3;
 use numpy::PyArray2;
 use pyo3::exceptions::PyValueError;
@@ -36,7 +38,13 @@ pub struct DipoleResult {
     /// Its parameters (mesh, cut-off, splitting, order) as a dict.
     #[pyo3(get)]
     parameters: Py<PyDict>,
-    /// A priori relative rms force error of the tuning (0 for the direct sum).
+    /// The P3M plan as a dict (`boundary`, `mesh`, `order`, `alpha_per_m`, `r_cut_m`,
+    /// `taper_nodes`, `real_kernel`), to pass as `plan=` to another call; `None` for the direct
+    /// sum.
+    #[pyo3(get)]
+    plan: Option<PyObject>,
+    /// A priori relative rms force error of the tuning (0 for the direct sum, NaN for a
+    /// given plan).
     #[pyo3(get)]
     estimated_force_error: f64,
     /// Relative rms force error measured when tuning: open P3M against the direct sum,
@@ -46,12 +54,17 @@ pub struct DipoleResult {
     /// Relative rms field error measured likewise (open P3M only; `None` where not measured).
     #[pyo3(get)]
     measured_field_error: Option<f64>,
-    /// Wall seconds spent tuning and checking the solver.
+    /// Wall seconds spent tuning and checking the solver (with a given plan: checking it).
     #[pyo3(get)]
     tuning_s: f64,
     /// Wall seconds of the evaluation itself (the median of `repeat` evaluations).
     #[pyo3(get)]
     evaluation_s: f64,
+    /// P3M: wall seconds of each stage of the last evaluation (assignment, FFTs, k-space
+    /// products, interpolation, real space), as `magbeads bench dipoles` prints them; empty
+    /// for the direct sum.
+    #[pyo3(get)]
+    stage_s: Py<PyDict>,
 }
 
 #[pymethods]
@@ -70,6 +83,8 @@ enum Choice {
     Auto,
     Direct,
     P3m,
+    /// P3M with a given plan, not tuned.
+    Plan(P3mPlan),
 }
 
 /// The quantities a call returns.
@@ -133,10 +148,14 @@ fn tune(
     judge_field: bool,
 ) -> Tuned {
     let start = Instant::now();
+    if let Choice::Plan(plan) = choice {
+        return planned(&plan, lengths, pos, mom, accuracy, start);
+    }
     let p3m = match choice {
         Choice::Direct => false,
         Choice::P3m => pos.len() >= 2,
         Choice::Auto => lengths.is_some() || pos.len() >= P3M_MIN_BEADS,
+        Choice::Plan(_) => unreachable!("handled above"),
     };
     let (solver, estimated, force_error, field_error) = match (p3m, lengths) {
         (true, Some(l)) => {
@@ -169,6 +188,97 @@ fn tune(
     }
 }
 
+/// The solver of a given `plan` (checked against the boundary by the caller), with its errors
+/// measured as the tuner measures them; `start` is when the call began.
+fn planned(
+    plan: &P3mPlan,
+    lengths: Option<DVec3>,
+    pos: &[DVec3],
+    mom: &[DVec3],
+    accuracy: f64,
+    start: Instant,
+) -> Tuned {
+    let (solver, force_error, field_error) = match lengths {
+        Some(l) => {
+            let mut p = P3m::from_plan(MU0_OVER_4PI, l, plan);
+            let error = p.measured_error(pos, mom, accuracy);
+            (DipoleSolver::P3m(Box::new(p)), error, None)
+        }
+        None => {
+            let mut p = OpenP3m::from_plan(MU0_OVER_4PI, pos, plan);
+            let check = p.self_check(pos, mom);
+            (
+                DipoleSolver::OpenP3m(Box::new(p)),
+                check.force,
+                Some(check.field),
+            )
+        }
+    };
+    Tuned {
+        solver,
+        estimated: f64::NAN,
+        force_error,
+        field_error,
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+/// The `plan` argument (a dict as [`DipoleResult`]'s `plan`) for the boundary of `lengths`.
+fn plan_argument(
+    py: Python<'_>,
+    plan: &Bound<'_, PyAny>,
+    lengths: Option<DVec3>,
+) -> PyResult<P3mPlan> {
+    let text: String = py
+        .import("json")?
+        .call_method1("dumps", (plan,))
+        .map_err(|e| PyValueError::new_err(format!("plan: not a JSON-like dict ({e})")))?
+        .extract()?;
+    let plan: P3mPlan =
+        serde_json::from_str(&text).map_err(|e| PyValueError::new_err(format!("plan: {e}")))?;
+    plan.check()
+        .map_err(|e| PyValueError::new_err(format!("plan: {e}")))?;
+    match (plan.boundary, lengths) {
+        (PlanBoundary::Open, Some(_)) => Err(PyValueError::new_err(
+            "plan: an open-boundary plan, but box= makes the call periodic",
+        )),
+        (PlanBoundary::Periodic, None) => Err(PyValueError::new_err(
+            "plan: a periodic plan, but the call has no box=",
+        )),
+        _ => Ok(plan),
+    }
+}
+
+/// The plan as the dict [`DipoleResult`] returns.
+fn plan_dict(py: Python<'_>, plan: Option<P3mPlan>) -> PyResult<Option<PyObject>> {
+    let Some(plan) = plan else {
+        return Ok(None);
+    };
+    let text = serde_json::to_string(&plan).expect("a plan serialises");
+    Ok(Some(
+        py.import("json")?.call_method1("loads", (text,))?.unbind(),
+    ))
+}
+
+/// The solver named by the `solver` argument (no plan given).
+fn choice_of(solver: &str, lengths: Option<DVec3>) -> PyResult<Choice> {
+    Ok(match solver {
+        "auto" => Choice::Auto,
+        "direct" if lengths.is_some() => {
+            return Err(PyValueError::new_err(
+                "solver: \"direct\" is open-boundary only; drop box= or use \"p3m\"",
+            ))
+        }
+        "direct" => Choice::Direct,
+        "p3m" => Choice::P3m,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "solver: `{other}` is not one of \"auto\", \"direct\", \"p3m\""
+            )))
+        }
+    })
+}
+
 /// The periodic box of the `box` argument, checked.
 fn box_lengths(b: Option<(f64, f64, f64)>) -> PyResult<Option<DVec3>> {
     match b {
@@ -195,7 +305,11 @@ fn box_lengths(b: Option<(f64, f64, f64)>) -> PyResult<Option<DVec3>> {
 /// is wanted, in the field too (relative to its rms), which usually costs a finer plan:
 /// `want=["force"]` tunes faster. `want` picks what is returned; asking for the field alone
 /// uses a cheaper sum. `repeat` evaluates that many times and reports the median time (for
-/// benchmarks; the results are those of the last).
+/// benchmarks; the results are those of the last). `plan` (a result's `plan`, or the `plan`
+/// of `magbeads bench dipoles --format json`) builds that P3M solver without tuning: for many
+/// evaluations of similar configurations, or to time two front ends on one solver; its errors
+/// are still measured against the same reference as a tuning's (`accuracy` only sets the
+/// periodic reference: 30× tighter), and `estimated_force_error` is NaN.
 ///
 /// Example:
 ///     >>> import numpy as np
@@ -207,7 +321,7 @@ fn box_lengths(b: Option<(f64, f64, f64)>) -> PyResult<Option<DVec3>> {
 #[pyfunction]
 #[pyo3(signature = (positions, moments, *, r#box = None, solver = "auto", accuracy = 1e-4,
     want = vec!["field".to_string(), "force".to_string(), "torque".to_string(), "energy".to_string()],
-    repeat = 1))]
+    repeat = 1, plan = None))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of a Python function
 pub fn dipoles(
     py: Python<'_>,
@@ -218,6 +332,7 @@ pub fn dipoles(
     accuracy: f64,
     want: Vec<String>,
     repeat: usize,
+    plan: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<DipoleResult> {
     if !(1..=100).contains(&repeat) {
         return Err(PyValueError::new_err(format!(
@@ -234,20 +349,14 @@ pub fn dipoles(
         )));
     }
     let lengths = box_lengths(r#box)?;
-    let choice = match solver {
-        "auto" => Choice::Auto,
-        "direct" if lengths.is_some() => {
+    let choice = match (solver, plan) {
+        ("direct", Some(_)) => {
             return Err(PyValueError::new_err(
-                "solver: \"direct\" is open-boundary only; drop box= or use \"p3m\"",
+                "plan: a P3M plan, but solver=\"direct\"; use \"p3m\" or \"auto\"",
             ))
         }
-        "direct" => Choice::Direct,
-        "p3m" => Choice::P3m,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "solver: `{other}` is not one of \"auto\", \"direct\", \"p3m\""
-            )))
-        }
+        ("auto" | "p3m", Some(p)) => Choice::Plan(plan_argument(py, p, lengths)?),
+        (s, _) => choice_of(s, lengths)?,
     };
     if !(accuracy > 0.0 && accuracy < 1.0) {
         return Err(PyValueError::new_err(format!(
@@ -285,6 +394,10 @@ pub fn dipoles(
     for (k, v) in tuned.solver.parameters() {
         parameters.set_item(k, v)?;
     }
+    let stage_s = PyDict::new(py);
+    for (k, v) in tuned.solver.stage_times() {
+        stage_s.set_item(k, v)?;
+    }
     let array = |on: bool, v: &[DVec3]| on.then(|| vectors_out(py, v).unbind());
     Ok(DipoleResult {
         field: array(want.field, &out.field),
@@ -293,10 +406,12 @@ pub fn dipoles(
         energy: want.energy.then_some(out.energy),
         solver: tuned.solver.name().to_string(),
         parameters: parameters.unbind(),
+        plan: plan_dict(py, tuned.solver.plan())?,
         estimated_force_error: tuned.estimated,
         measured_force_error: tuned.force_error,
         measured_field_error: tuned.field_error,
         tuning_s: tuned.seconds,
         evaluation_s,
+        stage_s: stage_s.unbind(),
     })
 }

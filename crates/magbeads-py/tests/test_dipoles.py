@@ -101,6 +101,39 @@ def test_forces_alone_are_tuned_on_the_force_and_still_meet_the_accuracy():
     assert error == pytest.approx(forces.measured_force_error, rel=1e-6)
 
 
+def test_a_plan_evaluates_the_tuned_solver_again_without_tuning():
+    rng = np.random.default_rng(13)
+    n = 3000
+    pos = rng.uniform(0, 200e-6, (n, 3))
+    mom = rng.normal(0, 1e-12, (n, 3))
+    tuned = magbeads.dipoles(pos, mom, solver="p3m", accuracy=1e-4)
+    plan = tuned.plan
+    assert plan["boundary"] == "open" and len(plan["mesh"]) == 3
+    again = magbeads.dipoles(pos, mom, plan=plan)
+    np.testing.assert_array_equal(again.force, tuned.force)
+    np.testing.assert_array_equal(again.field, tuned.field)
+    assert again.plan == plan and np.isnan(again.estimated_force_error)
+    assert again.measured_force_error == pytest.approx(tuned.measured_force_error, rel=1e-9)
+    assert again.measured_field_error == pytest.approx(tuned.measured_field_error, rel=1e-9)
+    # Another configuration of the same shape: the plan's errors are measured, not assumed.
+    moved = pos + rng.normal(0, 1e-6, (n, 3))
+    other = magbeads.dipoles(moved, mom, plan=plan)
+    exact = magbeads.dipoles(moved, mom, solver="direct")
+    error = np.linalg.norm(other.force - exact.force) / np.linalg.norm(exact.force)
+    assert error == pytest.approx(other.measured_force_error, rel=1e-6)
+    with pytest.raises(ValueError, match="plan: a periodic plan, but the call has no box="):
+        magbeads.dipoles(pos, mom, plan={**plan, "boundary": "periodic", "taper_nodes": 0})
+    with pytest.raises(ValueError, match="plan: an open-boundary plan, but box="):
+        magbeads.dipoles(pos, mom, plan=plan, box=(2e-4, 2e-4, 2e-4))
+    with pytest.raises(ValueError, match="plan: order: 1 to 7, got 9"):
+        magbeads.dipoles(pos, mom, plan={**plan, "order": 9})
+    with pytest.raises(ValueError, match="plan: missing field `r_cut_m`"):
+        magbeads.dipoles(pos, mom, plan={k: v for k, v in plan.items() if k != "r_cut_m"})
+    with pytest.raises(ValueError, match="solver=\"direct\""):
+        magbeads.dipoles(pos, mom, plan=plan, solver="direct")
+    assert magbeads.dipoles(pos, mom, solver="direct").plan is None
+
+
 def test_shapes_dtypes_and_values_are_checked_naming_the_argument():
     pos = [[0, 0, 0], [0, 0, 3e-6]]  # integers and lists are converted
     mom = np.asfortranarray(np.array([[0, 0, 1e-12], [0, 0, 1e-12]], dtype=np.float32))

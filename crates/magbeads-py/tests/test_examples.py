@@ -39,4 +39,6 @@ def test_the_benchmark_runs_and_compares_like_with_like():
 
     row = json.loads(done.stdout)
     assert row["count"] == 3000 and row["command_line_s_per_eval"] > 0 and row["python_s_per_eval"] > 0
-    assert set(row["python_plan"]) == set(row["command_line_plan"])
+    assert set(row["python_own_plan"]) == set(row["command_line_plan"])
+    # The binding evaluated the command line's solver: the same plan has the same error.
+    assert row["python_measured_force_error"] == pytest.approx(row["command_line_self_check_force_error"], rel=1e-6)

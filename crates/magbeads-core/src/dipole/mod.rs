@@ -17,6 +17,7 @@ mod fft3;
 mod p3m;
 mod p3m_open;
 mod pair_kernel;
+pub mod plan;
 mod real_space;
 mod real_space_mixed;
 pub mod settings;
@@ -30,12 +31,14 @@ pub use direct::DirectSum;
 pub use ewald::Ewald;
 pub use p3m::{P3m, P3mParams, P3mTimes};
 pub use p3m_open::{OpenP3m, SelfCheck};
+pub use plan::{P3mPlan, PlanBoundary};
 pub use settings::{DipoleSettings, SolverChoice};
 
 use glam::DVec3;
 
 /// Pair kernel of the P3M real-space sum: the erfc and the floating-point precision.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum RealKernel {
     /// f64 with the libm erfc: for targets of 5e-6 and below.
     Exact,
@@ -171,6 +174,15 @@ impl DipoleSolver {
             DipoleSolver::P3m(p) => p.times.named(),
             DipoleSolver::OpenP3m(p) => p.times().named(),
             _ => Vec::new(),
+        }
+    }
+
+    /// The P3M plan, to build the same solver again without tuning (P3M only).
+    pub fn plan(&self) -> Option<P3mPlan> {
+        match self {
+            DipoleSolver::P3m(p) => Some(p.plan()),
+            DipoleSolver::OpenP3m(p) => Some(p.plan()),
+            _ => None,
         }
     }
 

@@ -36,11 +36,13 @@ class DipoleResult:
     energy: Optional[float]
     solver: str
     parameters: Dict[str, float]
+    plan: Optional[Dict[str, Any]]
     estimated_force_error: float
     measured_force_error: float
     measured_field_error: Optional[float]
     tuning_s: float
     evaluation_s: float
+    stage_s: Dict[str, float]
 
 def field(scenario: Scenario, points: ArrayLike) -> Tuple[Vectors, npt.NDArray[np.float64]]: ...
 def dipoles(
@@ -52,6 +54,7 @@ def dipoles(
     accuracy: float = 1e-4,
     want: Sequence[str] = ("field", "force", "torque", "energy"),
     repeat: int = 1,
+    plan: Optional[Dict[str, Any]] = None,
 ) -> DipoleResult: ...
 def equilibrium(
     scenario: Scenario,

@@ -5,7 +5,9 @@
 The dipoles come from `magbeads bench generate` (random, non-overlapping, the interchange
 format). The same file is timed three ways:
 - `magbeads bench dipoles --solver p3m` (the median of its timed evaluations, tuning excluded);
-- `magbeads.dipoles(..., solver="p3m", repeat=3)` (the median likewise);
+- `magbeads.dipoles(..., plan=<the command line's plan>, repeat=3)` (the median likewise: the
+  same solver, so the difference is the binding's own cost), and for information the binding's
+  own tuning (`solver="p3m"`), which may pick another plan: the tuners time their candidates;
 - `fmm3dpy.lfmm3d` with eps = accuracy (potential, gradient and Hessian: what the force on a
   dipole needs), the median of 3, where fmm3dpy is installed.
 
@@ -69,24 +71,30 @@ def main(argv=None):
             check=True, capture_output=True, text=True).stdout)
         data = np.loadtxt(csv, delimiter=",", skiprows=1)
     pos, mom = data[:, :3], data[:, 3:]
-    py = magbeads.dipoles(pos, mom, solver="p3m", accuracy=a.accuracy, repeat=3)
+    # The binding's own tuning, then the command line's plan: the tuners time their
+    # candidates, so on a busy machine the two may pick other plans, and only the same plan
+    # tells what the binding itself costs.
+    own = magbeads.dipoles(pos, mom, solver="p3m", accuracy=a.accuracy, repeat=3)
+    py = magbeads.dipoles(pos, mom, plan=cli["plan"], accuracy=a.accuracy, repeat=3)
     fmm = fmm3d_seconds(pos, mom, a.accuracy)
     row = {
         "count": a.count,
         "accuracy": a.accuracy,
         "command_line_s_per_eval": cli["seconds_per_eval"],
         "python_s_per_eval": py.evaluation_s,
-        "python_tuning_s": py.tuning_s,
+        "command_line_self_check_force_error": cli["tuning_self_check_rms_force_error"],
+        "python_measured_force_error": py.measured_force_error,
+        "python_measured_field_error": py.measured_field_error,
+        "python_own_plan_s_per_eval": own.evaluation_s,
+        "python_tuning_s": own.tuning_s,
         "fmm3dpy_s_per_eval": fmm,
         "python_over_command_line": py.evaluation_s / cli["seconds_per_eval"],
         "fmm3dpy_over_command_line": fmm / cli["seconds_per_eval"] if fmm else None,
         "fmm3dpy_over_python": fmm / py.evaluation_s if fmm else None,
     }
-    # The tuners time their candidates, so on a loaded machine the two may pick other plans.
-    plan = ("mesh_x", "mesh_y", "mesh_z", "order", "r_cut")
-    row["same_plan"] = all(abs(cli["parameters"][k] - py.parameters[k]) <= 1e-9 * abs(cli["parameters"][k]) for k in plan)
-    row["command_line_plan"] = {k: cli["parameters"][k] for k in plan}
-    row["python_plan"] = {k: py.parameters[k] for k in plan}
+    row["command_line_plan"] = cli["plan"]
+    row["python_own_plan"] = own.plan
+    row["same_plan"] = own.plan == cli["plan"]
     if fmm:
         row["ratios_within_10_percent"] = abs(row["fmm3dpy_over_python"] / row["fmm3dpy_over_command_line"] - 1) <= 0.1
     if a.json:
@@ -94,9 +102,11 @@ def main(argv=None):
         return
     print(f"{a.count} dipoles, accuracy {a.accuracy:g}")
     print(f"  magbeads bench dipoles   {cli['seconds_per_eval']:.3f} s per evaluation")
-    print(f"  magbeads.dipoles         {py.evaluation_s:.3f} s per evaluation (tuning {py.tuning_s:.1f} s)")
-    same = "the same plan" if row["same_plan"] else f"other plans: {row['command_line_plan']} and {row['python_plan']}"
-    print(f"  binding / command line   {row['python_over_command_line']:.2f}x ({same})")
+    print(f"  magbeads.dipoles         {py.evaluation_s:.3f} s per evaluation (the command line's plan,"
+          f" measured force error {py.measured_force_error:.2e}, field {py.measured_field_error:.2e})")
+    print(f"  binding / command line   {row['python_over_command_line']:.2f}x")
+    same = "the same plan" if row["same_plan"] else f"another plan: {own.plan}"
+    print(f"  binding, own tuning      {own.evaluation_s:.3f} s per evaluation (tuning {own.tuning_s:.1f} s; {same})")
     if fmm is None:
         print("  fmm3dpy                  not installed (pip install fmm3dpy)")
         return

@@ -61,16 +61,6 @@ impl OpenP3m {
         let (f_ref, b_ref) = exact_at(pos, mom, &sample);
         let f_rms =
             (f_ref.iter().map(|f| f.length_squared()).sum::<f64>() / sample.len() as f64).sqrt();
-        // Relative rms error of `got` against the reference values at the sample.
-        let relative = |got: &[DVec3], reference: &[DVec3]| -> f64 {
-            let num: f64 = sample
-                .iter()
-                .zip(reference)
-                .map(|(&i, r)| (got[i] - *r).length_squared())
-                .sum();
-            let den: f64 = reference.iter().map(|r| r.length_squared()).sum();
-            (num / den).sqrt()
-        };
         let rc_max = 8.0 * spacing;
         let mut target = accuracy;
         let mut out = DipoleOutput::default();
@@ -88,8 +78,8 @@ impl OpenP3m {
             };
             solver.compute(pos, mom, &mut out);
             let check = SelfCheck {
-                force: relative(&out.force, &f_ref),
-                field: relative(&out.field, &b_ref),
+                force: relative_at(&sample, &out.force, &f_ref),
+                field: relative_at(&sample, &out.field, &b_ref),
             };
             last = Some((solver.params, request, estimate / f_rms, check));
             let worst = if judge_field {
@@ -119,6 +109,23 @@ impl OpenP3m {
         let mut solver = OpenP3m::new(prefactor, lo, hi, params, request.taper);
         solver.inner.kernel = request.kernel;
         (solver, estimate, measured)
+    }
+
+    /// This solver's errors on (`pos`, `mom`) against the exact direct sum, measured as the
+    /// tuner measures them (every particle up to 20 000, else the seeded sample of 400): for a
+    /// plan reused without tuning.
+    pub fn self_check(&mut self, pos: &[DVec3], mom: &[DVec3]) -> SelfCheck {
+        let sample = check_sample(pos.len());
+        let (f_ref, b_ref) = exact_at(pos, mom, &sample);
+        let k = self.prefactor;
+        let scaled = |v: Vec<DVec3>| -> Vec<DVec3> { v.into_iter().map(|x| x * k).collect() };
+        let (f_ref, b_ref) = (scaled(f_ref), scaled(b_ref));
+        let mut out = DipoleOutput::default();
+        self.compute(pos, mom, &mut out);
+        SelfCheck {
+            force: relative_at(&sample, &out.force, &f_ref),
+            field: relative_at(&sample, &out.field, &b_ref),
+        }
     }
 
     /// The fastest plan (prefactor 1) for `request` and its absolute error estimate: the
@@ -205,6 +212,17 @@ fn check_sample(n: usize) -> Vec<usize> {
             .map(|i| i.min(n - 1))
             .collect()
     }
+}
+
+/// Relative rms error of `got` (every particle) against `reference` (at the particles `sample`).
+fn relative_at(sample: &[usize], got: &[DVec3], reference: &[DVec3]) -> f64 {
+    let num: f64 = sample
+        .iter()
+        .zip(reference)
+        .map(|(&i, r)| (got[i] - *r).length_squared())
+        .sum();
+    let den: f64 = reference.iter().map(|r| r.length_squared()).sum();
+    (num / den).sqrt()
 }
 
 /// Exact forces and fields (prefactor 1) at the particles `sample`, by the direct sum.

@@ -109,12 +109,8 @@ impl P3m {
         mom: &[DVec3],
         accuracy: f64,
     ) -> (P3m, f64, f64) {
-        let mut reference_out = DipoleOutput::default();
-        // The reference's speed does not matter: the cost model alone picks it.
         let f_rms = P3m::rms_force(lengths, pos, mom);
-        let (mut reference, _) =
-            P3m::tuned_for(1.0, lengths, pos, mom, accuracy / 30.0, f_rms, false);
-        reference.compute(pos, mom, &mut reference_out);
+        let reference = P3m::reference_forces(1.0, lengths, pos, mom, accuracy, f_rms);
         let mut target = accuracy;
         let mut out = DipoleOutput::default();
         let mut last = None;
@@ -122,7 +118,7 @@ impl P3m {
             let (mut solver, estimate) =
                 P3m::tuned_for(1.0, lengths, pos, mom, target, f_rms, true);
             solver.compute(pos, mom, &mut out);
-            let measured = rel_rms(&out.force, &reference_out.force);
+            let measured = rel_rms(&out.force, &reference);
             // The reference itself errs by up to accuracy/30: keep 5 % of margin.
             let done = measured <= 0.95 * accuracy;
             last = Some((solver.params, estimate, measured));
@@ -135,5 +131,34 @@ impl P3m {
         let mut solver = P3m::new(prefactor, lengths, params);
         solver.kernel = RealKernel::for_accuracy(target);
         (solver, estimate, measured)
+    }
+
+    /// This solver's relative rms force error on (`pos`, `mom`) against a reference P3M tuned
+    /// 30× tighter than `accuracy`, as [`P3m::tuned_checked`] measures it: for a plan reused
+    /// without tuning.
+    pub fn measured_error(&mut self, pos: &[DVec3], mom: &[DVec3], accuracy: f64) -> f64 {
+        let f_rms = P3m::rms_force(self.lengths, pos, mom);
+        let reference =
+            P3m::reference_forces(self.prefactor, self.lengths, pos, mom, accuracy, f_rms);
+        let mut out = DipoleOutput::default();
+        self.compute(pos, mom, &mut out);
+        rel_rms(&out.force, &reference)
+    }
+
+    /// Forces of a reference P3M tuned 30× tighter than `accuracy` by the cost model alone
+    /// (its speed does not matter), for the rms force `f_rms` (prefactor 1).
+    fn reference_forces(
+        prefactor: f64,
+        lengths: DVec3,
+        pos: &[DVec3],
+        mom: &[DVec3],
+        accuracy: f64,
+        f_rms: f64,
+    ) -> Vec<DVec3> {
+        let (mut reference, _) =
+            P3m::tuned_for(prefactor, lengths, pos, mom, accuracy / 30.0, f_rms, false);
+        let mut out = DipoleOutput::default();
+        reference.compute(pos, mom, &mut out);
+        out.force
     }
 }
