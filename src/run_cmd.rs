@@ -205,7 +205,19 @@ pub fn interrupted() -> bool {
 
 /// Makes Ctrl-C request a stop at the next step instead of killing the process.
 pub fn catch_interrupt() {
-    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+    let _ = ctrlc::set_handler(request_stop);
+}
+
+/// Asks every run of this process to stop at its next step and write its checkpoint (what
+/// Ctrl-C does; a host that handles the signal itself, like Python, calls this).
+pub fn request_stop() {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// Withdraws a stop request, so that the next runs go on (a host that keeps running after a
+/// stop calls this before it starts new work).
+pub fn clear_stop() {
+    INTERRUPTED.store(false, Ordering::SeqCst);
 }
 
 /// The start of a run of `full` from the branch point of a finished run in `prefix` of the same

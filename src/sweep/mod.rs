@@ -57,11 +57,44 @@ struct Queue {
     error: Mutex<Option<anyhow::Error>>,
 }
 
-/// Runs the subcommand.
+/// How a sweep ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SweepEnd {
+    /// Every run complete (or failed: then [`execute`] returned an error) and the results
+    /// written.
+    Complete,
+    /// Stopped on request ([`crate::request_stop`], Ctrl-C); the folder resumes.
+    Stopped,
+}
+
+/// Runs the subcommand: Ctrl-C stops the runs at their next step, and a stopped sweep exits
+/// with 130 after saying how to resume it.
 pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
+    run_cmd::catch_interrupt();
+    if execute(a)? == SweepEnd::Stopped {
+        let file = a.file.as_ref().expect("clap: a file unless --merge");
+        eprintln!(
+            "stopped; continue with `magbeads sweep {} --out {} --resume{}`",
+            file.display(),
+            a.out.clone().unwrap_or_else(|| default_out(file)).display(),
+            a.shard
+                .as_ref()
+                .map(|s| format!(" --shard {s}"))
+                .unwrap_or_default()
+        );
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+/// The sweep (or the merge) of `a`, as `magbeads sweep` runs it, without touching the
+/// process's signals or its exit: the runs stop early when a stop is requested. Errors: bad
+/// input (an [`InputError`]), a run that failed (after the results are written).
+pub fn execute(a: &SweepArgs) -> anyhow::Result<SweepEnd> {
     if !a.merge.is_empty() {
         let out = a.out.as_ref().expect("clap: --merge requires --out");
-        return results::merge(&a.merge, out);
+        results::merge(&a.merge, out)?;
+        return Ok(SweepEnd::Complete);
     }
     let file = a.file.as_ref().expect("clap: a file unless --merge");
     let sweep = spec::load(file)?;
@@ -87,7 +120,6 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
     let plan = Plan::of(&sweep, &units, shard, branch);
     let out_path = a.out.clone().unwrap_or_else(|| default_out(file));
     let out = prepare_out(&out_path, &plan, a.resume)?;
-    run_cmd::catch_interrupt();
     let workers = Workers {
         out: out_path.clone(),
         threads: (cores / jobs).max(1),
@@ -98,18 +130,10 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<()> {
     };
     workers.run_all(&sweep, &units, jobs)?;
     if workers.stopped.load(Ordering::SeqCst) {
-        eprintln!(
-            "stopped; continue with `magbeads sweep {} --out {} --resume{}`",
-            file.display(),
-            out_path.display(),
-            a.shard
-                .as_ref()
-                .map(|s| format!(" --shard {s}"))
-                .unwrap_or_default()
-        );
-        std::process::exit(130);
+        return Ok(SweepEnd::Stopped);
     }
-    write_results(&out, &out_path, &plan, a.quiet)
+    write_results(&out, &out_path, &plan, a.quiet)?;
+    Ok(SweepEnd::Complete)
 }
 
 /// Every point's run against the resource limits, with the memory shared by `jobs` runs at a

@@ -12,6 +12,7 @@ mod interrupt;
 mod scenario;
 mod simulation;
 mod studies;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -32,5 +33,6 @@ fn _magbeads(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(equilibrium::equilibrium, m)?)?;
     m.add_function(wrap_pyfunction!(studies::stretch, m)?)?;
     m.add_function(wrap_pyfunction!(studies::cell_on_chain, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     Ok(())
 }

@@ -24,6 +24,7 @@ from ._magbeads import (
     equilibrium,
     field,
     stretch,
+    sweep,
 )
 
 __all__ = [
@@ -38,4 +39,5 @@ __all__ = [
     "equilibrium",
     "field",
     "stretch",
+    "sweep",
 ]

@@ -116,3 +116,13 @@ class Simulation:
     def save_checkpoint(self, path: Union[str, PathLike[str]]) -> None: ...
     @staticmethod
     def resume(path: Union[str, PathLike[str]]) -> Simulation: ...
+def sweep(
+    path: Union[str, "PathLike[str]"],
+    out: Optional[Union[str, "PathLike[str]"]] = None,
+    *,
+    jobs: Optional[int] = None,
+    resume: bool = False,
+    branch: bool = True,
+    shard: Optional[str] = None,
+    progress: bool = True,
+) -> Dict[str, Any]: ...
