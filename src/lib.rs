@@ -30,7 +30,7 @@ mod vtk;
 
 pub use cli::SweepArgs;
 pub use input::InputError;
-pub use run_cmd::{clear_stop, request_stop};
+pub use run_cmd::{clear_stop, initial_positions, request_stop};
 pub use sweep::{execute as sweep, SweepEnd};
 
 use clap::Parser;

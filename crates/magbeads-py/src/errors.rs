@@ -28,3 +28,13 @@ pub fn scenario_error(message: impl std::fmt::Display) -> PyErr {
 pub fn computation_error(message: impl std::fmt::Display) -> PyErr {
     ComputationError::new_err(message.to_string())
 }
+
+/// The exception of an error of the command line's code: a [`ScenarioError`] for bad input
+/// (what exits 2 there), else a [`ComputationError`]; the message as the command line prints it.
+pub fn command_line_error(e: anyhow::Error) -> PyErr {
+    if e.downcast_ref::<magbeads::InputError>().is_some() {
+        scenario_error(format!("{e:#}"))
+    } else {
+        computation_error(format!("{e:#}"))
+    }
+}

@@ -2,7 +2,7 @@
 //! the command line's physics, protocol (phases, bias, inflow, adhesion) and checkpoints.
 
 use crate::arrays::{vectors, vectors_out};
-use crate::errors::{computation_error, scenario_error};
+use crate::errors::{command_line_error, computation_error, scenario_error};
 use crate::scenario::Scenario;
 use magbeads_core::analysis::{chains_of, Observables};
 use magbeads_core::checkpoint::{Checkpoint, CHECKPOINT_FILE};
@@ -146,9 +146,9 @@ fn checkpoint_file(path: &Path) -> PathBuf {
 
 #[pymethods]
 impl Simulation {
-    /// A simulation of `scenario` at time 0: beads placed at random from the scenario's seed
-    /// (as `magbeads run` places them), or at `positions` (m, shape (N, 3)); the scenario's
-    /// cells where it has any.
+    /// A simulation of `scenario` at time 0 with the beads at `positions` (m, shape (N, 3)),
+    /// or else where `magbeads run` puts them (by its code): the file of `run.positions_csv`,
+    /// or placed at random from the scenario's seed; the scenario's cells where it has any.
     #[new]
     #[pyo3(signature = (scenario, positions = None))]
     fn new(scenario: &Scenario, positions: Option<&Bound<'_, PyAny>>) -> PyResult<Simulation> {
@@ -159,17 +159,7 @@ impl Simulation {
                 check_positions(&s, &pos)?;
                 pos
             }
-            None if !s.run.positions_csv.is_empty() => {
-                return Err(scenario_error(
-                    "run.positions_csv: read the file with numpy and pass its rows as positions= (the binding places beads itself only at random)",
-                ))
-            }
-            None => {
-                s.check_run_limits(None, memory_limit_bytes())
-                    .map_err(|(key, msg)| scenario_error(format!("{key}: {msg}")))?;
-                s.random_positions()
-                    .map_err(|e| scenario_error(format!("run.bead_density: {e}")))?
-            }
+            None => magbeads::initial_positions(&s).map_err(command_line_error)?,
         };
         let sim = s.simulation(pos);
         Ok(Simulation::of(s, sim, 0, 0.0))

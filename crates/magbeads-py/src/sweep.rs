@@ -1,7 +1,7 @@
 //! `magbeads.sweep`: the points of a sweep file run in parallel, by the code of
 //! `magbeads sweep` (the same folders, tables, plots and resume rules).
 
-use crate::errors::{computation_error, scenario_error};
+use crate::errors::{command_line_error, computation_error};
 use crate::interrupt::stoppable;
 use magbeads::{SweepArgs, SweepEnd};
 use pyo3::exceptions::PyKeyboardInterrupt;
@@ -81,10 +81,7 @@ pub fn sweep(
                 "sweep stopped on a stop request; continue with resume=True",
             ))
         }
-        Err(e) if e.downcast_ref::<magbeads::InputError>().is_some() => {
-            return Err(scenario_error(format!("{e:#}")))
-        }
-        Err(e) => return Err(computation_error(format!("{e:#}"))),
+        Err(e) => return Err(command_line_error(e)),
     }
     let text = std::fs::read_to_string(folder.join("sweep.json"))
         .map_err(|e| computation_error(format!("{}: {e}", folder.join("sweep.json").display())))?;

@@ -111,6 +111,23 @@ def test_every_p3m_tuning_of_a_run_is_reported_with_its_errors():
     assert magbeads.Simulation(small()).dipole_tunings == []
 
 
+def test_beads_come_from_run_positions_csv_as_on_the_command_line(tmp_path):
+    rows = [[0.0, 0.0, 0.0], [0.0, 5e-6, 0.0], [4e-6, 1e-5, 2e-6]]
+    good = tmp_path / "beads.csv"
+    good.write_text("x,y,z\n" + "".join(f"{x},{y},{z}\n" for x, y, z in rows))
+    s = small()
+    s.set("run.positions_csv", str(good))
+    np.testing.assert_array_equal(magbeads.Simulation(s).positions, np.array(rows))
+    bad = tmp_path / "overlap.csv"
+    bad.write_text("x,y,z\n0,0,0\n0,0,1e-6\n")
+    s.set("run.positions_csv", str(bad))
+    with pytest.raises(magbeads.ScenarioError, match=r"run.positions_csv: .*overlap.csv.*lines 2 and 3"):
+        magbeads.Simulation(s)
+    s.set("run.positions_csv", str(tmp_path / "missing.csv"))
+    with pytest.raises(magbeads.ScenarioError, match="run.positions_csv: .*missing.csv"):
+        magbeads.Simulation(s)
+
+
 def test_positions_are_checked():
     s = small()
     with pytest.raises(ValueError, match="not inside the channel"):
