@@ -18,6 +18,11 @@ use std::time::Instant;
 /// What one dipolar evaluation gave: the arrays asked for (the others are `None`), the solver
 /// used, its parameters and its accuracy: the a priori estimate and the relative rms errors
 /// measured against a reference when it was tuned (0 for the exact direct sum).
+///
+/// Example:
+///     >>> r = magbeads.dipoles([[0, 0, 0], [0, 0, 3e-6]], [[0, 0, 1e-12], [0, 0, 1e-12]])
+///     >>> r.solver, r.force.shape, r.plan is None
+///     ('direct', (2, 3), True)
 #[pyclass(module = "magbeads", frozen)]
 pub struct DipoleResult {
     /// The dipoles' field at each dipole (the others' field), T, shape (N, 3).
