@@ -131,8 +131,9 @@ impl AutoSolver {
         } else {
             mom
         };
-        let (solver, estimate, measured) =
+        let (mut solver, estimate, measured) =
             OpenP3m::tuned_checked(MU0_OVER_4PI, pos, &mom, self.settings.accuracy);
+        solver.set_list_skin(LIST_SKIN_RADII * max_radius);
         self.report = SolverReport {
             name: "p3m-open".into(),
             parameters: solver.parameters(),
@@ -155,6 +156,11 @@ impl AutoSolver {
             || (0..3).any(|d| (ext[d] - e0[d]).abs() > retune * e0[d].max(2.0 * max_radius))
     }
 }
+
+/// Skin of open P3M's real-space cluster list in a run, in bead radii: beads move at most a
+/// few hundredths of a radius per step, so the list lasts tens of steps, and the cut-off
+/// grows by a few per cent (docs/PERFORMANCE.md, "P3M in a moving system").
+pub const LIST_SKIN_RADII: f64 = 0.5;
 
 /// Bounding-box extent of positions, m.
 fn extent(pos: &[DVec3]) -> DVec3 {

@@ -6,7 +6,10 @@
 //!
 //! The list depends only on the positions, the box and the cut-off; it is kept while the
 //! positions stay bit for bit the same (repeated evaluations on a static configuration, as in
-//! the benchmark and in mutual-induction iterations) and rebuilt otherwise.
+//! the benchmark and in mutual-induction iterations). With a skin s it is built for the
+//! cut-off plus s and kept, with the slots' positions and bounding boxes refreshed, until some
+//! particle has moved more than s/2 from where the list was built (the Verlet-list rule: no
+//! pair within the cut-off can then be missing); otherwise it is rebuilt.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -21,10 +24,16 @@ const FAR: f64 = 1e30;
 /// The cluster layout and the cluster pair list of one configuration.
 #[derive(Default)]
 pub(crate) struct ClusterPairs {
-    /// Positions the list was built for (the cache key).
+    /// Positions the slots hold now (the cache key).
     key: Vec<DVec3>,
-    /// Box lengths and cut-off the list was built for.
-    key_box: (DVec3, f64),
+    /// Positions the list was built for (the reference of the skin).
+    built_at: Vec<DVec3>,
+    /// Box lengths, cut-off and skin the list was built for.
+    key_box: (DVec3, f64, f64),
+    /// Per particle, what the build's fold subtracted (its position minus its folded one).
+    fold_shift: Vec<DVec3>,
+    /// Refreshes since the last build.
+    pub refreshes: u64,
     /// Folded positions and moments per slot (x, y, z, mx, my, mz), CLUSTER slots per cluster.
     pub soa: [Vec<f64>; 6],
     /// Slot of each particle.
@@ -52,12 +61,26 @@ impl ClusterPairs {
             && lengths.min_element() > 2.0 * rc
     }
 
-    /// Makes the list current for `pos` in the box `lengths` with cut-off `rc` (rebuilt unless
-    /// the positions are bit for bit those of the last build) and writes the moments `mom` into
-    /// the slots.
-    pub fn update(&mut self, pos: &[DVec3], mom: &[DVec3], lengths: DVec3, rc: f64) {
-        if self.key_box != (lengths, rc) || self.key.as_slice() != pos {
-            self.build(pos, lengths, rc);
+    /// Makes the list current for `pos` in the box `lengths` with cut-off `rc` and `skin`
+    /// (kept for the same positions; refreshed while every particle is within `skin`/2 of where
+    /// the list was built; rebuilt otherwise) and writes the moments `mom` into the slots.
+    pub fn update(&mut self, pos: &[DVec3], mom: &[DVec3], lengths: DVec3, rc: f64, skin: f64) {
+        let same_box = self.key_box == (lengths, rc, skin) && self.key.len() == pos.len();
+        if !same_box {
+            self.build(pos, lengths, rc + skin);
+            self.key_box = (lengths, rc, skin);
+        } else if self.key.as_slice() != pos {
+            let limit = 0.25 * skin * skin;
+            let near = self
+                .built_at
+                .par_iter()
+                .zip(pos)
+                .all(|(k, p)| (*p - *k).length_squared() <= limit);
+            if near && skin > 0.0 {
+                self.refresh(pos);
+            } else {
+                self.build(pos, lengths, rc + skin);
+            }
         }
         for (i, m) in mom.iter().enumerate() {
             let s = self.slot_of[i];
@@ -96,7 +119,45 @@ impl ClusterPairs {
         }
         self.key.clear();
         self.key.extend_from_slice(pos);
-        self.key_box = (lengths, rc);
+        self.built_at.clear();
+        self.built_at.extend_from_slice(pos);
+        self.fold_shift.clear();
+        self.fold_shift
+            .extend(pos.iter().zip(&folded).map(|(p, f)| *p - *f));
+        self.refreshes = 0;
+        self.generation += 1;
+    }
+
+    /// Moves the slots to `pos` (each particle shifted as at the build, so that the image
+    /// shifts of the list still apply) and recomputes the clusters' bounding boxes; the
+    /// partner lists stay. The build's positions stay the reference for the skin.
+    fn refresh(&mut self, pos: &[DVec3]) {
+        for (i, p) in pos.iter().enumerate() {
+            let (s, q) = (self.slot_of[i], *p - self.fold_shift[i]);
+            self.soa[0][s] = q.x;
+            self.soa[1][s] = q.y;
+            self.soa[2][s] = q.z;
+        }
+        let soa = &self.soa;
+        self.bounds.par_iter_mut().enumerate().for_each(|(c, b)| {
+            *b = [DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)];
+            let slots = c * CLUSTER..(c + 1) * CLUSTER;
+            let (xs, ys, zs) = (
+                &soa[0][slots.clone()],
+                &soa[1][slots.clone()],
+                &soa[2][slots],
+            );
+            for ((&x, &y), &z) in xs.iter().zip(ys).zip(zs) {
+                let q = DVec3::new(x, y, z);
+                if q.x != FAR {
+                    b[0] = b[0].min(q);
+                    b[1] = b[1].max(q);
+                }
+            }
+        });
+        self.key.clear();
+        self.key.extend_from_slice(pos);
+        self.refreshes += 1;
         self.generation += 1;
     }
 

@@ -45,6 +45,10 @@ pub struct P3m {
     pub params: P3mParams,
     /// Real-space pair kernel (erfc and precision), [`RealKernel::for_accuracy`] of the target.
     pub kernel: RealKernel,
+    /// Skin of the real-space cluster pair list, length: the list is built for r_cut + skin
+    /// and kept until a particle has moved skin/2 (0, the default: rebuilt whenever a position
+    /// changes; the right choice for static configurations).
+    pub list_skin: f64,
     /// Open boundaries: the meshed region's extent (see [`P3m::plan_open`]); periodic: `None`.
     open: Option<DVec3>,
     influence: Vec<f64>,
@@ -430,6 +434,7 @@ impl P3m {
             lengths,
             params,
             kernel: RealKernel::Exact,
+            list_skin: 0.0,
             open,
             influence,
             kx,
@@ -711,6 +716,7 @@ impl P3m {
         RealSpace {
             lengths: self.lengths,
             r_cut: self.params.r_cut,
+            skin: self.list_skin,
             alpha: self.params.alpha,
             prefactor: self.prefactor,
             kernel: self.kernel,

@@ -77,6 +77,12 @@ impl OpenP3m {
         }
     }
 
+    /// Sets the skin of the real-space cluster pair list, m ([`P3m::list_skin`]): for
+    /// particles that move a little between evaluations.
+    pub fn set_list_skin(&mut self, skin: f64) {
+        self.inner.list_skin = skin;
+    }
+
     /// The doubled mesh actually transformed.
     pub fn fft_mesh(&self) -> [usize; 3] {
         self.inner.params.mesh
@@ -107,6 +113,7 @@ impl OpenP3m {
         if lo.cmplt(self.origin + stencil).any() || hi.cmpgt(self.top - stencil).any() {
             let extent = hi - lo;
             let mesh = [0, 1, 2].map(|d| ((extent[d] / self.spacing[d]).ceil() as usize).max(1));
+            let (kernel, skin) = (self.inner.kernel, self.inner.list_skin);
             *self = OpenP3m::new(
                 self.prefactor,
                 lo,
@@ -117,6 +124,8 @@ impl OpenP3m {
                 },
                 self.taper,
             );
+            self.inner.kernel = kernel;
+            self.inner.list_skin = skin;
         }
         let shifted: Vec<DVec3> = pos.iter().map(|p| *p - self.origin).collect();
         self.inner.compute(&shifted, mom, out);

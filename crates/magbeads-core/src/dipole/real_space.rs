@@ -20,6 +20,8 @@ pub(crate) struct RealSpace {
     pub lengths: DVec3,
     /// Cut-off.
     pub r_cut: f64,
+    /// Skin of the cluster pair list (0: rebuilt whenever a position changes).
+    pub skin: f64,
     /// Splitting parameter.
     pub alpha: f64,
     /// Prefactor.
@@ -39,7 +41,7 @@ impl RealSpace {
         out: &mut DipoleOutput,
         scratch: &mut RealScratch,
     ) {
-        if ClusterPairs::applies(self.lengths, self.r_cut, pos.len()) {
+        if ClusterPairs::applies(self.lengths, self.r_cut + self.skin, pos.len()) {
             self.real_space_clusters(pos, mom, out, scratch);
         } else {
             self.real_space_small(pos, mom, out);
@@ -97,7 +99,7 @@ impl RealSpace {
         scratch: &mut RealScratch,
     ) {
         let (l, rc, alpha, k, kernel) = self.parameters();
-        scratch.clusters.update(pos, mom, l, rc);
+        scratch.clusters.update(pos, mom, l, rc, self.skin);
         let list = &scratch.clusters;
         if kernel == RealKernel::Mixed {
             scratch.mixed.update(list, mom, rc);
@@ -324,6 +326,7 @@ impl Kernel<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
 
     /// Uniform particles (seed `seed`) plus six dense chains (clusters that span much of the box
     /// height) and one particle outside the box, in a 23 × 19 × 17 box, lengths × `unit`.
@@ -377,6 +380,7 @@ mod tests {
             let rs = RealSpace {
                 lengths,
                 r_cut: 5.1,
+                skin: 0.0,
                 alpha: 0.6,
                 prefactor: 1.3,
                 kernel,
@@ -393,6 +397,69 @@ mod tests {
         }
     }
 
+    /// A list with a skin, refreshed as the particles move (across the box's faces too),
+    /// equals a fresh build and the sums of all pairs by minimum image at every step, to
+    /// rounding in f64 and within the f32 tiles' bound (1e-5) in the mixed kernel. It is
+    /// rebuilt only once a particle has moved more than half the skin from where the list
+    /// was built.
+    #[test]
+    fn a_skin_list_follows_moving_particles_and_equals_a_fresh_build() {
+        let (mut pos, mom, lengths) = uniform_and_chains(1.0, 5);
+        for kernel in [RealKernel::Exact, RealKernel::Mixed] {
+            let skinned = RealSpace {
+                lengths,
+                r_cut: 5.1,
+                skin: 0.8,
+                alpha: 0.6,
+                prefactor: 1.3,
+                kernel,
+            };
+            let fresh = RealSpace {
+                skin: 0.0,
+                ..skinned
+            };
+            let mut scratch = RealScratch::default();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+            let mut builds = Vec::new();
+            for step in 0..8 {
+                // Each step carries every particle by 0.18 (across the box's faces) and moves
+                // it by up to 0.02 per component: the skin's half (0.4) is passed every few
+                // steps, and no two particles come much nearer than they were.
+                for p in pos.iter_mut() {
+                    let noise =
+                        DVec3::new(rng.gen(), rng.gen(), rng.gen()) * 0.04 - DVec3::splat(0.02);
+                    *p += DVec3::new(0.13, -0.07, 0.11) + noise;
+                }
+                let generation = scratch.clusters.generation - scratch.clusters.refreshes;
+                let [mut a, mut b, mut c] = [0; 3].map(|_| DipoleOutput::default());
+                for o in [&mut a, &mut b, &mut c] {
+                    o.reset(pos.len());
+                }
+                skinned.compute(&pos, &mom, &mut a, &mut scratch);
+                fresh.compute(&pos, &mom, &mut b, &mut RealScratch::default());
+                builds.push(scratch.clusters.generation - scratch.clusters.refreshes != generation);
+                let error = |x: &DipoleOutput, y: &DipoleOutput| {
+                    let field = super::super::rel_rms(&x.field, &y.field);
+                    field.max(super::super::rel_rms(&x.force, &y.force))
+                };
+                skinned.real_space_small(&pos, &mom, &mut c);
+                let (vs_fresh, vs_all) = (error(&a, &b), error(&a, &c));
+                if kernel == RealKernel::Exact {
+                    assert!(
+                        vs_fresh < 1e-12 && vs_all < 1e-12,
+                        "step {step}: {vs_fresh} {vs_all}"
+                    );
+                } else {
+                    // The f32 tiles' rounding depends on the clusters' centres and extents,
+                    // which the refreshes move: the kernel's own bound.
+                    assert!(vs_all < 1e-5, "step {step}: {vs_all}");
+                }
+            }
+            let rebuilds = builds.iter().filter(|b| **b).count();
+            assert!(builds[0] && (2..=5).contains(&rebuilds), "{builds:?}");
+        }
+    }
+
     /// The f32 tiles against the f64 kernel in SI units (lengths of µm, moments of 1e-12 A·m²,
     /// whose r⁻⁷ would overflow f32), on the same kinds of configuration: the rounding stays
     /// below 1e-5 of the rms field and force.
@@ -404,6 +471,7 @@ mod tests {
         let rs = RealSpace {
             lengths,
             r_cut: 5.1 * unit,
+            skin: 0.0,
             alpha: 0.6 / unit,
             prefactor: 1e-7,
             kernel: RealKernel::Mixed,
@@ -429,6 +497,7 @@ mod tests {
             let rs = RealSpace {
                 lengths,
                 r_cut: 5.1,
+                skin: 0.0,
                 alpha: 0.6,
                 prefactor: 1.0,
                 kernel,
