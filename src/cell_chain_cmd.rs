@@ -10,7 +10,7 @@ use crate::progress::Progress;
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::cell::model::{CellDrag, CellModel};
 use magbeads_core::dynamics::{DynamicsError, StepLimit};
-use magbeads_core::scenario::{CellSpec, Scenario};
+use magbeads_core::scenario::{CellSpec, FrameEncoding, Scenario};
 use magbeads_core::study::cell_chain::{
     self, CellChainError, CellChainResult, CellChainSetup, CellSample,
 };
@@ -77,7 +77,7 @@ pub fn run(a: &CellChainArgs) -> anyhow::Result<()> {
         .iter()
         .map(|&(i, j)| (i + n_chain as u32, j + n_chain as u32))
         .collect();
-    let mut frames = Frames::new(out.as_ref(), n_chain, edges);
+    let mut frames = Frames::new(out.as_ref(), n_chain, edges, s.run.frame_encoding);
     let mut shown = 0.0;
     let quiet = a.quiet || a.format == Format::Json;
     let progress = Progress::new(quiet, 1000, "{msg}", "cell-on-chain: ");
@@ -179,17 +179,24 @@ struct Frames<'a> {
     out: Option<&'a OutDir>,
     n_chain: usize,
     edges: Vec<(u32, u32)>,
+    encoding: FrameEncoding,
     written: Vec<(f64, String)>,
     next_s: f64,
     error: Option<anyhow::Error>,
 }
 
 impl<'a> Frames<'a> {
-    fn new(out: Option<&'a OutDir>, n_chain: usize, edges: Vec<(u32, u32)>) -> Frames<'a> {
+    fn new(
+        out: Option<&'a OutDir>,
+        n_chain: usize,
+        edges: Vec<(u32, u32)>,
+        encoding: FrameEncoding,
+    ) -> Frames<'a> {
         Frames {
             out,
             n_chain,
             edges,
+            encoding,
             written: Vec::new(),
             next_s: 0.0,
             error: None,
@@ -207,7 +214,8 @@ impl<'a> Frames<'a> {
             .map(|i| i32::from(i >= self.n_chain))
             .collect();
         let pts: Vec<[f64; 3]> = pos.iter().map(|p| p.to_array()).collect();
-        let text = vtu_with_lines(&pts, &[PointArray::Int("species", species)], &self.edges);
+        let species = [PointArray::Int("species", species)];
+        let text = vtu_with_lines(&pts, &species, &self.edges, self.encoding);
         if let Err(e) = o.write(&name, text.as_bytes()) {
             self.error = Some(e);
         }

@@ -618,6 +618,7 @@ fn write_frame(
             PointArray::Int("bead_id", sim.state.ids.iter().map(|&i| i as i32).collect()),
         ],
         &lines,
+        s.run.frame_encoding,
     );
     out.write(&name, text.as_bytes())?;
     frames.push((sim.state.time_s, name));

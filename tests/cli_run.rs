@@ -200,3 +200,48 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
         read(&single.join("observables.csv"))
     );
 }
+
+/// Every array of every frame, as the `vtkio` crate reads it: (name, values as f64), the
+/// points first.
+fn frames_read_by_vtkio(dir: &Path) -> Vec<Vec<(String, Vec<f64>)>> {
+    use vtkio::model::{Attribute, DataSet, Piece};
+    let mut files: Vec<_> = std::fs::read_dir(dir.join("frames"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let vtk = vtkio::Vtk::import(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+                panic!("{}: not an unstructured grid", f.display())
+            };
+            let Piece::Inline(p) = pieces.into_iter().next().unwrap() else {
+                panic!("{}: not inline", f.display())
+            };
+            let mut arrays = vec![("points".to_string(), p.points.cast_into::<f64>().unwrap())];
+            arrays.extend(p.data.point.into_iter().map(|a| match a {
+                Attribute::DataArray(d) => (d.name, d.data.cast_into::<f64>().unwrap()),
+                Attribute::Field { name, .. } => panic!("field {name}"),
+            }));
+            arrays
+        })
+        .collect()
+}
+
+#[test]
+fn binary_and_compressed_frames_hold_the_ascii_frames_numbers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut frames = Vec::new();
+    for encoding in ["ascii", "binary", "binary-zlib"] {
+        let out = tmp.path().join(encoding);
+        let set = format!("run.frame_encoding=\"{encoding}\"");
+        let o = run(&out, &["--set", &set]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        frames.push(frames_read_by_vtkio(&out));
+    }
+    assert!(frames[0].len() >= 6 && frames[0][0].len() > 5);
+    assert_eq!(frames[1], frames[0]);
+    assert_eq!(frames[2], frames[0]);
+}

@@ -74,6 +74,19 @@ pub struct Scenario {
     pub cells: Vec<CellSpec>,
 }
 
+/// How a `.vtu` frame stores its arrays (all of them read by ParaView).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrameEncoding {
+    /// Text, one number after another.
+    #[default]
+    Ascii,
+    /// Base64 of the little-endian bytes inside the XML (`format="binary"`, UInt64 headers).
+    Binary,
+    /// The same, each array one zlib-compressed block (`vtkZLibDataCompressor`).
+    BinaryZlib,
+}
+
 /// A dynamic run: initial beads, phases and output cadence.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -89,6 +102,8 @@ pub struct RunSpec {
     pub positions_csv: String,
     /// Simulated time between frames (observables, VTK files), s.
     pub output_interval_s: f64,
+    /// How the VTK frames store their arrays.
+    pub frame_encoding: FrameEncoding,
     /// Wall-clock time between checkpoints, s.
     pub checkpoint_interval_s: f64,
     /// Phases, run in order; each starts with a step of the bias to its value.
@@ -299,6 +314,7 @@ impl Default for RunSpec {
             box_y_m: [-50e-6, 50e-6],
             positions_csv: String::new(),
             output_interval_s: 0.25,
+            frame_encoding: FrameEncoding::Ascii,
             checkpoint_interval_s: 60.0,
             phases: vec![
                 PhaseSpec {
