@@ -1,6 +1,6 @@
 //! `magbeads` as a library: the command line (`magbeads::command_line`, which the binary
 //! calls) and the few entry points the Python binding shares with it (a sweep, the stop
-//! request, the initial bead positions of a run). The physics is in `magbeads-core`; this crate reads the inputs, runs the studies
+//! request, the initial bead positions of a run, the checkpoint of a run folder). The physics is in `magbeads-core`; this crate reads the inputs, runs the studies
 //! and writes their outputs.
 
 mod bench_cmd;
@@ -30,7 +30,7 @@ mod vtk;
 
 pub use cli::SweepArgs;
 pub use input::InputError;
-pub use run_cmd::{clear_stop, initial_positions, request_stop};
+pub use run_cmd::{checkpoint_in, clear_stop, initial_positions, request_stop};
 pub use sweep::{execute as sweep, SweepEnd};
 
 use clap::Parser;

@@ -8,12 +8,14 @@ use crate::plot::{bead_views, draw_scatter};
 use crate::progress::{Progress, Reporter};
 use crate::vtk::{pvd, vtu_with_lines, PointArray};
 use magbeads_core::analysis::{chains_of, ChainStats, Observables};
-use magbeads_core::checkpoint::{Checkpoint, CHECKPOINT_FILE, CHECKPOINT_FORMAT};
+use magbeads_core::checkpoint::{
+    Checkpoint, CHECKPOINT_BINARY_FILE, CHECKPOINT_FILE, CHECKPOINT_FORMAT,
+};
 use magbeads_core::dynamics::neighbors::deepest_overlap;
 use magbeads_core::dynamics::{DynamicsError, Simulation};
 use magbeads_core::run::{drive, Control, DriveError, Observer, Outcome, Protocol};
 use magbeads_core::scenario::limits::memory_limit_bytes;
-use magbeads_core::scenario::Scenario;
+use magbeads_core::scenario::{CheckpointEncoding, Scenario};
 use magbeads_core::DVec3;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -112,31 +114,45 @@ pub fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
     Ok(pos)
 }
 
+/// The newest of the files `names` in `dir` that exist.
+fn newest_of(dir: &Path, names: [&str; 2]) -> Option<PathBuf> {
+    names
+        .iter()
+        .map(|n| dir.join(n))
+        .filter(|p| p.is_file())
+        .max_by_key(|p| p.metadata().and_then(|m| m.modified()).ok())
+}
+
+/// The checkpoint of the run folder `dir`: `checkpoint.json` or `checkpoint.bin`, the newer
+/// where both exist.
+pub fn checkpoint_in(dir: &Path) -> Option<PathBuf> {
+    newest_of(dir, [CHECKPOINT_FILE, CHECKPOINT_BINARY_FILE])
+}
+
 /// Reads and checks the checkpoint of the run in `dir`.
 pub fn read_checkpoint(dir: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
-    let file = dir.join(CHECKPOINT_FILE);
-    if !file.exists() {
+    let Some(file) = checkpoint_in(dir) else {
         return Err(bad(if dir.is_dir() {
             format!(
-                "{}: no {CHECKPOINT_FILE} there: the run stopped before its first checkpoint (or the folder holds no magbeads run); start over in a new --out, or remove the folder first",
+                "{}: no {CHECKPOINT_FILE} or {CHECKPOINT_BINARY_FILE} there: the run stopped before its first checkpoint (or the folder holds no magbeads run); start over in a new --out, or remove the folder first",
                 dir.display()
             )
         } else {
             format!("{}: no such folder, so nothing to resume", dir.display())
         }));
-    }
+    };
     read_checkpoint_file(&file)
 }
 
 /// Reads and checks the checkpoint `file`.
 fn read_checkpoint_file(file: &Path) -> anyhow::Result<(Scenario, Checkpoint)> {
-    let text = std::fs::read_to_string(file).map_err(|e| {
+    let bytes = std::fs::read(file).map_err(|e| {
         bad(format!(
             "{}: cannot read the checkpoint to resume: {e}",
             file.display()
         ))
     })?;
-    Checkpoint::parse(&text, &file.display().to_string()).map_err(bad)
+    Checkpoint::parse_bytes(&bytes, &file.display().to_string()).map_err(bad)
 }
 
 /// Writes `summary.json` of a run that failed, with the reason, and returns the error.
@@ -189,8 +205,31 @@ pub struct RunJob {
     pub report: Option<Reporter>,
 }
 
-/// Checkpoint of a run at its end, before the last frame: where longer runs branch off.
+/// Checkpoint of a run at its end, before the last frame: where longer runs branch off
+/// (`branch_point.bin` with binary checkpoints).
 pub const BRANCH_POINT: &str = "branch_point.json";
+/// [`BRANCH_POINT`] with binary checkpoints.
+const BRANCH_POINT_BINARY: &str = "branch_point.bin";
+
+/// What a run saves of its state.
+#[derive(Clone, Copy)]
+enum SavedFile {
+    /// Its checkpoint, to resume.
+    Checkpoint,
+    /// Its branch point.
+    BranchPoint,
+}
+
+impl SavedFile {
+    /// The file name of this kind in `encoding`.
+    fn file(self, encoding: CheckpointEncoding) -> &'static str {
+        match (self, encoding) {
+            (SavedFile::Checkpoint, e) => Checkpoint::file_name(e),
+            (SavedFile::BranchPoint, CheckpointEncoding::Json) => BRANCH_POINT,
+            (SavedFile::BranchPoint, CheckpointEncoding::Binary) => BRANCH_POINT_BINARY,
+        }
+    }
+}
 
 /// How a run ended.
 pub enum RunEnd {
@@ -228,7 +267,9 @@ pub fn clear_stop() {
 /// cut run's frames are the first frames of the whole run, and a phase always starts with a
 /// frame, which the branch writes with its own phase's bias).
 pub fn branch_start(prefix: &Path, full: &Scenario, out: &Path) -> anyhow::Result<Start> {
-    let (s, cp) = read_checkpoint_file(&prefix.join(BRANCH_POINT))?;
+    let point = newest_of(prefix, [BRANCH_POINT, BRANCH_POINT_BINARY])
+        .unwrap_or_else(|| prefix.join(BRANCH_POINT));
+    let (s, cp) = read_checkpoint_file(&point)?;
     let k = s.run.phases.len();
     let mut cut = full.clone();
     cut.run.phases.truncate(k);
@@ -421,7 +462,7 @@ impl<'a> RunWriter<'a> {
     }
 
     /// Writes the checkpoint `file` of `sim` with `next_frame` frames written.
-    fn save_as(&self, file: &str, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
+    fn save_as(&self, kind: SavedFile, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
         let cp = Checkpoint {
             format: CHECKPOINT_FORMAT,
             magbeads_version: env!("CARGO_PKG_VERSION").into(),
@@ -432,7 +473,8 @@ impl<'a> RunWriter<'a> {
             next_frame,
             wall_s: self.saved.wall_s + self.start.elapsed().as_secs_f64(),
         };
-        self.out.write(file, cp.to_json().as_bytes())
+        let encoding = self.job.scenario.run.checkpoint_encoding;
+        self.out.write(kind.file(encoding), &cp.encode(encoding))
     }
 
     /// The progress bar's message after a step, and the short line to `job.report` every
@@ -464,7 +506,7 @@ impl<'a> RunWriter<'a> {
 
     /// Saves the checkpoint of a stopped run and says where it stopped.
     fn stop(&self, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
-        self.save_as(CHECKPOINT_FILE, sim, next_frame)?;
+        self.save_as(SavedFile::Checkpoint, sim, next_frame)?;
         self.bar.abandon();
         if !self.job.quiet {
             eprintln!(
@@ -504,7 +546,7 @@ impl<'a> RunWriter<'a> {
             &stats,
             [self.saved.wall_s + session, session],
         )?;
-        self.save_as(CHECKPOINT_FILE, sim, next_frame)?;
+        self.save_as(SavedFile::Checkpoint, sim, next_frame)?;
         if !self.job.quiet {
             eprintln!(
                 "done: t = {:.3} s in {} steps; {} chains ({}), {} beads, {} washed out; results in {}",
@@ -526,8 +568,10 @@ impl Observer for RunWriter<'_> {
 
     /// Writes the branch point once: a run resumed from its final checkpoint is past it.
     fn reached_end(&mut self, sim: &Simulation, next_frame: usize) -> anyhow::Result<()> {
-        if self.job.save_branch_point && !self.out.file(BRANCH_POINT).exists() {
-            self.save_as(BRANCH_POINT, sim, next_frame)?;
+        let encoding = self.job.scenario.run.checkpoint_encoding;
+        let point = SavedFile::BranchPoint.file(encoding);
+        if self.job.save_branch_point && !self.out.file(point).exists() {
+            self.save_as(SavedFile::BranchPoint, sim, next_frame)?;
         }
         Ok(())
     }
@@ -558,7 +602,7 @@ impl Observer for RunWriter<'_> {
         }
         let interval = Duration::from_secs_f64(self.job.scenario.run.checkpoint_interval_s);
         if self.last_checkpoint.elapsed() > interval {
-            self.save_as(CHECKPOINT_FILE, sim, next_frame)?;
+            self.save_as(SavedFile::Checkpoint, sim, next_frame)?;
             self.last_checkpoint = Instant::now();
         }
         Ok(Control::Continue)

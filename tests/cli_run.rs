@@ -245,3 +245,63 @@ fn binary_and_compressed_frames_hold_the_ascii_frames_numbers() {
     assert_eq!(frames[1], frames[0]);
     assert_eq!(frames[2], frames[0]);
 }
+
+/// With binary checkpoints a stopped run writes `checkpoint.bin` (smaller than the JSON one)
+/// and its resume equals the uninterrupted run bit for bit; a binary checkpoint of another
+/// layout version is refused with the version named (exit 2).
+#[test]
+fn a_run_resumed_from_a_binary_checkpoint_equals_an_uninterrupted_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let binary = ["--set", "run.checkpoint_encoding=\"binary\""];
+    let (whole, parts, json) = (
+        dir.path().join("whole"),
+        dir.path().join("parts"),
+        dir.path().join("json"),
+    );
+    assert!(run(&whole, &binary).status.success());
+    assert!(whole.join("checkpoint.bin").exists() && !whole.join("checkpoint.json").exists());
+    let stopped = run(
+        &parts,
+        &[&binary[..], &["--stop-after-steps", "40"]].concat(),
+    );
+    assert_eq!(
+        stopped.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&stopped.stderr)
+    );
+    assert_eq!(
+        run(&json, &["--stop-after-steps", "40"]).status.code(),
+        Some(130)
+    );
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len();
+    assert!(size(&parts.join("checkpoint.bin")) < size(&json.join("checkpoint.json")) * 3 / 4);
+    let resume = |out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_magbeads"))
+            .args(["run", "--quiet", "--resume", "--out", out.to_str().unwrap()])
+            .env("RAYON_NUM_THREADS", "2")
+            .output()
+            .unwrap()
+    };
+    let resumed = resume(&parts);
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    for f in ["observables.csv", "chains.csv", "frames/frame_000006.vtu"] {
+        assert_eq!(read(&whole.join(f)), read(&parts.join(f)), "{f}");
+    }
+    let other = dir.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    let mut bytes = std::fs::read(whole.join("checkpoint.bin")).unwrap();
+    bytes[8..12].copy_from_slice(&9u32.to_le_bytes());
+    std::fs::write(other.join("checkpoint.bin"), bytes).unwrap();
+    let refused = resume(&other);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("binary checkpoint format 9 (this magbeads reads 1)"),
+        "{err}"
+    );
+}

@@ -5,7 +5,7 @@ use crate::arrays::{vectors, vectors_out};
 use crate::errors::{command_line_error, computation_error, scenario_error};
 use crate::scenario::Scenario;
 use magbeads_core::analysis::{chains_of, Observables};
-use magbeads_core::checkpoint::{Checkpoint, CHECKPOINT_FILE};
+use magbeads_core::checkpoint::{Checkpoint, CHECKPOINT_BINARY_FILE, CHECKPOINT_FILE};
 use magbeads_core::dynamics::neighbors::deepest_overlap;
 use magbeads_core::dynamics::Simulation as CoreSimulation;
 use magbeads_core::run::Protocol;
@@ -135,13 +135,18 @@ fn as_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bo
     py.import("json")?.call_method1("loads", (text,))
 }
 
-/// The checkpoint file of `path`: the file itself, or `checkpoint.json` in a run folder.
-fn checkpoint_file(path: &Path) -> PathBuf {
-    if path.is_dir() {
-        path.join(CHECKPOINT_FILE)
-    } else {
-        path.to_path_buf()
+/// The checkpoint file of `path`: the file itself, or the checkpoint of a run folder
+/// (`checkpoint.json` or `checkpoint.bin`).
+fn checkpoint_file(path: &Path) -> PyResult<PathBuf> {
+    if !path.is_dir() {
+        return Ok(path.to_path_buf());
     }
+    magbeads::checkpoint_in(path).ok_or_else(|| {
+        scenario_error(format!(
+            "{}: no {CHECKPOINT_FILE} or {CHECKPOINT_BINARY_FILE} there",
+            path.display()
+        ))
+    })
 }
 
 #[pymethods]
@@ -387,7 +392,9 @@ impl Simulation {
             let other = std::fs::read_dir(&path)
                 .map_err(|e| PyValueError::new_err(format!("path: {}: {e}", path.display())))?
                 .filter_map(|e| e.ok())
-                .find(|e| e.file_name() != CHECKPOINT_FILE);
+                .find(|e| {
+                    e.file_name() != CHECKPOINT_FILE && e.file_name() != CHECKPOINT_BINARY_FILE
+                });
             if let Some(e) = other {
                 return Err(PyValueError::new_err(format!(
                     "path: {} holds {:?}: a checkpoint goes into a new folder or replaces the checkpoint of one (magbeads does not overwrite results)",
@@ -400,20 +407,22 @@ impl Simulation {
         let io =
             |e: std::io::Error| PyValueError::new_err(format!("path: {}: {e}", path.display()));
         std::fs::create_dir_all(&path).map_err(io)?;
-        let partial = path.join(format!("{CHECKPOINT_FILE}.partial"));
-        std::fs::write(&partial, cp.to_json()).map_err(io)?;
-        std::fs::rename(&partial, path.join(CHECKPOINT_FILE)).map_err(io)
+        let encoding = self.scenario.run.checkpoint_encoding;
+        let name = Checkpoint::file_name(encoding);
+        let partial = path.join(format!("{name}.partial"));
+        std::fs::write(&partial, cp.encode(encoding)).map_err(io)?;
+        std::fs::rename(&partial, path.join(name)).map_err(io)
     }
 
     /// The simulation of the checkpoint at `path` (a run folder of `magbeads run` or of
     /// `save_checkpoint`, or the checkpoint file itself), to continue it.
     #[staticmethod]
     fn resume(path: PathBuf) -> PyResult<Simulation> {
-        let file = checkpoint_file(&path);
+        let file = checkpoint_file(&path)?;
         let origin = file.display().to_string();
-        let text = std::fs::read_to_string(&file)
+        let bytes = std::fs::read(&file)
             .map_err(|e| scenario_error(format!("{origin}: cannot read the checkpoint: {e}")))?;
-        let (s, cp) = Checkpoint::parse(&text, &origin).map_err(scenario_error)?;
+        let (s, cp) = Checkpoint::parse_bytes(&bytes, &origin).map_err(scenario_error)?;
         let sim = s.simulation_from(cp.state);
         Ok(Simulation::of(s, sim, cp.next_frame, cp.wall_s))
     }

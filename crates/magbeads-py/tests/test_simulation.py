@@ -87,6 +87,30 @@ def test_the_command_line_resumes_a_checkpoint_written_in_python(tmp_path):
     assert float(last[0]) == pytest.approx(sim.time_s)
 
 
+def test_binary_checkpoints_pass_between_python_and_the_command_line(tmp_path):
+    s = small()
+    s.set("run.checkpoint_encoding", "binary")
+    sim = magbeads.Simulation(s)
+    sim.run(until_s=2e-3, progress=False)
+    out = tmp_path / "run"
+    sim.save_checkpoint(out)
+    assert [p.name for p in out.iterdir()] == ["checkpoint.bin"]
+    again = magbeads.Simulation.resume(out)
+    np.testing.assert_array_equal(again.positions, sim.positions)
+    again.run(progress=False)
+    sim.run(progress=False)
+    np.testing.assert_array_equal(again.positions, sim.positions)
+    exe = command_line()
+    if exe is None:
+        pytest.skip("no magbeads binary here (cargo build --release builds it)")
+    cli = tmp_path / "cli"
+    stopped = subprocess.run([str(exe), "run", "--quiet", "--out", str(cli), "--stop-after-steps", "20",
+                              "--set", "run.bead_count=40", "--set", 'run.checkpoint_encoding="binary"'],
+                             capture_output=True, text=True)
+    assert stopped.returncode == 130, stopped.stderr
+    assert magbeads.Simulation.resume(cli).steps == 20
+
+
 def test_ctrl_c_interrupts_a_long_call_within_a_second():
     rng = np.random.default_rng(3)
     pos = rng.uniform(0, 1e-3, (60000, 3))

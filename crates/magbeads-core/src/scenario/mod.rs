@@ -87,6 +87,17 @@ pub enum FrameEncoding {
     BinaryZlib,
 }
 
+/// How a run's checkpoint is stored ([`crate::checkpoint`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CheckpointEncoding {
+    /// `checkpoint.json`: JSON text.
+    #[default]
+    Json,
+    /// `checkpoint.bin`: a versioned header and CBOR, about half the size.
+    Binary,
+}
+
 /// A dynamic run: initial beads, phases and output cadence.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -106,6 +117,8 @@ pub struct RunSpec {
     pub frame_encoding: FrameEncoding,
     /// Wall-clock time between checkpoints, s.
     pub checkpoint_interval_s: f64,
+    /// How checkpoints are stored.
+    pub checkpoint_encoding: CheckpointEncoding,
     /// Phases, run in order; each starts with a step of the bias to its value.
     pub phases: Vec<PhaseSpec>,
     /// Plane where arriving cells (a phase's `inflow`) enter, y in m (`None`: when the first
@@ -316,6 +329,7 @@ impl Default for RunSpec {
             output_interval_s: 0.25,
             frame_encoding: FrameEncoding::Ascii,
             checkpoint_interval_s: 60.0,
+            checkpoint_encoding: CheckpointEncoding::Json,
             phases: vec![
                 PhaseSpec {
                     duration_s: 20.0,
