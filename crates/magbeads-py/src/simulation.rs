@@ -90,14 +90,18 @@ impl Simulation {
     fn step_to(&mut self, until: f64) -> PyResult<()> {
         let (sim, protocol) = (&mut self.sim, &mut self.protocol);
         let t = sim.state.time_s;
-        // No frames are written here; the counter keeps pace, so that steps land on the
-        // frame times as in `magbeads run` and a checkpoint knows which frame is next.
-        if protocol.frame_due(t) {
-            protocol.frame_written(t);
-        }
         sim.magnet.bias = protocol.bias_at(t);
         protocol.update_adhesion(sim);
         protocol.update_traffic(sim);
+        // No frames are written here, but the state is evaluated at each frame time as
+        // `magbeads run` does (`run::drive`: the next mutual-induction solve starts from those
+        // moments), and the counter keeps pace, so that steps land on the frame times and a
+        // checkpoint knows which frame is next.
+        if protocol.frame_due(t) {
+            sim.evaluate().map_err(computation_error)?;
+            self.evaluated_at = Some(sim.state.steps);
+            protocol.frame_written(t);
+        }
         let target = protocol.step_target(sim).min(until);
         sim.step(target).map_err(computation_error)?;
         protocol.watch_stall(sim).map_err(computation_error)?;

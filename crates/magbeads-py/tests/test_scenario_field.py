@@ -1,5 +1,8 @@
 """Scenario loading and setting by the command line's rules, and the magnet's field."""
 
+import json
+import subprocess
+
 import numpy as np
 import pytest
 
@@ -85,3 +88,17 @@ def test_equilibrium_rows_have_the_command_lines_columns_and_curves():
             assert net[k - 1] * net[k] <= 0
     with pytest.raises(magbeads.ScenarioError, match="chi"):
         magbeads.equilibrium(s, chi=[float("nan")])
+
+
+def test_equilibrium_equals_the_command_lines_json():
+    from test_simulation import command_line
+
+    exe = command_line()
+    if exe is None:
+        pytest.skip("no magbeads binary here to compare with")
+    done = subprocess.run([str(exe), "equilibrium", "--format", "json", "--chi", "0.4,0.8", "--bias", "0,0.5"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    cli = json.loads(done.stdout)["results"]
+    rows = magbeads.equilibrium(magbeads.Scenario.default(), chi=[0.4, 0.8], bias_T=[0.0, 0.5])
+    assert [{k: r[k] for k in c} for r, c in zip(rows, cli)] == cli

@@ -1,5 +1,6 @@
 """Simulation: stepping, the callback, checkpoints shared with the command line, Ctrl-C."""
 
+import json
 import os
 import shutil
 import signal
@@ -85,6 +86,26 @@ def test_the_command_line_resumes_a_checkpoint_written_in_python(tmp_path):
     sim.run(progress=False)
     last = (out / "observables.csv").read_text().splitlines()[-1].split(",")
     assert float(last[0]) == pytest.approx(sim.time_s)
+
+
+def test_a_run_ends_on_the_command_lines_observables_bit_for_bit(tmp_path):
+    exe = command_line()
+    if exe is None:
+        pytest.skip("no magbeads binary here (cargo build --release builds it)")
+    sets = {"run.bead_count": 40, "run.phases[0].duration_s": 4e-3, "run.phases[1].duration_s": 1e-3,
+            "run.output_interval_s": 1e-3}
+    s = magbeads.Scenario.default()
+    args = [str(exe), "run", "--quiet", "--out", str(tmp_path / "cli")]
+    for k, v in sets.items():
+        s.set(k, v)
+        args += ["--set", f"{k}={v!r}"]
+    sim = magbeads.Simulation(s)
+    sim.run(progress=False)
+    done = subprocess.run(args, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert summary["steps"] == sim.steps
+    assert sim.observables() == summary["final"]
 
 
 def test_binary_checkpoints_pass_between_python_and_the_command_line(tmp_path):
