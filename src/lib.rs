@@ -1,7 +1,8 @@
 //! `magbeads` as a library: the command line (`magbeads::command_line`, which the binary
 //! calls) and the few entry points the Python binding shares with it (a sweep, the stop
-//! request, the initial bead positions of a run, the checkpoint of a run folder). The physics is in `magbeads-core`; this crate reads the inputs, runs the studies
-//! and writes their outputs.
+//! request, the initial bead positions of a run, the checkpoint of a run folder). The physics
+//! is in `magbeads-core`; this crate reads the inputs, runs the studies and writes their
+//! outputs.
 
 mod bench_cmd;
 mod bench_generate;

@@ -42,8 +42,8 @@ pub fn check_limits(s: &Scenario, beads: Option<usize>) -> anyhow::Result<()> {
 
 /// Initial positions from the scenario, m: the file of `run.positions_csv` (columns x, y, z)
 /// or the random placement from the seed; all inside the channel, none overlapping another by
-/// more than `dynamics.max_overlap`, none inside a cell. Errors are [`crate::input::InputError`]s naming the
-/// key, the file and its lines.
+/// more than `dynamics.max_overlap`, none inside a cell. Errors are
+/// [`crate::input::InputError`]s naming the key, the file and its lines.
 pub fn initial_positions(s: &Scenario) -> anyhow::Result<Vec<DVec3>> {
     let a = s.beads.radius_m.mean_m();
     let pos = if s.run.positions_csv.is_empty() {

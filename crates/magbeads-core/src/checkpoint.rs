@@ -1,7 +1,8 @@
 //! The checkpoint of a run (`checkpoint.json`, or `checkpoint.bin` with
 //! `run.checkpoint_encoding = "binary"`, in its folder): everything needed to continue it bit
 //! for bit. The binary form is 8 magic bytes, the layout version as a little-endian u32, and
-//! the same fields as CBOR (RFC 8949: self-describing, every f64 exact). Written by `magbeads run` at a stop and at the end, and by the Python binding's
+//! the same fields as CBOR (RFC 8949: self-describing, every f64 exact). Written by
+//! `magbeads run` at a stop and at the end, and by the Python binding's
 //! `Simulation.save_checkpoint`; read by `magbeads run --resume` and `Simulation.resume`.
 
 use crate::dynamics::State;
