@@ -32,7 +32,7 @@ mod vtk;
 pub use cli::SweepArgs;
 pub use input::InputError;
 pub use run_cmd::{checkpoint_in, clear_stop, initial_positions, request_stop};
-pub use sweep::{execute as sweep, SweepEnd};
+pub use sweep::{default_out as default_sweep_folder, execute as sweep, SweepEnd};
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -154,8 +154,8 @@ fn check_limits(file: &Path, sweep: &Sweep, jobs: usize, units: usize) -> anyhow
     Ok(())
 }
 
-/// `sweeps/STEM` of the sweep file.
-fn default_out(file: &Path) -> PathBuf {
+/// `sweeps/STEM` of the sweep file: the folder of a sweep run without `--out`.
+pub fn default_out(file: &Path) -> PathBuf {
     let stem = file
         .file_stem()
         .map_or("sweep".into(), |s| s.to_string_lossy().into_owned());

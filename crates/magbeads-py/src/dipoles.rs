@@ -381,28 +381,54 @@ pub fn dipoles(
     let (tuned, out, evaluation_s) = interruptible(py, move || {
         let judge_field = want.field || want.torque || want.energy;
         let mut tuned = tune(choice, lengths, &pos, &mom, accuracy, judge_field);
-        let mut out = DipoleOutput::default();
-        let mut seconds = Vec::with_capacity(repeat);
-        for _ in 0..repeat {
-            let start = Instant::now();
-            if want.only_field() {
-                tuned.solver.field(&pos, &mom, &mut out.field);
-            } else {
-                tuned.solver.compute(&pos, &mom, &mut out);
-            }
-            seconds.push(start.elapsed().as_secs_f64());
-        }
-        seconds.sort_by(f64::total_cmp);
-        (tuned, out, seconds[repeat / 2])
+        let (out, median) = evaluate(&mut tuned.solver, &pos, &mom, want, repeat);
+        (tuned, out, median)
     })?;
-    let parameters = PyDict::new(py);
-    for (k, v) in tuned.solver.parameters() {
-        parameters.set_item(k, v)?;
+    result_of(py, tuned, out, want, evaluation_s)
+}
+
+/// What `want` asks of `solver` for `pos` and `mom`, evaluated `repeat` times: the last
+/// output and the median wall seconds.
+fn evaluate(
+    solver: &mut DipoleSolver,
+    pos: &[DVec3],
+    mom: &[DVec3],
+    want: Want,
+    repeat: usize,
+) -> (DipoleOutput, f64) {
+    let mut out = DipoleOutput::default();
+    let mut seconds = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let start = Instant::now();
+        if want.only_field() {
+            solver.field(pos, mom, &mut out.field);
+        } else {
+            solver.compute(pos, mom, &mut out);
+        }
+        seconds.push(start.elapsed().as_secs_f64());
     }
-    let stage_s = PyDict::new(py);
-    for (k, v) in tuned.solver.stage_times() {
-        stage_s.set_item(k, v)?;
+    seconds.sort_by(f64::total_cmp);
+    (out, seconds[repeat / 2])
+}
+
+/// `pairs` as a Python dict.
+fn dict_of(py: Python<'_>, pairs: Vec<(String, f64)>) -> PyResult<Py<PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in pairs {
+        d.set_item(k, v)?;
     }
+    Ok(d.unbind())
+}
+
+/// The result of an evaluation `out` by `tuned` that took `evaluation_s`, with the arrays
+/// `want` asks for.
+fn result_of(
+    py: Python<'_>,
+    tuned: Tuned,
+    out: DipoleOutput,
+    want: Want,
+    evaluation_s: f64,
+) -> PyResult<DipoleResult> {
     let array = |on: bool, v: &[DVec3]| on.then(|| vectors_out(py, v).unbind());
     Ok(DipoleResult {
         field: array(want.field, &out.field),
@@ -410,13 +436,13 @@ pub fn dipoles(
         torque: array(want.torque, &out.torque),
         energy: want.energy.then_some(out.energy),
         solver: tuned.solver.name().to_string(),
-        parameters: parameters.unbind(),
+        parameters: dict_of(py, tuned.solver.parameters())?,
         plan: plan_dict(py, tuned.solver.plan())?,
         estimated_force_error: tuned.estimated,
         measured_force_error: tuned.force_error,
         measured_field_error: tuned.field_error,
         tuning_s: tuned.seconds,
         evaluation_s,
-        stage_s: stage_s.unbind(),
+        stage_s: dict_of(py, tuned.solver.stage_times())?,
     })
 }

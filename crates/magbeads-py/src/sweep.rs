@@ -46,10 +46,7 @@ pub fn sweep(
     shard: Option<String>,
     progress: bool,
 ) -> PyResult<PyObject> {
-    let folder = out.clone().unwrap_or_else(|| {
-        let stem = path.file_stem().map_or("sweep".into(), |s| s.to_owned());
-        PathBuf::from("sweeps").join(stem)
-    });
+    let folder = out.unwrap_or_else(|| magbeads::default_sweep_folder(&path));
     let args = SweepArgs {
         file: Some(path.clone()),
         out: Some(folder.clone()),
