@@ -131,6 +131,8 @@ impl AutoSolver {
         } else {
             mom
         };
+        // The old plan's meshes are not kept alive beside the candidates.
+        self.solver = DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI));
         let (mut solver, estimate, measured) =
             OpenP3m::tuned_checked(MU0_OVER_4PI, pos, &mom, self.settings.accuracy);
         solver.set_list_skin(LIST_SKIN_RADII * max_radius);

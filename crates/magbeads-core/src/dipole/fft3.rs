@@ -51,24 +51,33 @@ impl Fft3 {
         self.mesh[0] * self.mesh[1] * (self.mesh[2] / 2 + 1)
     }
 
-    /// Forward transform of `real` (zero outside the region's rows) into `spec` (unnormalised).
+    /// Real points of the region's lines, R_x · R_y · m_z: the layout of the real meshes that
+    /// [`Fft3::forward`] reads and [`Fft3::inverse`] writes (the lines (i, j) of the region,
+    /// i-major, each a whole line of m_z points).
+    pub fn real_len(&self) -> usize {
+        self.region[0] * self.region[1] * self.mesh[2]
+    }
+
+    /// Forward transform of `real` (the region's lines, [`Fft3::real_len`]; the mesh is zero
+    /// elsewhere) into `spec` (unnormalised).
     pub fn forward(&self, real: &mut [f64], spec: &mut [Complex64]) {
         let [_, my, mz] = self.mesh;
         let [rx, ry, _] = self.region;
         let mzh = mz / 2 + 1;
-        real.par_chunks_mut(mz * my)
-            .zip(spec.par_chunks_mut(mzh * my))
-            .enumerate()
-            .for_each(|(i, (rplane, splane))| {
+        let (inside, outside) = spec.split_at_mut(rx * my * mzh);
+        outside
+            .par_chunks_mut(mzh * my)
+            .for_each(|plane| plane.fill(Complex64::default()));
+        inside
+            .par_chunks_mut(mzh * my)
+            .zip(real.par_chunks_mut(mz * ry))
+            .for_each(|(splane, rplane)| {
                 let mut scratch = vec![Complex64::default(); self.r2c.get_scratch_len()];
-                for (j, (r, s)) in rplane
-                    .chunks_mut(mz)
-                    .zip(splane.chunks_mut(mzh))
-                    .enumerate()
-                {
-                    if i < rx && j < ry {
+                for (j, s) in splane.chunks_mut(mzh).enumerate() {
+                    if j < ry {
+                        let line = &mut rplane[j * mz..(j + 1) * mz];
                         self.r2c
-                            .process_with_scratch(r, s, &mut scratch)
+                            .process_with_scratch(line, s, &mut scratch)
                             .expect("sizes match the plan");
                     } else {
                         s.fill(Complex64::default());
@@ -79,20 +88,19 @@ impl Fft3 {
         self.xpass(spec, &self.fx);
     }
 
-    /// Inverse transform of `spec` into `real` (unnormalised); only the region's rows of
-    /// `real` are written.
+    /// Inverse transform of `spec` (destroyed) into `real`, the region's lines
+    /// ([`Fft3::real_len`]), unnormalised.
     pub fn inverse(&self, spec: &mut [Complex64], real: &mut [f64]) {
         let [_, my, mz] = self.mesh;
-        let [rx, ry, _] = self.region;
+        let ry = self.region[1];
         let mzh = mz / 2 + 1;
         self.xpass(spec, &self.ix);
         self.ypass(spec, &self.iy);
-        real.par_chunks_mut(mz * my)
+        real.par_chunks_mut(mz * ry)
             .zip(spec.par_chunks_mut(mzh * my))
-            .take(rx)
             .for_each(|(rplane, splane)| {
                 let mut scratch = vec![Complex64::default(); self.c2r.get_scratch_len()];
-                for (r, s) in rplane.chunks_mut(mz).zip(splane.chunks_mut(mzh)).take(ry) {
+                for (r, s) in rplane.chunks_mut(mz).zip(splane.chunks_mut(mzh)) {
                     // The c2r transform needs real DC and Nyquist inputs; they are real up to
                     // rounding.
                     s[0].im = 0.0;
@@ -206,50 +214,51 @@ pub fn fft_size(n: usize) -> usize {
 mod tests {
     use super::*;
 
-    /// The pruned and batched transforms against a plain O(N²) DFT on a small mesh, and the
-    /// inverse recovering the input (times the mesh size) on the region.
+    /// The pruned and batched transforms of the region's lines against a plain O(N²) DFT on a
+    /// small mesh, and the inverse recovering the input (times the mesh size) on the region.
     #[test]
     fn pruned_transform_matches_the_direct_dft() {
         let (mesh, region) = ([6, 10, 8], [3, 4, 5]);
         let [mx, my, mz] = mesh;
-        let mut real = vec![0.0; mx * my * mz];
+        let fft = Fft3::new(mesh, region);
+        let mut real = vec![0.0; fft.real_len()];
+        let at = |i: usize, j: usize, k: usize| (i * region[1] + j) * mz + k;
         let mut seed = 11u64;
         for i in 0..region[0] {
             for j in 0..region[1] {
                 for k in 0..region[2] {
-                    real[(i * my + j) * mz + k] = super::super::direct::tests::uniform(&mut seed);
+                    real[at(i, j, k)] = super::super::direct::tests::uniform(&mut seed);
                 }
             }
         }
         let input = real.clone();
-        let fft = Fft3::new(mesh, region);
         let mut spec = vec![Complex64::default(); fft.spectrum_len()];
         fft.forward(&mut real, &mut spec);
         let mzh = mz / 2 + 1;
         let tau = 2.0 * std::f64::consts::PI;
         for (a, b, c) in [(0, 0, 0), (1, 3, 2), (5, 9, 4), (2, 7, 1)] {
             let mut sum = Complex64::default();
-            for i in 0..mx {
-                for j in 0..my {
-                    for k in 0..mz {
+            for i in 0..region[0] {
+                for j in 0..region[1] {
+                    for k in 0..region[2] {
                         let phase = -tau
                             * ((a * i) as f64 / mx as f64
                                 + (b * j) as f64 / my as f64
                                 + (c * k) as f64 / mz as f64);
-                        sum += input[(i * my + j) * mz + k] * Complex64::from_polar(1.0, phase);
+                        sum += input[at(i, j, k)] * Complex64::from_polar(1.0, phase);
                     }
                 }
             }
             let got = spec[(a * my + b) * mzh + c];
             assert!((got - sum).norm() < 1e-12, "{a} {b} {c}: {got} vs {sum}");
         }
-        let mut back = vec![0.0; mx * my * mz];
+        let mut back = vec![0.0; fft.real_len()];
         fft.inverse(&mut spec, &mut back);
         let scale = (mx * my * mz) as f64;
         for i in 0..region[0] {
             for j in 0..region[1] {
                 for k in 0..mz {
-                    let idx = (i * my + j) * mz + k;
+                    let idx = at(i, j, k);
                     assert!((back[idx] / scale - input[idx]).abs() < 1e-13);
                 }
             }

@@ -13,7 +13,7 @@
 
 #![allow(clippy::needless_range_loop)] // mesh loops index several arrays by the same (i, j, k)
 
-use super::fft3::{Fft3, SharedSlice};
+use super::fft3::Fft3;
 use super::real_space::{RealScratch, RealSpace};
 use super::special::{alias_sum, sinc};
 use super::{DipoleOutput, RealKernel};
@@ -56,8 +56,13 @@ pub struct P3m {
     ky: Vec<f64>,
     kz: Vec<f64>,
     fft: Fft3,
+    /// The 9 real meshes (the region's lines, [`Fft3::real_len`]): the moment components
+    /// (0–2) on input, then the field (0–2) and its gradient (3–8) on output.
     real: Vec<Vec<f64>>,
-    spec: Vec<Vec<Complex64>>,
+    /// s = G(k)·(k·M̂): the spectrum every output channel derives from.
+    spectrum: Vec<Complex64>,
+    /// One transformed channel at a time (a moment component, then each output channel).
+    channel: Vec<Complex64>,
     partial: Vec<Vec<[f64; 3]>>,
     packed: Vec<[f64; 9]>,
     real_scratch: RealScratch,
@@ -357,6 +362,19 @@ fn sampled_kernel_spectrum(lengths: DVec3, params: P3mParams, used: DVec3) -> Ve
     spec.iter().map(|c| c.re).collect()
 }
 
+/// Output channel `ch` at wave vector `k` from s = G(k)·(k·M̂): the field −k_a s (channels
+/// 0–2) or its gradient −i k_a k_b s (channels 3–8: xx, xy, xz, yy, yz, zz).
+#[inline(always)]
+fn output_channel(ch: usize, s: Complex64, k: [f64; 3]) -> Complex64 {
+    const PAIRS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+    if ch < 3 {
+        -s * k[ch]
+    } else {
+        let (a, b) = PAIRS[ch - 3];
+        Complex64::new(s.im, -s.re) * (k[a] * k[b])
+    }
+}
+
 impl P3m {
     /// Plans a solver for box `lengths` with `params`.
     pub fn new(prefactor: f64, lengths: DVec3, params: P3mParams) -> P3m {
@@ -441,8 +459,9 @@ impl P3m {
             ky,
             kz,
             fft,
-            real: vec![vec![0.0; mx * my * mz]; 9],
-            spec: vec![vec![Complex64::new(0.0, 0.0); mx * my * mzh]; 9],
+            real: Vec::new(),
+            spectrum: Vec::new(),
+            channel: Vec::new(),
             partial: Vec::new(),
             real_scratch: RealScratch::default(),
             order: Vec::new(),
@@ -481,18 +500,22 @@ impl P3m {
             dt
         };
         self.sort_into_mesh_order(pos, mom);
+        self.allocate_workspace();
         self.assign();
         self.times.assign_s = lap();
+        (self.times.fft_s, self.times.kspace_s) = (0.0, 0.0);
         for a in 0..3 {
-            self.fft.forward(&mut self.real[a], &mut self.spec[a]);
+            self.fft.forward(&mut self.real[a], &mut self.channel);
+            self.times.fft_s += lap();
+            self.accumulate_moment_spectrum(a);
+            self.times.kspace_s += lap();
         }
-        self.times.fft_s = lap();
-        self.kspace_products();
-        self.times.kspace_s = lap();
-        for (real, spec) in self.real.iter_mut().zip(self.spec.iter_mut()) {
-            self.fft.inverse(spec, real);
+        for ch in 0..9 {
+            self.output_channel_spectrum(ch);
+            self.times.kspace_s += lap();
+            self.fft.inverse(&mut self.channel, &mut self.real[ch]);
+            self.times.fft_s += lap();
         }
-        self.times.fft_s += lap();
         self.interpolate(out);
         self.times.interpolate_s = lap();
         self.real_space()
@@ -556,7 +579,7 @@ impl P3m {
     fn assign(&mut self) {
         let n = self.inputs.len();
         let mesh = self.params.mesh;
-        let [_, my, mz] = mesh;
+        let mz = mesh[2];
         let p = self.params.order;
         let inputs = &self.inputs;
         // Assignment, in parallel into one interleaved mesh of the region per task, then summed
@@ -586,14 +609,13 @@ impl P3m {
                 let (b, rest) = rest.split_at_mut(1);
                 [&mut a[0], &mut b[0], &mut rest[0]]
             };
-            r0.par_chunks_mut(my * mz)
-                .zip(r1.par_chunks_mut(my * mz))
-                .zip(r2.par_chunks_mut(my * mz))
-                .take(rx)
+            r0.par_chunks_mut(ry * mz)
+                .zip(r1.par_chunks_mut(ry * mz))
+                .zip(r2.par_chunks_mut(ry * mz))
                 .enumerate()
                 .for_each(|(i, ((a, b), c))| {
                     for j in 0..ry {
-                        // Zero beyond the region too: the forward FFT reads whole rows.
+                        // Zero beyond the region too: the forward FFT reads whole lines.
                         let row = j * mz;
                         for k in 0..mz {
                             (a[row + k], b[row + k], c[row + k]) = (0.0, 0.0, 0.0);
@@ -617,45 +639,84 @@ impl P3m {
         }
     }
 
-    /// The k-space products on the spectra: the field and the field gradient of the mesh.
-    fn kspace_products(&mut self) {
-        let [mx, my, mz] = self.params.mesh;
+    /// Adds moment component `a`'s spectrum (in `channel`) to s = G(k)·(k·M̂) in `spectrum`:
+    /// the first component sets it, the last multiplies by the influence function G.
+    fn accumulate_moment_spectrum(&mut self, a: usize) {
+        let [_, my, mz] = self.params.mesh;
         let mzh = mz / 2 + 1;
-        // k-space products, in parallel over x planes: s = G (k·M̂); field −k_a s (channels
-        // 0–2, replacing M̂); gradient −i k_a k_b s (channels 3–8: xx, xy, xz, yy, yz, zz).
         let (kx, ky, kz, g) = (&self.kx, &self.ky, &self.kz, &self.influence);
-        let channels: Vec<SharedSlice> = self
-            .spec
-            .iter_mut()
-            .map(|c| SharedSlice(c.as_mut_ptr(), c.len()))
-            .collect();
-        const PAIRS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
-        (0..mx).into_par_iter().for_each(|i| {
-            for j in 0..my {
-                for q in 0..mzh {
-                    let idx = (i * my + j) * mzh + q;
-                    let k = [kx[i], ky[j], kz[q]];
-                    // SAFETY: each x plane's indices belong to one task.
-                    let sc = unsafe {
-                        (channels[0].get(idx) * k[0]
-                            + channels[1].get(idx) * k[1]
-                            + channels[2].get(idx) * k[2])
-                            * g[idx]
-                    };
-                    let isc = Complex64::new(sc.im, -sc.re);
-                    for (ch, c) in channels.iter().enumerate() {
-                        let v = if ch < 3 {
-                            -sc * k[ch]
-                        } else {
-                            let (a, b) = PAIRS[ch - 3];
-                            isc * (k[a] * k[b])
+        self.spectrum
+            .par_chunks_mut(my * mzh)
+            .zip(self.channel.par_chunks(my * mzh))
+            .enumerate()
+            .for_each(|(i, (s, c))| {
+                for j in 0..my {
+                    for q in 0..mzh {
+                        let idx = j * mzh + q;
+                        let k = [kx[i], ky[j], kz[q]][a];
+                        s[idx] = match a {
+                            0 => c[idx] * k,
+                            1 => s[idx] + c[idx] * k,
+                            _ => (s[idx] + c[idx] * k) * g[i * my * mzh + idx],
                         };
-                        // SAFETY: as above.
-                        unsafe { c.set(idx, v) };
                     }
                 }
-            }
-        });
+            });
+    }
+
+    /// Writes output channel `ch` ([`output_channel`]) of s into `channel`.
+    fn output_channel_spectrum(&mut self, ch: usize) {
+        let [_, my, mz] = self.params.mesh;
+        let mzh = mz / 2 + 1;
+        let (kx, ky, kz) = (&self.kx, &self.ky, &self.kz);
+        self.channel
+            .par_chunks_mut(my * mzh)
+            .zip(self.spectrum.par_chunks(my * mzh))
+            .enumerate()
+            .for_each(|(i, (c, s))| {
+                for j in 0..my {
+                    for q in 0..mzh {
+                        let idx = j * mzh + q;
+                        c[idx] = output_channel(ch, s[idx], [kx[i], ky[j], kz[q]]);
+                    }
+                }
+            });
+    }
+
+    /// Allocates the meshes of an evaluation where [`P3m::release_workspace`] (or the plan)
+    /// left them empty.
+    fn allocate_workspace(&mut self) {
+        let (real, spectrum) = (self.fft.real_len(), self.fft.spectrum_len());
+        self.real.resize(9, Vec::new());
+        for r in &mut self.real {
+            r.resize(real, 0.0);
+        }
+        self.spectrum.resize(spectrum, Complex64::default());
+        self.channel.resize(spectrum, Complex64::default());
+    }
+
+    /// Frees the meshes and buffers of an evaluation (the next one allocates them again): for
+    /// a plan kept while others are tried.
+    pub(crate) fn release_workspace(&mut self) {
+        self.real = Vec::new();
+        self.spectrum = Vec::new();
+        self.channel = Vec::new();
+        self.partial = Vec::new();
+        self.packed = Vec::new();
+        self.real_scratch = RealScratch::default();
+    }
+
+    /// Bytes this plan holds during an evaluation (influence function, meshes, assignment and
+    /// interpolation buffers), not counting what grows with the particles.
+    pub fn workspace_bytes(&self) -> usize {
+        let [rx, ry, rz] = self.fft.region;
+        let cells = rx * ry * padded_row(rz, self.params.order);
+        let tasks = rayon::current_num_threads().clamp(1, 16);
+        8 * self.influence.len()
+            + 9 * 8 * self.fft.real_len()
+            + 2 * 16 * self.fft.spectrum_len()
+            + tasks * 24 * cells
+            + 72 * cells
     }
 
     /// Interpolates the field and its gradient back to the particles of `inputs`, adds the
@@ -663,7 +724,7 @@ impl P3m {
     fn interpolate(&mut self, out: &mut DipoleOutput) {
         let n = self.inputs.len();
         let mesh = self.params.mesh;
-        let [_, my, mz] = mesh;
+        let mz = mesh[2];
         let p = self.params.order;
         let [_, ry, rz] = self.fft.region;
         let lz = padded_row(rz, p);
@@ -679,7 +740,7 @@ impl P3m {
                 .enumerate()
                 .for_each(|(row, dst)| {
                     let (i, j) = (row / ry, row % ry);
-                    let src = (i * my + j) * mz;
+                    let src = (i * ry + j) * mz;
                     for (k, v) in dst.iter_mut().enumerate() {
                         for ch in 0..9 {
                             v[ch] = real[ch][src + k % mz];
@@ -797,6 +858,33 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// An evaluation after the workspace was released allocates it again and gives the same
+    /// numbers bit for bit (open and periodic).
+    #[test]
+    fn a_released_workspace_gives_the_same_evaluation() {
+        let (pos, mom) = config("slab80.csv");
+        let l = box_lengths("slab80.csv");
+        let params = P3mParams {
+            mesh: [16, 16, 8],
+            order: 5,
+            alpha: 7.0 / l.min_element(),
+            r_cut: 0.45 * l.min_element(),
+        };
+        let (lo, hi) = super::super::p3m_open::bounds(&pos);
+        let mut open = super::super::OpenP3m::new(1.0, lo, hi, params, 12);
+        let mut periodic = P3m::new(1.0, l, params);
+        let (mut first, mut again) = (DipoleOutput::default(), DipoleOutput::default());
+        open.compute(&pos, &mom, &mut first);
+        open.inner.release_workspace();
+        assert!(open.inner.real.is_empty() && open.inner.spectrum.is_empty());
+        open.compute(&pos, &mom, &mut again);
+        assert!(first.force == again.force && first.field == again.field);
+        periodic.compute(&pos, &mom, &mut first);
+        periodic.release_workspace();
+        periodic.compute(&pos, &mom, &mut again);
+        assert!(first.force == again.force && first.field == again.field);
     }
 
     #[test]

@@ -176,6 +176,8 @@ impl OpenP3m {
             solver.compute(pos, mom, &mut out);
             let t = start.elapsed().as_secs_f64();
             if best.as_ref().is_none_or(|b| t < b.0) {
+                // Kept without its meshes, so that at most one candidate's are alive.
+                solver.inner.release_workspace();
                 best = Some((t, solver, c.estimated_error));
             }
         }
