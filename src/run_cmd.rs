@@ -14,7 +14,7 @@ use magbeads_core::checkpoint::{
 use magbeads_core::dynamics::neighbors::deepest_overlap;
 use magbeads_core::dynamics::{DynamicsError, Simulation};
 use magbeads_core::run::{drive, Control, DriveError, Observer, Outcome, Protocol};
-use magbeads_core::scenario::limits::memory_limit_bytes;
+use magbeads_core::scenario::limits::{measured_peak_bytes, memory_limit_bytes};
 use magbeads_core::scenario::{CheckpointEncoding, Scenario};
 use magbeads_core::DVec3;
 use serde_json::json;
@@ -38,6 +38,23 @@ pub fn check_limits(s: &Scenario, beads: Option<usize>) -> anyhow::Result<()> {
     s.check_run_limits(beads, memory_limit_bytes())
         .map(|_| ())
         .map_err(|(key, msg)| bad(format!("{key}: {msg}")))
+}
+
+/// The run's peak resident memory so far beside the estimate the limits were checked with,
+/// for `beads` beads: one line.
+fn memory_words(s: &Scenario, beads: usize) -> String {
+    let estimate = s.run_estimate(Some(beads)).memory_bytes;
+    match measured_peak_bytes() {
+        Some(peak) => format!(
+            "peak memory {:.1} MB (estimate {:.1} MB)",
+            peak / 1e6,
+            estimate / 1e6
+        ),
+        None => format!(
+            "peak memory not measurable here (estimate {:.1} MB)",
+            estimate / 1e6
+        ),
+    }
 }
 
 /// Initial positions from the scenario, m: the file of `run.positions_csv` (columns x, y, z)
@@ -518,6 +535,7 @@ impl<'a> RunWriter<'a> {
                 "stopped at t = {:.6e} s after {} steps",
                 sim.state.time_s, sim.state.steps,
             );
+            eprintln!("{}", memory_words(&self.job.scenario, sim.state.pos.len()));
         }
         Ok(())
     }
@@ -558,6 +576,7 @@ impl<'a> RunWriter<'a> {
                 obs.washed_out,
                 self.job.out.display()
             );
+            eprintln!("{}", memory_words(s, sim.state.pos.len()));
         }
         Ok(())
     }
@@ -777,6 +796,11 @@ fn write_final(
     let (top, side, width) = bead_views(&pos, &colour, &s.channel, &title);
     out.write_png("top_view.png", |p| draw_scatter(p, &top, width, 420))?;
     out.write_png("side_view.png", |p| draw_scatter(p, &side, width, 300))?;
+    summary["memory"] = json!({
+        "estimated_peak_bytes": s.run_estimate(Some(st.pos.len())).memory_bytes,
+        "measured_peak_bytes": measured_peak_bytes(),
+        "measured_by": "VmHWM of /proc/self/status: this process's peak resident set (null where unreadable)",
+    });
     // Last: a complete summary.json marks a complete run folder.
     out.write(
         "summary.json",

@@ -305,3 +305,34 @@ fn a_run_resumed_from_a_binary_checkpoint_equals_an_uninterrupted_one() {
         "{err}"
     );
 }
+
+/// The memory estimate the limits are checked with is within 20 % of the peak resident set of
+/// the default 716-bead run while its chains form (the first 0.01 s, where its memory peaks;
+/// docs/PERFORMANCE.md, "Memory"), both in `summary.json`.
+#[test]
+fn the_memory_estimate_is_within_a_fifth_of_the_measured_peak() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(["run", "--quiet", "--out", out.to_str().unwrap()])
+        .args(["--set", "run.phases[0].duration_s=0.01"])
+        .args(["--set", "run.phases[1].duration_s=0.001"])
+        .args(["--set", "run.output_interval_s=0.001"])
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert_eq!(summary["final"]["beads"], 716);
+    let memory = &summary["memory"];
+    let estimate = memory["estimated_peak_bytes"].as_f64().unwrap();
+    let Some(peak) = memory["measured_peak_bytes"].as_f64() else {
+        assert!(!Path::new("/proc/self/status").exists(), "{memory}");
+        return;
+    };
+    assert!(
+        (estimate / peak - 1.0).abs() < 0.2,
+        "estimate {estimate:.3e} B against a measured peak of {peak:.3e} B"
+    );
+}

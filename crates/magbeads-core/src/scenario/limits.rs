@@ -3,6 +3,7 @@
 //! beyond a limit is refused with the key that caused it, the estimate and the limit.
 
 use super::Scenario;
+use crate::dipole::auto::uses_p3m;
 use crate::dynamics::Integrator;
 
 /// Most beads of a dynamic run.
@@ -44,12 +45,39 @@ pub struct RunEstimate {
 /// A limit a scenario exceeds: the key that caused it and a one-line explanation.
 pub type LimitError = (String, String);
 
+/// Peak resident memory of this process so far, bytes: `VmHWM` of /proc/self/status (`None`
+/// where that cannot be read).
+pub fn measured_peak_bytes() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// Resident bytes of a run before its beads count: code, thread stacks and the allocator's
+/// arenas (the peak resident set of a 30-bead run: 10.7 MB; docs/PERFORMANCE.md, "Memory").
+const BASE_BYTES: f64 = 10e6;
+
 /// Bytes held per bead by the state, the evaluation, the Jacobian and the solver workspaces,
-/// plus the neighbour pairs within the watch cut-off at volume fraction `phi`.
+/// plus the neighbour pairs within the watch cut-off (`watch_cutoff` radii) at volume fraction
+/// `phi`, while the chains form, where a run's memory peaks (16 kB per bead at the defaults:
+/// the 716-bead run peaks at 21–24 MB; docs/PERFORMANCE.md, "Memory").
 fn bytes_per_bead(watch_cutoff: f64, phi: f64) -> f64 {
     let neighbours = phi.max(0.01) * watch_cutoff.powi(3);
-    2048.0 + 2.0 * 48.0 * neighbours
+    PER_BEAD_BYTES + PER_NEIGHBOUR_BYTES * neighbours
 }
+
+/// The part of [`bytes_per_bead`] that does not grow with the neighbours, bytes.
+const PER_BEAD_BYTES: f64 = 4096.0;
+
+/// Bytes per neighbour within the watch cut-off: the pair, its Jacobian blocks and the
+/// sparse solver's entries.
+const PER_NEIGHBOUR_BYTES: f64 = 400.0;
+
+/// Bytes per bead of open P3M in a run: its plan, and while it is (re-)tuned the largest timed
+/// candidate's meshes (the peaks of 20 000 to 200 000 beads in the 1 mm chip less the other
+/// terms: 8–14 kB per bead; docs/PERFORMANCE.md, "Memory").
+const P3M_BYTES_PER_BEAD: f64 = 11e3;
 
 impl Scenario {
     /// The run's needs, estimated for `beads` beads (the scenario's placement when `None`).
@@ -75,7 +103,13 @@ impl Scenario {
                 .sum::<f64>()
                 + 1.0,
             min_steps: duration / largest_step,
-            memory_bytes: beads as f64 * bytes_per_bead(d.watch_cutoff, self.run.bead_density),
+            memory_bytes: BASE_BYTES
+                + beads as f64 * bytes_per_bead(d.watch_cutoff, self.run.bead_density)
+                + if uses_p3m(self.dipoles.solver, beads) {
+                    beads as f64 * P3M_BYTES_PER_BEAD
+                } else {
+                    0.0
+                },
         }
     }
 
