@@ -19,10 +19,14 @@ pub fn run(a: &ScenarioCmdArgs) -> anyhow::Result<()> {
     }
     let s = load_scenario_from(a.check.as_deref(), &a.set)?;
     let limit = |(key, msg): (String, String)| bad(format!("{key}: {msg}"));
-    if s.run.positions_csv.is_empty() {
-        s.check_run_limits(None, memory_limit_bytes())
-            .map_err(limit)?;
-    }
+    let estimate = if s.run.positions_csv.is_empty() {
+        Some(
+            s.check_run_limits(None, memory_limit_bytes())
+                .map_err(limit)?,
+        )
+    } else {
+        None
+    };
     let curves = s.equilibrium.susceptibilities.len() * s.equilibrium.bias_t.len();
     s.check_equilibrium_limits(curves).map_err(limit)?;
     let name = match &a.check {
@@ -30,6 +34,15 @@ pub fn run(a: &ScenarioCmdArgs) -> anyhow::Result<()> {
         None => "built-in default scenario".into(),
     };
     eprintln!("{name}: ok");
+    if let Some(e) = estimate {
+        eprintln!(
+            "a run: {} beads, at most {:.0} frames, at least {:.3e} steps, peak memory about {:.0} MB",
+            e.beads,
+            e.frames,
+            e.min_steps,
+            e.memory_bytes / 1e6
+        );
+    }
     print!("{}", s.to_toml());
     Ok(())
 }

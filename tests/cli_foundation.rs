@@ -253,6 +253,11 @@ fn scenario_set_alone_checks_the_edited_default() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("susceptibility = 0.8"));
     assert!(stderr(&o).contains("built-in default scenario: ok"));
+    assert!(
+        stderr(&o).contains("a run: 716 beads, at most 85 frames"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
