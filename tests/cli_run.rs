@@ -336,3 +336,46 @@ fn the_memory_estimate_is_within_a_fifth_of_the_measured_peak() {
         "estimate {estimate:.3e} B against a measured peak of {peak:.3e} B"
     );
 }
+
+/// With P3M a resumed run goes on with the checkpoint's solver: no tuning at the resume, the
+/// same plan over the same region, so its numbers are the uninterrupted run's to rounding
+/// (the real-space cluster list is built afresh at the resume).
+#[test]
+fn a_resumed_p3m_run_keeps_its_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    let p3m = ["--set", "dipoles.solver=\"p3m\""];
+    assert!(run(&whole, &p3m).status.success());
+    let stopped = run(&parts, &[&p3m[..], &["--stop-after-steps", "40"]].concat());
+    assert_eq!(stopped.status.code(), Some(130));
+    let resumed = Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(["run", "--quiet", "--resume", "--out"])
+        .arg(&parts)
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let summary = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&read(&d.join("summary.json"))).unwrap()
+    };
+    let (a, b) = (summary(&whole), summary(&parts));
+    let (sa, sb) = (&a["dipole_solver"], &b["dipole_solver"]);
+    assert_eq!(sb["tunings"], 0, "no tuning in the resumed session");
+    let plans = |s: &serde_json::Value| -> Vec<serde_json::Value> {
+        let history = s["tuning_history"].as_array().unwrap();
+        history.iter().map(|r| r["parameters"].clone()).collect()
+    };
+    assert_eq!(plans(sa).len(), 1);
+    assert_eq!(plans(sa), plans(sb));
+    assert_eq!(sa["parameters"], sb["parameters"]);
+    let (fa, fb) = (&a["final"], &b["final"]);
+    assert_eq!(fa["time_s"], fb["time_s"]);
+    for key in ["mean_gap_m", "mean_chain_y_m", "mean_speed_m_per_s"] {
+        let (x, y) = (fa[key].as_f64().unwrap(), fb[key].as_f64().unwrap());
+        assert!((x - y).abs() <= 1e-9 * x.abs(), "{key}: {x} against {y}");
+    }
+}

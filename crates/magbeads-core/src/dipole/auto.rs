@@ -3,7 +3,7 @@
 //! the bead cloud changes by more than the settings' `retune` fraction.
 
 use super::settings::{DipoleSettings, SolverChoice};
-use super::{DipoleSolver, DirectSum, OpenP3m};
+use super::{DipoleSolver, DirectSum, OpenP3m, PlanBoundary, SavedOpenP3m};
 use crate::constants::MU0_OVER_4PI;
 use glam::DVec3;
 use serde::Serialize;
@@ -77,6 +77,24 @@ impl SolverReport {
     }
 }
 
+/// A run's open P3M as it stands, with its report: what a checkpoint keeps, so that a resumed
+/// run goes on with the same solver instead of tuning one afresh.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct SavedSolver {
+    /// The solver.
+    pub solver: SavedOpenP3m,
+    /// A priori relative rms force error of its tuning.
+    pub estimated_rms_force_error: f64,
+    /// Relative rms force error measured at its tuning.
+    pub measured_rms_force_error: f64,
+    /// Relative rms field error measured at its tuning.
+    pub measured_rms_field_error: f64,
+    /// Bead count of the last tuning.
+    pub tuned_for_beads: usize,
+    /// Bounding-box extent of the last tuning, m.
+    pub tuned_for_extent_m: [f64; 3],
+}
+
 /// The solver of a run with its settings and its report.
 #[derive(Clone, Debug)]
 pub struct AutoSolver {
@@ -96,6 +114,49 @@ impl AutoSolver {
             solver: DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI)),
             report: SolverReport::default(),
         }
+    }
+
+    /// The solver as it stands, for a checkpoint (`None` for the direct sum, which has no
+    /// state).
+    pub fn saved(&self) -> Option<SavedSolver> {
+        let DipoleSolver::OpenP3m(p) = &self.solver else {
+            return None;
+        };
+        let r = &self.report;
+        Some(SavedSolver {
+            solver: p.saved(),
+            estimated_rms_force_error: r.estimated_rms_force_error,
+            measured_rms_force_error: r.measured_rms_force_error,
+            measured_rms_field_error: r.measured_rms_field_error,
+            tuned_for_beads: r.tuned_for.0,
+            tuned_for_extent_m: r.tuned_for.1.to_array(),
+        })
+    }
+
+    /// Goes on with the solver of a checkpoint: the same plan over the same region, so that it
+    /// is re-tuned when and only when the uninterrupted run would re-tune it (`tunings` counts
+    /// this session's, so it starts at 0). A saved plan that does not check is ignored (the
+    /// next [`AutoSolver::update`] tunes afresh).
+    pub fn restore(&mut self, saved: &SavedSolver) {
+        let s = &saved.solver;
+        let region_ok = (0..3).all(|d| s.lo_m[d].is_finite() && s.hi_m[d].is_finite())
+            && (0..3).all(|d| s.lo_m[d] <= s.hi_m[d])
+            && s.list_skin_m.is_finite()
+            && s.list_skin_m >= 0.0;
+        if s.plan.check().is_err() || s.plan.boundary != PlanBoundary::Open || !region_ok {
+            return;
+        }
+        let solver = OpenP3m::from_saved(MU0_OVER_4PI, &saved.solver);
+        self.report = SolverReport {
+            name: "p3m-open".into(),
+            parameters: solver.parameters(),
+            estimated_rms_force_error: saved.estimated_rms_force_error,
+            measured_rms_force_error: saved.measured_rms_force_error,
+            measured_rms_field_error: saved.measured_rms_field_error,
+            tunings: 0,
+            tuned_for: (saved.tuned_for_beads, DVec3::from(saved.tuned_for_extent_m)),
+        };
+        self.solver = DipoleSolver::OpenP3m(Box::new(solver));
     }
 
     /// Chooses the solver for the particles at `pos` (m), and (re-)tunes P3M when the bead count
@@ -176,6 +237,7 @@ fn extent(pos: &[DVec3]) -> DVec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dipole::DipoleOutput;
 
     #[test]
     fn auto_switches_to_p3m_at_its_bead_count_and_retunes_only_on_change() {
@@ -214,5 +276,37 @@ mod tests {
         auto.update(&more, 1e-6, || vec![DVec3::new(0.0, 0.0, 1e-12); 85]);
         assert_eq!(auto.report.tunings, 3);
         assert!(auto.report.measured_rms_force_error < auto.settings.accuracy);
+    }
+
+    /// A solver saved and restored evaluates bit for bit as the original, is not re-tuned on
+    /// the same cloud, and a saved region that is not finite is ignored.
+    #[test]
+    fn a_saved_solver_restores_to_the_same_evaluation_without_tuning() {
+        let pos: Vec<DVec3> = (0..64)
+            .map(|k| DVec3::new((k % 4) as f64, ((k / 4) % 4) as f64, (k / 16) as f64) * 3e-6)
+            .collect();
+        let mom = vec![DVec3::new(1e-13, 0.0, 1e-12); 64];
+        let settings = DipoleSettings {
+            solver: SolverChoice::P3m,
+            ..DipoleSettings::default()
+        };
+        let mut auto = AutoSolver::new(settings.clone());
+        auto.update(&pos, 1e-6, || mom.clone());
+        let saved = auto.saved().expect("open P3M is saved");
+        let mut back = AutoSolver::new(settings.clone());
+        back.restore(&saved);
+        back.update(&pos, 1e-6, || panic!("no tuning after a restore"));
+        assert_eq!(back.report.tunings, 0);
+        assert_eq!(back.saved().as_ref(), Some(&saved));
+        let (mut a, mut b) = (DipoleOutput::default(), DipoleOutput::default());
+        auto.solver.compute(&pos, &mom, &mut a);
+        back.solver.compute(&pos, &mom, &mut b);
+        assert!(a.force == b.force && a.field == b.field);
+        let mut broken = saved.clone();
+        broken.solver.lo_m[0] = f64::NAN;
+        let mut ignored = AutoSolver::new(settings);
+        ignored.restore(&broken);
+        assert_eq!(ignored.report.name, "");
+        assert!(AutoSolver::new(DipoleSettings::default()).saved().is_none());
     }
 }

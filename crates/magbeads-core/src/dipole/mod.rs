@@ -31,7 +31,7 @@ pub use direct::DirectSum;
 pub use ewald::Ewald;
 pub use p3m::{P3m, P3mParams, P3mTimes};
 pub use p3m_open::{OpenP3m, SelfCheck};
-pub use plan::{P3mPlan, PlanBoundary};
+pub use plan::{P3mPlan, PlanBoundary, SavedOpenP3m};
 pub use settings::{DipoleSettings, SolverChoice};
 
 use glam::DVec3;

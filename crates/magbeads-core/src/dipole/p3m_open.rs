@@ -35,6 +35,8 @@ pub struct OpenP3m {
     origin: DVec3,
     /// Upper corner of the meshed region.
     top: DVec3,
+    /// The particles' bounding box the plan was built for (see [`OpenP3m::new`]).
+    pub(crate) built_for: (DVec3, DVec3),
     pub(crate) inner: P3m,
 }
 
@@ -73,6 +75,7 @@ impl OpenP3m {
             spacing,
             origin,
             top,
+            built_for: (lo, hi),
             inner,
         }
     }

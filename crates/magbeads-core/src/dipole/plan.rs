@@ -107,6 +107,44 @@ impl OpenP3m {
     }
 }
 
+/// An open solver as it stands, to be built again exactly (a checkpoint's): its plan, the
+/// bounding box it was built for (m) and its list skin (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedOpenP3m {
+    /// The plan.
+    pub plan: P3mPlan,
+    /// Lower corner of the particles' bounding box the mesh was laid over, m.
+    pub lo_m: [f64; 3],
+    /// Upper corner of that box, m.
+    pub hi_m: [f64; 3],
+    /// Skin of the real-space cluster list, m.
+    pub list_skin_m: f64,
+}
+
+impl OpenP3m {
+    /// This solver as it stands: the same mesh over the same region when built again by
+    /// [`OpenP3m::from_saved`] (a plan re-laid over new particles moves with them).
+    pub fn saved(&self) -> SavedOpenP3m {
+        SavedOpenP3m {
+            plan: self.plan(),
+            lo_m: self.built_for.0.to_array(),
+            hi_m: self.built_for.1.to_array(),
+            list_skin_m: self.inner.list_skin,
+        }
+    }
+
+    /// The solver `saved` describes (its plan checked by the caller).
+    pub fn from_saved(prefactor: f64, saved: &SavedOpenP3m) -> OpenP3m {
+        let (lo, hi) = (DVec3::from(saved.lo_m), DVec3::from(saved.hi_m));
+        let plan = &saved.plan;
+        let mut solver = OpenP3m::new(prefactor, lo, hi, plan.params(), plan.taper_nodes);
+        solver.inner.kernel = plan.real_kernel;
+        solver.inner.list_skin = saved.list_skin_m;
+        solver
+    }
+}
+
 impl P3m {
     /// The plan of this solver (periodic).
     pub fn plan(&self) -> P3mPlan {

@@ -205,6 +205,10 @@ pub struct State {
     /// Every tuning of P3M so far, with its measured errors (none while the direct sum runs).
     #[serde(default)]
     pub dipole_tunings: Vec<crate::dipole::auto::TuningRecord>,
+    /// The open P3M solver of the last evaluation as it stands (`None` with the direct sum): a
+    /// resumed run goes on with it ([`crate::dipole::auto::AutoSolver::restore`]).
+    #[serde(default)]
+    pub dipole_solver: Option<crate::dipole::auto::SavedSolver>,
 }
 
 impl State {
@@ -448,6 +452,7 @@ impl Simulation {
             adhesion_bonds: Vec::new(),
             adhesion_time_s: 0.0,
             dipole_tunings: Vec::new(),
+            dipole_solver: None,
         };
         Simulation {
             magnet,
@@ -571,6 +576,7 @@ impl Simulation {
         self.times.fields_s += (t2 - t1).as_secs_f64();
         self.times.moments_s += (t3 - t2).as_secs_f64();
         self.times.forces_s += (t4 - t3).as_secs_f64() - coupling;
+        self.state.dipole_solver = self.dipoles.saved();
         Ok(())
     }
 

@@ -653,6 +653,9 @@ impl Scenario {
             .filter(|b| b.present())
             .cloned()
             .collect();
+        if let Some(saved) = &state.dipole_solver {
+            sim.dipoles.restore(saved);
+        }
         sim.state = state;
         for record in &present {
             if let Some(body) = self.joined_body(record) {
