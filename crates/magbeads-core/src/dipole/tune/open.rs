@@ -14,10 +14,13 @@ use rayon::prelude::*;
 impl OpenP3m {
     /// Taper width (mesh nodes) for a relative accuracy target: the window that ends the
     /// sampled kernel at the half box leaves an error floor that falls with its width; 12 nodes
-    /// stay below 1e-4 and 24 below 1e-5 (measured against the direct sum, `docs/PERFORMANCE.md`).
+    /// stay below 1e-4, 18 below 5e-5 and 24 below 1e-5 (measured against the direct sum,
+    /// `docs/PERFORMANCE.md`).
     pub fn taper_for(accuracy: f64) -> usize {
         if accuracy >= 5e-5 {
             12
+        } else if accuracy >= 1e-5 {
+            18
         } else {
             24
         }
