@@ -76,8 +76,8 @@ const PER_NEIGHBOUR_BYTES: f64 = 400.0;
 
 /// Bytes per bead of open P3M in a run: its plan, and while it is (re-)tuned the largest timed
 /// candidate's meshes (the peaks of 20 000 to 200 000 beads in the 1 mm chip less the other
-/// terms: 8–14 kB per bead; docs/PERFORMANCE.md, "Memory").
-const P3M_BYTES_PER_BEAD: f64 = 11e3;
+/// terms: 5–14 kB per bead; docs/PERFORMANCE.md, "The whole chip").
+const P3M_BYTES_PER_BEAD: f64 = 9e3;
 
 impl Scenario {
     /// The run's needs, estimated for `beads` beads (the scenario's placement when `None`).
