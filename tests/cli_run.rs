@@ -306,6 +306,34 @@ fn a_run_resumed_from_a_binary_checkpoint_equals_an_uninterrupted_one() {
     );
 }
 
+/// With `run.early_frames` a run writes them too: 3 per phase from 10 µs after its start
+/// (ratio 50^(1/3) up to the 0.5 ms interval), 13 frames in all, in time order.
+#[test]
+fn early_frames_are_written_in_time_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let early = [
+        "--set",
+        "run.early_frames=3",
+        "--set",
+        "run.early_frames_from_s=1e-5",
+    ];
+    let o = run(&out, &early);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let obs = read(&out.join("observables.csv"));
+    let times: Vec<f64> = obs
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(times.len(), 13, "{times:?}");
+    assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
+    for (t, want) in [(times[1], 1e-5), (times[8], 2e-3 + 1e-5)] {
+        assert!((t - want).abs() < 1e-15, "{times:?}");
+    }
+    assert_eq!(std::fs::read_dir(out.join("frames")).unwrap().count(), 13);
+}
+
 /// The memory estimate the limits are checked with is within 20 % of the peak resident set of
 /// the default 716-bead run while its chains form (the first 0.01 s, where its memory peaks;
 /// docs/PERFORMANCE.md, "Memory"), both in `summary.json`.

@@ -96,10 +96,15 @@ impl Scenario {
         };
         RunEstimate {
             beads,
-            // Each phase writes a frame at its start and every interval after it while before
-            // its end (at most ⌊d/Δ⌋ + 1), and the run one at its end: an upper bound.
+            // Each phase writes a frame at its start, its early frames and every interval after
+            // it while before its end (at most ⌊d/Δ⌋ + 1 + early), and the run one at its end:
+            // an upper bound.
             frames: (0..self.run.phases.len())
-                .map(|i| (self.run.phases[i].duration_s / self.run.frame_interval(i)).floor() + 1.0)
+                .map(|i| {
+                    (self.run.phases[i].duration_s / self.run.frame_interval(i)).floor()
+                        + 1.0
+                        + self.run.early_frames as f64
+                })
                 .sum::<f64>()
                 + 1.0,
             min_steps: duration / largest_step,

@@ -113,6 +113,12 @@ pub struct RunSpec {
     pub positions_csv: String,
     /// Simulated time between frames (observables, VTK files), s.
     pub output_interval_s: f64,
+    /// Frames added early in each phase, spaced evenly in log time from `early_frames_from_s`
+    /// after its start to its first regular frame: the chains form in µs to ms, the array
+    /// drifts in seconds (0: none, the uniform cadence alone).
+    pub early_frames: usize,
+    /// Time after a phase's start of its first early frame, s.
+    pub early_frames_from_s: f64,
     /// How the VTK frames store their arrays.
     pub frame_encoding: FrameEncoding,
     /// Wall-clock time between checkpoints, s.
@@ -146,6 +152,16 @@ impl RunSpec {
             .collect()
     }
 
+    /// Times of the early frames after a phase's start, s, for a frame interval `dt`: from
+    /// `early_frames_from_s` up to (not including) `dt` in equal ratios (none where the first
+    /// is not before `dt`).
+    fn early_frame_times(&self, dt: f64) -> impl Iterator<Item = f64> {
+        let (n, from) = (self.early_frames, self.early_frames_from_s);
+        let count = if from < dt { n } else { 0 };
+        let ratio = (dt / from).powf(1.0 / n.max(1) as f64);
+        (0..count).map(move |e| crate::numbers::tidy(from * ratio.powi(e as i32)))
+    }
+
     /// Frame interval of phase `i`, s.
     pub fn frame_interval(&self, i: usize) -> f64 {
         self.phases[i]
@@ -153,9 +169,11 @@ impl RunSpec {
             .unwrap_or(self.output_interval_s)
     }
 
-    /// Times of the frames, s: each phase from its start in steps of its interval (each time
-    /// [`crate::numbers::tidy`]: 0.15 s, not 0.15000000000000002 s), and the end of the run. A phase's start is always a frame, so the frames of a run cut after phase k
-    /// are the first frames of the whole run (what lets a sweep branch at a phase).
+    /// Times of the frames, s: each phase from its start in steps of its interval, with its
+    /// [`RunSpec::early_frames`] between its start and its first regular frame (each time
+    /// [`crate::numbers::tidy`]: 0.15 s, not 0.15000000000000002 s), and the end of the run.
+    /// A phase's start is always a frame, so the frames of a run cut after phase k are the
+    /// first frames of the whole run (what lets a sweep branch at a phase).
     pub fn frame_times(&self) -> Vec<f64> {
         let ends = self.phase_ends();
         let total = *ends.last().unwrap_or(&0.0);
@@ -171,6 +189,14 @@ impl RunSpec {
                     break;
                 }
                 times.push(crate::numbers::tidy(t));
+                if k == 0 {
+                    let first = (start + dt).min(*end) - eps;
+                    times.extend(
+                        self.early_frame_times(dt)
+                            .map(|e| start + e)
+                            .filter(|t| *t < first),
+                    );
+                }
                 k += 1;
             }
             start = *end;
@@ -327,6 +353,8 @@ impl Default for RunSpec {
             box_y_m: [-50e-6, 50e-6],
             positions_csv: String::new(),
             output_interval_s: 0.25,
+            early_frames: 0,
+            early_frames_from_s: 1e-6,
             frame_encoding: FrameEncoding::Ascii,
             checkpoint_interval_s: 60.0,
             checkpoint_encoding: CheckpointEncoding::Json,
@@ -804,6 +832,33 @@ mod tests {
     fn canonical_centre_field() {
         let b = Scenario::default().magnet().field(DVec3::ZERO).unwrap().b;
         assert!((b.z - 1.056).abs() < 1e-3);
+    }
+
+    /// Early frames: evenly in log time from `early_frames_from_s` after each phase's start up
+    /// to its first regular frame; none beyond the phase; the run's frame estimate bounds them.
+    #[test]
+    fn early_frames_are_log_spaced_before_each_phases_first_interval() {
+        let mut s = Scenario::default();
+        s.run.output_interval_s = 0.1;
+        s.run.early_frames = 4;
+        s.run.early_frames_from_s = 1e-5;
+        s.run.phases[0].duration_s = 0.3;
+        s.run.phases[1].duration_s = 1e-3;
+        let t = s.run.frame_times();
+        // Ratio (0.1 / 1e-5)^(1/4) = 10: 1e-5, 1e-4, 1e-3, 1e-2 after each start; the second
+        // phase (1 ms long, from 0.3 s) keeps only what comes before its end.
+        let expect = [
+            0.0, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 0.2, 0.3, 0.30001, 0.3001, 0.301,
+        ];
+        assert_eq!(t.len(), expect.len(), "{t:?}");
+        for (a, b) in t.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-12, "{t:?}");
+        }
+        assert!(t.windows(2).all(|w| w[0] < w[1]), "{t:?}");
+        assert!(s.run_estimate(Some(10)).frames >= t.len() as f64);
+        // A first early frame at or after the interval adds none.
+        s.run.early_frames_from_s = 0.2;
+        assert_eq!(s.run.frame_times().len(), 5);
     }
 
     #[test]

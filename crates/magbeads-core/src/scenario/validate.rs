@@ -117,6 +117,8 @@ fn susceptibility(key: &str, v: f64) -> Check {
 
 /// Most entries of a list of study values (susceptibilities, biases).
 const MAX_LIST: usize = 10_000;
+/// Most early frames per phase (`run.early_frames`).
+const MAX_EARLY_FRAMES: usize = 1_000;
 
 /// A list of at most [`MAX_LIST`] entries.
 fn short_list(key: &str, len: usize) -> Check {
@@ -331,6 +333,13 @@ impl Scenario {
             return fail("run.box_y_m", "the wrapping box must be longer than a bead");
         }
         positive("run.output_interval_s", r.output_interval_s)?;
+        positive("run.early_frames_from_s", r.early_frames_from_s)?;
+        if r.early_frames > MAX_EARLY_FRAMES {
+            return fail(
+                "run.early_frames",
+                &format!("at most {MAX_EARLY_FRAMES} per phase"),
+            );
+        }
         positive("run.checkpoint_interval_s", r.checkpoint_interval_s)?;
         if r.phases.is_empty() {
             return fail("run.phases", "a run needs at least one phase");
