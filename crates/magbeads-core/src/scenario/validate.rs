@@ -337,7 +337,7 @@ impl Scenario {
         if r.early_frames > MAX_EARLY_FRAMES {
             return fail(
                 "run.early_frames",
-                &format!("at most {MAX_EARLY_FRAMES} per phase"),
+                format!("at most {MAX_EARLY_FRAMES} per phase"),
             );
         }
         positive("run.checkpoint_interval_s", r.checkpoint_interval_s)?;
