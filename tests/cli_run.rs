@@ -36,6 +36,15 @@ fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
+/// `magbeads run --resume` of the run folder `out` on `threads` rayon threads.
+fn resume_on(out: &Path, threads: usize) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_magbeads"))
+        .args(["run", "--quiet", "--resume", "--out", out.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn the_frame_estimate_bounds_the_frames_a_run_writes() {
     // Frames every 0.3 ms over phases of 2 and 1 ms: 0, 0.3, …, 1.8, 2.0, 2.3, 2.6, 2.9 and the
@@ -165,17 +174,7 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
         String::from_utf8_lossy(&stopped.stderr)
     );
     assert!(parts.join("checkpoint.json").exists());
-    let resumed = Command::new(env!("CARGO_BIN_EXE_magbeads"))
-        .args([
-            "run",
-            "--quiet",
-            "--resume",
-            "--out",
-            parts.to_str().unwrap(),
-        ])
-        .env("RAYON_NUM_THREADS", "1")
-        .output()
-        .unwrap();
+    let resumed = resume_on(&parts, 1);
     assert!(
         resumed.status.success(),
         "{}",
@@ -276,13 +275,7 @@ fn a_run_resumed_from_a_binary_checkpoint_equals_an_uninterrupted_one() {
     );
     let size = |p: &Path| std::fs::metadata(p).unwrap().len();
     assert!(size(&parts.join("checkpoint.bin")) < size(&json.join("checkpoint.json")) * 3 / 4);
-    let resume = |out: &Path| {
-        Command::new(env!("CARGO_BIN_EXE_magbeads"))
-            .args(["run", "--quiet", "--resume", "--out", out.to_str().unwrap()])
-            .env("RAYON_NUM_THREADS", "2")
-            .output()
-            .unwrap()
-    };
+    let resume = |out: &Path| resume_on(out, 2);
     let resumed = resume(&parts);
     assert!(
         resumed.status.success(),
@@ -376,12 +369,7 @@ fn a_resumed_p3m_run_keeps_its_plan() {
     assert!(run(&whole, &p3m).status.success());
     let stopped = run(&parts, &[&p3m[..], &["--stop-after-steps", "40"]].concat());
     assert_eq!(stopped.status.code(), Some(130));
-    let resumed = Command::new(env!("CARGO_BIN_EXE_magbeads"))
-        .args(["run", "--quiet", "--resume", "--out"])
-        .arg(&parts)
-        .env("RAYON_NUM_THREADS", "2")
-        .output()
-        .unwrap();
+    let resumed = resume_on(&parts, 2);
     assert!(
         resumed.status.success(),
         "{}",
