@@ -484,7 +484,7 @@ impl<'a> RunWriter<'a> {
             format: CHECKPOINT_FORMAT,
             magbeads_version: env!("CARGO_PKG_VERSION").into(),
             scenario_toml: self.job.scenario.to_toml(),
-            state: sim.state.clone(),
+            state: sim.checkpoint_state(),
             frames: self.saved.frames.clone(),
             rows: self.saved.rows.clone(),
             next_frame,

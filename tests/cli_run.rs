@@ -321,9 +321,8 @@ fn early_frames_are_written_in_time_order() {
         .collect();
     assert_eq!(times.len(), 13, "{times:?}");
     assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
-    for (t, want) in [(times[1], 1e-5), (times[8], 2e-3 + 1e-5)] {
-        assert!((t - want).abs() < 1e-15, "{times:?}");
-    }
+    // Tidied as the regular frame times are: 2 ms + 10 µs is 0.00201 s, not 0.0020099….
+    assert_eq!((times[1], times[8]), (1e-5, 0.00201), "{times:?}");
     assert_eq!(std::fs::read_dir(out.join("frames")).unwrap().count(), 13);
 }
 

@@ -407,7 +407,7 @@ impl Simulation {
                 )));
             }
         }
-        let cp = Checkpoint::of_state(&self.scenario, self.sim.state.clone(), self.wall_s);
+        let cp = Checkpoint::of_state(&self.scenario, self.sim.checkpoint_state(), self.wall_s);
         let io =
             |e: std::io::Error| PyValueError::new_err(format!("path: {}: {e}", path.display()));
         std::fs::create_dir_all(&path).map_err(io)?;

@@ -375,6 +375,28 @@ fn output_channel(ch: usize, s: Complex64, k: [f64; 3]) -> Complex64 {
     }
 }
 
+/// Sets each point of the half spectrum `dst` from itself and the same point of `src`, in
+/// parallel over x planes: `f(dst point, src point, its wave vector, its index)`, where `k`
+/// holds the wave numbers along x, y and z (half).
+fn for_each_wave<F>(dst: &mut [Complex64], src: &[Complex64], k: [&[f64]; 3], f: F)
+where
+    F: Fn(&mut Complex64, Complex64, [f64; 3], usize) + Sync,
+{
+    let [kx, ky, kz] = k;
+    let plane = ky.len() * kz.len();
+    dst.par_chunks_mut(plane)
+        .zip(src.par_chunks(plane))
+        .enumerate()
+        .for_each(|(i, (d, s))| {
+            for (j, &ky_j) in ky.iter().enumerate() {
+                for (q, &kz_q) in kz.iter().enumerate() {
+                    let idx = j * kz.len() + q;
+                    f(&mut d[idx], s[idx], [kx[i], ky_j, kz_q], i * plane + idx);
+                }
+            }
+        });
+}
+
 impl P3m {
     /// Plans a solver for box `lengths` with `params`.
     pub fn new(prefactor: f64, lengths: DVec3, params: P3mParams) -> P3m {
@@ -642,45 +664,23 @@ impl P3m {
     /// Adds moment component `a`'s spectrum (in `channel`) to s = G(k)·(k·M̂) in `spectrum`:
     /// the first component sets it, the last multiplies by the influence function G.
     fn accumulate_moment_spectrum(&mut self, a: usize) {
-        let [_, my, mz] = self.params.mesh;
-        let mzh = mz / 2 + 1;
-        let (kx, ky, kz, g) = (&self.kx, &self.ky, &self.kz, &self.influence);
-        self.spectrum
-            .par_chunks_mut(my * mzh)
-            .zip(self.channel.par_chunks(my * mzh))
-            .enumerate()
-            .for_each(|(i, (s, c))| {
-                for j in 0..my {
-                    for q in 0..mzh {
-                        let idx = j * mzh + q;
-                        let k = [kx[i], ky[j], kz[q]][a];
-                        s[idx] = match a {
-                            0 => c[idx] * k,
-                            1 => s[idx] + c[idx] * k,
-                            _ => (s[idx] + c[idx] * k) * g[i * my * mzh + idx],
-                        };
-                    }
-                }
-            });
+        let g = &self.influence;
+        let k = [&self.kx[..], &self.ky[..], &self.kz[..]];
+        for_each_wave(&mut self.spectrum, &self.channel, k, |s, c, k, idx| {
+            *s = match a {
+                0 => c * k[a],
+                1 => *s + c * k[a],
+                _ => (*s + c * k[a]) * g[idx],
+            }
+        });
     }
 
     /// Writes output channel `ch` ([`output_channel`]) of s into `channel`.
     fn output_channel_spectrum(&mut self, ch: usize) {
-        let [_, my, mz] = self.params.mesh;
-        let mzh = mz / 2 + 1;
-        let (kx, ky, kz) = (&self.kx, &self.ky, &self.kz);
-        self.channel
-            .par_chunks_mut(my * mzh)
-            .zip(self.spectrum.par_chunks(my * mzh))
-            .enumerate()
-            .for_each(|(i, (c, s))| {
-                for j in 0..my {
-                    for q in 0..mzh {
-                        let idx = j * mzh + q;
-                        c[idx] = output_channel(ch, s[idx], [kx[i], ky[j], kz[q]]);
-                    }
-                }
-            });
+        let k = [&self.kx[..], &self.ky[..], &self.kz[..]];
+        for_each_wave(&mut self.channel, &self.spectrum, k, |c, s, k, _| {
+            *c = output_channel(ch, s, k)
+        });
     }
 
     /// Allocates the meshes of an evaluation where [`P3m::release_workspace`] (or the plan)
@@ -704,19 +704,6 @@ impl P3m {
         self.partial = Vec::new();
         self.packed = Vec::new();
         self.real_scratch = RealScratch::default();
-    }
-
-    /// Bytes this plan holds during an evaluation (influence function, meshes, assignment and
-    /// interpolation buffers), not counting what grows with the particles.
-    pub fn workspace_bytes(&self) -> usize {
-        let [rx, ry, rz] = self.fft.region;
-        let cells = rx * ry * padded_row(rz, self.params.order);
-        let tasks = rayon::current_num_threads().clamp(1, 16);
-        8 * self.influence.len()
-            + 9 * 8 * self.fft.real_len()
-            + 2 * 16 * self.fft.spectrum_len()
-            + tasks * 24 * cells
-            + 72 * cells
     }
 
     /// Interpolates the field and its gradient back to the particles of `inputs`, adds the

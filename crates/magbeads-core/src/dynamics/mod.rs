@@ -205,8 +205,9 @@ pub struct State {
     /// Every tuning of P3M so far, with its measured errors (none while the direct sum runs).
     #[serde(default)]
     pub dipole_tunings: Vec<crate::dipole::auto::TuningRecord>,
-    /// The open P3M solver of the last evaluation as it stands (`None` with the direct sum): a
-    /// resumed run goes on with it ([`crate::dipole::auto::AutoSolver::restore`]).
+    /// The open P3M solver as it stands (`None` with the direct sum), in checkpoints only:
+    /// written by [`Simulation::checkpoint_state`], taken out again when a run resumes
+    /// ([`crate::dipole::auto::AutoSolver::restore`]).
     #[serde(default)]
     pub dipole_solver: Option<crate::dipole::auto::SavedSolver>,
 }
@@ -534,6 +535,14 @@ impl Simulation {
             .update(pos, self.columns.max_radius, applied_moments);
     }
 
+    /// The state as a checkpoint keeps it: with the dipolar solver as it stands, so that a
+    /// resumed run goes on with it.
+    pub fn checkpoint_state(&self) -> State {
+        let mut state = self.state.clone();
+        state.dipole_solver = self.dipoles.saved();
+        state
+    }
+
     /// Evaluates fields, moments, forces, velocities and the near-field Jacobian at the current
     /// state, stage by stage, each under its timer.
     pub fn evaluate(&mut self) -> Result<(), DynamicsError> {
@@ -576,7 +585,6 @@ impl Simulation {
         self.times.fields_s += (t2 - t1).as_secs_f64();
         self.times.moments_s += (t3 - t2).as_secs_f64();
         self.times.forces_s += (t4 - t3).as_secs_f64() - coupling;
-        self.state.dipole_solver = self.dipoles.saved();
         Ok(())
     }
 

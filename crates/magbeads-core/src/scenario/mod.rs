@@ -159,7 +159,7 @@ impl RunSpec {
         let (n, from) = (self.early_frames, self.early_frames_from_s);
         let count = if from < dt { n } else { 0 };
         let ratio = (dt / from).powf(1.0 / n.max(1) as f64);
-        (0..count).map(move |e| crate::numbers::tidy(from * ratio.powi(e as i32)))
+        (0..count).map(move |e| from * ratio.powi(e as i32))
     }
 
     /// Frame interval of phase `i`, s.
@@ -191,11 +191,9 @@ impl RunSpec {
                 times.push(crate::numbers::tidy(t));
                 if k == 0 {
                     let first = (start + dt).min(*end) - eps;
-                    times.extend(
-                        self.early_frame_times(dt)
-                            .map(|e| start + e)
-                            .filter(|t| *t < first),
-                    );
+                    let early = self.early_frame_times(dt);
+                    let early = early.map(|e| crate::numbers::tidy(start + e));
+                    times.extend(early.filter(|t| *t < first));
                 }
                 k += 1;
             }
@@ -681,8 +679,9 @@ impl Scenario {
             .filter(|b| b.present())
             .cloned()
             .collect();
-        if let Some(saved) = &state.dipole_solver {
-            sim.dipoles.restore(saved);
+        let mut state = state;
+        if let Some(saved) = state.dipole_solver.take() {
+            sim.dipoles.restore(&saved);
         }
         sim.state = state;
         for record in &present {
