@@ -756,6 +756,8 @@ fn write_final(
         "largest_step_s": st.dt_range_s[1],
         "induction_iterations": st.induction_iterations,
         "cg_iterations": st.cg_iterations,
+        "multi_rate_steps": st.multi_rate_steps,
+        "inner_steps": st.inner_steps,
         "step_limiters": st.step_limiters,
         "step_rejections": st.step_rejections,
         "stage_times_s": sim.times,

@@ -104,6 +104,8 @@ pub struct AutoSolver {
     pub solver: DipoleSolver,
     /// The solver in use and its measured accuracy.
     pub report: SolverReport,
+    /// The solver is kept as given, never chosen or tuned ([`AutoSolver::pinned`]).
+    pinned: bool,
 }
 
 impl AutoSolver {
@@ -113,6 +115,20 @@ impl AutoSolver {
             settings,
             solver: DipoleSolver::Direct(DirectSum::new(MU0_OVER_4PI)),
             report: SolverReport::default(),
+            pinned: false,
+        }
+    }
+
+    /// `solver`, kept as it is: [`AutoSolver::update`] neither replaces nor tunes it.
+    pub fn pinned(solver: DipoleSolver) -> AutoSolver {
+        AutoSolver {
+            report: SolverReport {
+                name: solver.name().into(),
+                ..SolverReport::default()
+            },
+            solver,
+            settings: DipoleSettings::default(),
+            pinned: true,
         }
     }
 
@@ -169,6 +185,9 @@ impl AutoSolver {
         max_radius: f64,
         applied_moments: impl FnOnce() -> Vec<DVec3>,
     ) {
+        if self.pinned {
+            return;
+        }
         let n = pos.len();
         let r = &self.report;
         if !uses_p3m(self.settings.solver, n) {

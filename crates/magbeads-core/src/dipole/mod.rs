@@ -17,6 +17,7 @@ mod fft3;
 mod p3m;
 mod p3m_open;
 mod pair_kernel;
+mod pair_sum;
 pub mod plan;
 mod real_space;
 mod real_space_mixed;
@@ -31,6 +32,7 @@ pub use direct::DirectSum;
 pub use ewald::Ewald;
 pub use p3m::{P3m, P3mParams, P3mTimes};
 pub use p3m_open::{OpenP3m, SelfCheck};
+pub use pair_sum::PairSum;
 pub use plan::{P3mPlan, PlanBoundary, SavedOpenP3m};
 pub use settings::{DipoleSettings, SolverChoice};
 
@@ -113,6 +115,8 @@ pub enum DipoleSolver {
     P3m(Box<P3m>),
     /// Particle-particle particle-mesh, open boundaries (zero-padded mesh).
     OpenP3m(Box<OpenP3m>),
+    /// The sum over a given list of pairs only (the near part of a split sum).
+    Pairs(PairSum),
 }
 
 impl DipoleSolver {
@@ -123,6 +127,7 @@ impl DipoleSolver {
             DipoleSolver::Ewald(s) => s.compute(pos, mom, out),
             DipoleSolver::P3m(s) => s.compute(pos, mom, out),
             DipoleSolver::OpenP3m(s) => s.compute(pos, mom, out),
+            DipoleSolver::Pairs(s) => s.compute(pos, mom, out),
         }
     }
 
@@ -130,6 +135,7 @@ impl DipoleSolver {
     pub fn field(&mut self, pos: &[DVec3], mom: &[DVec3], field: &mut Vec<DVec3>) {
         match self {
             DipoleSolver::Direct(s) => s.field(pos, mom, field),
+            DipoleSolver::Pairs(s) => s.field(pos, mom, field),
             DipoleSolver::Ewald(s) => {
                 let mut out = DipoleOutput::default();
                 s.compute(pos, mom, &mut out);
@@ -155,6 +161,7 @@ impl DipoleSolver {
             DipoleSolver::Ewald(s) => s.prefactor,
             DipoleSolver::P3m(s) => s.prefactor,
             DipoleSolver::OpenP3m(s) => s.prefactor,
+            DipoleSolver::Pairs(s) => s.prefactor,
         }
     }
 
@@ -165,6 +172,7 @@ impl DipoleSolver {
             DipoleSolver::Ewald(_) => "ewald",
             DipoleSolver::P3m(_) => "p3m",
             DipoleSolver::OpenP3m(_) => "p3m-open",
+            DipoleSolver::Pairs(_) => "pairs",
         }
     }
 
@@ -189,7 +197,7 @@ impl DipoleSolver {
     /// Parameters for reports, as (name, value) pairs.
     pub fn parameters(&self) -> Vec<(String, f64)> {
         match self {
-            DipoleSolver::Direct(_) => Vec::new(),
+            DipoleSolver::Direct(_) | DipoleSolver::Pairs(_) => Vec::new(),
             DipoleSolver::Ewald(e) => e.parameters(),
             DipoleSolver::P3m(p) => p.parameters(),
             DipoleSolver::OpenP3m(p) => p.parameters(),

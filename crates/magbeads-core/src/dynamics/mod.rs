@@ -22,6 +22,7 @@ pub mod friction;
 pub mod implicit;
 mod inertial;
 pub mod magnetic;
+pub mod multirate;
 pub mod near;
 pub mod neighbors;
 mod overdamped;
@@ -92,6 +93,20 @@ pub struct DynamicsSettings {
     /// Yade-style local damping λ of the inertial integrator (0 ≤ λ < 1): each force component
     /// is reduced by λ|F| against the bead's velocity.
     pub local_damping: f64,
+    /// One step for all particles, or multiple time stepping of the overdamped integrator.
+    pub stepping: Stepping,
+}
+
+/// How the overdamped integrator shares its step among the particles.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Stepping {
+    /// One step for all particles, set by the most limited one (the default).
+    #[default]
+    Global,
+    /// An outer step for the whole system with the far field frozen over it; the clusters of
+    /// beads whose near pairs limit it take inner steps of their own ([`multirate`]).
+    MultiRate,
 }
 
 /// How the beads are advanced in time.
@@ -126,6 +141,7 @@ impl Default for DynamicsSettings {
             integrator: Integrator::Overdamped,
             inertial_dt_s: 0.0,
             local_damping: 0.0,
+            stepping: Stepping::Global,
         }
     }
 }
@@ -159,6 +175,12 @@ pub struct State {
     pub induction_iterations: u64,
     /// Total conjugate-gradient iterations.
     pub cg_iterations: u64,
+    /// Accepted outer steps in which clusters took inner steps (multi-rate stepping).
+    #[serde(default)]
+    pub multi_rate_steps: u64,
+    /// Accepted inner steps of the clusters (multi-rate stepping).
+    #[serde(default)]
+    pub inner_steps: u64,
     /// How many accepted steps each step criterion limited.
     #[serde(default)]
     pub step_limiters: std::collections::BTreeMap<String, u64>,
@@ -365,6 +387,9 @@ pub struct Simulation {
     magnetic: magnetic::MagneticSubset,
     /// Per-bead scratch: displacement components in the step control.
     scratch: Vec<f64>,
+    /// A field added to the magnet's at each particle, T (empty: none): the frozen field of
+    /// the beads outside a cluster that takes inner steps.
+    applied_extra: Vec<DVec3>,
 }
 
 /// The [`forces::ForceInput`] of simulation `$sim` at state `$s` with evaluation `$e` (a macro,
@@ -438,6 +463,8 @@ impl Simulation {
             dt_range_s: [f64::INFINITY, 0.0],
             induction_iterations: 0,
             cg_iterations: 0,
+            multi_rate_steps: 0,
+            inner_steps: 0,
             step_limiters: Default::default(),
             step_rejections: Default::default(),
             last_delta: Vec::new(),
@@ -487,6 +514,7 @@ impl Simulation {
             induction_ws: mutual::InductionWorkspace::default(),
             magnetic: magnetic::MagneticSubset::default(),
             scratch: Vec::new(),
+            applied_extra: Vec::new(),
         }
     }
 
@@ -566,6 +594,9 @@ impl Simulation {
         }
         let t0 = Instant::now();
         self.find_pairs();
+        if let crate::dipole::DipoleSolver::Pairs(sum) = &mut self.dipoles.solver {
+            sum.set_pairs(&self.pairs);
+        }
         let t_drag = Instant::now();
         self.apply_drag();
         self.times.drag_s += t_drag.elapsed().as_secs_f64();
@@ -628,6 +659,9 @@ impl Simulation {
         }
         e.b_ext.clear();
         e.b_ext.extend(e.samples.iter().map(|f| f.b));
+        for (b, extra) in e.b_ext.iter_mut().zip(&self.applied_extra) {
+            *b += *extra;
+        }
         Ok(())
     }
 
@@ -806,7 +840,10 @@ impl Simulation {
     /// the settings.
     pub fn step(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
         match self.settings.integrator {
-            Integrator::Overdamped => self.step_overdamped(t_limit),
+            Integrator::Overdamped => match self.settings.stepping {
+                Stepping::Global => self.step_overdamped(t_limit),
+                Stepping::MultiRate => self.step_multirate(t_limit),
+            },
             Integrator::Inertial => self.step_inertial(t_limit),
         }
     }

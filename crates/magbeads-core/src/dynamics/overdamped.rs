@@ -4,7 +4,15 @@
 
 use super::{beyond, friction, implicit, DynamicsError, Simulation, StepLimit};
 use glam::DVec3;
+use std::collections::HashSet;
 use std::time::Instant;
+
+/// Keeps in `worst` the larger of it and (`ratio`, `why`); the earlier one on a tie.
+pub(super) fn take_worse(worst: &mut (f64, StepLimit), ratio: f64, why: StepLimit) {
+    if ratio > worst.0 {
+        *worst = (ratio, why);
+    }
+}
 
 /// The step ratio of a pair whose only force is its contact, centres `centres` apart (m),
 /// moving by `relative` (m) against each other, touching at `contact` (m): its approach, and
@@ -34,61 +42,74 @@ impl Simulation {
     /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
     /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
     fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
-        let (radius, magnetic) = (&self.columns.radius, &self.columns.magnetic);
-        let s = &self.state;
-        let set = &self.settings;
-        let mut worst = (0.0f64, StepLimit::None);
-        let mut take = |r: f64, why: StepLimit| {
-            if r > worst.0 {
-                worst = (r, why);
-            }
-        };
         let closing = self.closing.closing_pairs();
+        let mut worst = (0.0f64, StepLimit::None);
         for &(i, j) in &self.pairs {
-            let (iu, ju) = (i as usize, j as usize);
-            let d = (s.pos[iu] - s.pos[ju]).length();
-            // Lengths in units of the smaller radius; contact at the sum of the radii.
-            let (a, contact) = (radius[iu].min(radius[ju]), radius[iu] + radius[ju]);
-            // A pair whose contact closes in this step (solved with its spring) may close the
-            // whole gap; others a fraction of it, so that a collision is approached and seen.
-            let limit = if closing.contains(&(i, j)) {
-                d - contact + (set.max_overlap + set.max_relative_displacement) * a
-            } else {
-                set.max_gap_closure * (d - contact)
-            }
-            .max(set.max_relative_displacement * a);
-            let relative = delta[iu] - delta[ju];
-            let ratio = if magnetic[iu] && magnetic[ju] {
-                // The dipolar force of the pair turns with its line of centres.
-                relative.length() / limit
-            } else {
-                let centres = s.pos[iu] - s.pos[ju];
-                contact_ratio(centres, relative, contact, limit, set.max_sliding)
-            };
-            take(ratio, StepLimit::NeighbourApproach);
-            // An overlap may not grow beyond the limit (or beyond what it already was). A gate,
-            // not a measure of the step: an overlap held by a steady force is the same at every
-            // dt, and as a ratio it would hold the step at its size however small.
-            let overlap = contact - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
-            take(
-                beyond(overlap, (set.max_overlap * a).max(contact - d)),
-                StepLimit::BeadOverlap,
-            );
+            let (approach, overlap) = self.pair_ratio(i as usize, j as usize, delta, &closing);
+            take_worse(&mut worst, approach, StepLimit::NeighbourApproach);
+            take_worse(&mut worst, overlap, StepLimit::BeadOverlap);
         }
+        let particles = self.particle_ratio(delta);
+        take_worse(&mut worst, particles.0, particles.1);
+        worst
+    }
+
+    /// The step ratios of the pair (i, j) under the trial displacement `delta` (m), `closing`
+    /// being the pairs whose contact closes in this step: its approach (or, for a pair without
+    /// a dipolar force, its slide), and its overlap as a gate.
+    pub(super) fn pair_ratio(
+        &self,
+        iu: usize,
+        ju: usize,
+        delta: &[DVec3],
+        closing: &HashSet<(u32, u32)>,
+    ) -> (f64, f64) {
+        let (radius, magnetic) = (&self.columns.radius, &self.columns.magnetic);
+        let (s, set) = (&self.state, &self.settings);
+        let d = (s.pos[iu] - s.pos[ju]).length();
+        // Lengths in units of the smaller radius; contact at the sum of the radii.
+        let (a, contact) = (radius[iu].min(radius[ju]), radius[iu] + radius[ju]);
+        // A pair whose contact closes in this step (solved with its spring) may close the
+        // whole gap; others a fraction of it, so that a collision is approached and seen.
+        let limit = if closing.contains(&(iu as u32, ju as u32)) {
+            d - contact + (set.max_overlap + set.max_relative_displacement) * a
+        } else {
+            set.max_gap_closure * (d - contact)
+        }
+        .max(set.max_relative_displacement * a);
+        let relative = delta[iu] - delta[ju];
+        let approach = if magnetic[iu] && magnetic[ju] {
+            // The dipolar force of the pair turns with its line of centres.
+            relative.length() / limit
+        } else {
+            let centres = s.pos[iu] - s.pos[ju];
+            contact_ratio(centres, relative, contact, limit, set.max_sliding)
+        };
+        // An overlap may not grow beyond the limit (or beyond what it already was). A gate,
+        // not a measure of the step: an overlap held by a steady force is the same at every
+        // dt, and as a ratio it would hold the step at its size however small.
+        let overlap = contact - (s.pos[iu] + delta[iu] - s.pos[ju] - delta[ju]).length();
+        let gate = beyond(overlap, (set.max_overlap * a).max(contact - d));
+        (approach, gate)
+    }
+
+    /// The step ratio of the criteria of single particles under the trial displacement
+    /// `delta` (m): absolute displacement, overlap with a wall, the force terms' own limits and
+    /// the motion relative to the median particle; the largest, and which criterion it was.
+    pub(super) fn particle_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
+        let radius = &self.columns.radius;
+        let (s, set) = (&self.state, &self.settings);
+        let mut worst = (0.0f64, StepLimit::None);
         for ((p, d), &a) in s.pos.iter().zip(delta).zip(radius) {
-            take(
-                d.length() / set.max_displacement_m,
-                StepLimit::AbsoluteDisplacement,
-            );
+            let displacement = d.length() / set.max_displacement_m;
+            take_worse(&mut worst, displacement, StepLimit::AbsoluteDisplacement);
             let allowed = (set.max_overlap * a).max(self.walls.overlap(a, *p));
-            take(
-                beyond(self.walls.overlap(a, *p + *d), allowed),
-                StepLimit::WallOverlap,
-            );
+            let wall = beyond(self.walls.overlap(a, *p + *d), allowed);
+            take_worse(&mut worst, wall, StepLimit::WallOverlap);
         }
         for term in &self.terms {
             let (ratio, why) = term.step_ratio(&s.pos, &s.ids, delta, radius, set);
-            take(ratio, why);
+            take_worse(&mut worst, ratio, why);
         }
         // Motion relative to the median bead (componentwise median of the displacements).
         if !delta.is_empty() {
@@ -100,10 +121,8 @@ impl Simulation {
                 median[c] = *self.scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
             }
             for (d, &a) in delta.iter().zip(radius) {
-                take(
-                    (*d - median).length() / (set.max_deviation * a),
-                    StepLimit::MedianDeviation,
-                );
+                let deviation = (*d - median).length() / (set.max_deviation * a);
+                take_worse(&mut worst, deviation, StepLimit::MedianDeviation);
             }
         }
         worst
@@ -114,63 +133,98 @@ impl Simulation {
         self.evaluate()?;
         let t0 = Instant::now();
         loop {
-            let remaining = t_limit - self.state.time_s;
-            let dt = self.state.dt_s.min(remaining);
-            let truncated = dt < self.state.dt_s;
+            let (dt, truncated) = self.next_dt(t_limit);
             let mut delta = std::mem::take(&mut self.delta);
-            let solved = self.solve_with_closing_contacts(dt, &mut delta);
-            let (ratio, why) = match solved {
-                Ok(it) => {
-                    self.state.cg_iterations += it as u64;
-                    self.step_ratio(&delta)
-                }
-                Err(_) => (4.0, StepLimit::IndefiniteMatrix),
-            };
+            let (ratio, why) = self.trial(dt, &mut delta);
             if ratio <= 1.0 {
-                let s = &mut self.state;
-                for (p, d) in s.pos.iter_mut().zip(&delta) {
-                    *p += *d;
-                }
-                friction::advance(&self.contacts, &delta, &mut s.tangential_springs);
-                s.time_s = if truncated { t_limit } else { s.time_s + dt };
-                s.steps += 1;
-                s.dt_range_s = [s.dt_range_s[0].min(dt), s.dt_range_s[1].max(dt)];
-                let grow = (0.8 / ratio.max(1e-3)).clamp(0.2, 2.0);
-                let proposal = (dt * grow).clamp(self.settings.dt_min_s, self.settings.dt_max_s);
-                s.dt_s = if truncated {
-                    s.dt_s.max(proposal)
-                } else {
-                    proposal
-                };
-                self.limiter = if s.dt_s >= self.settings.dt_max_s {
-                    StepLimit::MaxStep
-                } else {
-                    why
-                };
-                *s.step_limiters
-                    .entry(self.limiter.name().to_string())
-                    .or_default() += 1;
-                self.delta = delta;
+                self.accept(delta, dt, truncated, t_limit, (ratio, why));
                 break;
             }
             self.delta = delta;
-            self.state.rejected += 1;
-            *self
-                .state
-                .step_rejections
-                .entry(why.name().to_string())
-                .or_default() += 1;
-            self.state.dt_s = dt * (0.7 / ratio).clamp(0.05, 0.7);
-            if self.state.dt_s < self.settings.dt_min_s {
-                return Err(DynamicsError::StepTooSmall {
-                    dt_min: self.settings.dt_min_s,
-                    time: self.state.time_s,
-                    why,
-                });
-            }
+            self.reject(dt, ratio, why)?;
         }
         self.remove_washed_out();
         self.times.integrate_s += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The step to try next (s), at most up to `t_limit` (s), and whether `t_limit` cut it.
+    pub(super) fn next_dt(&self, t_limit: f64) -> (f64, bool) {
+        let remaining = t_limit - self.state.time_s;
+        let dt = self.state.dt_s.min(remaining);
+        (dt, dt < self.state.dt_s)
+    }
+
+    /// Solves a trial step of `dt` (s) into `delta` (m) and returns its step ratio and what
+    /// set it (an indefinite matrix rejects it with ratio 4).
+    pub(super) fn trial(&mut self, dt: f64, delta: &mut Vec<DVec3>) -> (f64, StepLimit) {
+        match self.solve_with_closing_contacts(dt, delta) {
+            Ok(it) => {
+                self.state.cg_iterations += it as u64;
+                self.step_ratio(delta)
+            }
+            Err(_) => (4.0, StepLimit::IndefiniteMatrix),
+        }
+    }
+
+    /// Takes the displacements `delta` (m) of a step of `dt` (s) (`truncated`: cut at
+    /// `t_limit`, s) whose step ratio and limiter were `limit`, and proposes the next step.
+    pub(super) fn accept(
+        &mut self,
+        delta: Vec<DVec3>,
+        dt: f64,
+        truncated: bool,
+        t_limit: f64,
+        (ratio, why): (f64, StepLimit),
+    ) {
+        let s = &mut self.state;
+        for (p, d) in s.pos.iter_mut().zip(&delta) {
+            *p += *d;
+        }
+        friction::advance(&self.contacts, &delta, &mut s.tangential_springs);
+        s.time_s = if truncated { t_limit } else { s.time_s + dt };
+        s.steps += 1;
+        s.dt_range_s = [s.dt_range_s[0].min(dt), s.dt_range_s[1].max(dt)];
+        let grow = (0.8 / ratio.max(1e-3)).clamp(0.2, 2.0);
+        let proposal = (dt * grow).clamp(self.settings.dt_min_s, self.settings.dt_max_s);
+        s.dt_s = if truncated {
+            s.dt_s.max(proposal)
+        } else {
+            proposal
+        };
+        self.limiter = if s.dt_s >= self.settings.dt_max_s {
+            StepLimit::MaxStep
+        } else {
+            why
+        };
+        *s.step_limiters
+            .entry(self.limiter.name().to_string())
+            .or_default() += 1;
+        self.delta = delta;
+    }
+
+    /// Counts a rejected trial of `dt` (s) whose step ratio `ratio` criterion `why` set, and
+    /// shrinks the step; fails when it falls below `dynamics.dt_min_s`.
+    pub(super) fn reject(
+        &mut self,
+        dt: f64,
+        ratio: f64,
+        why: StepLimit,
+    ) -> Result<(), DynamicsError> {
+        self.state.rejected += 1;
+        *self
+            .state
+            .step_rejections
+            .entry(why.name().to_string())
+            .or_default() += 1;
+        self.state.dt_s = dt * (0.7 / ratio).clamp(0.05, 0.7);
+        if self.state.dt_s < self.settings.dt_min_s {
+            return Err(DynamicsError::StepTooSmall {
+                dt_min: self.settings.dt_min_s,
+                time: self.state.time_s,
+                why,
+            });
+        }
         Ok(())
     }
 

@@ -128,7 +128,18 @@ fn a_single_bead_drifts_like_the_equilibrium_study_says() {
 
 #[test]
 fn determinism_and_resume_equal_an_uninterrupted_run() {
+    resume_equals_an_uninterrupted_run(Stepping::Global);
+}
+
+#[test]
+fn a_resumed_multi_rate_run_equals_the_uninterrupted_one() {
+    resume_equals_an_uninterrupted_run(Stepping::MultiRate);
+}
+
+/// Runs 40 beads for 0.2 ms with `stepping`, whole and stopped and resumed at 0.1 ms.
+fn resume_equals_an_uninterrupted_run(stepping: Stepping) {
     let mut s = Scenario::default();
+    s.dynamics.stepping = stepping;
     s.run.bead_count = 40;
     s.run.box_y_m = [-10e-6, 10e-6];
     let make = || s.simulation(s.random_positions().unwrap());
@@ -156,6 +167,9 @@ fn determinism_and_resume_equal_an_uninterrupted_run() {
         .fold(0.0, f64::max);
     println!("two step sequences differ by up to {dev:.3e} m");
     assert!(dev < 0.2e-6, "{dev}");
+    if stepping == Stepping::MultiRate {
+        assert!(whole.state.multi_rate_steps > 0 && whole.state.inner_steps > 0);
+    }
 }
 
 /// Three loose columns of beads in the canonical chip: they chain up and drift downstream.
@@ -833,4 +847,41 @@ fn every_p3m_tuning_is_recorded_with_its_measured_errors() {
     let mut sim = direct.simulation(direct.random_positions().unwrap());
     sim.evaluate().unwrap();
     assert!(sim.state.dipole_tunings.is_empty());
+}
+
+#[test]
+fn a_multi_rate_run_ends_with_the_chains_of_the_global_run() {
+    let t_end = 0.1;
+    let (s, pos) = three_columns();
+    let mut global = s.simulation(pos.clone());
+    run_until(&mut global, t_end);
+    let mut multi_s = s.clone();
+    multi_s.dynamics.stepping = Stepping::MultiRate;
+    let mut multi = multi_s.simulation(pos);
+    run_until(&mut multi, t_end);
+    let (g, m) = (chain_summary(&mut global), chain_summary(&mut multi));
+    let worst = global
+        .state
+        .pos
+        .iter()
+        .zip(&multi.state.pos)
+        .map(|(p, q)| (*p - *q).length())
+        .fold(0.0, f64::max);
+    println!(
+        "global: {} steps ({} rejected), multi-rate: {} outer steps ({} rejected, {} with clusters) \
+         and {} inner steps; largest position difference {worst:.3e} m; mean gap {:.4e} vs {:.4e} m",
+        global.state.steps,
+        global.state.rejected,
+        multi.state.steps,
+        multi.state.rejected,
+        multi.state.multi_rate_steps,
+        multi.state.inner_steps,
+        g.mean_gap_m,
+        m.mean_gap_m
+    );
+    assert_eq!(g.chains.len(), m.chains.len());
+    assert!(worst < 1e-6, "positions differ by up to {worst} m");
+    assert!((g.mean_gap_m - m.mean_gap_m).abs() < 0.05 * g.mean_gap_m);
+    assert!(multi.state.multi_rate_steps > 0);
+    assert!(multi.state.steps < global.state.steps);
 }

@@ -416,7 +416,36 @@ impl Scenario {
         if !(0.0..1.0).contains(&d.local_damping) {
             return fail("dynamics.local_damping", "must lie in [0, 1)");
         }
-        Ok(())
+        self.validate_stepping()
+    }
+
+    /// `dynamics.stepping = "multi-rate"` only where it is built: beads alone, overdamped,
+    /// free-draining, frictionless.
+    fn validate_stepping(&self) -> Check {
+        use crate::dynamics::{Integrator, Stepping};
+        let d = &self.dynamics;
+        if d.stepping != Stepping::MultiRate {
+            return Ok(());
+        }
+        let cells = !self.cells.is_empty() || self.run.phases.iter().any(|p| !p.inflow.is_empty());
+        let refusal = if d.integrator == Integrator::Inertial {
+            Some("serves the overdamped integrator, not integrator = \"inertial\"")
+        } else if cells {
+            Some("does not carry cells yet ([[cells]] or a phase's inflow)")
+        } else if d.friction_coefficient != 0.0 {
+            Some("does not carry frictional contacts yet (dynamics.friction_coefficient > 0)")
+        } else if self.fluid.hydrodynamics != crate::hydro::Hydrodynamics::FreeDraining {
+            Some("needs fluid.hydrodynamics = \"free-draining\" (its clusters feel no flow of the others)")
+        } else {
+            None
+        };
+        match refusal {
+            Some(why) => fail(
+                "dynamics.stepping",
+                format!("\"multi-rate\" {why}; use \"global\""),
+            ),
+            None => Ok(()),
+        }
     }
 
     /// `[dipoles]`: the accuracy P3M can reach, a positive retune fraction.

@@ -1,0 +1,316 @@
+//! Multiple time stepping of the overdamped integrator (`dynamics.stepping = "multi-rate"`,
+//! docs/INTEGRATOR.md).
+//!
+//! One pair approaching anywhere holds a global step at its size. Here the whole system takes
+//! an outer step Δ: one full evaluation (the magnet's field, mutual induction, the dipolar
+//! solver, the drag), one implicit trial of Δ for every bead. Where only near pairs (an
+//! approach, an overlap, a wall contact) reject the trial, the beads of those pairs are joined
+//! into clusters along the watched pairs, and each cluster is advanced over Δ on its own in
+//! inner steps: a small simulation of its members whose near field (their dipolar pair forces
+//! and mutual induction among themselves, contacts, walls, the magnet's gradient, the drag) is
+//! recomputed at every inner step, while what the beads outside it add (their field at the
+//! members and their forces on them) is frozen at its value at the start of Δ. Beads outside
+//! the clusters take the trial's displacement. The outer step is then accepted only if every
+//! criterion of the global step control holds for the combined displacements, except the pair
+//! criteria between two members of one cluster, which its inner steps kept: the far field is
+//! frozen no longer than the global step control allows a slow force to be.
+
+use super::overdamped::take_worse;
+use super::{DynamicsError, Simulation, StepLimit, Stepping};
+use crate::constants::MU0_OVER_4PI;
+use crate::dipole::{AutoSolver, DipoleSettings, DipoleSolver, PairSum};
+use crate::union_find::{find, union};
+use glam::DVec3;
+use rayon::prelude::*;
+use std::collections::HashSet;
+use std::time::Instant;
+
+/// A bead joins a cluster where one of its near pairs (or its wall contact) reaches this
+/// fraction of its limit in the outer trial: below 1, so that the pairs left outside leave the
+/// outer step room to grow.
+pub const CLUSTER_THRESHOLD: f64 = 0.25;
+
+/// Marks a bead that belongs to no cluster.
+const NO_CLUSTER: u32 = u32::MAX;
+
+/// The clusters of an outer step: the members of each, and each bead's cluster.
+#[derive(Debug, Default)]
+struct Clusters {
+    /// Each cluster's beads, in increasing index.
+    members: Vec<Vec<usize>>,
+    /// The worst near-pair step ratio of each cluster's beads in the trial.
+    ratio: Vec<f64>,
+    /// Each bead's cluster (index into `members`) or `NO_CLUSTER`.
+    of: Vec<u32>,
+}
+
+impl Simulation {
+    /// Whether multi-rate stepping can serve this simulation: beads only (no cell, no added
+    /// force term), a drag model of independent particles, no friction.
+    fn multi_rate_applies(&self) -> bool {
+        self.species.iter().all(|k| k.bead && k.is_magnetic())
+            && self.terms.len() == super::forces::standard_terms().len()
+            && self.drag.name() == crate::hydro::Hydrodynamics::FreeDraining.name()
+            && self.settings.friction_coefficient == 0.0
+    }
+
+    /// One accepted outer step of multi-rate stepping (a global step where it does not apply).
+    pub(super) fn step_multirate(&mut self, t_limit: f64) -> Result<(), DynamicsError> {
+        if !self.multi_rate_applies() {
+            return self.step_overdamped(t_limit);
+        }
+        self.evaluate()?;
+        let t0 = Instant::now();
+        loop {
+            let (dt, truncated) = self.next_dt(t_limit);
+            let mut delta = std::mem::take(&mut self.delta);
+            let trial = self.trial(dt, &mut delta);
+            let near = matches!(
+                trial.1,
+                StepLimit::NeighbourApproach | StepLimit::BeadOverlap | StepLimit::WallOverlap
+            );
+            let mut limit = trial;
+            if near && trial.0 > CLUSTER_THRESHOLD {
+                let plain = delta.clone();
+                let r = self.advance_clusters(dt, &mut delta)?;
+                if r.0 <= 1.0 {
+                    self.state.multi_rate_steps += 1;
+                    self.accept(delta, dt, truncated, t_limit, r);
+                    break;
+                }
+                if trial.0 > 1.0 {
+                    limit = r;
+                } else {
+                    delta = plain;
+                }
+            }
+            if limit.0 <= 1.0 {
+                self.accept(delta, dt, truncated, t_limit, limit);
+                break;
+            }
+            self.delta = delta;
+            self.reject(dt, limit.0, limit.1)?;
+        }
+        self.remove_washed_out();
+        self.times.integrate_s += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The beads that a near criterion limits in the trial `delta` (m): those of the pairs
+    /// whose approach or overlap reaches `CLUSTER_THRESHOLD` of its limit, and those that would
+    /// sink into a wall; with the worst of those ratios of each bead.
+    fn near_limited(&self, delta: &[DVec3]) -> (Vec<bool>, Vec<f64>) {
+        let n = self.state.pos.len();
+        let closing = self.closing.closing_pairs();
+        let mut ratio = vec![0.0f64; n];
+        for &(i, j) in &self.pairs {
+            let (iu, ju) = (i as usize, j as usize);
+            let (approach, overlap) = self.pair_ratio(iu, ju, delta, &closing);
+            let r = approach.max(overlap);
+            ratio[iu] = ratio[iu].max(r);
+            ratio[ju] = ratio[ju].max(r);
+        }
+        for (i, r) in ratio.iter_mut().enumerate() {
+            *r = r.max(self.wall_gate(i, delta));
+        }
+        let limited = ratio.iter().map(|&r| r > CLUSTER_THRESHOLD).collect();
+        (limited, ratio)
+    }
+
+    /// The clusters of the `limited` beads (with their near neighbours, closer than
+    /// `dynamics.near_cutoff` radii), joined along the watched pairs between two of them;
+    /// `ratio` is each bead's worst near-pair ratio.
+    fn clusters_of(&self, limited: &[bool], ratio: &[f64]) -> Clusters {
+        let n = limited.len();
+        let pos = &self.state.pos;
+        let near = (self.settings.near_cutoff * self.columns.max_radius).powi(2);
+        let mut member = limited.to_vec();
+        for &(i, j) in &self.pairs {
+            let (iu, ju) = (i as usize, j as usize);
+            if (limited[iu] || limited[ju]) && (pos[iu] - pos[ju]).length_squared() < near {
+                member[iu] = true;
+                member[ju] = true;
+            }
+        }
+        let mut parent: Vec<usize> = (0..n).collect();
+        for &(i, j) in &self.pairs {
+            if member[i as usize] && member[j as usize] {
+                union(&mut parent, i as usize, j as usize);
+            }
+        }
+        let mut clusters = Clusters {
+            of: vec![NO_CLUSTER; n],
+            ..Clusters::default()
+        };
+        let mut root_cluster = vec![NO_CLUSTER; n];
+        for i in (0..n).filter(|&i| member[i]) {
+            let root = find(&mut parent, i);
+            if root_cluster[root] == NO_CLUSTER {
+                root_cluster[root] = clusters.members.len() as u32;
+                clusters.members.push(Vec::new());
+                clusters.ratio.push(0.0);
+            }
+            let c = root_cluster[root] as usize;
+            clusters.members[c].push(i);
+            clusters.ratio[c] = clusters.ratio[c].max(ratio[i]);
+            clusters.of[i] = c as u32;
+        }
+        clusters
+    }
+
+    /// The overlap gate of particle `i` with a wall under the trial displacement `delta` (m).
+    fn wall_gate(&self, i: usize, delta: &[DVec3]) -> f64 {
+        let (a, p) = (self.columns.radius[i], self.state.pos[i]);
+        let allowed = (self.settings.max_overlap * a).max(self.walls.overlap(a, p));
+        super::beyond(self.walls.overlap(a, p + delta[i]), allowed)
+    }
+
+    /// Advances each cluster of the trial `delta` (m) over the outer step `dt` (s) in inner
+    /// steps and writes its members' displacements into `delta`. Where a pair between a
+    /// cluster and the rest then exceeds its limit, its beads join the clusters and they are
+    /// advanced again (at most `CLUSTER_ROUNDS` times). Returns the step ratio of the combined
+    /// displacements by every criterion except the pairs inside one cluster.
+    fn advance_clusters(
+        &mut self,
+        dt: f64,
+        delta: &mut [DVec3],
+    ) -> Result<(f64, StepLimit), DynamicsError> {
+        const CLUSTER_ROUNDS: usize = 3;
+        let (mut limited, ratio) = self.near_limited(delta);
+        let mut worst = (0.0, StepLimit::None);
+        for _ in 0..CLUSTER_ROUNDS {
+            let clusters = self.clusters_of(&limited, &ratio);
+            let advanced: Vec<_> = (clusters.members.par_iter())
+                .zip(&clusters.ratio)
+                .map(|(members, &r)| self.advance_cluster(members, dt, r))
+                .collect();
+            for (members, result) in clusters.members.iter().zip(advanced) {
+                let (pos, steps) = match result? {
+                    Ok(done) => done,
+                    Err(why) => return Ok((4.0, why)),
+                };
+                self.state.inner_steps += steps;
+                for (p, &i) in pos.iter().zip(members) {
+                    delta[i] = *p - self.state.pos[i];
+                }
+            }
+            let crossing;
+            (worst, crossing) = self.ratio_outside_clusters(delta, &clusters.of);
+            if crossing.is_empty() || worst.0 <= 1.0 {
+                break;
+            }
+            for i in crossing {
+                limited[i] = true;
+            }
+        }
+        Ok(worst)
+    }
+
+    /// Advances the cluster `members` over the outer step `dt` (s) in inner steps (the first
+    /// shrunk by the trial's `ratio`): their positions at its end (m) and the inner steps it
+    /// took, or the criterion that failed where the inner steps fell below
+    /// `dynamics.dt_min_s`.
+    fn advance_cluster(
+        &self,
+        members: &[usize],
+        dt: f64,
+        ratio: f64,
+    ) -> Result<Result<(Vec<DVec3>, u64), StepLimit>, DynamicsError> {
+        let mut sub = self.cluster_simulation(members, dt, ratio)?;
+        let t_end = self.state.time_s + dt;
+        while sub.state.time_s < t_end {
+            match sub.step(t_end) {
+                Ok(()) => {}
+                Err(DynamicsError::StepTooSmall { why, .. }) => return Ok(Err(why)),
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(Ok((sub.state.pos, sub.state.steps)))
+    }
+
+    /// The step ratio of the displacements `delta` (m) by every criterion of the global step
+    /// control except the pair criteria of two beads of one cluster (`of`: each bead's), and
+    /// the beads of the pairs outside one cluster that exceed their limits.
+    fn ratio_outside_clusters(
+        &mut self,
+        delta: &[DVec3],
+        of: &[u32],
+    ) -> ((f64, StepLimit), Vec<usize>) {
+        let closing: HashSet<(u32, u32)> = self.closing.closing_pairs();
+        let mut worst = (0.0f64, StepLimit::None);
+        let mut crossing = Vec::new();
+        for &(i, j) in &self.pairs {
+            let (iu, ju) = (i as usize, j as usize);
+            if of[iu] != NO_CLUSTER && of[iu] == of[ju] {
+                continue;
+            }
+            let (approach, overlap) = self.pair_ratio(iu, ju, delta, &closing);
+            take_worse(&mut worst, approach, StepLimit::NeighbourApproach);
+            take_worse(&mut worst, overlap, StepLimit::BeadOverlap);
+            if approach.max(overlap) > 1.0 {
+                crossing.extend([iu, ju]);
+            }
+        }
+        let particles = self.particle_ratio(delta);
+        take_worse(&mut worst, particles.0, particles.1);
+        (worst, crossing)
+    }
+
+    /// The simulation of a cluster's `members` at the start of an outer step of `dt` (s), whose
+    /// trial exceeded its limits by `ratio`: the members with their moments, the magnet, the
+    /// flow and the walls; the field of the other beads at each member (the evaluation's beads'
+    /// field less the members' own) added to the magnet's; their force on each member (the
+    /// evaluation's total less the cluster's own) as a constant force. Its first inner step is
+    /// the outer one shrunk as a rejection would shrink it; none is longer than the outer one.
+    fn cluster_simulation(
+        &self,
+        members: &[usize],
+        dt: f64,
+        ratio: f64,
+    ) -> Result<Simulation, DynamicsError> {
+        let s = &self.state;
+        let pos: Vec<DVec3> = members.iter().map(|&i| s.pos[i]).collect();
+        let moment: Vec<DVec3> = members.iter().map(|&i| s.moment[i]).collect();
+        let species_of = members.iter().map(|&i| s.species_of[i]).collect();
+        let mut settings = self.settings.clone();
+        settings.stepping = Stepping::Global;
+        settings.dt_max_s = dt;
+        settings.dt_initial_s = (dt * (0.7 / ratio).clamp(0.05, 0.7)).max(settings.dt_min_s);
+        let mut sub = Simulation::new(
+            self.magnet.clone(),
+            self.flow.clone(),
+            self.walls,
+            f64::INFINITY,
+            self.species.clone(),
+            species_of,
+            DipoleSettings::default(),
+            self.induction,
+            settings,
+            pos,
+        );
+        sub.state.time_s = s.time_s;
+        sub.state.moment_time_s = s.time_s;
+        sub.dipoles = AutoSolver::pinned(DipoleSolver::Pairs(PairSum::new(MU0_OVER_4PI)));
+        sub.refresh_columns();
+        sub.find_pairs();
+        let mut own = Vec::new();
+        let mut near = PairSum::new(MU0_OVER_4PI);
+        near.set_pairs(&sub.pairs);
+        near.field(&sub.state.pos, &moment, &mut own);
+        sub.applied_extra = members
+            .iter()
+            .zip(&own)
+            .map(|(&i, b)| self.eval.b_beads[i] - *b)
+            .collect();
+        sub.state.moment = moment;
+        sub.evaluate()?;
+        let frozen = members
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| (k as u32, self.eval.force[i] - sub.eval.force[k]))
+            .collect();
+        sub.terms
+            .push(Box::new(super::forces::External { forces: frozen }));
+        Ok(sub)
+    }
+}
