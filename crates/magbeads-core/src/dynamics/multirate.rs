@@ -4,8 +4,9 @@
 //! One pair approaching anywhere holds a global step at its size. Here the whole system takes
 //! an outer step Δ: one full evaluation (the magnet's field, mutual induction, the dipolar
 //! solver, the drag), one implicit trial of Δ for every bead. Where only near pairs (an
-//! approach, an overlap, a wall contact) reject the trial, the beads of those pairs are joined
-//! into clusters along the watched pairs, and each cluster is advanced over Δ on its own in
+//! approach, an overlap, a wall contact) limit the trial, the beads of those pairs, their near
+//! neighbours and the chains of touching beads they belong to are joined into clusters, and
+//! each cluster is advanced over Δ on its own in
 //! inner steps: a small simulation of its members whose near field (their dipolar pair forces
 //! and mutual induction among themselves, contacts, walls, the magnet's gradient, the drag) is
 //! recomputed at every inner step, while what the beads outside it add (their field at the
@@ -29,6 +30,21 @@ use std::time::Instant;
 /// fraction of its limit in the outer trial: below 1, so that the pairs left outside leave the
 /// outer step room to grow.
 pub const CLUSTER_THRESHOLD: f64 = 0.25;
+
+/// What the near criteria limit in an outer trial.
+#[derive(Debug)]
+struct Limited {
+    /// Each bead: limited, so a cluster's member.
+    bead: Vec<bool>,
+    /// Each watched pair: limited, so its beads are in one cluster.
+    pair: Vec<bool>,
+    /// Each bead's worst near-pair (or wall) step ratio.
+    ratio: Vec<f64>,
+}
+
+/// Two beads touch, for the clusters, when their surface gap is below this fraction of the
+/// sum of their radii.
+const TOUCHING_GAP: f64 = 0.05;
 
 /// Marks a bead that belongs to no cluster.
 const NO_CLUSTER: u32 = u32::MAX;
@@ -96,46 +112,68 @@ impl Simulation {
         Ok(())
     }
 
-    /// The beads that a near criterion limits in the trial `delta` (m): those of the pairs
-    /// whose approach or overlap reaches `CLUSTER_THRESHOLD` of its limit, and those that would
-    /// sink into a wall; with the worst of those ratios of each bead.
-    fn near_limited(&self, delta: &[DVec3]) -> (Vec<bool>, Vec<f64>) {
+    /// What a near criterion limits in the trial `delta` (m): the pairs whose approach or
+    /// overlap reaches `CLUSTER_THRESHOLD` of its limit (by index into the watched pairs),
+    /// their beads and those that would sink into a wall, and each bead's worst ratio.
+    fn near_limited(&self, delta: &[DVec3]) -> Limited {
         let n = self.state.pos.len();
         let closing = self.closing.closing_pairs();
-        let mut ratio = vec![0.0f64; n];
-        for &(i, j) in &self.pairs {
+        let mut limited = Limited {
+            bead: vec![false; n],
+            pair: vec![false; self.pairs.len()],
+            ratio: vec![0.0; n],
+        };
+        for (k, &(i, j)) in self.pairs.iter().enumerate() {
             let (iu, ju) = (i as usize, j as usize);
             let (approach, overlap) = self.pair_ratio(iu, ju, delta, &closing);
             let r = approach.max(overlap);
-            ratio[iu] = ratio[iu].max(r);
-            ratio[ju] = ratio[ju].max(r);
+            limited.ratio[iu] = limited.ratio[iu].max(r);
+            limited.ratio[ju] = limited.ratio[ju].max(r);
+            limited.pair[k] = r > CLUSTER_THRESHOLD;
         }
-        for (i, r) in ratio.iter_mut().enumerate() {
+        for (i, r) in limited.ratio.iter_mut().enumerate() {
             *r = r.max(self.wall_gate(i, delta));
         }
-        let limited = ratio.iter().map(|&r| r > CLUSTER_THRESHOLD).collect();
-        (limited, ratio)
+        for (b, r) in limited.bead.iter_mut().zip(&limited.ratio) {
+            *b = *r > CLUSTER_THRESHOLD;
+        }
+        limited
     }
 
-    /// The clusters of the `limited` beads (with their near neighbours, closer than
-    /// `dynamics.near_cutoff` radii), joined along the watched pairs between two of them;
-    /// `ratio` is each bead's worst near-pair ratio.
-    fn clusters_of(&self, limited: &[bool], ratio: &[f64]) -> Clusters {
-        let n = limited.len();
-        let pos = &self.state.pos;
+    /// The clusters of the `limited` beads with their near neighbours (closer than
+    /// `dynamics.near_cutoff` radii) and every bead in contact with one of those through a
+    /// line of touching beads (a chain moves as one): joined along their limited pairs and the
+    /// pairs closer than that.
+    fn clusters_of(&self, limited: &Limited) -> Clusters {
+        let n = limited.bead.len();
+        let (pos, radius) = (&self.state.pos, &self.columns.radius);
         let near = (self.settings.near_cutoff * self.columns.max_radius).powi(2);
-        let mut member = limited.to_vec();
+        let close = |i: usize, j: usize| (pos[i] - pos[j]).length_squared() < near;
+        let touching = |i: usize, j: usize| {
+            (pos[i] - pos[j]).length() < (1.0 + TOUCHING_GAP) * (radius[i] + radius[j])
+        };
+        let mut seed = limited.bead.clone();
+        let mut contact: Vec<usize> = (0..n).collect();
         for &(i, j) in &self.pairs {
             let (iu, ju) = (i as usize, j as usize);
-            if (limited[iu] || limited[ju]) && (pos[iu] - pos[ju]).length_squared() < near {
-                member[iu] = true;
-                member[ju] = true;
+            if (limited.bead[iu] || limited.bead[ju]) && close(iu, ju) {
+                seed[iu] = true;
+                seed[ju] = true;
+            }
+            if touching(iu, ju) {
+                union(&mut contact, iu, ju);
             }
         }
+        let mut seeded = vec![false; n];
+        for i in (0..n).filter(|&i| seed[i]) {
+            seeded[find(&mut contact, i)] = true;
+        }
+        let member: Vec<bool> = (0..n).map(|i| seeded[find(&mut contact, i)]).collect();
         let mut parent: Vec<usize> = (0..n).collect();
-        for &(i, j) in &self.pairs {
-            if member[i as usize] && member[j as usize] {
-                union(&mut parent, i as usize, j as usize);
+        for (k, &(i, j)) in self.pairs.iter().enumerate() {
+            let (iu, ju) = (i as usize, j as usize);
+            if member[iu] && member[ju] && (limited.pair[k] || close(iu, ju)) {
+                union(&mut parent, iu, ju);
             }
         }
         let mut clusters = Clusters {
@@ -152,7 +190,7 @@ impl Simulation {
             }
             let c = root_cluster[root] as usize;
             clusters.members[c].push(i);
-            clusters.ratio[c] = clusters.ratio[c].max(ratio[i]);
+            clusters.ratio[c] = clusters.ratio[c].max(limited.ratio[i]);
             clusters.of[i] = c as u32;
         }
         clusters
@@ -176,10 +214,10 @@ impl Simulation {
         delta: &mut [DVec3],
     ) -> Result<(f64, StepLimit), DynamicsError> {
         const CLUSTER_ROUNDS: usize = 3;
-        let (mut limited, ratio) = self.near_limited(delta);
+        let mut limited = self.near_limited(delta);
         let mut worst = (0.0, StepLimit::None);
         for _ in 0..CLUSTER_ROUNDS {
-            let clusters = self.clusters_of(&limited, &ratio);
+            let clusters = self.clusters_of(&limited);
             let advanced: Vec<_> = (clusters.members.par_iter())
                 .zip(&clusters.ratio)
                 .map(|(members, &r)| self.advance_cluster(members, dt, r))
@@ -199,8 +237,11 @@ impl Simulation {
             if crossing.is_empty() || worst.0 <= 1.0 {
                 break;
             }
-            for i in crossing {
-                limited[i] = true;
+            for k in crossing {
+                let (i, j) = self.pairs[k];
+                limited.pair[k] = true;
+                limited.bead[i as usize] = true;
+                limited.bead[j as usize] = true;
             }
         }
         Ok(worst)
@@ -230,7 +271,7 @@ impl Simulation {
 
     /// The step ratio of the displacements `delta` (m) by every criterion of the global step
     /// control except the pair criteria of two beads of one cluster (`of`: each bead's), and
-    /// the beads of the pairs outside one cluster that exceed their limits.
+    /// the pairs outside one cluster that exceed their limits (by index into the watched pairs).
     fn ratio_outside_clusters(
         &mut self,
         delta: &[DVec3],
@@ -239,7 +280,7 @@ impl Simulation {
         let closing: HashSet<(u32, u32)> = self.closing.closing_pairs();
         let mut worst = (0.0f64, StepLimit::None);
         let mut crossing = Vec::new();
-        for &(i, j) in &self.pairs {
+        for (k, &(i, j)) in self.pairs.iter().enumerate() {
             let (iu, ju) = (i as usize, j as usize);
             if of[iu] != NO_CLUSTER && of[iu] == of[ju] {
                 continue;
@@ -248,7 +289,7 @@ impl Simulation {
             take_worse(&mut worst, approach, StepLimit::NeighbourApproach);
             take_worse(&mut worst, overlap, StepLimit::BeadOverlap);
             if approach.max(overlap) > 1.0 {
-                crossing.extend([iu, ju]);
+                crossing.push(k);
             }
         }
         let particles = self.particle_ratio(delta);
