@@ -235,6 +235,44 @@ pub struct State {
 }
 
 impl State {
+    /// The state of particles at `pos` (m) of species `species_of` at time 0, with the first
+    /// step `dt_s` (s): stable ids 0..n, zero moments, nothing counted yet.
+    fn initial(species_of: Vec<u32>, pos: Vec<DVec3>, dt_s: f64) -> State {
+        let n = pos.len();
+        assert_eq!(species_of.len(), n, "one species per particle");
+        State {
+            time_s: 0.0,
+            dt_s,
+            ids: (0..n as u32).collect(),
+            species_of,
+            pos,
+            moment: vec![DVec3::ZERO; n],
+            washed_out: 0,
+            steps: 0,
+            rejected: 0,
+            dt_range_s: [f64::INFINITY, 0.0],
+            induction_iterations: 0,
+            cg_iterations: 0,
+            multi_rate_steps: 0,
+            inner_steps: 0,
+            step_limiters: Default::default(),
+            step_rejections: Default::default(),
+            last_delta: Vec::new(),
+            last_delta_dt_s: 0.0,
+            velocity: Vec::new(),
+            tangential_springs: Vec::new(),
+            moment_rate: Vec::new(),
+            moment_time_s: 0.0,
+            next_id: n as u32,
+            bodies: Vec::new(),
+            traffic_planes_y_m: None,
+            array_at_first_arrival: None,
+            adhesion_bonds: Vec::new(),
+            adhesion_time_s: 0.0,
+            dipole_tunings: Vec::new(),
+            dipole_solver: None,
+        }
+    }
     /// Keeps the particles whose entry of `keep` is true, in order, with their moments, ids,
     /// species and velocities; forgets what the last step attempt knew of the others (its
     /// displacements, the moments' rate of change).
@@ -448,40 +486,7 @@ impl Simulation {
         settings: DynamicsSettings,
         pos: Vec<DVec3>,
     ) -> Simulation {
-        let n = pos.len();
-        assert_eq!(species_of.len(), n, "one species per particle");
-        let state = State {
-            time_s: 0.0,
-            dt_s: settings.dt_initial_s,
-            ids: (0..n as u32).collect(),
-            species_of,
-            pos,
-            moment: vec![DVec3::ZERO; n],
-            washed_out: 0,
-            steps: 0,
-            rejected: 0,
-            dt_range_s: [f64::INFINITY, 0.0],
-            induction_iterations: 0,
-            cg_iterations: 0,
-            multi_rate_steps: 0,
-            inner_steps: 0,
-            step_limiters: Default::default(),
-            step_rejections: Default::default(),
-            last_delta: Vec::new(),
-            last_delta_dt_s: 0.0,
-            velocity: Vec::new(),
-            tangential_springs: Vec::new(),
-            moment_rate: Vec::new(),
-            moment_time_s: 0.0,
-            next_id: n as u32,
-            bodies: Vec::new(),
-            traffic_planes_y_m: None,
-            array_at_first_arrival: None,
-            adhesion_bonds: Vec::new(),
-            adhesion_time_s: 0.0,
-            dipole_tunings: Vec::new(),
-            dipole_solver: None,
-        };
+        let state = State::initial(species_of, pos, settings.dt_initial_s);
         Simulation {
             magnet,
             flow,
