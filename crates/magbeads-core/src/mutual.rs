@@ -10,7 +10,7 @@
 //! fixed point is the same; the full evaluations (the expensive part) drop from the ~6 of plain
 //! Picard to 2–3 per solve.
 
-use crate::dipole::DipoleSolver;
+use crate::dipole::{pair_field, DipoleSolver};
 use crate::moment::Materials;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -166,17 +166,6 @@ fn propose(
     update(law, omega, b_ext, |i| field[i], next)
 }
 
-/// Exact field of the near pairs with moments `m`, into `out` (T).
-fn near_field(prefactor: f64, pos: &[DVec3], m: &[DVec3], pairs: &[(u32, u32)], out: &mut [DVec3]) {
-    out.fill(DVec3::ZERO);
-    for &(i, j) in pairs {
-        let (i, j) = (i as usize, j as usize);
-        let r = pos[i] - pos[j];
-        out[i] += crate::dipole::dipole_field(prefactor, r, m[j]);
-        out[j] += crate::dipole::dipole_field(prefactor, -r, m[i]);
-    }
-}
-
 /// Solves the moments in place. `b_ext` is the applied field at each bead (T); `moments` holds
 /// the starting guess (A·m²) and receives the solution: the moments of the last full
 /// evaluation, whose update was below the tolerance; `field` receives exactly their field (T).
@@ -224,7 +213,7 @@ pub fn solve(
         };
         if !near_pairs.is_empty() {
             // The far part at these moments, held fixed while the near part is iterated.
-            near_field(k, pos, moments, near_pairs, &mut ws.near);
+            pair_field(k, pos, moments, near_pairs, &mut ws.near);
             for ((f, b), nb) in ws.far.iter_mut().zip(field.iter()).zip(&ws.near) {
                 *f = *b - *nb;
             }
@@ -246,7 +235,7 @@ pub fn solve(
         let mut inner = Divergence::new();
         for _ in 0..settings.max_iterations {
             inner_total += 1;
-            near_field(k, pos, moments, near_pairs, &mut ws.near);
+            pair_field(k, pos, moments, near_pairs, &mut ws.near);
             let (far, near) = (&ws.far, &ws.near);
             let change = update(law, omega, b_ext, |i| far[i] + near[i], moments);
             inner.check(inner_total, change)?;

@@ -32,7 +32,7 @@ pub use direct::DirectSum;
 pub use ewald::Ewald;
 pub use p3m::{P3m, P3mParams, P3mTimes};
 pub use p3m_open::{OpenP3m, SelfCheck};
-pub use pair_sum::PairSum;
+pub use pair_sum::{pair_field, PairSum};
 pub use plan::{P3mPlan, PlanBoundary, SavedOpenP3m};
 pub use settings::{DipoleSettings, SolverChoice};
 

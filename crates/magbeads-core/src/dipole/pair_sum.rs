@@ -50,15 +50,28 @@ impl PairSum {
 
     /// Only the field of the pairs at each particle (T).
     pub fn field(&mut self, pos: &[DVec3], mom: &[DVec3], field: &mut Vec<DVec3>) {
-        let k = self.prefactor;
         field.clear();
         field.resize(pos.len(), DVec3::ZERO);
-        for &(i, j) in &self.pairs {
-            let (i, j) = (i as usize, j as usize);
-            let r = pos[i] - pos[j];
-            field[i] += dipole_field(k, r, mom[j]);
-            field[j] += dipole_field(k, -r, mom[i]);
-        }
+        pair_field(self.prefactor, pos, mom, &self.pairs, field);
+    }
+}
+
+/// The field (T) at each particle of the `pairs` alone (each pair once), with prefactor
+/// `prefactor`, positions `pos` (m) and moments `mom` (A·m²), into `out` (one entry per
+/// particle, overwritten).
+pub fn pair_field(
+    prefactor: f64,
+    pos: &[DVec3],
+    mom: &[DVec3],
+    pairs: &[(u32, u32)],
+    out: &mut [DVec3],
+) {
+    out.fill(DVec3::ZERO);
+    for &(i, j) in pairs {
+        let (i, j) = (i as usize, j as usize);
+        let r = pos[i] - pos[j];
+        out[i] += dipole_field(prefactor, r, mom[j]);
+        out[j] += dipole_field(prefactor, -r, mom[i]);
     }
 }
 

@@ -16,14 +16,12 @@
 //! criteria between two members of one cluster, which its inner steps kept: the far field is
 //! frozen no longer than the global step control allows a slow force to be.
 
-use super::overdamped::take_worse;
 use super::{DynamicsError, Simulation, StepLimit, Stepping};
 use crate::constants::MU0_OVER_4PI;
 use crate::dipole::{AutoSolver, DipoleSettings, DipoleSolver, PairSum};
 use crate::union_find::{find, union};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::collections::HashSet;
 use std::time::Instant;
 
 /// A bead joins a cluster where one of its near pairs (or its wall contact) reaches this
@@ -233,7 +231,10 @@ impl Simulation {
                 }
             }
             let crossing;
-            (worst, crossing) = self.ratio_outside_clusters(delta, &clusters.of);
+            // Every criterion except the pairs inside one cluster, which its inner steps kept.
+            let of = &clusters.of;
+            (worst, crossing) =
+                self.ratio_except(delta, |i, j| of[i] != NO_CLUSTER && of[i] == of[j]);
             if crossing.is_empty() || worst.0 <= 1.0 {
                 break;
             }
@@ -267,34 +268,6 @@ impl Simulation {
             }
         }
         Ok(Ok((sub.state.pos, sub.state.steps)))
-    }
-
-    /// The step ratio of the displacements `delta` (m) by every criterion of the global step
-    /// control except the pair criteria of two beads of one cluster (`of`: each bead's), and
-    /// the pairs outside one cluster that exceed their limits (by index into the watched pairs).
-    fn ratio_outside_clusters(
-        &mut self,
-        delta: &[DVec3],
-        of: &[u32],
-    ) -> ((f64, StepLimit), Vec<usize>) {
-        let closing: HashSet<(u32, u32)> = self.closing.closing_pairs();
-        let mut worst = (0.0f64, StepLimit::None);
-        let mut crossing = Vec::new();
-        for (k, &(i, j)) in self.pairs.iter().enumerate() {
-            let (iu, ju) = (i as usize, j as usize);
-            if of[iu] != NO_CLUSTER && of[iu] == of[ju] {
-                continue;
-            }
-            let (approach, overlap) = self.pair_ratio(iu, ju, delta, &closing);
-            take_worse(&mut worst, approach, StepLimit::NeighbourApproach);
-            take_worse(&mut worst, overlap, StepLimit::BeadOverlap);
-            if approach.max(overlap) > 1.0 {
-                crossing.push(k);
-            }
-        }
-        let particles = self.particle_ratio(delta);
-        take_worse(&mut worst, particles.0, particles.1);
-        (worst, crossing)
     }
 
     /// The simulation of a cluster's `members` at the start of an outer step of `dt` (s), whose

@@ -8,7 +8,7 @@ use std::collections::HashSet;
 use std::time::Instant;
 
 /// Keeps in `worst` the larger of it and (`ratio`, `why`); the earlier one on a tie.
-pub(super) fn take_worse(worst: &mut (f64, StepLimit), ratio: f64, why: StepLimit) {
+fn take_worse(worst: &mut (f64, StepLimit), ratio: f64, why: StepLimit) {
     if ratio > worst.0 {
         *worst = (ratio, why);
     }
@@ -42,16 +42,35 @@ impl Simulation {
     /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
     /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
     fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
+        self.ratio_except(delta, |_, _| false).0
+    }
+
+    /// The step ratio of `delta` (m) by every criterion, leaving out the watched pairs (i, j)
+    /// for which `skip(i, j)` holds, and the indices (into the watched pairs) of the others
+    /// beyond their limits.
+    pub(super) fn ratio_except(
+        &mut self,
+        delta: &[DVec3],
+        skip: impl Fn(usize, usize) -> bool,
+    ) -> ((f64, StepLimit), Vec<usize>) {
         let closing = self.closing.closing_pairs();
         let mut worst = (0.0f64, StepLimit::None);
-        for &(i, j) in &self.pairs {
-            let (approach, overlap) = self.pair_ratio(i as usize, j as usize, delta, &closing);
+        let mut beyond = Vec::new();
+        for (k, &(i, j)) in self.pairs.iter().enumerate() {
+            let (iu, ju) = (i as usize, j as usize);
+            if skip(iu, ju) {
+                continue;
+            }
+            let (approach, overlap) = self.pair_ratio(iu, ju, delta, &closing);
             take_worse(&mut worst, approach, StepLimit::NeighbourApproach);
             take_worse(&mut worst, overlap, StepLimit::BeadOverlap);
+            if approach.max(overlap) > 1.0 {
+                beyond.push(k);
+            }
         }
         let particles = self.particle_ratio(delta);
         take_worse(&mut worst, particles.0, particles.1);
-        worst
+        (worst, beyond)
     }
 
     /// The step ratios of the pair (i, j) under the trial displacement `delta` (m), `closing`

@@ -29,10 +29,31 @@ pub fn real_space_error(m2: f64, n: usize, volume: f64, alpha: f64, rc: f64) -> 
     m2 * (-a2r2).exp() / (n as f64 * volume * alpha.powi(4) * rc.powi(9)).sqrt() * root
 }
 
-/// Per-axis tables for the k-space sum: wave number k, e^{−k²/2α²}, and Ũ²/ΣŨ² (ratio).
-fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+/// Per-axis tables of the k-space sum over the mesh's central Brillouin zone, at each zone
+/// wave number k: k itself, e^{−k²/2α²}, Ũ²/ΣŨ² (ratio), and over all its aliases
+/// k_m = k + 2πm/h the sums Σ_m e^{−k_m²/2α²} and Σ_m k_m² e^{−k_m²/2α²}.
+struct AxisTables {
+    k: Vec<f64>,
+    e: Vec<f64>,
+    ratio: Vec<f64>,
+    e_aliased: Vec<f64>,
+    k2e_aliased: Vec<f64>,
+}
+
+/// Aliases on each side counted in [`AxisTables`]: beyond them e^{−k_m²/2α²} is negligible
+/// wherever the mesh resolves α at all.
+const ALIASES: i32 = 12;
+
+fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> AxisTables {
     let h = l / m as f64;
-    let (mut k, mut e, mut r) = (Vec::new(), Vec::new(), Vec::new());
+    let gauss = |k: f64| (-k * k / (2.0 * alpha * alpha)).exp();
+    let mut t = AxisTables {
+        k: Vec::new(),
+        e: Vec::new(),
+        ratio: Vec::new(),
+        e_aliased: Vec::new(),
+        k2e_aliased: Vec::new(),
+    };
     for i in 0..m {
         let n = if i <= m / 2 {
             i as f64
@@ -41,15 +62,21 @@ fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> (Vec<f64>, Vec<f64>, V
         };
         let kk = 2.0 * PI * n / l;
         let u2 = sinc(0.5 * kk * h).powi(2 * p as i32);
-        let alias = alias_sum(kk, h, p);
-        k.push(kk);
-        e.push((-kk * kk / (2.0 * alpha * alpha)).exp());
-        r.push(u2 / alias);
+        let images = (-ALIASES..=ALIASES).map(|a| kk + 2.0 * PI * a as f64 / h);
+        t.k.push(kk);
+        t.e.push(gauss(kk));
+        t.ratio.push(u2 / alias_sum(kk, h, p));
+        t.e_aliased.push(images.clone().map(gauss).sum());
+        t.k2e_aliased
+            .push(images.map(|km| km * km * gauss(km)).sum());
     }
-    (k, e, r)
+    t
 }
 
-/// k-space rms force error estimate (absolute, prefactor 1).
+/// k-space rms force error estimate (absolute, prefactor 1). The field's spectrum counts at
+/// every wave number, beyond the mesh's Brillouin zone too: a mesh too coarse for the
+/// splitting (α·h large, as a thin slab's few cells across a wide box give) misses that
+/// part, and the estimate says so (a sum over the zone alone would not).
 pub fn kspace_error(
     m2: f64,
     n: usize,
@@ -61,19 +88,21 @@ pub fn kspace_error(
     let t: Vec<_> = (0..3)
         .map(|d| axis_tables(mesh[d], lengths[d], order, alpha))
         .collect();
-    // Σ k² E (1 − Π r²) over all modes, with the k = 0 mode (which contributes 0) included.
-    let sum = |f: &dyn Fn(usize, usize) -> f64| -> [f64; 3] {
+    // Σ over the zone of f(axis 0) · f(axis 1) · f(axis 2), each factor summed over its axis.
+    let sum = |f: &dyn Fn(&AxisTables, usize) -> f64| -> [f64; 3] {
         let mut out = [0.0; 3];
         for (d, o) in out.iter_mut().enumerate() {
-            *o = (0..mesh[d]).map(|i| f(d, i)).sum();
+            *o = (0..mesh[d]).map(|i| f(&t[d], i)).sum();
         }
         out
     };
-    let e = sum(&|d, i| t[d].1[i]);
-    let k2e = sum(&|d, i| t[d].0[i].powi(2) * t[d].1[i]);
-    let er2 = sum(&|d, i| t[d].1[i] * t[d].2[i].powi(2));
-    let k2er2 = sum(&|d, i| t[d].0[i].powi(2) * t[d].1[i] * t[d].2[i].powi(2));
+    // Σ_k Σ_m |k_m|² E(k_m): the field's whole spectrum (the k = 0 mode adds 0).
+    let e = sum(&|t, i| t.e_aliased[i]);
+    let k2e = sum(&|t, i| t.k2e_aliased[i]);
     let full = k2e[0] * e[1] * e[2] + e[0] * k2e[1] * e[2] + e[0] * e[1] * k2e[2];
+    // Σ_k k² E(k) (Ũ²/ΣŨ²)²: what the mesh with its optimal influence function captures.
+    let er2 = sum(&|t, i| t.e[i] * t.ratio[i].powi(2));
+    let k2er2 = sum(&|t, i| t.k[i].powi(2) * t.e[i] * t.ratio[i].powi(2));
     let aliased =
         k2er2[0] * er2[1] * er2[2] + er2[0] * k2er2[1] * er2[2] + er2[0] * er2[1] * k2er2[2];
     let volume = lengths.x * lengths.y * lengths.z;

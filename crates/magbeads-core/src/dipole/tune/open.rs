@@ -6,7 +6,7 @@ use super::{candidates_up_to, model_cost, Tuned};
 use crate::dipole::direct::DirectSum;
 use crate::dipole::fft3::fft_size;
 use crate::dipole::p3m::P3mParams;
-use crate::dipole::p3m_open::{bounds, OpenP3m, SelfCheck};
+use crate::dipole::p3m_open::{bounds, taper_nodes, OpenP3m, SelfCheck};
 use crate::dipole::{dipole_field, dipole_force, DipoleOutput, RealKernel};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -151,7 +151,9 @@ impl OpenP3m {
                 .map(|d| {
                     let m = p.mesh[d] + p.order + 3;
                     let images = p.mesh[d] + (p.r_cut * p.mesh[d] as f64 / lengths[d]) as usize;
-                    fft_size((2 * m + 2 * request.taper).max(images)) as f64
+                    let h = lengths[d] / p.mesh[d] as f64;
+                    let margin = taper_nodes(request.taper, p.alpha, h);
+                    fft_size((2 * m + 2 * margin).max(images)) as f64
                 })
                 .product();
             let pairs = density * 4.0 / 3.0 * std::f64::consts::PI * p.r_cut.powi(3);
@@ -251,4 +253,65 @@ fn exact_at(pos: &[DVec3], mom: &[DVec3], sample: &[usize]) -> (Vec<DVec3>, Vec<
             (f, b)
         })
         .unzip()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{kspace_error, real_space_error};
+    use super::*;
+    use crate::dipole::rel_rms;
+    use rand::{Rng, SeedableRng};
+
+    /// A wide thin slab, as a chip's layer of beads: the mesh that covers it with few cells
+    /// per splitting length (α·h ≈ 2.5 across, 1.5 through) misses the field's spectrum
+    /// beyond its Brillouin zone. The a priori estimate, real and k-space together, is not
+    /// optimistic (at least half the error measured against the direct sum) and at most 5×
+    /// pessimistic, for that mesh and for a fine one. Counted over the zone alone it was 3.2×
+    /// too small here (and 150× on the chained 20 000-bead chip, where the tuner then
+    /// tightened its target far past the need: docs/PERFORMANCE.md). On the fine mesh (α·h =
+    /// 0.2 through the slab) the kernel window of at least `taper`/2 splitting lengths keeps
+    /// the error below 1e-5: 18 nodes alone gave 2.1e-5.
+    #[test]
+    fn the_estimate_of_a_coarse_mesh_on_a_thin_slab_is_not_optimistic() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (n, lengths) = (3000, DVec3::new(300.0, 200.0, 4.0));
+        let pos: Vec<DVec3> = (0..n)
+            .map(|_| DVec3::new(rng.gen(), rng.gen(), rng.gen()) * lengths)
+            .collect();
+        let mom: Vec<DVec3> = (0..n)
+            .map(|_| DVec3::new(rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5, 2.0))
+            .collect();
+        let m2: f64 = mom.iter().map(|m| m.length_squared()).sum();
+        let mut exact = DipoleOutput::default();
+        DirectSum::new(1.0).compute(&pos, &mom, &mut exact);
+        let (lo, hi) = bounds(&pos);
+        let box_lengths = hi - lo;
+        let volume = box_lengths.x * box_lengths.y * box_lengths.z;
+        let (r_cut, alpha) = (12.0, 0.4);
+        for (mesh, order) in [([48, 32, 2], 3), ([150, 100, 8], 5)] {
+            let params = P3mParams {
+                mesh,
+                order,
+                alpha,
+                r_cut,
+            };
+            let mut solver = OpenP3m::new(1.0, lo, hi, params, OpenP3m::taper_for(1e-5));
+            let mut out = DipoleOutput::default();
+            solver.compute(&pos, &mom, &mut out);
+            let f_rms =
+                (exact.force.iter().map(|f| f.length_squared()).sum::<f64>() / n as f64).sqrt();
+            let measured = rel_rms(&out.force, &exact.force);
+            let real = real_space_error(m2, n, volume, alpha, r_cut);
+            let kspace = kspace_error(m2, n, box_lengths, mesh, order, alpha);
+            let estimate = real.hypot(kspace) / f_rms;
+            println!("mesh {mesh:?}: measured {measured:.3e}, estimate {estimate:.3e}");
+            assert!(
+                estimate > 0.5 * measured && estimate < 5.0 * measured,
+                "mesh {mesh:?}: estimate {estimate:e} against the measured {measured:e}"
+            );
+            if order == 5 {
+                assert!(measured < 1e-5, "fine mesh: measured {measured:e}");
+            }
+        }
+    }
 }
