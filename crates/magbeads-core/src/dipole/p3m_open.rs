@@ -27,7 +27,7 @@ pub struct OpenP3m {
     pub prefactor: f64,
     /// Physical parameters: mesh over the bounding box, order, α, cut-off.
     pub params: P3mParams,
-    /// Least width of the kernel's taper window, mesh nodes ([`taper_nodes`] per axis).
+    /// Width of the kernel's taper window, mesh nodes.
     pub taper: usize,
     /// Mesh spacing per direction.
     spacing: DVec3,
@@ -42,7 +42,7 @@ pub struct OpenP3m {
 
 impl OpenP3m {
     /// Plans for particles in the box [lo, hi] with `params` (whose mesh spans hi − lo) and a
-    /// kernel taper of at least `taper` mesh nodes ([`OpenP3m::taper_for`], [`taper_nodes`]).
+    /// kernel taper of `taper` mesh nodes ([`OpenP3m::taper_for`]).
     pub fn new(prefactor: f64, lo: DVec3, hi: DVec3, params: P3mParams, taper: usize) -> OpenP3m {
         let extent = (hi - lo).max(DVec3::splat(1e-300));
         let spacing = DVec3::new(
@@ -54,14 +54,13 @@ impl OpenP3m {
         let pad = spacing * (0.5 * params.order as f64 + 1.0) + 0.01 * extent;
         let (origin, top) = (lo - pad, hi + pad);
         let region = top - origin;
-        // Box: twice the region plus a taper margin on each side (kernel window), and at
-        // least region + cut-off so that no image enters the real-space sum.
+        // Box: twice the region plus a taper margin of `taper` nodes on each side (kernel
+        // window), and at least region + cut-off so that no image enters the real-space sum.
         let mut mesh = [0usize; 3];
         for d in 0..3 {
             let m = (region[d] / spacing[d]).ceil() as usize;
             let min_images = ((region[d] + params.r_cut) / spacing[d]).ceil() as usize;
-            let margin = taper_nodes(taper, params.alpha, spacing[d]);
-            mesh[d] = fft_size((2 * m + 2 * margin).max(min_images));
+            mesh[d] = fft_size((2 * m + 2 * taper).max(min_images));
         }
         let lengths = DVec3::new(
             mesh[0] as f64 * spacing.x,
@@ -134,15 +133,6 @@ impl OpenP3m {
         let shifted: Vec<DVec3> = pos.iter().map(|p| *p - self.origin).collect();
         self.inner.compute(&shifted, mom, out);
     }
-}
-
-/// Nodes of the taper margin along an axis of mesh spacing `spacing` (m) at splitting `alpha`
-/// (1/m): at least `taper`, and at least `taper`/2 splitting lengths 1/α. The node counts of
-/// [`OpenP3m::taper_for`] were calibrated at α·h ≈ 0.5; across a thin slab (a chip's layer of
-/// beads, four cells through its height: α·h ≈ 0.3) the same count is a window too short for
-/// the kernel's smoothness, and its error floor exceeded 1e-4 (docs/PERFORMANCE.md).
-pub(crate) fn taper_nodes(taper: usize, alpha: f64, spacing: f64) -> usize {
-    taper.max((0.5 * taper as f64 / (alpha * spacing)).ceil() as usize)
 }
 
 /// Bounding box of the positions.

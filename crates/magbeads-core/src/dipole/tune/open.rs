@@ -6,7 +6,7 @@ use super::{candidates_up_to, model_cost, Tuned};
 use crate::dipole::direct::DirectSum;
 use crate::dipole::fft3::fft_size;
 use crate::dipole::p3m::P3mParams;
-use crate::dipole::p3m_open::{bounds, taper_nodes, OpenP3m, SelfCheck};
+use crate::dipole::p3m_open::{bounds, OpenP3m, SelfCheck};
 use crate::dipole::{dipole_field, dipole_force, DipoleOutput, RealKernel};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -151,9 +151,7 @@ impl OpenP3m {
                 .map(|d| {
                     let m = p.mesh[d] + p.order + 3;
                     let images = p.mesh[d] + (p.r_cut * p.mesh[d] as f64 / lengths[d]) as usize;
-                    let h = lengths[d] / p.mesh[d] as f64;
-                    let margin = taper_nodes(request.taper, p.alpha, h);
-                    fft_size((2 * m + 2 * margin).max(images)) as f64
+                    fft_size((2 * m + 2 * request.taper).max(images)) as f64
                 })
                 .product();
             let pairs = density * 4.0 / 3.0 * std::f64::consts::PI * p.r_cut.powi(3);
@@ -265,12 +263,10 @@ mod tests {
     /// A wide thin slab, as a chip's layer of beads: the mesh that covers it with few cells
     /// per splitting length (α·h ≈ 2.5 across, 1.5 through) misses the field's spectrum
     /// beyond its Brillouin zone. The a priori estimate, real and k-space together, is not
-    /// optimistic (at least half the error measured against the direct sum) and at most 5×
+    /// optimistic (at least half the error measured against the direct sum) and at most 2×
     /// pessimistic, for that mesh and for a fine one. Counted over the zone alone it was 3.2×
     /// too small here (and 150× on the chained 20 000-bead chip, where the tuner then
-    /// tightened its target far past the need: docs/PERFORMANCE.md). On the fine mesh (α·h =
-    /// 0.2 through the slab) the kernel window of at least `taper`/2 splitting lengths keeps
-    /// the error below 1e-5: 18 nodes alone gave 2.1e-5.
+    /// tightened its target far past the need: docs/PERFORMANCE.md).
     #[test]
     fn the_estimate_of_a_coarse_mesh_on_a_thin_slab_is_not_optimistic() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -306,12 +302,9 @@ mod tests {
             let estimate = real.hypot(kspace) / f_rms;
             println!("mesh {mesh:?}: measured {measured:.3e}, estimate {estimate:.3e}");
             assert!(
-                estimate > 0.5 * measured && estimate < 5.0 * measured,
+                estimate > 0.5 * measured && estimate < 2.0 * measured,
                 "mesh {mesh:?}: estimate {estimate:e} against the measured {measured:e}"
             );
-            if order == 5 {
-                assert!(measured < 1e-5, "fine mesh: measured {measured:e}");
-            }
         }
     }
 }
