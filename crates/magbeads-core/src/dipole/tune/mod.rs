@@ -40,8 +40,8 @@ struct AxisTables {
     k2e_aliased: Vec<f64>,
 }
 
-/// Aliases on each side counted in [`AxisTables`]: beyond them e^{−k_m²/2α²} is negligible
-/// wherever the mesh resolves α at all.
+/// Most aliases on each side counted in [`AxisTables`] (fewer where they weigh nothing):
+/// beyond them e^{−k_m²/2α²} is negligible wherever the mesh resolves α at all.
 const ALIASES: i32 = 12;
 
 fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> AxisTables {
@@ -62,7 +62,11 @@ fn axis_tables(m: usize, l: f64, p: usize, alpha: f64) -> AxisTables {
         };
         let kk = 2.0 * PI * n / l;
         let u2 = sinc(0.5 * kk * h).powi(2 * p as i32);
-        let images = (-ALIASES..=ALIASES).map(|a| kk + 2.0 * PI * a as f64 / h);
+        // |k_m| ≥ (2|m| − 1)π/h: aliases stop counting once that bound weighs below 1e-16.
+        let counted = (1..=ALIASES)
+            .take_while(|&a| gauss((2 * a - 1) as f64 * PI / h) > 1e-16)
+            .count() as i32;
+        let images = (-counted..=counted).map(|a| kk + 2.0 * PI * a as f64 / h);
         t.k.push(kk);
         t.e.push(gauss(kk));
         t.ratio.push(u2 / alias_sum(kk, h, p));

@@ -283,6 +283,7 @@ mod tests {
         let (lo, hi) = bounds(&pos);
         let box_lengths = hi - lo;
         let volume = box_lengths.x * box_lengths.y * box_lengths.z;
+        let f_rms = (exact.force.iter().map(|f| f.length_squared()).sum::<f64>() / n as f64).sqrt();
         let (r_cut, alpha) = (12.0, 0.4);
         for (mesh, order) in [([48, 32, 2], 3), ([150, 100, 8], 5)] {
             let params = P3mParams {
@@ -294,8 +295,6 @@ mod tests {
             let mut solver = OpenP3m::new(1.0, lo, hi, params, OpenP3m::taper_for(1e-5));
             let mut out = DipoleOutput::default();
             solver.compute(&pos, &mom, &mut out);
-            let f_rms =
-                (exact.force.iter().map(|f| f.length_squared()).sum::<f64>() / n as f64).sqrt();
             let measured = rel_rms(&out.force, &exact.force);
             let real = real_space_error(m2, n, volume, alpha, r_cut);
             let kspace = kspace_error(m2, n, box_lengths, mesh, order, alpha);
