@@ -254,20 +254,74 @@ inflow = [{ cell_type = \"small\", rate_per_s = 60 }]
 #[test]
 fn cells_arrive_leave_past_the_outflow_plane_without_a_trace_and_resume_exactly() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = dir.path().join("chip.toml");
-    std::fs::write(&scenario, INFLOW).unwrap();
-    assert_resume_is_exact(&scenario, dir.path(), "40");
-    let out = dir.path().join("whole");
-    assert_eq!(
-        read(&out.join("cells.csv")),
-        read(&dir.path().join("parts/cells.csv"))
-    );
-    let csv = read(&out.join("cells.csv"));
-    let rows: Vec<Vec<&str>> = csv
-        .lines()
+    assert_cells_arrive_and_leave(INFLOW, dir.path(), "40");
+}
+
+/// The rows of a `cells.csv` file, split at the commas.
+fn rows(csv: &str) -> Vec<Vec<&str>> {
+    csv.lines()
         .skip(1)
         .map(|l| l.split(',').collect())
-        .collect();
+        .collect()
+}
+
+#[test]
+fn multi_rate_stepping_carries_arriving_cells_as_the_global_step_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let multi = format!("{INFLOW}[dynamics]\nstepping = \"multi-rate\"\n");
+    assert_cells_arrive_and_leave(&multi, dir.path(), "6");
+    let scenario = dir.path().join("global.toml");
+    std::fs::write(&scenario, INFLOW).unwrap();
+    run(&scenario, &dir.path().join("global"), &[], 0);
+    let summary = |run: &str| -> serde_json::Value {
+        serde_json::from_str(&read(&dir.path().join(run).join("summary.json"))).unwrap()
+    };
+    let (g, m) = (summary("global"), summary("whole"));
+    let steps = |s: &serde_json::Value, key: &str| s[key].as_u64().unwrap();
+    println!(
+        "global: {} steps; multi-rate: {} outer steps, {} with clusters, {} inner",
+        steps(&g, "steps"),
+        steps(&m, "steps"),
+        steps(&m, "multi_rate_steps"),
+        steps(&m, "inner_steps")
+    );
+    assert!(steps(&m, "steps") < steps(&g, "steps") / 2);
+    assert!(steps(&m, "multi_rate_steps") > 0);
+    let (gc, mc) = (
+        read(&dir.path().join("global/cells.csv")),
+        read(&dir.path().join("whole/cells.csv")),
+    );
+    let (gr, mr) = (rows(&gc), rows(&mc));
+    assert_eq!(gr.len(), mr.len(), "{gc}\n{mc}");
+    for (a, b) in gr.iter().zip(&mr) {
+        // The same cells arrive at the same times, and meet the same fates.
+        assert_eq!((a[3], a[5]), (b[3], b[5]), "{a:?}\n{b:?}");
+        if a[5] == "passed" {
+            let (t0, ta, tb): (f64, f64, f64) = (
+                a[3].parse().unwrap(),
+                a[4].parse().unwrap(),
+                b[4].parse().unwrap(),
+            );
+            let transit = ta - t0;
+            assert!((tb - ta).abs() < 0.02 * transit, "{a:?}\n{b:?}");
+        }
+    }
+}
+
+/// The run of `text` (a scenario with inflow) in `dir`: whole, and stopped after `stop_after`
+/// steps and resumed, equal; the cells that arrive name the beads they touch, pass in the time
+/// the flow takes, and leave nothing behind.
+fn assert_cells_arrive_and_leave(text: &str, dir: &Path, stop_after: &str) {
+    let scenario = dir.join("chip.toml");
+    std::fs::write(&scenario, text).unwrap();
+    assert_resume_is_exact(&scenario, dir, stop_after);
+    let out = dir.join("whole");
+    assert_eq!(
+        read(&out.join("cells.csv")),
+        read(&dir.join("parts/cells.csv"))
+    );
+    let csv = read(&out.join("cells.csv"));
+    let rows = rows(&csv);
     assert!(rows.len() >= 2, "{csv}");
     // A cell that touched beads names them, and no more chains than beads hold them.
     for r in &rows {

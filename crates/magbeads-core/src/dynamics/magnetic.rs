@@ -69,9 +69,17 @@ impl MagneticSubset {
         self.b_ext.extend(self.index.iter().map(|&i| b_ext[i]));
         self.moment.clear();
         self.moment.extend(self.index.iter().map(|&i| moment[i]));
+        let mut compact = std::mem::take(&mut self.near);
+        self.compact_pairs(near, &mut compact);
+        self.near = compact;
+    }
+
+    /// The pairs of `pairs` (full indices) between two magnetic particles, in compact indices,
+    /// into `out`.
+    pub fn compact_pairs(&self, pairs: &[(u32, u32)], out: &mut Vec<(u32, u32)>) {
         let local = &self.local;
-        self.near.clear();
-        self.near.extend(near.iter().filter_map(|&(i, j)| {
+        out.clear();
+        out.extend(pairs.iter().filter_map(|&(i, j)| {
             let (a, b) = (local[i as usize], local[j as usize]);
             (a != u32::MAX && b != u32::MAX).then_some((a, b))
         }));

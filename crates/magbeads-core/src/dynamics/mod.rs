@@ -600,7 +600,14 @@ impl Simulation {
         let t0 = Instant::now();
         self.find_pairs();
         if let crate::dipole::DipoleSolver::Pairs(sum) = &mut self.dipoles.solver {
-            sum.set_pairs(&self.pairs);
+            // The solver sees the magnetic particles alone where some are not.
+            if self.magnetic.active {
+                let mut compact = Vec::new();
+                self.magnetic.compact_pairs(&self.pairs, &mut compact);
+                sum.set_pairs(&compact);
+            } else {
+                sum.set_pairs(&self.pairs);
+            }
         }
         let t_drag = Instant::now();
         self.apply_drag();
@@ -624,13 +631,21 @@ impl Simulation {
         Ok(())
     }
 
-    /// The pairs within the watch cut-off, without the pairs of a species that does not touch
+    /// The pairs within the watch cut-off (`watch_cutoff` times the pair's
+    /// [`species::Columns::pair_scale`]), without the pairs of a species that does not touch
     /// its own kind.
     fn find_pairs(&mut self) {
-        let a = self.columns.max_radius;
+        let (a, c) = (self.columns.max_radius, &self.columns);
         let s = &self.state;
-        self.verlet
-            .pairs(&s.pos, self.settings.watch_cutoff * a, &mut self.pairs);
+        let watch = self.settings.watch_cutoff;
+        self.verlet.pairs(&s.pos, watch * a, &mut self.pairs);
+        if c.bead_radius < a {
+            let pos = &s.pos;
+            self.pairs.retain(|&(i, j)| {
+                let (i, j) = (i as usize, j as usize);
+                (pos[i] - pos[j]).length() < watch * c.pair_scale(i, j)
+            });
+        }
         if self.species.iter().any(|k| !k.touches_own_kind) {
             let (species_of, species) = (&s.species_of, &self.species);
             self.pairs.retain(|&(i, j)| {
@@ -673,7 +688,8 @@ impl Simulation {
     /// The moments by mutual induction (warm-started from the last two solves), with the
     /// dipolar forces of its last full evaluation.
     fn solve_moments(&mut self) -> Result<(), DynamicsError> {
-        let a = self.columns.max_radius;
+        // Near pairs of two beads: counted in the beads' radius.
+        let a = self.columns.bead_radius;
         let (s, e) = (&mut self.state, &mut self.eval);
         let n = s.pos.len();
         let near = (self.settings.near_cutoff * a).powi(2);

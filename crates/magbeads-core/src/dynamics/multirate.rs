@@ -3,25 +3,28 @@
 //!
 //! One pair approaching anywhere holds a global step at its size. Here the whole system takes
 //! an outer step Δ: one full evaluation (the magnet's field, mutual induction, the dipolar
-//! solver, the drag), one implicit trial of Δ for every bead. Where only near pairs (an
-//! approach, an overlap, a wall contact) limit the trial, the beads of those pairs, their near
-//! neighbours and the chains of touching beads they belong to are joined into clusters, and
-//! each cluster is advanced over Δ on its own in
+//! solver, the drag), one implicit trial of Δ for every particle. Where near pairs (an
+//! approach, an overlap, a wall contact) limit the trial, their particles, their near
+//! neighbours, the chains of touching beads they belong to and every cell (whole) are joined
+//! into clusters, and each cluster is advanced over Δ on its own in
 //! inner steps: a small simulation of its members whose near field (their dipolar pair forces
-//! and mutual induction among themselves, contacts, walls, the magnet's gradient, the drag) is
-//! recomputed at every inner step, while what the beads outside it add (their field at the
-//! members and their forces on them) is frozen at its value at the start of Δ. Beads outside
-//! the clusters take the trial's displacement. The outer step is then accepted only if every
-//! criterion of the global step control holds for the combined displacements, except the pair
-//! criteria between two members of one cluster, which its inner steps kept: the far field is
-//! frozen no longer than the global step control allows a slow force to be.
+//! and mutual induction among themselves, contacts, walls, the magnet's gradient, the drag, a
+//! cell's membrane) is recomputed at every inner step, while what the particles outside it add
+//! (their field at the members and their forces on them) is frozen at its value at the start
+//! of Δ. Particles outside the clusters take the trial's displacement. The outer step is then
+//! accepted only if every criterion of the global step control holds for the combined
+//! displacements, except the pair criteria between two members of one cluster and the force
+//! terms' own limits on its members, which its inner steps kept: the far field is frozen no
+//! longer than the global step control allows a slow force to be.
 
+use super::bodies::ContactLog;
 use super::{DynamicsError, Simulation, StepLimit, Stepping};
 use crate::constants::MU0_OVER_4PI;
 use crate::dipole::{AutoSolver, DipoleSettings, DipoleSolver, PairSum};
 use crate::union_find::{find, union};
 use glam::DVec3;
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::time::Instant;
 
 /// A bead joins a cluster where one of its near pairs (or its wall contact) reaches this
@@ -44,6 +47,21 @@ struct Limited {
 /// sum of their radii.
 const TOUCHING_GAP: f64 = 0.05;
 
+/// A cluster advanced over an outer step.
+#[derive(Debug)]
+struct Advanced {
+    /// Its members' positions at the end, m.
+    pos: Vec<DVec3>,
+    /// The inner steps it took.
+    steps: u64,
+    /// The contact logs of its cells at the end, by index into the state's bodies.
+    logs: Vec<(usize, ContactLog)>,
+}
+
+/// The step ratio of an outer step's combined displacements and the contact logs of the
+/// cells its clusters carried (to be kept if it is accepted).
+type Combined = ((f64, StepLimit), Vec<(usize, ContactLog)>);
+
 /// Marks a bead that belongs to no cluster.
 const NO_CLUSTER: u32 = u32::MAX;
 
@@ -59,13 +77,58 @@ struct Clusters {
 }
 
 impl Simulation {
-    /// Whether multi-rate stepping can serve this simulation: beads only (no cell, no added
-    /// force term), a drag model of independent particles, no friction.
+    /// Whether multi-rate stepping can serve this simulation: a drag model of independent
+    /// particles, no friction.
     fn multi_rate_applies(&self) -> bool {
-        self.species.iter().all(|k| k.bead && k.is_magnetic())
-            && self.terms.len() == super::forces::standard_terms().len()
-            && self.drag.name() == crate::hydro::Hydrodynamics::FreeDraining.name()
+        self.drag.name() == crate::hydro::Hydrodynamics::FreeDraining.name()
             && self.settings.friction_coefficient == 0.0
+    }
+
+    /// Whether some particles are not beads (a cell's).
+    fn has_bodies(&self) -> bool {
+        let species = &self.species;
+        (self.state.species_of.iter()).any(|&k| !species[k as usize].bead)
+    }
+
+    /// The body of each species, for the clusters: a species of beads belongs to none
+    /// (`NO_CLUSTER`); each cell's species (its nodes', its inner particle's) to the cell,
+    /// named by its first species.
+    fn body_of_species(&self) -> Vec<u32> {
+        let mut body: Vec<u32> = (self.species.iter().enumerate())
+            .map(|(k, s)| if s.bead { NO_CLUSTER } else { k as u32 })
+            .collect();
+        for record in self.state.bodies.iter().filter(|b| b.present()) {
+            let first = record.first_species;
+            for k in first..first + record.species {
+                if let Some(b) = body.get_mut(k as usize) {
+                    *b = first;
+                }
+            }
+        }
+        body
+    }
+
+    /// Joins in `parent` every particle of a body with its body's first particle, and the
+    /// node and bead of every adhesive bond: a cell moves as one, and with what it holds.
+    fn join_bodies(&self, parent: &mut [usize]) {
+        let body = self.body_of_species();
+        let mut first = vec![usize::MAX; self.species.len()];
+        for (i, &k) in self.state.species_of.iter().enumerate() {
+            let b = body[k as usize];
+            if b == NO_CLUSTER {
+                continue;
+            }
+            match first[b as usize] {
+                usize::MAX => first[b as usize] = i,
+                f => union(parent, f, i),
+            }
+        }
+        let ids = &self.state.ids;
+        for bond in &self.state.adhesion_bonds {
+            if let (Ok(i), Ok(j)) = (ids.binary_search(&bond.node), ids.binary_search(&bond.bead)) {
+                union(parent, i, j);
+            }
+        }
     }
 
     /// One accepted outer step of multi-rate stepping (a global step where it does not apply).
@@ -82,13 +145,16 @@ impl Simulation {
             let near = matches!(
                 trial.1,
                 StepLimit::NeighbourApproach | StepLimit::BeadOverlap | StepLimit::WallOverlap
-            );
+            ) || self.has_bodies();
             let mut limit = trial;
             if near && trial.0 > CLUSTER_THRESHOLD {
                 let plain = delta.clone();
-                let r = self.advance_clusters(dt, &mut delta)?;
+                let (r, logs) = self.advance_clusters(dt, &mut delta)?;
                 if r.0 <= 1.0 {
                     self.state.multi_rate_steps += 1;
+                    for (k, log) in logs {
+                        self.state.bodies[k].contact = log;
+                    }
                     self.accept(delta, dt, truncated, t_limit, r);
                     break;
                 }
@@ -112,7 +178,9 @@ impl Simulation {
 
     /// What a near criterion limits in the trial `delta` (m): the pairs whose approach or
     /// overlap reaches `CLUSTER_THRESHOLD` of its limit (by index into the watched pairs),
-    /// their beads and those that would sink into a wall, and each bead's worst ratio.
+    /// their particles, those that would sink into a wall and every particle of a cell (the
+    /// stiff, fast part of the system: cells always take inner steps), and each particle's
+    /// worst ratio.
     fn near_limited(&self, delta: &[DVec3]) -> Limited {
         let n = self.state.pos.len();
         let closing = self.closing.closing_pairs();
@@ -132,21 +200,24 @@ impl Simulation {
         for (i, r) in limited.ratio.iter_mut().enumerate() {
             *r = r.max(self.wall_gate(i, delta));
         }
-        for (b, r) in limited.bead.iter_mut().zip(&limited.ratio) {
-            *b = *r > CLUSTER_THRESHOLD;
+        let species = (self.state.species_of.iter()).map(|&k| &self.species[k as usize]);
+        for ((b, r), kind) in limited.bead.iter_mut().zip(&limited.ratio).zip(species) {
+            *b = *r > CLUSTER_THRESHOLD || !kind.bead;
         }
         limited
     }
 
     /// The clusters of the `limited` beads with their near neighbours (closer than
     /// `dynamics.near_cutoff` radii) and every bead in contact with one of those through a
-    /// line of touching beads (a chain moves as one): joined along their limited pairs and the
-    /// pairs closer than that.
+    /// line of touching beads (a chain moves as one), and the whole of every cell one of them
+    /// belongs to with the beads it is bonded to: joined along their limited pairs, the pairs
+    /// closer than that and the cells.
     fn clusters_of(&self, limited: &Limited) -> Clusters {
         let n = limited.bead.len();
         let (pos, radius) = (&self.state.pos, &self.columns.radius);
-        let near = (self.settings.near_cutoff * self.columns.max_radius).powi(2);
-        let close = |i: usize, j: usize| (pos[i] - pos[j]).length_squared() < near;
+        let (near, columns) = (self.settings.near_cutoff, &self.columns);
+        let close =
+            |i: usize, j: usize| (pos[i] - pos[j]).length() < near * columns.pair_scale(i, j);
         let touching = |i: usize, j: usize| {
             (pos[i] - pos[j]).length() < (1.0 + TOUCHING_GAP) * (radius[i] + radius[j])
         };
@@ -162,6 +233,7 @@ impl Simulation {
                 union(&mut contact, iu, ju);
             }
         }
+        self.join_bodies(&mut contact);
         let mut seeded = vec![false; n];
         for i in (0..n).filter(|&i| seed[i]) {
             seeded[find(&mut contact, i)] = true;
@@ -174,6 +246,7 @@ impl Simulation {
                 union(&mut parent, iu, ju);
             }
         }
+        self.join_bodies(&mut parent);
         let mut clusters = Clusters {
             of: vec![NO_CLUSTER; n],
             ..Clusters::default()
@@ -210,31 +283,48 @@ impl Simulation {
         &mut self,
         dt: f64,
         delta: &mut [DVec3],
-    ) -> Result<(f64, StepLimit), DynamicsError> {
+    ) -> Result<Combined, DynamicsError> {
         const CLUSTER_ROUNDS: usize = 3;
         let mut limited = self.near_limited(delta);
         let mut worst = (0.0, StepLimit::None);
+        let mut logs = Vec::new();
+        // The end positions of each cluster advanced so far, by its members: a cluster that a
+        // later round leaves as it was is not advanced again.
+        let mut advanced: HashMap<Vec<usize>, Advanced> = HashMap::new();
         for _ in 0..CLUSTER_ROUNDS {
             let clusters = self.clusters_of(&limited);
-            let advanced: Vec<_> = (clusters.members.par_iter())
+            let todo: Vec<&Vec<usize>> = (clusters.members.iter())
                 .zip(&clusters.ratio)
-                .map(|(members, &r)| self.advance_cluster(members, dt, r))
+                .filter(|(members, _)| !advanced.contains_key(*members))
+                .map(|(members, _)| members)
                 .collect();
-            for (members, result) in clusters.members.iter().zip(advanced) {
-                let (pos, steps) = match result? {
+            let ratio = |members: &Vec<usize>| clusters.ratio[clusters.of[members[0]] as usize];
+            let results: Vec<_> = (todo.par_iter())
+                .map(|members| self.advance_cluster(members, dt, ratio(members)))
+                .collect();
+            for (members, result) in todo.into_iter().zip(results) {
+                let done = match result? {
                     Ok(done) => done,
-                    Err(why) => return Ok((4.0, why)),
+                    Err(why) => return Ok(((4.0, why), Vec::new())),
                 };
-                self.state.inner_steps += steps;
-                for (p, &i) in pos.iter().zip(members) {
+                self.state.inner_steps += done.steps;
+                advanced.insert(members.clone(), done);
+            }
+            for members in &clusters.members {
+                for (p, &i) in advanced[members].pos.iter().zip(members) {
                     delta[i] = *p - self.state.pos[i];
                 }
             }
+            logs = (clusters.members.iter())
+                .flat_map(|members| advanced[members].logs.iter().cloned())
+                .collect();
             let crossing;
-            // Every criterion except the pairs inside one cluster, which its inner steps kept.
+            // Every criterion except the pairs inside one cluster and the force terms' own
+            // limits on its members, which its inner steps kept.
             let of = &clusters.of;
+            let kept: Vec<bool> = of.iter().map(|&c| c != NO_CLUSTER).collect();
             (worst, crossing) =
-                self.ratio_except(delta, |i, j| of[i] != NO_CLUSTER && of[i] == of[j]);
+                self.ratio_except(delta, |i, j| of[i] != NO_CLUSTER && of[i] == of[j], &kept);
             if crossing.is_empty() || worst.0 <= 1.0 {
                 break;
             }
@@ -245,34 +335,51 @@ impl Simulation {
                 limited.bead[j as usize] = true;
             }
         }
-        Ok(worst)
+        Ok((worst, logs))
     }
 
     /// Advances the cluster `members` over the outer step `dt` (s) in inner steps (the first
-    /// shrunk by the trial's `ratio`): their positions at its end (m) and the inner steps it
-    /// took, or the criterion that failed where the inner steps fell below
-    /// `dynamics.dt_min_s`.
+    /// shrunk by the trial's `ratio`), logging the contacts of its cells after each: its end
+    /// (positions, inner steps, the cells' contact logs), or the criterion that failed where
+    /// the inner steps fell below `dynamics.dt_min_s`.
     fn advance_cluster(
         &self,
         members: &[usize],
         dt: f64,
         ratio: f64,
-    ) -> Result<Result<(Vec<DVec3>, u64), StepLimit>, DynamicsError> {
+    ) -> Result<Result<Advanced, StepLimit>, DynamicsError> {
         let mut sub = self.cluster_simulation(members, dt, ratio)?;
         let t_end = self.state.time_s + dt;
+        let carries = |b: &super::bodies::BodyRecord, ids: &[u32]| {
+            b.present() && ids.binary_search(&b.first_id).is_ok()
+        };
+        let logged = (sub.state.bodies.iter()).any(|b| carries(b, &sub.state.ids));
         while sub.state.time_s < t_end {
             match sub.step(t_end) {
                 Ok(()) => {}
                 Err(DynamicsError::StepTooSmall { why, .. }) => return Ok(Err(why)),
                 Err(e) => return Err(e),
             }
+            if logged {
+                sub.log_contacts();
+            }
         }
-        Ok(Ok((sub.state.pos, sub.state.steps)))
+        let logs = (sub.state.bodies.iter().enumerate())
+            .filter(|(_, b)| carries(b, &sub.state.ids))
+            .map(|(k, b)| (k, b.contact.clone()))
+            .collect();
+        Ok(Ok(Advanced {
+            pos: sub.state.pos,
+            steps: sub.state.steps,
+            logs,
+        }))
     }
 
     /// The simulation of a cluster's `members` at the start of an outer step of `dt` (s), whose
-    /// trial exceeded its limits by `ratio`: the members with their moments, the magnet, the
-    /// flow and the walls; the field of the other beads at each member (the evaluation's beads'
+    /// trial exceeded its limits by `ratio`: the members with their stable ids and moments,
+    /// the magnet, the flow, the walls, a copy of every force term (a term acts on the members
+    /// it finds by id: a cell's bonds and membrane, the adhesive bonds among them, obstacles);
+    /// the field of the other beads at each member (the evaluation's beads'
     /// field less the members' own) added to the magnet's; their force on each member (the
     /// evaluation's total less the cluster's own) as a constant force. Its first inner step is
     /// the outer one shrunk as a rejection would shrink it; none is longer than the outer one.
@@ -304,6 +411,19 @@ impl Simulation {
         );
         sub.state.time_s = s.time_s;
         sub.state.moment_time_s = s.time_s;
+        sub.state.ids = members.iter().map(|&i| s.ids[i]).collect();
+        sub.state.adhesion_bonds = (s.adhesion_bonds.iter())
+            .filter(|b| sub.state.ids.binary_search(&b.node).is_ok())
+            .copied()
+            .collect();
+        sub.terms = self.terms.clone();
+        // The cells' records (without their tracks), for their contact logs.
+        sub.state.bodies = (s.bodies.iter())
+            .map(|b| super::bodies::BodyRecord {
+                track: Vec::new(),
+                ..b.clone()
+            })
+            .collect();
         sub.dipoles = AutoSolver::pinned(DipoleSolver::Pairs(PairSum::new(MU0_OVER_4PI)));
         sub.refresh_columns();
         sub.find_pairs();
@@ -321,7 +441,7 @@ impl Simulation {
         let frozen = members
             .iter()
             .enumerate()
-            .map(|(k, &i)| (k as u32, self.eval.force[i] - sub.eval.force[k]))
+            .map(|(k, &i)| (s.ids[i], self.eval.force[i] - sub.eval.force[k]))
             .collect();
         sub.terms
             .push(Box::new(super::forces::External { forces: frozen }));

@@ -42,16 +42,18 @@ impl Simulation {
     /// How far a trial displacement `delta` goes beyond the step criteria: the largest ratio of
     /// a displacement to its limit (≤ 1 accepts), and which criterion it was.
     fn step_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
-        self.ratio_except(delta, |_, _| false).0
+        self.ratio_except(delta, |_, _| false, &[]).0
     }
 
     /// The step ratio of `delta` (m) by every criterion, leaving out the watched pairs (i, j)
-    /// for which `skip(i, j)` holds, and the indices (into the watched pairs) of the others
+    /// for which `skip(i, j)` holds and the force terms' own limits on the particles marked
+    /// in `kept` (empty: none), and the indices (into the watched pairs) of the other pairs
     /// beyond their limits.
     pub(super) fn ratio_except(
         &mut self,
         delta: &[DVec3],
         skip: impl Fn(usize, usize) -> bool,
+        kept: &[bool],
     ) -> ((f64, StepLimit), Vec<usize>) {
         let closing = self.closing.closing_pairs();
         let mut worst = (0.0f64, StepLimit::None);
@@ -68,7 +70,7 @@ impl Simulation {
                 beyond.push(k);
             }
         }
-        let particles = self.particle_ratio(delta);
+        let particles = self.particle_ratio(delta, kept);
         take_worse(&mut worst, particles.0, particles.1);
         (worst, beyond)
     }
@@ -113,9 +115,10 @@ impl Simulation {
     }
 
     /// The step ratio of the criteria of single particles under the trial displacement
-    /// `delta` (m): absolute displacement, overlap with a wall, the force terms' own limits and
-    /// the motion relative to the median particle; the largest, and which criterion it was.
-    pub(super) fn particle_ratio(&mut self, delta: &[DVec3]) -> (f64, StepLimit) {
+    /// `delta` (m): absolute displacement, overlap with a wall, the force terms' own limits
+    /// (judged as if the particles marked in `kept`, whose own steps kept them, stood still)
+    /// and the motion relative to the median particle; the largest, and which criterion it was.
+    pub(super) fn particle_ratio(&mut self, delta: &[DVec3], kept: &[bool]) -> (f64, StepLimit) {
         let radius = &self.columns.radius;
         let (s, set) = (&self.state, &self.settings);
         let mut worst = (0.0f64, StepLimit::None);
@@ -126,8 +129,17 @@ impl Simulation {
             let wall = beyond(self.walls.overlap(a, *p + *d), allowed);
             take_worse(&mut worst, wall, StepLimit::WallOverlap);
         }
+        let still: Vec<DVec3>;
+        let term_delta = if kept.is_empty() {
+            delta
+        } else {
+            still = (delta.iter().zip(kept))
+                .map(|(d, &k)| if k { DVec3::ZERO } else { *d })
+                .collect();
+            &still
+        };
         for term in &self.terms {
-            let (ratio, why) = term.step_ratio(&s.pos, &s.ids, delta, radius, set);
+            let (ratio, why) = term.step_ratio(&s.pos, &s.ids, term_delta, radius, set);
             take_worse(&mut worst, ratio, why);
         }
         // Motion relative to the median bead (componentwise median of the displacements).

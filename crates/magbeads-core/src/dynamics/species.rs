@@ -69,6 +69,8 @@ pub struct Columns {
     pub bead: Vec<bool>,
     /// Largest radius, m.
     pub max_radius: f64,
+    /// Largest radius of a bead species, m (`max_radius` where there is none).
+    pub bead_radius: f64,
 }
 
 impl Columns {
@@ -92,6 +94,19 @@ impl Columns {
         self.bead.clear();
         self.bead.extend(species_of.iter().map(|k| of(k).bead));
         self.max_radius = species.iter().map(|s| s.radius_m).fold(0.0, f64::max);
+        self.bead_radius = (species.iter().filter(|s| s.bead))
+            .map(|s| s.radius_m)
+            .fold(0.0, f64::max);
+        if self.bead_radius == 0.0 {
+            self.bead_radius = self.max_radius;
+        }
+    }
+
+    /// The length a pair's cut-offs are counted in, m: the larger of the two radii, at least
+    /// the largest bead's (so that a large particle such as a nucleus widens the cut-offs of
+    /// its own pairs only).
+    pub fn pair_scale(&self, i: usize, j: usize) -> f64 {
+        self.radius[i].max(self.radius[j]).max(self.bead_radius)
     }
 }
 

@@ -419,19 +419,16 @@ impl Scenario {
         self.validate_stepping()
     }
 
-    /// `dynamics.stepping = "multi-rate"` only where it is built: beads alone, overdamped,
-    /// free-draining, frictionless.
+    /// `dynamics.stepping = "multi-rate"` only where it is built: overdamped, free-draining,
+    /// frictionless.
     fn validate_stepping(&self) -> Check {
         use crate::dynamics::{Integrator, Stepping};
         let d = &self.dynamics;
         if d.stepping != Stepping::MultiRate {
             return Ok(());
         }
-        let cells = !self.cells.is_empty() || self.run.phases.iter().any(|p| !p.inflow.is_empty());
         let refusal = if d.integrator == Integrator::Inertial {
             Some("serves the overdamped integrator, not integrator = \"inertial\"")
-        } else if cells {
-            Some("does not carry cells yet ([[cells]] or a phase's inflow)")
         } else if d.friction_coefficient != 0.0 {
             Some("does not carry frictional contacts yet (dynamics.friction_coefficient > 0)")
         } else if self.fluid.hydrodynamics != crate::hydro::Hydrodynamics::FreeDraining {

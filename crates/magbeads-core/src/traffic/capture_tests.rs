@@ -10,7 +10,7 @@ use super::Traffic;
 use crate::cell::body::CellBody;
 use crate::dynamics::adhesion::{update_bonds, AdhesionSpec};
 use crate::dynamics::forces::{External, Obstacles};
-use crate::dynamics::Simulation;
+use crate::dynamics::{Simulation, Stepping};
 use crate::scenario::{CellSpec, InflowSpec, Scenario, ShapeKind};
 use glam::DVec3;
 
@@ -108,7 +108,22 @@ fn a_stiff_cell_larger_than_the_gaps_is_caught_and_a_smaller_or_softer_one_passe
 /// end, carried for `duration` (s) through the lattice made of beads held in place (a friction
 /// of 1e3 N·s/m and a force against the flow's drag at their centres).
 fn fate_among_held_beads(kind: &CellSpec, x: f64, duration: f64) -> (Fate, u32) {
+    let sim = run_among_held_beads(kind, x, duration, Stepping::Global);
+    let record = &sim.state.bodies[0];
+    (fate_at_end(&sim, record), record.bonds)
+}
+
+/// The fate of the cell of `record` at the end of `sim`, by the criteria of [`scenario`].
+fn fate_at_end(sim: &Simulation, record: &crate::dynamics::bodies::BodyRecord) -> Fate {
     let s = scenario();
+    let (u, hold) = (s.fluid.mean_velocity_m_per_s, s.run.capture_hold_s);
+    fate_of(record, u, hold, sim.state.time_s).fate
+}
+
+/// The simulation of [`fate_among_held_beads`] at its end, stepped by `stepping`.
+fn run_among_held_beads(kind: &CellSpec, x: f64, duration: f64, stepping: Stepping) -> Simulation {
+    let mut s = scenario();
+    s.dynamics.stepping = stepping;
     let held = crate::dynamics::species::Species {
         friction_n_s_per_m: 1e3,
         ..s.bead_species()
@@ -131,10 +146,7 @@ fn fate_among_held_beads(kind: &CellSpec, x: f64, duration: f64) -> (Fate, u32) 
     }
     update_bonds(&mut sim, s.seed);
     traffic.finish(&mut sim);
-    let record = &sim.state.bodies[0];
-    let u = s.fluid.mean_velocity_m_per_s;
-    let fate = fate_of(record, u, s.run.capture_hold_s, sim.state.time_s).fate;
-    (fate, record.bonds)
+    sim
 }
 
 #[test]
@@ -159,4 +171,70 @@ fn a_small_cell_that_grazes_a_post_passes_and_is_caught_when_it_binds_to_the_bea
     let (fate, bonds) = fate_among_held_beads(&sticky, 2e-6, 0.4);
     assert_eq!(fate, Fate::Captured);
     assert!(bonds > 0, "held by bonds at the end");
+}
+
+#[test]
+fn multi_rate_stepping_carries_a_cell_past_the_posts_as_the_global_step_does() {
+    // The grazing cell of the test above, and the same with bonds, in one global step and in
+    // multi-rate steps (the cell and the beads it touches in inner steps).
+    let small = sphere("small", 6e-6, 2.6e-3, 5e3);
+    let sticky = CellSpec {
+        adhesion: Some(AdhesionSpec {
+            on_rate_per_s: 1e3,
+            reach_m: 0.2e-6,
+            bond_stiffness_n_per_m: 1e-3,
+            rest_length_m: 20e-9,
+            off_rate_per_s: 1e-3,
+            bell_force_n: 100e-12,
+        }),
+        name: "sticky".into(),
+        ..small.clone()
+    };
+    for kind in [small, sticky] {
+        let global = run_among_held_beads(&kind, 2e-6, 0.4, Stepping::Global);
+        let multi = run_among_held_beads(&kind, 2e-6, 0.4, Stepping::MultiRate);
+        let (g, m) = (&global.state.bodies[0], &multi.state.bodies[0]);
+        let end = |b: &crate::dynamics::bodies::BodyRecord| {
+            let p = b.track.last().expect("a track");
+            DVec3::new(p[1], p[2], p[3])
+        };
+        println!(
+            "{}: global {} steps ({} rejected), left {:?}, ends at {:?}, {} contacts, {} bonds; \
+             multi-rate {} outer ({} rejected, {} with clusters) + {} inner, left {:?}, ends at {:?}, \
+             {} contacts, {} bonds",
+            kind.name,
+            global.state.steps,
+            global.state.rejected,
+            g.left_s,
+            end(g),
+            g.contact.episodes,
+            g.bonds,
+            multi.state.steps,
+            multi.state.rejected,
+            multi.state.multi_rate_steps,
+            multi.state.inner_steps,
+            m.left_s,
+            end(m),
+            m.contact.episodes,
+            m.bonds
+        );
+        assert_eq!(
+            fate_at_end(&global, g),
+            fate_at_end(&multi, m),
+            "{}",
+            kind.name
+        );
+        assert!(multi.state.multi_rate_steps > 0 && multi.state.inner_steps > 0);
+        assert!(multi.state.steps < global.state.steps / 2);
+        match (g.left_s, m.left_s) {
+            // Measured for the small cell: 0.1190 s global, 0.1157 s multi-rate; the global
+            // step at half and a quarter of `max_relative_displacement`: 0.1175, 0.1176 s.
+            (Some(a), Some(b)) => assert!((a - b).abs() < 0.04 * a, "left at {a} s and {b} s"),
+            (None, None) => {
+                let apart = (end(g) - end(m)).length();
+                assert!(apart < 1e-6, "the cells end {apart:e} m apart");
+            }
+            other => panic!("one cell left, the other did not: {other:?}"),
+        }
+    }
 }

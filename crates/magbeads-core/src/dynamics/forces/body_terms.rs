@@ -7,7 +7,7 @@ use glam::DVec3;
 use std::collections::BTreeMap;
 
 /// The bonds and membrane terms of the bodies that joined, by body number.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct BodyTerms {
     /// The terms of each body present.
     pub by_body: BTreeMap<u32, Vec<Box<dyn ForceTerm>>>,

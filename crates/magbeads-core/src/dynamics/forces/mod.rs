@@ -103,8 +103,27 @@ pub struct Reaction {
     pub touching: usize,
 }
 
+/// A copy of a force term behind a box (every term is `Clone`; a cluster's own simulation in
+/// multi-rate stepping takes a copy of each).
+pub trait CloneTerm {
+    /// A boxed copy of this term.
+    fn clone_term(&self) -> Box<dyn ForceTerm>;
+}
+
+impl<T: ForceTerm + Clone + 'static> CloneTerm for T {
+    fn clone_term(&self) -> Box<dyn ForceTerm> {
+        Box::new(self.clone())
+    }
+}
+
+impl Clone for Box<dyn ForceTerm> {
+    fn clone(&self) -> Self {
+        self.clone_term()
+    }
+}
+
 /// One physical force of the model.
-pub trait ForceTerm: Send + Sync + std::fmt::Debug {
+pub trait ForceTerm: CloneTerm + Send + Sync + std::fmt::Debug {
     /// Short name, for timers and messages.
     fn name(&self) -> &'static str;
     /// Adds this term's forces and stiff Jacobian blocks at the state of `input`.
