@@ -105,7 +105,8 @@ pub enum Stepping {
     #[default]
     Global,
     /// An outer step for the whole system with the far field frozen over it; the clusters of
-    /// beads whose near pairs limit it take inner steps of their own ([`multirate`]).
+    /// particles whose near pairs limit it, and every cell, take inner steps of their own
+    /// ([`multirate`]).
     MultiRate,
 }
 
@@ -178,7 +179,8 @@ pub struct State {
     /// Accepted outer steps in which clusters took inner steps (multi-rate stepping).
     #[serde(default)]
     pub multi_rate_steps: u64,
-    /// Accepted inner steps of the clusters (multi-rate stepping).
+    /// Inner steps the clusters took, summed over the clusters (multi-rate stepping; also
+    /// those of outer steps that were then rejected).
     #[serde(default)]
     pub inner_steps: u64,
     /// How many accepted steps each step criterion limited.

@@ -149,19 +149,20 @@ impl Simulation {
             let mut limit = trial;
             if near && trial.0 > CLUSTER_THRESHOLD {
                 let plain = delta.clone();
-                let (r, logs) = self.advance_clusters(dt, &mut delta)?;
-                if r.0 <= 1.0 {
-                    self.state.multi_rate_steps += 1;
-                    for (k, log) in logs {
-                        self.state.bodies[k].contact = log;
+                if let Some((r, logs)) = self.advance_clusters(dt, &mut delta)? {
+                    if r.0 <= 1.0 {
+                        self.state.multi_rate_steps += 1;
+                        for (k, log) in logs {
+                            self.state.bodies[k].contact = log;
+                        }
+                        self.accept(delta, dt, truncated, t_limit, r);
+                        break;
                     }
-                    self.accept(delta, dt, truncated, t_limit, r);
-                    break;
-                }
-                if trial.0 > 1.0 {
-                    limit = r;
-                } else {
-                    delta = plain;
+                    if trial.0 > 1.0 {
+                        limit = r;
+                    } else {
+                        delta = plain;
+                    }
                 }
             }
             if limit.0 <= 1.0 {
@@ -278,12 +279,14 @@ impl Simulation {
     /// steps and writes its members' displacements into `delta`. Where a pair between a
     /// cluster and the rest then exceeds its limit, its beads join the clusters and they are
     /// advanced again (at most `CLUSTER_ROUNDS` times). Returns the step ratio of the combined
-    /// displacements by every criterion except the pairs inside one cluster.
+    /// displacements by every criterion except those the inner steps kept, with the cells'
+    /// contact logs; `None` (and `delta` untouched) where the first round's one cluster holds
+    /// every particle, so that the outer step is a global one.
     fn advance_clusters(
         &mut self,
         dt: f64,
         delta: &mut [DVec3],
-    ) -> Result<Combined, DynamicsError> {
+    ) -> Result<Option<Combined>, DynamicsError> {
         const CLUSTER_ROUNDS: usize = 3;
         let mut limited = self.near_limited(delta);
         let mut worst = (0.0, StepLimit::None);
@@ -293,6 +296,14 @@ impl Simulation {
         let mut advanced: HashMap<Vec<usize>, Advanced> = HashMap::new();
         for _ in 0..CLUSTER_ROUNDS {
             let clusters = self.clusters_of(&limited);
+            if clusters
+                .members
+                .first()
+                .is_some_and(|m| m.len() == self.state.pos.len())
+            {
+                // One cluster of every particle: its inner steps would be the global step.
+                return Ok(None);
+            }
             let todo: Vec<&Vec<usize>> = (clusters.members.iter())
                 .zip(&clusters.ratio)
                 .filter(|(members, _)| !advanced.contains_key(*members))
@@ -305,7 +316,7 @@ impl Simulation {
             for (members, result) in todo.into_iter().zip(results) {
                 let done = match result? {
                     Ok(done) => done,
-                    Err(why) => return Ok(((4.0, why), Vec::new())),
+                    Err(why) => return Ok(Some(((4.0, why), Vec::new()))),
                 };
                 self.state.inner_steps += done.steps;
                 advanced.insert(members.clone(), done);
@@ -335,7 +346,7 @@ impl Simulation {
                 limited.bead[j as usize] = true;
             }
         }
-        Ok((worst, logs))
+        Ok(Some((worst, logs)))
     }
 
     /// Advances the cluster `members` over the outer step `dt` (s) in inner steps (the first
