@@ -294,32 +294,15 @@ impl Simulation {
         // The end positions of each cluster advanced so far, by its members: a cluster that a
         // later round leaves as it was is not advanced again.
         let mut advanced: HashMap<Vec<usize>, Advanced> = HashMap::new();
-        for _ in 0..CLUSTER_ROUNDS {
+        for round in 0..CLUSTER_ROUNDS {
             let clusters = self.clusters_of(&limited);
-            if clusters
-                .members
-                .first()
-                .is_some_and(|m| m.len() == self.state.pos.len())
-            {
+            let everything = |m: &Vec<usize>| m.len() == self.state.pos.len();
+            if round == 0 && clusters.members.first().is_some_and(everything) {
                 // One cluster of every particle: its inner steps would be the global step.
                 return Ok(None);
             }
-            let todo: Vec<&Vec<usize>> = (clusters.members.iter())
-                .zip(&clusters.ratio)
-                .filter(|(members, _)| !advanced.contains_key(*members))
-                .map(|(members, _)| members)
-                .collect();
-            let ratio = |members: &Vec<usize>| clusters.ratio[clusters.of[members[0]] as usize];
-            let results: Vec<_> = (todo.par_iter())
-                .map(|members| self.advance_cluster(members, dt, ratio(members)))
-                .collect();
-            for (members, result) in todo.into_iter().zip(results) {
-                let done = match result? {
-                    Ok(done) => done,
-                    Err(why) => return Ok(Some(((4.0, why), Vec::new()))),
-                };
-                self.state.inner_steps += done.steps;
-                advanced.insert(members.clone(), done);
+            if let Some(why) = self.advance_new_clusters(&clusters, &mut advanced, dt)? {
+                return Ok(Some(((4.0, why), Vec::new())));
             }
             for members in &clusters.members {
                 for (p, &i) in advanced[members].pos.iter().zip(members) {
@@ -347,6 +330,33 @@ impl Simulation {
             }
         }
         Ok(Some((worst, logs)))
+    }
+
+    /// Advances the clusters of `clusters` not yet in `advanced` over the outer step `dt` (s),
+    /// in parallel, and adds them there; the criterion that failed where one could not be.
+    fn advance_new_clusters(
+        &mut self,
+        clusters: &Clusters,
+        advanced: &mut HashMap<Vec<usize>, Advanced>,
+        dt: f64,
+    ) -> Result<Option<StepLimit>, DynamicsError> {
+        let todo: Vec<&Vec<usize>> = (clusters.members.iter())
+            .filter(|members| !advanced.contains_key(*members))
+            .collect();
+        let ratio = |members: &Vec<usize>| clusters.ratio[clusters.of[members[0]] as usize];
+        let results: Vec<_> = (todo.par_iter())
+            .map(|members| self.advance_cluster(members, dt, ratio(members)))
+            .collect();
+        for (members, result) in todo.into_iter().zip(results) {
+            match result? {
+                Ok(done) => {
+                    self.state.inner_steps += done.steps;
+                    advanced.insert(members.clone(), done);
+                }
+                Err(why) => return Ok(Some(why)),
+            }
+        }
+        Ok(None)
     }
 
     /// Advances the cluster `members` over the outer step `dt` (s) in inner steps (the first

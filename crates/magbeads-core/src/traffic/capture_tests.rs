@@ -149,34 +149,9 @@ fn run_among_held_beads(kind: &CellSpec, x: f64, duration: f64, stepping: Steppi
     sim
 }
 
-#[test]
-fn a_small_cell_that_grazes_a_post_passes_and_is_caught_when_it_binds_to_the_beads() {
-    // The 6 µm cell 2 µm off a post's axis: it slides round the post and through the 8 µm
-    // gap. With bonds that form at 1000/s within 0.2 µm and hardly break (k_off 1e-3/s,
-    // F_β 100 pN) it stays on the post.
-    let small = sphere("small", 6e-6, 2.6e-3, 5e3);
-    let (fate, bonds) = fate_among_held_beads(&small, 2e-6, 0.4);
-    assert_eq!((fate, bonds), (Fate::Passed, 0));
-    let sticky = CellSpec {
-        adhesion: Some(AdhesionSpec {
-            on_rate_per_s: 1e3,
-            reach_m: 0.2e-6,
-            bond_stiffness_n_per_m: 1e-3,
-            rest_length_m: 20e-9,
-            off_rate_per_s: 1e-3,
-            bell_force_n: 100e-12,
-        }),
-        ..small
-    };
-    let (fate, bonds) = fate_among_held_beads(&sticky, 2e-6, 0.4);
-    assert_eq!(fate, Fate::Captured);
-    assert!(bonds > 0, "held by bonds at the end");
-}
-
-#[test]
-fn multi_rate_stepping_carries_a_cell_past_the_posts_as_the_global_step_does() {
-    // The grazing cell of the test above, and the same with bonds, in one global step and in
-    // multi-rate steps (the cell and the beads it touches in inner steps).
+/// The 6 µm capsule of the grazing tests, and the same with bonds that form at 1000/s within
+/// 0.2 µm and hardly break (k_off 1e-3/s, F_β 100 pN).
+fn grazing_cells() -> (CellSpec, CellSpec) {
     let small = sphere("small", 6e-6, 2.6e-3, 5e3);
     let sticky = CellSpec {
         adhesion: Some(AdhesionSpec {
@@ -190,6 +165,27 @@ fn multi_rate_stepping_carries_a_cell_past_the_posts_as_the_global_step_does() {
         name: "sticky".into(),
         ..small.clone()
     };
+    (small, sticky)
+}
+
+#[test]
+fn a_small_cell_that_grazes_a_post_passes_and_is_caught_when_it_binds_to_the_beads() {
+    // The 6 µm cell 2 µm off a post's axis: it slides round the post and through the 8 µm
+    // gap. With bonds that form at 1000/s within 0.2 µm and hardly break (k_off 1e-3/s,
+    // F_β 100 pN) it stays on the post.
+    let (small, sticky) = grazing_cells();
+    let (fate, bonds) = fate_among_held_beads(&small, 2e-6, 0.4);
+    assert_eq!((fate, bonds), (Fate::Passed, 0));
+    let (fate, bonds) = fate_among_held_beads(&sticky, 2e-6, 0.4);
+    assert_eq!(fate, Fate::Captured);
+    assert!(bonds > 0, "held by bonds at the end");
+}
+
+#[test]
+fn multi_rate_stepping_carries_a_cell_past_the_posts_as_the_global_step_does() {
+    // The grazing cell of the test above, and the same with bonds, in one global step and in
+    // multi-rate steps (the cell and the beads it touches in inner steps).
+    let (small, sticky) = grazing_cells();
     for kind in [small, sticky] {
         let global = run_among_held_beads(&kind, 2e-6, 0.4, Stepping::Global);
         let multi = run_among_held_beads(&kind, 2e-6, 0.4, Stepping::MultiRate);
