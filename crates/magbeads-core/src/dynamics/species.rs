@@ -142,6 +142,26 @@ mod tests {
     }
 
     #[test]
+    fn a_pair_counts_its_cut_offs_in_its_larger_radius_at_least_a_beads() {
+        // Beads of 1 µm, cell nodes of 0.25 µm, a nucleus of 3.75 µm (neither a bead).
+        let cell = |radius| Species {
+            bead: false,
+            ..species(radius, 20.0)
+        };
+        let table = [species(1e-6, 100.0), cell(0.25e-6), cell(3.75e-6)];
+        let mut c = Columns::default();
+        c.refresh(&table, &[0, 1, 1, 2]);
+        assert_eq!((c.max_radius, c.bead_radius), (3.75e-6, 1e-6));
+        assert_eq!(c.pair_scale(0, 1), 1e-6);
+        assert_eq!(c.pair_scale(1, 2), 1e-6);
+        assert_eq!(c.pair_scale(1, 3), 3.75e-6);
+        assert_eq!(c.pair_scale(0, 3), 3.75e-6);
+        // Without beads the largest radius counts.
+        c.refresh(&table[1..], &[0, 1]);
+        assert_eq!(c.pair_scale(0, 0), 3.75e-6);
+    }
+
+    #[test]
     fn pair_stiffness_is_the_harmonic_mean() {
         assert_eq!(pair_stiffness(100.0, 100.0), 100.0);
         // 2·100·25/125 = 40 (two springs in series, doubled).
