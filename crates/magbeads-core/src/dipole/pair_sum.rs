@@ -25,8 +25,13 @@ impl PairSum {
 
     /// The pairs (i, j), each once, that the next evaluations sum over.
     pub fn set_pairs(&mut self, pairs: &[(u32, u32)]) {
+        self.set_pairs_from(pairs.iter().copied());
+    }
+
+    /// The pairs (i, j), each once, that the next evaluations sum over, from an iterator.
+    pub fn set_pairs_from(&mut self, pairs: impl IntoIterator<Item = (u32, u32)>) {
         self.pairs.clear();
-        self.pairs.extend_from_slice(pairs);
+        self.pairs.extend(pairs);
     }
 
     /// Field, force, torque and energy of the pairs, for `pos` (m) and `mom` (A·m²), into `out`.

@@ -72,6 +72,25 @@ impl BodyRecord {
     pub fn present(&self) -> bool {
         self.left_s.is_none()
     }
+
+    /// A copy without its track (for a simulation that logs its contacts only).
+    pub fn without_track(&self) -> BodyRecord {
+        BodyRecord {
+            id: self.id,
+            kind: self.kind.clone(),
+            first_id: self.first_id,
+            particles: self.particles,
+            first_species: self.first_species,
+            species: self.species,
+            axis: self.axis,
+            joined_s: self.joined_s,
+            left_s: self.left_s,
+            track: Vec::new(),
+            contact: self.contact.clone(),
+            bonds: self.bonds,
+            bonds_formed: self.bonds_formed,
+        }
+    }
 }
 
 /// The beads' array at a moment (when the first cell arrives), to judge later what the cells

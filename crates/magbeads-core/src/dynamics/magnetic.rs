@@ -8,6 +8,14 @@ use super::species::Species;
 use crate::dipole::DipoleOutput;
 use glam::DVec3;
 
+/// The pairs of `pairs` between two particles with a compact index in `local`, in those.
+fn compact<'a>(local: &'a [u32], pairs: &'a [(u32, u32)]) -> impl Iterator<Item = (u32, u32)> + 'a {
+    pairs.iter().filter_map(|&(i, j)| {
+        let (a, b) = (local[i as usize], local[j as usize]);
+        (a != u32::MAX && b != u32::MAX).then_some((a, b))
+    })
+}
+
 /// The compact copy of the magnetic particles and the way back.
 #[derive(Clone, Debug, Default)]
 pub struct MagneticSubset {
@@ -69,20 +77,16 @@ impl MagneticSubset {
         self.b_ext.extend(self.index.iter().map(|&i| b_ext[i]));
         self.moment.clear();
         self.moment.extend(self.index.iter().map(|&i| moment[i]));
-        let mut compact = std::mem::take(&mut self.near);
-        self.compact_pairs(near, &mut compact);
-        self.near = compact;
+        self.near.clear();
+        self.near.extend(compact(&self.local, near));
     }
 
-    /// The pairs of `pairs` (full indices) between two magnetic particles, in compact indices,
-    /// into `out`.
-    pub fn compact_pairs(&self, pairs: &[(u32, u32)], out: &mut Vec<(u32, u32)>) {
-        let local = &self.local;
-        out.clear();
-        out.extend(pairs.iter().filter_map(|&(i, j)| {
-            let (a, b) = (local[i as usize], local[j as usize]);
-            (a != u32::MAX && b != u32::MAX).then_some((a, b))
-        }));
+    /// The pairs of `pairs` (full indices) between two magnetic particles, in compact indices.
+    pub fn compact_pairs<'a>(
+        &'a self,
+        pairs: &'a [(u32, u32)],
+    ) -> impl Iterator<Item = (u32, u32)> + 'a {
+        compact(&self.local, pairs)
     }
 
     /// Writes the moments and the beads' field back into the full arrays of `n` particles

@@ -604,9 +604,7 @@ impl Simulation {
         if let crate::dipole::DipoleSolver::Pairs(sum) = &mut self.dipoles.solver {
             // The solver sees the magnetic particles alone where some are not.
             if self.magnetic.active {
-                let mut compact = Vec::new();
-                self.magnetic.compact_pairs(&self.pairs, &mut compact);
-                sum.set_pairs(&compact);
+                sum.set_pairs_from(self.magnetic.compact_pairs(&self.pairs));
             } else {
                 sum.set_pairs(&self.pairs);
             }
@@ -645,7 +643,7 @@ impl Simulation {
             let pos = &s.pos;
             self.pairs.retain(|&(i, j)| {
                 let (i, j) = (i as usize, j as usize);
-                (pos[i] - pos[j]).length() < watch * c.pair_scale(i, j)
+                (pos[i] - pos[j]).length_squared() < (watch * c.pair_scale(i, j)).powi(2)
             });
         }
         if self.species.iter().any(|k| !k.touches_own_kind) {

@@ -86,8 +86,7 @@ impl Simulation {
 
     /// Whether some particles are not beads (a cell's).
     fn has_bodies(&self) -> bool {
-        let species = &self.species;
-        (self.state.species_of.iter()).any(|&k| !species[k as usize].bead)
+        self.columns.bead.iter().any(|&b| !b)
     }
 
     /// The body of each species, for the clusters: a species of beads belongs to none
@@ -108,11 +107,12 @@ impl Simulation {
         body
     }
 
-    /// Joins in `parent` every particle of a body with its body's first particle, and the
+    /// The links that join every particle of a body to its body's first particle, and the
     /// node and bead of every adhesive bond: a cell moves as one, and with what it holds.
-    fn join_bodies(&self, parent: &mut [usize]) {
+    fn body_links(&self) -> Vec<(usize, usize)> {
         let body = self.body_of_species();
         let mut first = vec![usize::MAX; self.species.len()];
+        let mut links = Vec::new();
         for (i, &k) in self.state.species_of.iter().enumerate() {
             let b = body[k as usize];
             if b == NO_CLUSTER {
@@ -120,15 +120,17 @@ impl Simulation {
             }
             match first[b as usize] {
                 usize::MAX => first[b as usize] = i,
-                f => union(parent, f, i),
+                f => links.push((f, i)),
             }
         }
         let ids = &self.state.ids;
-        for bond in &self.state.adhesion_bonds {
-            if let (Ok(i), Ok(j)) = (ids.binary_search(&bond.node), ids.binary_search(&bond.bead)) {
-                union(parent, i, j);
-            }
-        }
+        links.extend(self.state.adhesion_bonds.iter().filter_map(|bond| {
+            Some((
+                ids.binary_search(&bond.node).ok()?,
+                ids.binary_search(&bond.bead).ok()?,
+            ))
+        }));
+        links
     }
 
     /// One accepted outer step of multi-rate stepping (a global step where it does not apply).
@@ -201,9 +203,9 @@ impl Simulation {
         for (i, r) in limited.ratio.iter_mut().enumerate() {
             *r = r.max(self.wall_gate(i, delta));
         }
-        let species = (self.state.species_of.iter()).map(|&k| &self.species[k as usize]);
-        for ((b, r), kind) in limited.bead.iter_mut().zip(&limited.ratio).zip(species) {
-            *b = *r > CLUSTER_THRESHOLD || !kind.bead;
+        let beads = &self.columns.bead;
+        for ((b, r), &bead) in limited.bead.iter_mut().zip(&limited.ratio).zip(beads) {
+            *b = *r > CLUSTER_THRESHOLD || !bead;
         }
         limited
     }
@@ -217,8 +219,9 @@ impl Simulation {
         let n = limited.bead.len();
         let (pos, radius) = (&self.state.pos, &self.columns.radius);
         let (near, columns) = (self.settings.near_cutoff, &self.columns);
-        let close =
-            |i: usize, j: usize| (pos[i] - pos[j]).length() < near * columns.pair_scale(i, j);
+        let close = |i: usize, j: usize| {
+            (pos[i] - pos[j]).length_squared() < (near * columns.pair_scale(i, j)).powi(2)
+        };
         let touching = |i: usize, j: usize| {
             (pos[i] - pos[j]).length() < (1.0 + TOUCHING_GAP) * (radius[i] + radius[j])
         };
@@ -234,7 +237,10 @@ impl Simulation {
                 union(&mut contact, iu, ju);
             }
         }
-        self.join_bodies(&mut contact);
+        let bodies = self.body_links();
+        for &(i, j) in &bodies {
+            union(&mut contact, i, j);
+        }
         let mut seeded = vec![false; n];
         for i in (0..n).filter(|&i| seed[i]) {
             seeded[find(&mut contact, i)] = true;
@@ -247,7 +253,9 @@ impl Simulation {
                 union(&mut parent, iu, ju);
             }
         }
-        self.join_bodies(&mut parent);
+        for &(i, j) in &bodies {
+            union(&mut parent, i, j);
+        }
         let mut clusters = Clusters {
             of: vec![NO_CLUSTER; n],
             ..Clusters::default()
@@ -340,18 +348,17 @@ impl Simulation {
         advanced: &mut HashMap<Vec<usize>, Advanced>,
         dt: f64,
     ) -> Result<Option<StepLimit>, DynamicsError> {
-        let todo: Vec<&Vec<usize>> = (clusters.members.iter())
-            .filter(|members| !advanced.contains_key(*members))
+        let todo: Vec<usize> = (0..clusters.members.len())
+            .filter(|&c| !advanced.contains_key(&clusters.members[c]))
             .collect();
-        let ratio = |members: &Vec<usize>| clusters.ratio[clusters.of[members[0]] as usize];
         let results: Vec<_> = (todo.par_iter())
-            .map(|members| self.advance_cluster(members, dt, ratio(members)))
+            .map(|&c| self.advance_cluster(&clusters.members[c], dt, clusters.ratio[c]))
             .collect();
-        for (members, result) in todo.into_iter().zip(results) {
+        for (c, result) in todo.into_iter().zip(results) {
             match result? {
                 Ok(done) => {
                     self.state.inner_steps += done.steps;
-                    advanced.insert(members.clone(), done);
+                    advanced.insert(clusters.members[c].clone(), done);
                 }
                 Err(why) => return Ok(Some(why)),
             }
@@ -439,12 +446,7 @@ impl Simulation {
             .collect();
         sub.terms = self.terms.clone();
         // The cells' records (without their tracks), for their contact logs.
-        sub.state.bodies = (s.bodies.iter())
-            .map(|b| super::bodies::BodyRecord {
-                track: Vec::new(),
-                ..b.clone()
-            })
-            .collect();
+        sub.state.bodies = s.bodies.iter().map(|b| b.without_track()).collect();
         sub.dipoles = AutoSolver::pinned(DipoleSolver::Pairs(PairSum::new(MU0_OVER_4PI)));
         sub.refresh_columns();
         sub.find_pairs();
